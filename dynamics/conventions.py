@@ -1,0 +1,140 @@
+"""Every open modelling choice of the model, as one frozen object.
+
+The paper's equations were lost in extraction (see MODEL.md in the paper folder). Each field
+of :class:`Conventions` is one of those open choices (or a numerical device whose limit is
+the exact model). Its docstring gives the default and the reason for it; flip one with
+``Conventions().with_(name=value)`` and rebuild the model to see what it changes.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+
+_CHOICES = {
+    "euler_sequence": ("zxy", "zyx"),
+    "chord_side": (-1, 1),
+    "aoa_range": ("paper", "folded"),
+    "rotational_force_point": ("centre_of_pressure", "mid_chord"),
+    "joint_torques": ("generalized", "vector_sum"),
+    "lift_wings": (2, 1),
+    "power_loading": ("ratio_of_means", "mean_of_ratios"),
+    "amplitude_definition": ("half_peak_to_peak", "first_harmonic"),
+    "fourier_basis": ("sin", "cos"),
+    "deviation_phase": ("raw", "per_harmonic"),
+    "span_integration": ("exact", "blade_element"),
+}
+
+
+@dataclass(frozen=True)
+class Conventions:
+    """The open choices of MODEL.md, with defaults (choice numbers refer to MODEL.md).
+
+    Attributes
+    ----------
+    euler_sequence : {"zxy", "zyx"}
+        (1) ``"zxy"``: R = Rz(phi) Rx(theta) Ry(psi), stroke about body Z, deviation about
+        the intermediate x, rotation about the span y. Default because its angular velocity
+        has exactly the two-term pattern of the paper's garbled lines. ``"zyx"`` pitches
+        before deviating (R = Rz(phi) Ry(psi) Rx(theta)).
+    chord_side : {-1, +1}
+        (2) Side of the leading edge (the pitch axis) on which the chord lies: -1 puts the
+        trailing edge at z < 0, below the leading edge of the vertical wing at rest. Default
+        -1: the wing then hangs stably under gravity, and the paper's rotational force, written
+        with a plus sign along +x, is the thin-airfoil force of a plate on that side. It sets
+        at once the sign of the product of inertia, of the centre of mass and pressure, and of
+        the damping arm.
+    aoa_range : {"paper", "folded"}
+        (3) ``"paper"``: alpha in [0, pi] (trailing edge first beyond pi/2) with the Dickinson
+        fits evaluated as written and the centre of pressure ``c (0.82 alpha/pi + 0.05)``
+        from the leading edge. ``"folded"``: alpha folded to [0, pi/2] by the plate's symmetry,
+        lift turned to the normal-force side and the centre of pressure measured from the edge
+        that leads. Default ``"paper"``, the literal reading; both make lift point to the side
+        of a real plate's normal force.
+    rotational_force_point : {"centre_of_pressure", "mid_chord"}
+        (4) Where the rotational (Sane & Dickinson) force acts along the chord. Default the
+        centre of pressure: the paper names no other point for aerodynamic loads.
+    joint_torques : {"generalized", "vector_sum"}
+        (5) ``"generalized"``: each spring and the input act on their own Euler angle (virtual
+        work of massless gimbal joints). ``"vector_sum"``: the paper's sum of three torque
+        vectors along the Euler axes, projected by the equations of motion (not conservative
+        when the axes are not orthogonal, i.e. when theta != 0). Default ``"generalized"``:
+        physics wins.
+    lift_wings : {2, 1}
+        (6) L = lift_wings * mean lift of the simulated wing / weight. Default 2: the insect
+        has two mirrored wings.
+    power_loading : {"ratio_of_means", "mean_of_ratios"}
+        (6) PL = mean lift / mean input power (default: the instantaneous ratio is singular
+        where the power crosses zero), or the cycle mean of the instantaneous ratio, sampled.
+    amplitude_bound : float
+        (7) Table III bound on the stroke, rotation and deviation amplitudes [rad]; the glyph
+        was lost, pi/2 is the reading.
+    amplitude_definition : {"half_peak_to_peak", "first_harmonic"}
+        (7) What "amplitude" means: half the peak-to-peak excursion (default, the bound then
+        keeps the angle itself within +-bound for a centred motion), or the first Fourier
+        amplitude.
+    fourier_basis : {"sin", "cos"}
+        (8) Table IV basis ``A_n sin(n w t + gamma_n)`` (default, as printed) or cosine.
+    deviation_phase : {"raw", "per_harmonic"}
+        (8) delta_theta = gamma_theta - gamma_phi with gamma_theta the phase of the
+        deviation's base harmonic as fitted (``"raw"``, default, literal), or referred to the
+        same harmonic of the stroke (gamma_theta_n - n gamma_phi_1), which does not depend on
+        the time origin.
+    span_integration : {"exact", "blade_element"}
+        Span integrals by the closed-form chord moments (default: exact, because the angle
+        of attack does not depend on span) or by explicit blade-element quadrature.
+    n_blade_elements : int
+        Number of span elements (and chord points for the damping) with ``"blade_element"``.
+    smoothing : float
+        Velocity scale [rad per wingbeat] of the smooth replacements of abs, sign and atan2
+        at zero velocity (``|v| -> sqrt(v^2 + eps^2)``). 0 gives the exact, non-smooth model,
+        whose derivatives are undefined at rest. Default 1e-3, about 1e-4 of the peak stroke
+        rate, so that integrators and Ipopt see finite, continuous derivatives.
+    include_aerodynamics, include_gravity : bool
+        Switches for verification (aerodynamics off: a conservative system). Both on by default.
+    """
+
+    euler_sequence: str = "zxy"
+    chord_side: int = -1
+    aoa_range: str = "paper"
+    rotational_force_point: str = "centre_of_pressure"
+    joint_torques: str = "generalized"
+    lift_wings: int = 2
+    power_loading: str = "ratio_of_means"
+    amplitude_bound: float = math.pi / 2
+    amplitude_definition: str = "half_peak_to_peak"
+    fourier_basis: str = "sin"
+    deviation_phase: str = "raw"
+    span_integration: str = "exact"
+    n_blade_elements: int = 200
+    smoothing: float = 1e-3
+    include_aerodynamics: bool = True
+    include_gravity: bool = True
+
+    def __post_init__(self):
+        for name, allowed in _CHOICES.items():
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"Conventions.{name} must be one of {allowed}, got {value!r}")
+        if not (isinstance(self.n_blade_elements, int) and self.n_blade_elements >= 1):
+            raise ValueError(f"Conventions.n_blade_elements must be a positive integer, got {self.n_blade_elements!r}")
+        if not (math.isfinite(self.smoothing) and self.smoothing >= 0):
+            raise ValueError(f"Conventions.smoothing must be >= 0 and finite, got {self.smoothing!r}")
+        if not (0 < self.amplitude_bound <= math.pi):
+            raise ValueError(f"Conventions.amplitude_bound must lie in (0, pi], got {self.amplitude_bound!r}")
+
+    def with_(self, **changes) -> "Conventions":
+        """A copy with some choices flipped (unknown names raise TypeError)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """Plain dict of every choice, for run records."""
+        return asdict(self)
+
+    @staticmethod
+    def choices() -> dict:
+        """The allowed values of every discrete choice."""
+        return dict(_CHOICES)
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]

@@ -1,0 +1,104 @@
+"""Equations of motion of the wing/thorax oscillator, in the paper's dimensionless time.
+
+Time is ``t_hat = f t`` (one wingbeat = 1) and every torque is divided by ``I_xx f^2``
+(Eq. 35), which leaves four coefficients: ``k_s, k_r, k_d`` (stroke, rotation, deviation
+stiffness) and ``C_in`` (input torque amplitude). The Newton-Euler equation in the wing
+frame, ``I w' + w x (I w) = M_aero + M_g + M_joint``, is projected on the Euler axes ``J``
+(``omega = J q'``), which gives the Lagrange form
+
+    (J^T I J) q'' = J^T (M_aero + M_g - w x I w - I J' q') + B tau,
+
+with ``tau = (C_in sin(2 pi t) - k_s phi, -k_d theta, -k_r psi)`` and ``B = 1`` for
+generalized joint torques or ``B = J^T J`` for the paper's vector sum (Conventions choice 5).
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+from . import aerodynamics, frames
+from .conventions import Conventions
+from .morphology import G_ACCEL, Morphology
+
+STATE_NAMES = ("phi", "theta", "psi", "dphi", "dtheta", "dpsi")
+"""State order: stroke, deviation, rotation [rad], then their rates [rad per wingbeat]."""
+PARAM_NAMES = ("k_s", "k_r", "k_d", "C_in")
+"""Parameter order: stroke, rotation, deviation stiffness, input torque coefficient [-]."""
+
+
+def inertia_tensor(morph: Morphology, conv: Conventions):
+    """Wing inertia tensor about the root in the wing frame [kg m^2] (3x3 DM).
+
+    The off-diagonal ``-int y z dm`` is ``-chord_side * I_yz``: positive when the chord lies
+    at z < 0 (y > 0 along the span).
+    """
+    p = -conv.chord_side * morph.I_yz
+    return ca.DM([[morph.I_xx, 0, 0], [0, morph.I_yy, p], [0, p, morph.I_zz]])
+
+
+def centre_of_mass(morph: Morphology, conv: Conventions):
+    """Centre of mass in the wing frame [m]."""
+    return ca.DM([0, morph.y_com, conv.chord_side * morph.z_com])
+
+
+def input_torque(t, C_in):
+    """Dimensionless input torque ``C_in sin(2 pi t_hat)`` (MODEL.md, Muscles)."""
+    return C_in * ca.sin(2 * math.pi * t)
+
+
+def joint_torques(q, t, p):
+    """Dimensionless generalized torques of springs and input, ordered like ``q``."""
+    k_s, k_r, k_d, C_in = p[0], p[1], p[2], p[3]
+    return ca.vertcat(input_torque(t, C_in) - k_s * q[0], -k_d * q[1], -k_r * q[2])
+
+
+class Dynamics:
+    """Symbolic pieces of the equations of motion for one (morphology, conventions) pair.
+
+    All attributes are CasADi SX expressions of the symbols ``x`` (6), ``t`` (1) and ``p``
+    (4). Built once by :func:`dynamics.build_model`.
+    """
+
+    def __init__(self, morph: Morphology, conv: Conventions):
+        self.morph, self.conv = morph, conv
+        x = ca.SX.sym("x", 6)
+        t = ca.SX.sym("t")
+        p = ca.SX.sym("p", 4)
+        self.x, self.t, self.p = x, t, p
+        q, dq = x[:3], x[3:]
+        f, scale = morph.f, morph.torque_scale
+        J = frames.euler_axes(q, conv.euler_sequence)
+        I_hat = inertia_tensor(morph, conv) / morph.I_xx
+        w_hat = J @ dq  # rad per wingbeat
+        # J' q' = d(J q')/dq . q' at fixed q'
+        Jdot_dq = ca.jtimes(w_hat, q, dq)
+        self.e_Z = frames.vertical_in_wing(q, conv.euler_sequence)
+        omega = f * w_hat
+        if conv.include_aerodynamics:
+            F_aero, M_aero = aerodynamics.loads(omega, morph, conv)
+        else:
+            F_aero, M_aero = ca.SX.zeros(3), ca.SX.zeros(3)
+        r_com = centre_of_mass(morph, conv)
+        g = G_ACCEL if conv.include_gravity else 0.0
+        M_g = ca.cross(r_com, -morph.m_w * g * self.e_Z)
+        tau = joint_torques(q, t, p)
+        B = ca.DM.eye(3) if conv.joint_torques == "generalized" else J.T @ J
+        self.mass_matrix = J.T @ I_hat @ J
+        self.forcing = J.T @ ((M_aero + M_g) / scale - ca.cross(w_hat, I_hat @ w_hat) - I_hat @ Jdot_dq) + B @ tau
+        self.omega = omega
+        self.F_aero, self.M_aero = F_aero, M_aero
+        tau_in = scale * input_torque(t, p[3])  # N m
+        self.lift = ca.dot(self.e_Z, F_aero)  # N, the simulated wing
+        self.power = tau_in * f * dq[0]  # W, tau_in * dphi/dt
+        self.aero_power = ca.dot(M_aero, omega)  # W, work rate of the air on the wing (< 0)
+        k_s, k_r, k_d = p[0], p[1], p[2]
+        kinetic = 0.5 * ca.dot(w_hat, I_hat @ w_hat)
+        springs = 0.5 * (k_s * q[0] ** 2 + k_d * q[1] ** 2 + k_r * q[2] ** 2)
+        gravity = morph.m_w * g * ca.dot(self.e_Z, r_com) / scale
+        self.energy = kinetic + springs + gravity  # units of I_xx f^2
+        self.alpha = aerodynamics.angle_of_attack(omega, morph, conv)
+
+    def accelerations(self):
+        """``q''`` [rad per wingbeat^2] solved from the 3x3 mass matrix."""
+        return ca.solve(self.mass_matrix, self.forcing)

@@ -1,0 +1,87 @@
+"""The one builder: freezes the symbolic model into named CasADi Functions."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .conventions import Conventions
+from .equations import PARAM_NAMES, STATE_NAMES, Dynamics
+from .morphology import Morphology
+
+OUTPUT_NAMES = ("lift", "power", "alpha", "aero_power", "energy", "F_body", "M_aero", "omega")
+QUAD_NAMES = ("lift", "power", "aero_power")
+
+
+@dataclass(frozen=True)
+class Model:
+    """The frozen model.
+
+    Attributes
+    ----------
+    rhs : casadi.Function
+        ``(x[6], t, p[4]) -> xdot[6]``; x = (phi, theta, psi, dphi, dtheta, dpsi) [rad, rad per
+        wingbeat], t [wingbeats], p = (k_s, k_r, k_d, C_in) [-].
+    outputs : casadi.Function
+        ``(x, t, p) ->`` lift [N, simulated wing, along body Z], power [W, input tau_in dphi/dt],
+        alpha [rad], aero_power [W, M_aero . omega, negative when dissipating], energy
+        [I_xx f^2: kinetic + springs + gravity], F_body (3) [N], M_aero (3, wing frame) [N m],
+        omega (3, wing frame) [rad/s].
+    ode : casadi.Function
+        CasADi's DAE signature ``(t, x, z, p, u) -> (ode, alg, quad, zero)`` with no z, u,
+        alg or zero, for CVODES; quad = (lift, power, aero_power), whose
+        integrals over one wingbeat are cycle means [N, W, W].
+    dae : casadi.Function
+        The same signature with z (3) for IDAS: the accelerations z = q'' are algebraic
+        unknowns of ``M(q) z = forcing`` (index 1), so no mass matrix is inverted symbolically.
+    """
+
+    rhs: ca.Function
+    outputs: ca.Function
+    ode: ca.Function
+    dae: ca.Function
+    morphology: Morphology
+    conventions: Conventions
+
+    state_names = STATE_NAMES
+    param_names = PARAM_NAMES
+
+
+def build_model(conventions: Conventions | None = None, morphology: Morphology | None = None) -> Model:
+    """Build the wing model (MODEL.md; the paper's Eqs. 33-35) as CasADi Functions.
+
+    Parameters
+    ----------
+    conventions : Conventions, optional
+        Open modelling choices; defaults to ``Conventions()``.
+    morphology : Morphology, optional
+        Defaults to ``Morphology.fruit_fly()`` (Table I).
+    """
+    conv = conventions or Conventions()
+    morph = morphology or Morphology.fruit_fly()
+    if not isinstance(conv, Conventions):
+        raise TypeError(f"conventions must be a dynamics.Conventions, got {type(conv).__name__}")
+    if not isinstance(morph, Morphology):
+        raise TypeError(f"morphology must be a dynamics.Morphology, got {type(morph).__name__}")
+    d = Dynamics(morph, conv)
+    x, t, p = d.x, d.t, d.p
+    ddq = d.accelerations()
+    xdot = ca.vertcat(x[3:], ddq)
+    quad = ca.vertcat(d.lift, d.power, d.aero_power)
+    rhs = ca.Function("rhs", [x, t, p], [xdot], ["x", "t", "p"], ["xdot"])
+    F_body = ca.vertcat(*[ca.dot(row, d.F_aero) for row in _body_rows(d)])
+    outs = [d.lift, d.power, d.alpha, d.aero_power, d.energy, F_body, d.M_aero, d.omega]
+    outputs = ca.Function("outputs", [x, t, p], outs, ["x", "t", "p"], list(OUTPUT_NAMES))
+    none = ca.SX(0, 1)
+    ode = ca.Function("ode", [t, x, none, p, none], [xdot, none, quad, none], ca.dyn_in(), ca.dyn_out())
+    z = ca.SX.sym("z", 3)
+    alg = d.mass_matrix @ z - d.forcing
+    dae = ca.Function("dae", [t, x, z, p, none], [ca.vertcat(x[3:], z), alg, quad, none],
+                      ca.dyn_in(), ca.dyn_out())
+    return Model(rhs=rhs, outputs=outputs, ode=ode, dae=dae, morphology=morph, conventions=conv)
+
+
+def _body_rows(d: Dynamics):
+    from .frames import rotation_matrix
+    R = rotation_matrix(d.x[:3], d.conv.euler_sequence)
+    return [R[i, :].T for i in range(3)]

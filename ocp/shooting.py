@@ -1,0 +1,262 @@
+"""Shooting from rest: CVODES (ODE) or IDAS (DAE with algebraic accelerations).
+
+The integrator is built once per model and options, with the coefficients as parameters,
+and reused for every case (:class:`Simulator`). Cycle means come from quadratures of lift
+and power, exact to the integrator's tolerance; dense output is sampled on a uniform grid.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from dynamics import Model, build_model
+from dynamics.morphology import G_ACCEL
+
+from .fourier import FourierSeries, fit_fourier
+
+INTEGRATORS = ("cvodes", "idas")
+
+
+@dataclass(frozen=True)
+class ShootingOptions:
+    """How a transient is integrated and analysed.
+
+    Attributes
+    ----------
+    integrator : {"cvodes", "idas"}
+    n_wingbeats : int
+        Wingbeats integrated (paper: 40).
+    n_average : int
+        Last wingbeats averaged (paper: 10).
+    samples_per_wingbeat : int
+        Dense-output points per wingbeat.
+    rtol, atol : float
+        Integrator tolerances.
+    n_harmonics : int
+        Harmonics of the Fourier fits.
+    max_num_steps : int
+        Integrator step limit per output interval.
+    """
+
+    integrator: str = "cvodes"
+    n_wingbeats: int = 40
+    n_average: int = 10
+    samples_per_wingbeat: int = 100
+    rtol: float = 1e-8
+    atol: float = 1e-8
+    n_harmonics: int = 5
+    max_num_steps: int = 100000
+
+    def __post_init__(self):
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+        for name in ("n_wingbeats", "n_average", "samples_per_wingbeat", "n_harmonics", "max_num_steps"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 1):
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if self.n_average > self.n_wingbeats:
+            raise ValueError(f"n_average ({self.n_average}) must not exceed n_wingbeats ({self.n_wingbeats})")
+        for name in ("rtol", "atol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def check_params(k_s, k_r, k_d, C_in) -> np.ndarray:
+    """Validate the four coefficients; returns ``p = [k_s, k_r, k_d, C_in]``.
+
+    Raises ValueError naming the offending argument when one is negative or not finite.
+    """
+    out = []
+    for name, v in (("k_s", k_s), ("k_r", k_r), ("k_d", k_d), ("C_in", C_in)):
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number, got {v!r}") from None
+        if not math.isfinite(v) or v < 0:
+            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        out.append(v)
+    return np.array(out)
+
+
+@dataclass
+class SimulationResult:
+    """A transient and its cycle means. Check ``success`` before using the numbers.
+
+    Attributes
+    ----------
+    params : dict
+        k_s, k_r, k_d, C_in.
+    status : str
+        "ok", or "failed: <integrator message>".
+    t : ndarray (N,)
+        Output grid [wingbeats], from the start.
+    x : ndarray (6, N)
+        States on the grid (phi, theta, psi [rad], rates [rad per wingbeat]).
+    L : float
+        Lift-to-weight ratio of the averaged wingbeats (Conventions.lift_wings wings).
+    PL : float
+        Power loading [s/m] (Conventions.power_loading).
+    mean_lift, mean_power, mean_aero_power : float
+        Cycle means of the simulated wing's lift [N], input power [W], aerodynamic power [W].
+    stroke_amp, rotation_amp, deviation_amp : float
+        Amplitudes [rad] by Conventions.amplitude_definition.
+    deviation_min, deviation_max : float
+        Extremes of theta over the averaged wingbeats [rad].
+    fourier : dict of FourierSeries
+        Fits of phi, psi, theta over the averaged wingbeats.
+    """
+
+    params: dict
+    status: str
+    message: str = ""
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    x: np.ndarray = field(default_factory=lambda: np.zeros((6, 0)))
+    L: float = math.nan
+    PL: float = math.nan
+    mean_lift: float = math.nan
+    mean_power: float = math.nan
+    mean_aero_power: float = math.nan
+    stroke_amp: float = math.nan
+    rotation_amp: float = math.nan
+    deviation_amp: float = math.nan
+    deviation_min: float = math.nan
+    deviation_max: float = math.nan
+    fourier: dict = field(default_factory=dict)
+    wall_time: float = math.nan
+    integrator: str = ""
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status == "ok"
+
+    def last_cycles(self, n: int = 1):
+        """``(t, x)`` of the last ``n`` wingbeats (t from the start)."""
+        t_end = self.t[-1]
+        mask = self.t >= t_end - n - 1e-9
+        return self.t[mask], self.x[:, mask]
+
+    def summary(self) -> dict:
+        """Flat dict of scalars for tables (angles in degrees)."""
+        d = dict(self.params)
+        d.update(L=self.L, PL=self.PL,
+                 stroke_amp_deg=math.degrees(self.stroke_amp), rotation_amp_deg=math.degrees(self.rotation_amp),
+                 deviation_amp_deg=math.degrees(self.deviation_amp),
+                 deviation_min_deg=math.degrees(self.deviation_min),
+                 deviation_max_deg=math.degrees(self.deviation_max), status=self.status)
+        return d
+
+
+class Simulator:
+    """A shooting integrator built once for a model, reused for any coefficients.
+
+    Parameters
+    ----------
+    model : dynamics.Model, optional
+        Defaults to ``build_model()``.
+    options : ShootingOptions, optional
+    """
+
+    def __init__(self, model: Model | None = None, options: ShootingOptions | None = None):
+        self.model = model or build_model()
+        self.options = options or ShootingOptions()
+        o = self.options
+        n = o.n_wingbeats * o.samples_per_wingbeat
+        self.t = np.linspace(0.0, o.n_wingbeats, n + 1)
+        opts = dict(abstol=o.atol, reltol=o.rtol, max_num_steps=o.max_num_steps)
+        dae = self.model.ode if o.integrator == "cvodes" else self.model.dae
+        self._integrator = ca.integrator("shoot", o.integrator, dae, 0.0, self.t[1:], opts)
+        self._outputs_map = self.model.outputs.map(len(self.t))
+
+    def run(self, k_s, k_r, k_d, C_in, x0=None) -> SimulationResult:
+        """Integrate from ``x0`` (default: rest, wing vertical at mid-stroke).
+
+        Returns a :class:`SimulationResult`; an integrator failure is reported in its
+        ``status``, never raised. Bad coefficients raise ValueError.
+        """
+        p = check_params(k_s, k_r, k_d, C_in)
+        params = dict(zip(("k_s", "k_r", "k_d", "C_in"), p.tolist()))
+        x0 = np.zeros(6) if x0 is None else np.asarray(x0, dtype=float).reshape(6)
+        if not np.all(np.isfinite(x0)):
+            raise ValueError("x0 must be 6 finite numbers")
+        o = self.options
+        tic = time.perf_counter()
+        try:
+            args = dict(x0=x0, p=p)
+            if o.integrator == "idas":
+                args["z0"] = np.zeros(3)
+            sol = self._integrator(**args)
+        except RuntimeError as err:
+            msg = str(err).strip().splitlines()[-1] if str(err).strip() else "integrator error"
+            return SimulationResult(params, f"failed: {msg}", message=str(err),
+                                    wall_time=time.perf_counter() - tic, integrator=o.integrator)
+        wall = time.perf_counter() - tic
+        x = np.hstack([x0[:, None], np.array(sol["xf"])])
+        quad = np.hstack([np.zeros((3, 1)), np.array(sol["qf"])])
+        stats = {k: v for k, v in self._integrator.stats().items() if isinstance(v, (int, float, bool, str))}
+        res = SimulationResult(params, "ok", t=self.t, x=x, wall_time=wall, integrator=o.integrator, stats=stats)
+        if not np.all(np.isfinite(x)):
+            res.status = "failed: non-finite state"
+            return res
+        self._analyse(res, p, quad)
+        return res
+
+    def _analyse(self, res: SimulationResult, p, quad):
+        o, conv, morph = self.options, self.model.conventions, self.model.morphology
+        spw = o.samples_per_wingbeat
+        i0 = (o.n_wingbeats - o.n_average) * spw
+        means = (quad[:, -1] - quad[:, i0]) / o.n_average
+        res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in means)
+        res.L = conv.lift_wings * res.mean_lift / (morph.m_body * G_ACCEL)
+        if conv.power_loading == "ratio_of_means":
+            res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
+        else:
+            out = self._outputs_map(res.x, self.t, p)
+            lift, power = np.array(out[0]).ravel()[i0:-1], np.array(out[1]).ravel()[i0:-1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                res.PL = float(np.mean(lift / power))
+        tt, xx = self.t[i0:-1], res.x[:, i0:-1]  # whole wingbeats, end point excluded
+        res.fourier = {name: fit_fourier(tt, xx[i], o.n_harmonics, conv.fourier_basis)
+                       for name, i in (("phi", 0), ("psi", 2), ("theta", 1))}
+        res.deviation_min, res.deviation_max = float(xx[1].min()), float(xx[1].max())
+        for attr, name, i in (("stroke_amp", "phi", 0), ("rotation_amp", "psi", 2), ("deviation_amp", "theta", 1)):
+            setattr(res, attr, amplitude(xx[i], res.fourier[name], conv.amplitude_definition))
+
+    def dense_outputs(self, res: SimulationResult) -> dict:
+        """Lift [N], power [W], alpha [rad] and the other model outputs on the result's grid."""
+        p = [res.params[k] for k in ("k_s", "k_r", "k_d", "C_in")]
+        out = self._outputs_map(res.x, res.t, p)
+        names = self.model.outputs.name_out()
+        return {n: np.array(v).squeeze() for n, v in zip(names, out)}
+
+
+def amplitude(samples, series: FourierSeries, definition: str) -> float:
+    """Amplitude [rad] of one angle: half peak-to-peak, or the first Fourier amplitude."""
+    if definition == "half_peak_to_peak":
+        return float(0.5 * (np.max(samples) - np.min(samples)))
+    return float(series.amplitudes[0])
+
+
+def simulate(k_s, k_r, k_d, C_in, *, x0=None, model: Model | None = None,
+             options: ShootingOptions | None = None, **option_fields) -> SimulationResult:
+    """One transient from rest (or ``x0``): builds a :class:`Simulator` and runs it.
+
+    For many cases build a :class:`Simulator` once and call ``run``. Keyword options
+    (``integrator="idas"``, ``n_wingbeats=40``, ...) override fields of ``options``.
+    """
+    check_params(k_s, k_r, k_d, C_in)
+    opts = options or ShootingOptions()
+    if option_fields:
+        unknown = set(option_fields) - set(ShootingOptions.__dataclass_fields__)
+        if unknown:
+            raise TypeError(f"unknown simulate option(s) {sorted(unknown)}; see ShootingOptions")
+        opts = ShootingOptions(**{**opts.as_dict(), **option_fields})
+    return Simulator(model, opts).run(k_s, k_r, k_d, C_in, x0=x0)

@@ -1,0 +1,1 @@
+"""wingbeat.studies: one runnable module per table or figure of the paper."""
