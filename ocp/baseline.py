@@ -1,0 +1,509 @@
+"""The paper's optimizer as a baseline: a genetic algorithm, then bounded Nelder-Mead.
+
+Section IV optimizes the stiffnesses with a genetic algorithm run for a few generations and
+then Nelder-Mead from its best individual; every evaluation is a 40-wingbeat transient from
+rest whose last 10 wingbeats are averaged. :func:`optimize_ga_nm` keeps that method, on the
+same :class:`~ocp.optimum.StiffnessProblem` as the collocation optimizer, and returns the same
+:class:`~ocp.optimum.OptimumResult` with ``method="ga-nm"``.
+
+Why pymoo
+    pymoo (optional extra ``baseline``) is a maintained, documented optimization library with
+    a real-coded genetic algorithm (:class:`pymoo.algorithms.soo.nonconvex.ga.GA`: SBX
+    crossover, polynomial mutation, binary tournament selection, elitist survival), Deb's
+    feasibility-first constraint handling built in (a feasible individual beats an infeasible
+    one, two infeasible ones compare by total violation, two feasible ones by the objective),
+    a local seeded ``numpy.random.Generator`` (no global seeding) and an ask/tell interface,
+    so the population is evaluated by our own process pool. scipy's
+    ``differential_evolution`` is a cousin, not a GA (mutation by scaled difference vectors,
+    no crossover of parents chosen by selection), so it is not offered as "the paper's GA".
+
+Search space
+    Both stages work in unit coordinates ``u`` in [0, 1]^n, one per free stiffness, mapped
+    linearly onto its bounds by :class:`UnitBox` (by name, never by position). SBX and
+    polynomial mutation are invariant to that affine map; for Nelder-Mead it makes the initial
+    simplex and ``nm_xatol`` mean the same fraction of every range.
+
+Constraints (each evaluation is reduced to a total violation ``V >= 0``)
+    ``V = max(0, (min_lift - L) / min_lift) + sum_a max(0, (amp_a - bound) / bound)`` over the
+    stroke, rotation and deviation amplitudes of the averaged wingbeats
+    (Conventions.amplitude_definition, bound = Conventions.amplitude_bound). A failed
+    integration, or a non-finite PL or L, is infeasible with ``V = FAILED_VIOLATION``.
+
+    * GA: the four normalized violations are pymoo's inequality constraints (feasibility rule
+      above).
+    * Nelder-Mead has no constraints: it minimizes the exact penalty
+      ``J(u) = -PL + penalty * V``; the bounds are scipy's (points are clipped into the box).
+    * The reported point is the best of *every* evaluation (GA and NM) by the feasibility
+      rule, so the penalty's weight never lets an infeasible point through. ``status`` is
+      "ok" only when that point is feasible; otherwise it names the violated constraint
+      (e.g. ``"infeasible: best L = 0.12 < 1"``) and the numbers are the least-violating point.
+
+The objective is PL of the transient (Conventions.power_loading). ``history`` is the
+best-so-far curve: one ``(wall_s, n_evaluations, PL, L, feasible)`` tuple each time the
+incumbent (by the feasibility rule) changes.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from .optimum import C_IN_DEFAULT, OptimumResult, StiffnessProblem
+from .shooting import ShootingOptions
+
+METHOD = "ga-nm"
+FAILED_VIOLATION = 1.0e6
+"""Total violation of a failed evaluation: worse than any measured violation."""
+AMPLITUDES = ("stroke_amp", "rotation_amp", "deviation_amp")
+
+
+def _require_pymoo():
+    """The pymoo pieces used here, or an ImportError naming the extra to install."""
+    try:
+        from pymoo.algorithms.soo.nonconvex.ga import GA
+        from pymoo.core.evaluator import Evaluator
+        from pymoo.core.problem import Problem
+        from pymoo.operators.crossover.sbx import SBX
+        from pymoo.operators.mutation.pm import PM
+        from pymoo.problems.static import StaticProblem
+    except ImportError as err:
+        raise ImportError("the GA + Nelder-Mead baseline needs pymoo: pip install 'wingbeat[baseline]' "
+                          f"(or pip install pymoo); import failed with: {err}") from err
+    return dict(GA=GA, Evaluator=Evaluator, Problem=Problem, SBX=SBX, PM=PM, StaticProblem=StaticProblem)
+
+
+@dataclass(frozen=True)
+class GANelderMeadOptions:
+    """Budget, operators and constraint rule of the GA + Nelder-Mead baseline.
+
+    Attributes
+    ----------
+    population : int
+        GA population size (also offspring per generation).
+    generations : int
+        GA generations, the random initial population counting as the first.
+    seed : int
+        Seed of the GA's random generator; the same seed repeats a run exactly.
+    crossover_prob, crossover_eta : float
+        SBX crossover probability and distribution index [-].
+    mutation_eta : float
+        Polynomial-mutation distribution index [-] (pymoo's default per-variable rate 1/n).
+    nm_max_evaluations : int
+        Nelder-Mead evaluation budget (0 skips Nelder-Mead).
+    nm_xatol : float
+        Nelder-Mead simplex-size tolerance, in unit coordinates (fraction of each range).
+    nm_fatol : float
+        Nelder-Mead tolerance on the penalized objective [s/m].
+    nm_initial_step : float
+        Edge of the initial simplex around the GA's best, in unit coordinates.
+    penalty : float
+        Weight ``mu`` of the total violation in Nelder-Mead's ``-PL + mu * V`` [s/m].
+    workers : int
+        Processes evaluating the GA population; 1 evaluates in-process, 0 uses every core.
+    shooting : ShootingOptions
+        The transient of one evaluation (paper: 40 wingbeats, the last 10 averaged).
+    """
+
+    population: int = 20
+    generations: int = 5
+    seed: int = 0
+    crossover_prob: float = 0.9
+    crossover_eta: float = 15.0
+    mutation_eta: float = 20.0
+    nm_max_evaluations: int = 100
+    nm_xatol: float = 1e-3
+    nm_fatol: float = 1e-6
+    nm_initial_step: float = 0.05
+    penalty: float = 10.0
+    workers: int = 1
+    shooting: ShootingOptions = field(default_factory=ShootingOptions)
+
+    def __post_init__(self):
+        for name, lo in (("population", 2), ("generations", 1), ("nm_max_evaluations", 0), ("workers", 0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= lo):
+                raise ValueError(f"GANelderMeadOptions.{name} must be an integer >= {lo}, got {v!r}")
+        if not isinstance(self.seed, (int, np.integer)):
+            raise ValueError(f"GANelderMeadOptions.seed must be an integer, got {self.seed!r}")
+        if not 0 <= self.crossover_prob <= 1:
+            raise ValueError(f"GANelderMeadOptions.crossover_prob must lie in [0, 1], got {self.crossover_prob!r}")
+        for name in ("crossover_eta", "mutation_eta", "nm_xatol", "nm_fatol", "penalty"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"GANelderMeadOptions.{name} must be a positive finite number, got {v!r}")
+        if not 0 < self.nm_initial_step <= 0.5:
+            raise ValueError(f"GANelderMeadOptions.nm_initial_step must lie in (0, 0.5], got {self.nm_initial_step!r}")
+        if not isinstance(self.shooting, ShootingOptions):
+            raise ValueError("GANelderMeadOptions.shooting must be a ShootingOptions")
+
+    @property
+    def n_workers(self) -> int:
+        """Worker processes actually used (``workers=0``: every core)."""
+        return self.workers or (os.cpu_count() or 1)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class Measurement(Protocol):
+    """What an evaluator returns (a SimulationResult qualifies)."""
+
+    status: str
+    PL: float
+    L: float
+    stroke_amp: float
+    rotation_amp: float
+    deviation_amp: float
+
+
+@dataclass(frozen=True)
+class Measured:
+    """The scalars of a measurement, cheap to send back from a worker process."""
+
+    status: str
+    PL: float
+    L: float
+    stroke_amp: float
+    rotation_amp: float
+    deviation_amp: float
+
+    @classmethod
+    def of(cls, m: Measurement) -> "Measured":
+        return cls(str(m.status), *(float(getattr(m, a)) for a in ("PL", "L", *AMPLITUDES)))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One evaluated point: the objective, the constraint values and the total violation.
+
+    Attributes
+    ----------
+    values : dict
+        Free stiffnesses by name.
+    status : str
+        "ok" or the evaluator's failure.
+    PL : float
+        Power loading [s/m].
+    L : float
+        Lift-to-weight ratio [-].
+    amplitudes : dict
+        stroke_amp, rotation_amp, deviation_amp [rad].
+    constraints : dict
+        Normalized constraint values ``g <= 0`` (lift, and one per amplitude) [-].
+    violation : float
+        Total violation V [-] (0 when feasible).
+    """
+
+    values: dict
+    status: str
+    PL: float
+    L: float
+    amplitudes: dict
+    constraints: dict
+    violation: float
+
+    @property
+    def feasible(self) -> bool:
+        return self.violation == 0.0
+
+    def better_than(self, other: "Evaluation | None") -> bool:
+        """Deb's feasibility rule: feasible first, then lower violation, then higher PL."""
+        if other is None:
+            return True
+        if self.feasible and other.feasible:
+            return self.PL > other.PL
+        return self.violation < other.violation
+
+
+def evaluate_constraints(measurement: Measurement, problem: StiffnessProblem, amplitude_bound: float,
+                         values: dict) -> Evaluation:
+    """Reduce an evaluator's measurement to an :class:`Evaluation` (see the module docstring)."""
+    amps = {a: float(getattr(measurement, a)) for a in AMPLITUDES}
+    PL, L = float(measurement.PL), float(measurement.L)
+    ok = measurement.status == "ok" and all(math.isfinite(v) for v in (PL, L, *amps.values()))
+    if not ok:
+        status = measurement.status if measurement.status != "ok" else "failed: non-finite PL, L or amplitude"
+        cons = {"lift": FAILED_VIOLATION, **{a: FAILED_VIOLATION for a in AMPLITUDES}}
+        return Evaluation(dict(values), status, PL, L, amps, cons, FAILED_VIOLATION)
+    scale = problem.min_lift if problem.min_lift > 0 else 1.0
+    cons = {"lift": (problem.min_lift - L) / scale,
+            **{a: (amps[a] - amplitude_bound) / amplitude_bound for a in AMPLITUDES}}
+    violation = float(sum(max(0.0, g) for g in cons.values()))
+    return Evaluation(dict(values), "ok", PL, L, amps, cons, violation)
+
+
+class TransientObjective:
+    """The paper's evaluation: a transient from rest, PL and L of the averaged wingbeats.
+
+    The :class:`~ocp.shooting.Simulator` is built on first use, once per process, and reused.
+    Pickling sends only the conventions, morphology and options, so each worker process
+    builds its own model and integrator.
+
+    Parameters
+    ----------
+    shooting : ShootingOptions
+    model : dynamics.Model, optional
+        Used as is in this process; worker processes rebuild it from its conventions and
+        morphology (``build_model`` is deterministic, so the numbers are identical).
+    """
+
+    def __init__(self, shooting: ShootingOptions, model=None):
+        self.shooting = shooting
+        self._model = model
+        self._conventions = model.conventions if model is not None else None
+        self._morphology = model.morphology if model is not None else None
+        self._simulator = None
+
+    def __getstate__(self):
+        return dict(shooting=self.shooting, conventions=self._conventions, morphology=self._morphology)
+
+    def __setstate__(self, state):
+        self.shooting = state["shooting"]
+        self._conventions, self._morphology = state["conventions"], state["morphology"]
+        self._model, self._simulator = None, None
+
+    @property
+    def simulator(self):
+        if self._simulator is None:
+            from dynamics import build_model
+
+            from .shooting import Simulator
+            model = self._model or build_model(self._conventions, self._morphology)
+            self._simulator = Simulator(model, self.shooting)
+        return self._simulator
+
+    @property
+    def amplitude_bound(self) -> float:
+        """Conventions.amplitude_bound [rad] of the model."""
+        return float(self.simulator.model.conventions.amplitude_bound)
+
+    def __call__(self, params: dict) -> Measurement:
+        """Run the transient for ``params`` = k_s, k_r, k_d, C_in."""
+        return self.simulator.run(params["k_s"], params["k_r"], params["k_d"], params["C_in"])
+
+
+class UnitBox:
+    """Named map between the free stiffnesses and unit coordinates ``u`` in [0, 1]^n."""
+
+    def __init__(self, problem: StiffnessProblem):
+        self.names = problem.free
+        self.lo = {n: float(problem.bounds[n][0]) for n in self.names}
+        self.hi = {n: float(problem.bounds[n][1]) for n in self.names}
+
+    @property
+    def n(self) -> int:
+        return len(self.names)
+
+    def values(self, u) -> dict:
+        """Stiffnesses by name from unit coordinates (clipped into the box)."""
+        u = np.clip(np.asarray(u, dtype=float).reshape(self.n), 0.0, 1.0)
+        return {n: self.lo[n] + float(ui) * (self.hi[n] - self.lo[n]) for n, ui in zip(self.names, u)}
+
+    def unit(self, values: dict) -> np.ndarray:
+        """Unit coordinates of stiffnesses given by name."""
+        return np.array([(values[n] - self.lo[n]) / (self.hi[n] - self.lo[n]) for n in self.names])
+
+
+def _worker_init(objective):
+    """Process-pool initializer: keep this worker's objective and build its Simulator now."""
+    _worker_init.objective = objective  # per-process slot, set only inside pool workers
+    getattr(objective, "simulator", None)
+
+
+def _worker_eval(params: dict) -> "Measured":
+    return Measured.of(_worker_init.objective(params))
+
+
+class _Evaluations:
+    """Evaluates batches of unit points (in a pool or in-process), keeps count and the incumbent."""
+
+    def __init__(self, problem, box, objective, amplitude_bound, pool, progress):
+        self.problem, self.box, self.objective = problem, box, objective
+        self.amplitude_bound, self.pool, self.progress = amplitude_bound, pool, progress
+        self.cache: dict[tuple, Evaluation] = {}
+        self.n = 0
+        self.n_failed = 0
+        self.best: Evaluation | None = None
+        self.history: list[tuple] = []
+        self.tic = time.perf_counter()
+
+    def __call__(self, U) -> list[Evaluation]:
+        values = [self.box.values(u) for u in np.atleast_2d(U)]
+        keys = [tuple(v[n] for n in self.box.names) for v in values]
+        todo = list(dict.fromkeys(k for k in keys if k not in self.cache))
+        todo_values = [dict(zip(self.box.names, k)) for k in todo]
+        params = [self.problem.full_params(v) for v in todo_values]
+        if self.pool is not None and len(params) > 1:
+            measured = list(self.pool.map(_worker_eval, params))
+        else:
+            measured = [Measured.of(self.objective(p)) for p in params]
+        wall = time.perf_counter() - self.tic
+        for k, v, m in zip(todo, todo_values, measured):
+            ev = evaluate_constraints(m, self.problem, self.amplitude_bound, v)
+            self.cache[k] = ev
+            self.n += 1
+            self.n_failed += ev.status != "ok"
+            if ev.better_than(self.best):
+                self.best = ev
+                self.history.append((wall, self.n, ev.PL, ev.L, ev.feasible))
+        return [self.cache[k] for k in keys]
+
+
+def _status(best: Evaluation | None, problem: StiffnessProblem, amplitude_bound: float) -> str:
+    if best is None or best.status != "ok":
+        return "failed: every evaluation failed" + (f" ({best.status})" if best is not None else "")
+    if best.feasible:
+        return "ok"
+    if best.constraints["lift"] > 0:
+        return f"infeasible: best L = {best.L:.3g} < {problem.min_lift:g}"
+    worst = max(AMPLITUDES, key=lambda a: best.constraints[a])
+    return (f"infeasible: best point has {worst} = {math.degrees(best.amplitudes[worst]):.1f} deg "
+            f"> {math.degrees(amplitude_bound):.1f} deg")
+
+
+def default_case(problem: StiffnessProblem) -> str:
+    """Table IV case name (A1..B6) when C_in is one of the paper's, else e.g. ``A@C_in=100``."""
+    for i, c in enumerate(C_IN_DEFAULT, start=1):
+        if math.isclose(problem.C_in, c):
+            return problem.case_name(i)
+    return f"{problem.category}@C_in={problem.C_in:g}"
+
+
+def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | None = None, model=None,
+                   progress: Callable[[str], None] | None = None, *,
+                   objective: Callable[[dict], Measurement] | None = None,
+                   amplitude_bound: float | None = None, case: str | None = None) -> OptimumResult:
+    """Maximize PL by a GA, then bounded Nelder-Mead from its best individual.
+
+    Parameters
+    ----------
+    problem : StiffnessProblem
+    options : GANelderMeadOptions, optional
+    model : dynamics.Model, optional
+        Model of the transients (default ``build_model()``).
+    progress : callable, optional
+        Called with one line of text after each GA generation and after Nelder-Mead.
+    objective : callable, optional
+        Hook replacing the transient: ``objective(params) -> Measurement`` with params the
+        dict k_s, k_r, k_d, C_in. It must be picklable for ``workers > 1``.
+    amplitude_bound : float, optional
+        Amplitude bound [rad]; default the model's Conventions.amplitude_bound.
+    case : str, optional
+        Row name; default :func:`default_case`.
+
+    Returns
+    -------
+    OptimumResult
+        ``method="ga-nm"``, ``n_evaluations`` (model evaluations, repeats not counted),
+        ``solve_s`` (wall time [s]), ``history`` (best-so-far tuples), PL_transient/L_transient
+        equal to PL/L (the objective is the transient), ``stable`` None (not assessed), and
+        in ``extra`` the GA's best, Nelder-Mead's message and the evaluation split.
+    """
+    from scipy.optimize import minimize
+
+    pm = _require_pymoo()
+    options = options or GANelderMeadOptions()
+    tic = time.perf_counter()
+    objective = objective or TransientObjective(options.shooting, model)
+    if amplitude_bound is None:
+        if not isinstance(objective, TransientObjective):
+            raise ValueError("pass amplitude_bound [rad] when a custom objective is given")
+        amplitude_bound = objective.amplitude_bound
+    box = UnitBox(problem)
+    say = progress or (lambda line: None)
+    case = case or default_case(problem)
+
+    pool = None
+    if options.n_workers > 1:
+        # spawn: forking a process that has loaded CasADi/SUNDIALS is not safe
+        pool = ProcessPoolExecutor(options.n_workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_init, initargs=(objective,))
+    try:
+        evals = _Evaluations(problem, box, objective, amplitude_bound, pool, progress)
+        ga_best = _run_ga(pm, options, box, evals, say)
+        n_ga = evals.n
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+    nm_message, nm_nit = "skipped (nm_max_evaluations = 0)", 0
+    if options.nm_max_evaluations > 0:
+        mu = options.penalty
+
+        def penalized(u):
+            ev = evals(u)[0]
+            return (0.0 if ev.status != "ok" else -ev.PL) + mu * ev.violation
+
+        u0 = box.unit(ga_best.values)
+        sol = minimize(penalized, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * box.n,
+                       options=dict(maxfev=options.nm_max_evaluations, xatol=options.nm_xatol,
+                                    fatol=options.nm_fatol, initial_simplex=_simplex(u0, options.nm_initial_step)))
+        nm_message, nm_nit = str(sol.message), int(sol.nit)
+        b = evals.best
+        say(f"{case} ga-nm: Nelder-Mead {nm_nit} iterations, {evals.n - n_ga} evaluations ({nm_message}); "
+            f"best PL = {b.PL:.5g}, L = {b.L:.4g}, feasible = {b.feasible}")
+
+    best = evals.best
+    status = _status(best, problem, amplitude_bound)
+    full = problem.full_params(best.values)
+    res = OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
+                        status=status, k_s=full["k_s"], k_r=full["k_r"], k_d=full["k_d"], PL=best.PL, L=best.L,
+                        stroke_amp_deg=math.degrees(best.amplitudes["stroke_amp"]),
+                        rotation_amp_deg=math.degrees(best.amplitudes["rotation_amp"]),
+                        deviation_amp_deg=math.degrees(best.amplitudes["deviation_amp"]),
+                        PL_transient=best.PL, L_transient=best.L,
+                        starts=f"ga {options.population}x{options.generations} (seed {options.seed}) + nm",
+                        solve_s=time.perf_counter() - tic, n_evaluations=evals.n,
+                        history=list(evals.history))
+    res.message = (f"{evals.n} evaluations ({n_ga} GA, {evals.n - n_ga} Nelder-Mead, {evals.n_failed} failed); "
+                   f"Nelder-Mead: {nm_message}")
+    res.extra = dict(ga_best=_as_dict(ga_best, problem), best=_as_dict(best, problem),
+                     n_ga_evaluations=n_ga, n_nm_evaluations=evals.n - n_ga, n_failed=evals.n_failed,
+                     nm_message=nm_message, nm_iterations=nm_nit, options=options.as_dict(),
+                     amplitude_bound=amplitude_bound)
+    return res
+
+
+def _run_ga(pm, options: GANelderMeadOptions, box: UnitBox, evals: _Evaluations, say) -> Evaluation:
+    """pymoo GA by ask/tell; returns its best individual (feasibility rule)."""
+    pproblem = pm["Problem"](n_var=box.n, n_obj=1, n_ieq_constr=1 + len(AMPLITUDES), xl=0.0, xu=1.0)
+    algorithm = pm["GA"](pop_size=options.population,
+                         crossover=pm["SBX"](prob=options.crossover_prob, eta=options.crossover_eta),
+                         mutation=pm["PM"](eta=options.mutation_eta), eliminate_duplicates=True)
+    algorithm.setup(pproblem, termination=("n_gen", options.generations), seed=int(options.seed), verbose=False)
+    ga_best = None
+    while algorithm.has_next():
+        pop = algorithm.ask()
+        batch = evals(pop.get("X"))
+        # a failed point's PL is meaningless: its huge violation decides every comparison
+        F = np.array([[-ev.PL if ev.status == "ok" else 0.0] for ev in batch])
+        G = np.array([[ev.constraints["lift"], *(ev.constraints[a] for a in AMPLITUDES)] for ev in batch])
+        pm["Evaluator"]().eval(pm["StaticProblem"](pproblem, F=F, G=G), pop)
+        algorithm.tell(infills=pop)
+        for ev in batch:
+            if ev.better_than(ga_best):
+                ga_best = ev
+        say(f"ga generation {algorithm.n_gen - 1}/{options.generations}: {evals.n} evaluations, "
+            f"best PL = {ga_best.PL:.5g}, L = {ga_best.L:.4g}, feasible = {ga_best.feasible}")
+    return ga_best
+
+
+def _simplex(u0: np.ndarray, step: float) -> np.ndarray:
+    """Initial simplex: u0 and one step along each axis, turned inward at the box's faces."""
+    simplex = [u0]
+    for i in range(len(u0)):
+        v = u0.copy()
+        v[i] = u0[i] + step if u0[i] + step <= 1.0 else u0[i] - step
+        simplex.append(v)
+    return np.array(simplex)
+
+
+def _as_dict(ev: Evaluation, problem: StiffnessProblem) -> dict:
+    return dict(**problem.full_params(ev.values), PL=ev.PL, L=ev.L, feasible=ev.feasible,
+                violation=ev.violation, status=ev.status, **ev.amplitudes)
