@@ -1,0 +1,123 @@
+"""Smoke tests of ``python -m studies.cases``: files, columns, numbers, failures, CLI errors."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from dynamics import Conventions
+from ocp import Simulator
+from studies import cases, paper
+
+REQUIRED = ["case", "C_in", "k_s", "k_r", "k_d", "L", "PL", "L_paper", "PL_paper", "stroke_amp_deg",
+            "rotation_amp_deg", "deviation_min_deg", "deviation_max_deg", "status"]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cases")
+    assert cases.main(["--out", str(out), "--quick"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def table(quick_run):
+    return pd.read_csv(quick_run / "table_ii.csv")
+
+
+def test_table_columns_statuses_and_paper_values(table):
+    assert list(table.columns[:len(REQUIRED)]) == REQUIRED
+    assert list(table["case"]) == ["R1", "R2", "R3", "R4"]
+    assert (table["status"] == "ok").all()
+    assert np.isfinite(table[["L", "PL", "stroke_amp_deg", "rotation_amp_deg"]].to_numpy()).all()
+    ref = paper.table_ii()
+    by_case = table.set_index("case")
+    for col in ("C_in", "k_s", "k_r", "k_d", "L"):
+        np.testing.assert_array_equal(by_case[col if col != "L" else "L_paper"], ref.loc[by_case.index, col])
+    np.testing.assert_array_equal(by_case["PL_paper"], ref.loc[by_case.index, "PL"])
+    np.testing.assert_allclose(by_case["L_diff"], by_case["L"] - by_case["L_paper"])
+    np.testing.assert_allclose(by_case["PL_ratio"], by_case["PL"] / by_case["PL_paper"])
+
+
+def test_table_numbers_are_the_simulators(table):
+    # the study must only report the library's numbers: rerun R3 directly
+    res = Simulator(options=cases.shooting_options(quick=True)).run(33.92, 8, 1410, 21)
+    r3 = table.set_index("case").loc["R3"]
+    assert r3["L"] == pytest.approx(res.L, rel=1e-12)
+    assert r3["PL"] == pytest.approx(res.PL, rel=1e-12)
+    assert r3["stroke_amp_deg"] == pytest.approx(math.degrees(res.stroke_amp), rel=1e-12)
+    assert r3["deviation_max_deg"] == pytest.approx(math.degrees(res.deviation_max), rel=1e-12)
+
+
+def test_kinematics_beside_the_papers(quick_run, table):
+    kin = pd.read_csv(quick_run / "kinematics_vs_paper.csv")
+    assert list(kin.columns) == cases.KINEMATICS_COLUMNS
+    r3 = kin[kin["case"] == "R3"].set_index("quantity")
+    for quantity, value in paper.R3_KINEMATICS.items():
+        assert r3.loc[quantity, "paper"] == value
+        assert r3.loc[quantity, "ours"] == pytest.approx(table.set_index("case").loc["R3", quantity])
+    np.testing.assert_allclose(kin["difference"], kin["ours"] - kin["paper"])
+    r1 = kin[kin["case"] == "R1"].set_index("quantity")
+    assert r1.loc["rotation_amp_deg", "paper"] == paper.R1_KINEMATICS["rotation_amp_deg_above"]
+    expected = "yes" if r1.loc["rotation_amp_deg", "ours"] > 120 else "no"
+    assert r1.loc["rotation_amp_deg", "claim_holds"] == expected
+
+
+def test_figures_and_run_record(quick_run):
+    for name in cases.FIGURES:
+        path = quick_run / name
+        assert path.read_bytes()[:8] == PNG_MAGIC, name
+        assert path.stat().st_size > 10_000, name
+    record = json.loads((quick_run / "run.json").read_text())
+    assert record["study"] == "cases"
+    assert record["conventions"] == json.loads(json.dumps(Conventions().as_dict()))
+    assert record["solver_options"]["n_wingbeats"] == 6
+    assert record["solver_options"]["n_average"] == 2
+    assert record["solver_options"]["integrator"] == "cvodes"
+    assert set(record["cases"]) == {"R1", "R2", "R3", "R4"}
+    assert record["wall_time_s"] > 0
+
+
+def test_failing_case_is_reported_and_the_rest_continue(tmp_path, table):
+    bad = paper.table_ii().loc[["R2", "R3"]].copy()
+    bad.loc["R2", "k_r"] = -1.0
+    result = cases.run_study(tmp_path, cases.shooting_options(quick=True, integrator="idas"), cases=bad)
+    by_case = result.set_index("case")
+    assert by_case.loc["R2", "status"].startswith("failed") and "k_r" in by_case.loc["R2", "status"]
+    assert math.isnan(by_case.loc["R2", "L"])
+    assert by_case.loc["R3", "status"] == "ok"
+    # IDAS integrates the same model: R3 agrees with the CVODES run of the quick study
+    assert by_case.loc["R3", "L"] == pytest.approx(table.set_index("case").loc["R3", "L"], rel=1e-4)
+    written = pd.read_csv(tmp_path / "table_ii.csv")
+    assert list(written["status"].str.startswith("failed")) == [True, False]
+    for name in cases.FIGURES:
+        assert (tmp_path / name).is_file()
+    assert json.loads((tmp_path / "run.json").read_text())["solver_options"]["integrator"] == "idas"
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "studies.cases", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+@pytest.mark.parametrize("args", [("--bogus",), ("--integrator", "nope"), ("--out",)])
+def test_cli_bad_arguments_exit_2_with_one_line(args):
+    proc = _cli(*args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "error" in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_cli_out_pointing_at_a_file_exits_2(tmp_path):
+    target = tmp_path / "not_a_folder.txt"
+    target.write_text("x")
+    proc = _cli("--out", str(target), "--quick")
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--out" in lines[0] and "Traceback" not in proc.stderr
+    assert target.read_text() == "x"
