@@ -1,0 +1,207 @@
+"""GA + Nelder-Mead baseline: known maxima of analytic objectives, the constraint rule, seeding,
+parallel = serial, and a tiny run on the real model."""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pymoo")
+
+from ocp.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measured, evaluate_constraints,  # noqa: E402
+                          optimize_ga_nm)
+from ocp.optimum import TABLE_III_BOUNDS, StiffnessProblem  # noqa: E402
+from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
+
+BOUND = math.pi / 2
+TINY = ShootingOptions(n_wingbeats=6, n_average=2)
+
+
+def unit(name, v):
+    lo, hi = TABLE_III_BOUNDS[name]
+    return (v - lo) / (hi - lo)
+
+
+@dataclass
+class Quadratic:
+    """PL = PL_max - sum of squared unit offsets from ``peak``; L and amplitudes set by hand."""
+
+    peak: dict
+    PL_max: float = 0.4
+    lift: object = 2.0          # number, or callable of the params
+    stroke_amp: float = 0.5
+    fail_above_k_s: float = math.inf
+    calls: list = field(default_factory=list)
+
+    def __call__(self, p):
+        self.calls.append(dict(p))
+        status = "failed: synthetic" if p["k_s"] > self.fail_above_k_s else "ok"
+        PL = self.PL_max - sum((unit(n, p[n]) - unit(n, v)) ** 2 for n, v in self.peak.items())
+        L = self.lift(p) if callable(self.lift) else self.lift
+        return Measured(status, PL, L, self.stroke_amp, 0.3, 0.0)
+
+
+def run(problem, objective, **opts):
+    return optimize_ga_nm(problem, GANelderMeadOptions(**opts), objective=objective, amplitude_bound=BOUND)
+
+
+def test_quadratic_maximum_inside_bounds_is_found():
+    peak = {"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0}
+    q = Quadratic(peak)
+    res = run(StiffnessProblem("B", 21.0), q, population=12, generations=5, nm_max_evaluations=300,
+              nm_xatol=1e-5, nm_fatol=1e-10)
+    assert res.status == "ok" and res.method == "ga-nm"
+    for n, v in peak.items():
+        assert unit(n, getattr(res, n)) == pytest.approx(unit(n, v), abs=1e-3)
+    assert res.PL == pytest.approx(q.PL_max, abs=1e-6)
+    assert res.n_evaluations == len({tuple(c.values()) for c in q.calls}) == len(q.calls)
+    # every evaluation lies in the Table III box
+    for c in q.calls:
+        for n in ("k_s", "k_r", "k_d"):
+            lo, hi = TABLE_III_BOUNDS[n]
+            assert lo <= c[n] <= hi
+        assert c["C_in"] == 21.0
+
+
+def test_active_lift_constraint_puts_the_optimum_on_L_equal_min_lift():
+    # unconstrained peak at k_s = 40, but L = k_s / 60 >= 1 needs k_s >= 60: the optimum is k_s = 60
+    q = Quadratic({"k_s": 40.0, "k_r": 12.0}, lift=lambda p: p["k_s"] / 60.0)
+    res = run(StiffnessProblem("A", 21.0), q, population=12, generations=5, nm_max_evaluations=200,
+              nm_xatol=1e-6, nm_fatol=1e-10)
+    assert res.status == "ok"
+    assert res.L >= 1.0
+    assert res.k_s == pytest.approx(60.0, abs=0.2)
+    assert res.k_r == pytest.approx(12.0, abs=0.2)
+    assert res.k_d == StiffnessProblem("A", 21.0).k_d_fixed
+
+
+def test_infeasible_lift_is_reported_not_returned_as_an_optimum():
+    res = run(StiffnessProblem("A", 21.0), Quadratic({"k_s": 40.0}, lift=0.12), population=6, generations=2,
+              nm_max_evaluations=5)
+    assert not res.success
+    assert res.status == "infeasible: best L = 0.12 < 1"
+    assert res.L == pytest.approx(0.12)
+
+
+def test_amplitude_bound_violation_is_infeasible():
+    res = run(StiffnessProblem("A", 21.0), Quadratic({"k_s": 40.0}, stroke_amp=2.0), population=6, generations=2,
+              nm_max_evaluations=5)
+    assert not res.success and "stroke_amp" in res.status and "90.0 deg" in res.status
+
+
+def test_failed_integrations_count_as_infeasible():
+    # the peak sits where every integration fails: the answer is the best point that did not fail
+    q = Quadratic({"k_s": 150.0, "k_r": 12.0}, fail_above_k_s=100.0)
+    res = run(StiffnessProblem("A", 21.0), q, population=12, generations=4, nm_max_evaluations=100,
+              nm_xatol=1e-6, nm_fatol=1e-10)
+    assert res.success and res.k_s <= 100.0
+    assert res.k_s == pytest.approx(100.0, abs=1.0)
+    assert res.extra["n_failed"] == sum(c["k_s"] > 100.0 for c in q.calls) > 0
+
+
+def test_evaluate_constraints_and_feasibility_rule():
+    prob = StiffnessProblem("B", 21.0, min_lift=0.5)
+    vals = {"k_s": 30.0, "k_r": 8.0, "k_d": 100.0}
+    ev = evaluate_constraints(Measured("ok", 0.3, 0.25, 1.2 * BOUND, 0.5, 0.1), prob, BOUND, vals)
+    assert ev.constraints["lift"] == pytest.approx(0.5)
+    assert ev.constraints["stroke_amp"] == pytest.approx(0.2)
+    assert ev.violation == pytest.approx(0.7) and not ev.feasible
+    good = evaluate_constraints(Measured("ok", 0.1, 0.6, 0.5, 0.5, 0.1), prob, BOUND, vals)
+    better = evaluate_constraints(Measured("ok", 0.2, 0.6, 0.5, 0.5, 0.1), prob, BOUND, vals)
+    failed = evaluate_constraints(Measured("failed: x", math.nan, math.nan, math.nan, math.nan, math.nan),
+                                  prob, BOUND, vals)
+    nan_pl = evaluate_constraints(Measured("ok", math.nan, 0.6, 0.5, 0.5, 0.1), prob, BOUND, vals)
+    assert good.feasible and good.better_than(ev) and not ev.better_than(good)
+    assert better.better_than(good) and not good.better_than(better)
+    assert ev.better_than(failed) and failed.violation == FAILED_VIOLATION
+    assert not nan_pl.feasible and nan_pl.status.startswith("failed")
+
+
+def test_options_are_validated():
+    with pytest.raises(ValueError, match="population"):
+        GANelderMeadOptions(population=1)
+    with pytest.raises(ValueError, match="nm_initial_step"):
+        GANelderMeadOptions(nm_initial_step=0.0)
+    with pytest.raises(ValueError, match="amplitude_bound"):
+        optimize_ga_nm(StiffnessProblem("A", 21.0), objective=Quadratic({"k_s": 40.0}))
+
+
+def test_missing_pymoo_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pymoo.algorithms.soo.nonconvex.ga", None)
+    with pytest.raises(ImportError, match=r"wingbeat\[baseline\]"):
+        run(StiffnessProblem("A", 21.0), Quadratic({"k_s": 40.0}))
+
+
+# --- the real model, tiny budget (6 wingbeats, 2 averaged) ---------------------------------------
+
+FEASIBLE_A = StiffnessProblem("A", 21.0, min_lift=0.05)   # L ~ 0.09 at R3 in our model: 0.05 is reachable
+SMALL = dict(population=6, generations=2, nm_max_evaluations=10, shooting=TINY)
+
+
+def strip_wall(history):
+    return [h[1:] for h in history]
+
+
+@pytest.fixture(scope="module")
+def tiny_real():
+    return optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, **SMALL))
+
+
+def test_real_model_tiny_budget_is_feasible_and_improves_on_the_ga(tiny_real):
+    res = tiny_real
+    assert res.status == "ok", res.status
+    assert res.L >= FEASIBLE_A.min_lift
+    assert max(res.stroke_amp_deg, res.rotation_amp_deg, res.deviation_amp_deg) <= 90.0
+    assert res.PL >= res.extra["ga_best"]["PL"]
+    for n in ("k_s", "k_r"):
+        lo, hi = TABLE_III_BOUNDS[n]
+        assert lo <= getattr(res, n) <= hi
+    assert res.n_evaluations == res.extra["n_ga_evaluations"] + res.extra["n_nm_evaluations"]
+    assert 0 < res.extra["n_nm_evaluations"] <= SMALL["nm_max_evaluations"]
+    # the reported numbers are those of a fresh transient at the reported point
+    sim = Simulator(options=TINY).run(res.k_s, res.k_r, res.k_d, res.C_in)
+    assert (sim.PL, sim.L) == (res.PL, res.L) == (res.PL_transient, res.L_transient)
+    row = res.row()
+    assert row["method"] == "ga-nm" and row["case"] == "A3" and row["n_evaluations"] == res.n_evaluations
+
+
+def test_history_is_best_so_far(tiny_real):
+    h = tiny_real.history
+    assert h and h[-1][2:] == (tiny_real.PL, tiny_real.L, True)
+    walls, counts = [e[0] for e in h], [e[1] for e in h]
+    assert walls == sorted(walls) and counts == sorted(set(counts))
+    assert counts[-1] <= tiny_real.n_evaluations
+    feasible = [e for e in h if e[4]]
+    assert [e[2] for e in feasible] == sorted(e[2] for e in feasible)
+    # once feasible, never infeasible again
+    first = next(i for i, e in enumerate(h) if e[4])
+    assert all(e[4] for e in h[first:])
+
+
+def test_same_seed_repeats_exactly_and_another_seed_differs(tiny_real):
+    again = optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, **SMALL))
+    assert (again.k_s, again.k_r, again.PL, again.n_evaluations) == \
+        (tiny_real.k_s, tiny_real.k_r, tiny_real.PL, tiny_real.n_evaluations)
+    assert strip_wall(again.history) == strip_wall(tiny_real.history)
+    other = optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=4, population=6, generations=2,
+                                                            nm_max_evaluations=0, shooting=TINY))
+    assert other.extra["ga_best"]["k_s"] != tiny_real.extra["ga_best"]["k_s"]
+
+
+def test_parallel_workers_give_the_serial_result(tiny_real):
+    par = optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, workers=2, **SMALL))
+    assert (par.k_s, par.k_r, par.PL, par.L, par.n_evaluations) == \
+        (tiny_real.k_s, tiny_real.k_r, tiny_real.PL, tiny_real.L, tiny_real.n_evaluations)
+    assert strip_wall(par.history) == strip_wall(tiny_real.history)
+
+
+def test_real_model_infeasible_lift_is_honest():
+    # L >= 1 at C_in = 21 is out of reach of our literal model (L ~ 0.1): say so, with the best L
+    res = optimize_ga_nm(StiffnessProblem("A", 21.0), GANelderMeadOptions(seed=1, population=6, generations=2,
+                                                                           nm_max_evaluations=5, shooting=TINY))
+    assert res.status.startswith("infeasible: best L = ") and res.status.endswith(" < 1")
+    assert not res.success and res.L < 1.0
+    assert f"{res.L:.3g}" in res.status
