@@ -1,0 +1,163 @@
+"""One wingbeat by CVODES from a given state: periodicity check, monodromy, Floquet multipliers.
+
+The monodromy matrix ``M = dx(T)/dx(0)`` comes from CVODES forward sensitivities (the
+Jacobian of a one-period integrator with respect to ``x0``). Its eigenvalues are the
+Floquet multipliers of the orbit: it is asymptotically stable iff every ``|mu| < 1``.
+By Liouville's formula ``det M = exp(int_0^T tr(df/dx) dt)``, which the tests use.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FloquetResult:
+    """Floquet multipliers of a periodic orbit.
+
+    Attributes
+    ----------
+    multipliers : ndarray (n,) complex
+        Eigenvalues of the monodromy matrix, by decreasing modulus.
+    monodromy : ndarray (n, n)
+        ``dx(T)/dx(0)``.
+    max_modulus : float
+        Largest ``|mu|``.
+    stable : bool
+        True iff every multiplier lies strictly inside the unit circle.
+    """
+
+    multipliers: np.ndarray
+    monodromy: np.ndarray
+    max_modulus: float
+    stable: bool
+
+    @classmethod
+    def from_monodromy(cls, M) -> "FloquetResult":
+        M = np.asarray(M, dtype=float)
+        mu = np.linalg.eigvals(M)
+        mu = mu[np.argsort(-np.abs(mu))]
+        mx = float(np.max(np.abs(mu)))
+        return cls(multipliers=mu, monodromy=M, max_modulus=mx, stable=bool(mx < 1.0))
+
+
+@dataclass
+class CycleCheck:
+    """A periodic state integrated over one period.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Grid [period units, from 0 to T].
+    x : ndarray (n, N)
+        Integrated states on the grid, ``x[:, 0] = x0``.
+    residual : float
+        ``max |x(T) - x(0)|`` [state units].
+    means : ndarray
+        Quadrature integrals over the period divided by T (the cycle means of ``quad``).
+    status : str
+        "ok" or "failed: <integrator message>".
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    residual: float
+    means: np.ndarray
+    status: str = "ok"
+    message: str = ""
+
+
+class OnePeriod:
+    """CVODES over one period of a DAE-signature Function (no z), built once, reused.
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        ``(t, x, z, p, u) -> (ode, alg, quad, zero)`` as ``dynamics.Model.ode``, or any
+        Function with CasADi's integrator signature and no algebraic states.
+    period : float
+        T, in the ode's time units (one wingbeat = 1).
+    n_grid : int
+        Output intervals of the check trajectory.
+    rtol, atol : float
+        CVODES tolerances (also for the sensitivities).
+    """
+
+    def __init__(self, ode: ca.Function, period: float = 1.0, n_grid: int = 100,
+                 rtol: float = 1e-10, atol: float = 1e-10, max_num_steps: int = 100000):
+        if not (period > 0 and math.isfinite(period)):
+            raise ValueError(f"period must be positive and finite, got {period!r}")
+        self.period = float(period)
+        self.t = np.linspace(0.0, self.period, int(n_grid) + 1)
+        opts = dict(abstol=atol, reltol=rtol, max_num_steps=max_num_steps)
+        self._grid = ca.integrator("one_period_grid", "cvodes", ode, 0.0, self.t[1:], opts)
+        self._final = ca.integrator("one_period", "cvodes", ode, 0.0, self.period, opts)
+        x0 = ca.MX.sym("x0", self._final.size1_in("x0"))
+        p = ca.MX.sym("p", self._final.size1_in("p"))
+        xf = self._final(x0=x0, p=p)["xf"]
+        self._monodromy = ca.Function("monodromy", [x0, p], [ca.jacobian(xf, x0)], ["x0", "p"], ["M"])
+
+    def check(self, x0, p) -> CycleCheck:
+        """Integrate ``x0`` over one period; the residual says how periodic it is."""
+        x0 = np.asarray(x0, dtype=float).ravel()
+        try:
+            sol = self._grid(x0=x0, p=np.asarray(p, dtype=float).ravel())
+        except RuntimeError as err:
+            lines = str(err).strip().splitlines()
+            return CycleCheck(self.t, np.zeros((x0.size, 0)), math.nan, np.zeros(0),
+                              status=f"failed: {lines[-1] if lines else 'integrator error'}", message=str(err))
+        x = np.hstack([x0[:, None], np.array(sol["xf"])])
+        qf = np.array(sol["qf"])
+        means = qf[:, -1] / self.period if qf.size else np.zeros(0)
+        res = float(np.max(np.abs(x[:, -1] - x0)))
+        status = "ok" if np.all(np.isfinite(x)) else "failed: non-finite state"
+        return CycleCheck(self.t, x, res, means, status=status)
+
+    def monodromy(self, x0, p) -> np.ndarray:
+        """``dx(T)/dx(0)`` (n x n) by CVODES forward sensitivities."""
+        return np.array(self._monodromy(np.asarray(x0, float).ravel(), np.asarray(p, float).ravel()))
+
+    def floquet(self, x0, p) -> FloquetResult:
+        """Floquet multipliers of the orbit through ``x0`` (raises RuntimeError if CVODES fails)."""
+        return FloquetResult.from_monodromy(self.monodromy(x0, p))
+
+    def monodromy_fd(self, x0, p, step: float = 1e-6) -> np.ndarray:
+        """Central finite-difference monodromy, for verification."""
+        x0 = np.asarray(x0, dtype=float).ravel()
+        p = np.asarray(p, dtype=float).ravel()
+        n = x0.size
+        M = np.zeros((n, n))
+        for j in range(n):
+            e = np.zeros(n)
+            e[j] = step
+            xp = np.array(self._final(x0=x0 + e, p=p)["xf"]).ravel()
+            xm = np.array(self._final(x0=x0 - e, p=p)["xf"]).ravel()
+            M[:, j] = (xp - xm) / (2 * step)
+        return M
+
+
+def trace_integral(rhs: ca.Function, x_traj, t_traj, p) -> float:
+    """``int tr(df/dx) dt`` along a sampled trajectory (trapezoid), for Liouville's formula.
+
+    ``rhs`` is ``(x, t, p) -> xdot``; ``x_traj`` (n, N) on ``t_traj`` (N,).
+    """
+    x = ca.SX.sym("x", rhs.size1_in(0))
+    t = ca.SX.sym("t")
+    ps = ca.SX.sym("p", rhs.size1_in(2))
+    tr = ca.Function("tr", [x, t, ps], [ca.trace(ca.jacobian(rhs(x, t, ps), x))])
+    vals = np.array(tr.map(len(t_traj))(x_traj, np.asarray(t_traj)[None, :], p)).ravel()
+    return float(np.trapezoid(vals, t_traj)) if hasattr(np, "trapezoid") else float(np.trapz(vals, t_traj))
+
+
+def liouville_ode(rhs: ca.Function) -> ca.Function:
+    """A DAE-signature ode whose quadrature is ``tr(df/dx)``: its integral is ``log det M``."""
+    x = ca.SX.sym("x", rhs.size1_in(0))
+    t = ca.SX.sym("t")
+    p = ca.SX.sym("p", rhs.size1_in(2))
+    f = rhs(x, t, p)
+    none = ca.SX(0, 1)
+    return ca.Function("liouville_ode", [t, x, none, p, none],
+                       [f, none, ca.trace(ca.jacobian(f, x)), none], ca.dyn_in(), ca.dyn_out())

@@ -1,0 +1,586 @@
+"""Periodic wingbeats as an NLP: one wingbeat with x(0) = x(1), solved by Ipopt.
+
+API in five lines::
+
+    from ocp.periodic import PeriodicProblem
+    from ocp.collocation import Collocation
+    solver = PeriodicProblem(model).transcribe(Collocation(n_intervals=20, degree=4))  # built once
+    res = solver.solve(k_s=33.92, k_r=8, k_d=1410, C_in=21)          # guess="shooting" by default
+    res2 = solver.solve(k_s=33.92, k_r=8.2, k_d=1410, C_in=21, guess=res)   # warm start
+    res.success, res.status, res.L, res.PL, res.periodicity_residual, res.floquet.stable
+
+The drive fixes the period (one wingbeat), so no phase condition is needed. The problem
+(:class:`PeriodicProblem`) says what is free, constrained and optimized; the transcription
+(:class:`ocp.collocation.Collocation`, :class:`ocp.multiple_shooting.MultipleShooting`) says
+how the ODE is discretized, like rockit's ``ocp.method(...)``. ``transcribe`` builds the NLP
+solver ONCE: every coefficient that is not ``free`` is an NLP parameter, so sweeps and
+warm starts reuse it.
+
+For the stiffness optimizer (issue 4)::
+
+    problem = PeriodicProblem(model, free=("k_s", "k_r"), bounds={"k_s": (20, 200), "k_r": (2, 50)},
+                              objective="max_PL", min_L=1.0,
+                              amplitude_bounds={"phi": pi/2, "psi": pi/2, "theta": pi/2},
+                              amplitude_mode="half_peak_to_peak")   # or "pointwise": |angle| <= b
+    solver = problem.transcribe(Collocation(20, 4))
+    res = solver.solve(k_s=33.92, k_r=8, k_d=50000, C_in=21)   # free values = initial guesses
+    res.params["k_s"]                                          # optimal value
+
+Lifted variables inside the NLP (``solver.w`` names): ``mean_lift`` (cycle mean of the
+simulated wing's lift in units of the body weight) and ``mean_power`` (mean input power
+in units of weight x 1 m/s), tied to the collocation quadratures, so that
+``L = lift_wings * mean_lift`` and ``PL = mean_lift / mean_power`` [s/m] are sparse. With
+``amplitude_mode="half_peak_to_peak"`` there are also ``max_<angle>`` / ``min_<angle>``.
+``objective`` is "feasibility" (0), "max_PL", "max_L", or a callable ``f(sym) -> SX``;
+``constraints`` is a sequence of callables ``c(sym) -> (expr, lb, ub)`` where ``sym`` is a
+dict of symbols: ``L, PL, mean_lift, mean_power, k_s, k_r, k_d, C_in, x0, points`` (6 x M
+states at every transcription point) and the max/min variables when present.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from dynamics import Model, build_model
+from dynamics.equations import PARAM_NAMES, STATE_NAMES
+
+from .floquet import FloquetResult, OnePeriod
+from .packing import NamedVector
+from .shooting import ShootingOptions, Simulator, check_params
+
+ANGLES = {"phi": 0, "theta": 1, "psi": 2}
+"""Angle name -> state row."""
+OBJECTIVES = ("feasibility", "max_PL", "max_L")
+AMPLITUDE_MODES = ("pointwise", "half_peak_to_peak")
+GUESSES = ("shooting", "harmonic")
+POWER_VELOCITY = 1.0
+"""m/s: mean power is scaled by weight x this velocity, so that PL = mean_lift/mean_power in s/m."""
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Ipopt and check settings of a periodic solver.
+
+    Attributes
+    ----------
+    hessian : {"exact", "limited-memory"}
+        Ipopt's ``hessian_approximation``.
+    tol : float
+        Ipopt ``tol`` and ``constr_viol_tol`` (the collocation equations are in rad per
+        wingbeat, so this is the defect of the discrete ODE).
+    max_iter : int
+    print_level : int
+        Ipopt print level (0: silent).
+    warm_start_multipliers : bool
+        Ipopt ``warm_start_init_point``: reuse the multipliers of a previous result given as
+        ``guess`` (useful with an objective; a feasibility solve has none).
+    check_rtol : float
+        CVODES tolerance of the periodicity check and the monodromy matrix.
+    n_grid : int
+        Intervals of the uniform output grid over the wingbeat.
+    guess_wingbeats : int
+        Wingbeats of the transient from rest used by ``guess="shooting"``.
+    ipopt : dict
+        Any further Ipopt options (name -> value).
+    """
+
+    hessian: str = "exact"
+    tol: float = 1e-10
+    max_iter: int = 300
+    print_level: int = 0
+    warm_start_multipliers: bool = False
+    check_rtol: float = 1e-10
+    n_grid: int = 100
+    guess_wingbeats: int = 40
+    ipopt: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.hessian not in ("exact", "limited-memory"):
+            raise ValueError(f"SolverOptions.hessian must be 'exact' or 'limited-memory', got {self.hessian!r}")
+        for name in ("tol", "check_rtol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"SolverOptions.{name} must be positive, got {v!r}")
+        for name in ("max_iter", "n_grid", "guess_wingbeats"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 1):
+                raise ValueError(f"SolverOptions.{name} must be a positive integer, got {v!r}")
+
+    def ipopt_options(self) -> dict:
+        opts = {"ipopt.print_level": int(self.print_level), "print_time": False,
+                "ipopt.tol": self.tol, "ipopt.constr_viol_tol": self.tol,
+                "ipopt.max_iter": int(self.max_iter), "ipopt.hessian_approximation": self.hessian,
+                "ipopt.sb": "yes"}
+        if self.warm_start_multipliers:
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                         "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
+        opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v for k, v in self.ipopt.items()})
+        return opts
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class PeriodicResult:
+    """A periodic wingbeat found by the NLP. Check ``success`` before using the numbers.
+
+    Attributes
+    ----------
+    status : str
+        Ipopt's ``return_status`` ("Solve_Succeeded", ...), or "failed: ..." when the
+        solver raised.
+    success : bool
+        Ipopt succeeded AND the CVODES check integrated (when checked).
+    iterations : int
+    solve_s : float
+        Wall time of the Ipopt call [s] (the guess and the checks excluded).
+    params : dict
+        k_s, k_r, k_d, C_in (free ones at their optimum).
+    guess : str
+        "shooting", "harmonic", "warm" (a previous result) or "given".
+    L, PL : float
+        Lift-to-weight ratio (Conventions.lift_wings wings) and mean lift / mean input power [s/m].
+    mean_lift, mean_power, mean_aero_power : float
+        Cycle means [N, W, W] by the transcription's quadrature.
+    t : ndarray (N,)
+        Uniform grid over one wingbeat [wingbeats], 0..1.
+    x : ndarray (6, N)
+        The transcription's state on the grid (collocation polynomials / shooting nodes).
+    amplitudes : dict
+        Half peak-to-peak of phi, theta, psi on the grid [rad].
+    extremes : dict
+        (min, max) of each angle on the grid [rad].
+    periodicity_residual : float
+        ``max |x_cvodes(1) - x(0)|`` integrating the found x(0) over one wingbeat [rad, rad/wb].
+    trajectory_error : float
+        ``max |x_cvodes(t) - x(t)|`` over the grid.
+    x_check : ndarray (6, N)
+        The CVODES trajectory on the grid.
+    floquet : FloquetResult or None
+        Multipliers, max modulus and stability of the CVODES orbit through x(0).
+    variables : dict
+        The decision vector unpacked by name.
+    w, lam_g, lam_x : ndarray
+        Raw primal and dual solution (for warm starts).
+    transcription : dict
+        What discretized it.
+    """
+
+    status: str
+    success: bool = False
+    message: str = ""
+    iterations: int = 0
+    solve_s: float = math.nan
+    params: dict = field(default_factory=dict)
+    guess: str = ""
+    L: float = math.nan
+    PL: float = math.nan
+    mean_lift: float = math.nan
+    mean_power: float = math.nan
+    mean_aero_power: float = math.nan
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    x: np.ndarray = field(default_factory=lambda: np.zeros((6, 0)))
+    amplitudes: dict = field(default_factory=dict)
+    extremes: dict = field(default_factory=dict)
+    periodicity_residual: float = math.nan
+    trajectory_error: float = math.nan
+    x_check: np.ndarray = field(default_factory=lambda: np.zeros((6, 0)))
+    floquet: FloquetResult | None = None
+    variables: dict = field(default_factory=dict)
+    objective: float = math.nan
+    w: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lam_g: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lam_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    transcription: dict = field(default_factory=dict)
+    ipopt_success: bool = False
+
+    @property
+    def x0(self) -> np.ndarray:
+        """State at t = 0 (phi, theta, psi [rad], rates [rad per wingbeat])."""
+        return self.x[:, 0]
+
+    @property
+    def stable(self) -> bool | None:
+        return None if self.floquet is None else self.floquet.stable
+
+    @property
+    def max_floquet_modulus(self) -> float:
+        return math.nan if self.floquet is None else self.floquet.max_modulus
+
+    def summary(self) -> dict:
+        """Flat dict of scalars for tables (angles in degrees)."""
+        d = dict(self.params)
+        d.update(L=self.L, PL=self.PL, mean_lift=self.mean_lift, mean_power=self.mean_power,
+                 **{f"{a}_amp_deg": math.degrees(v) for a, v in self.amplitudes.items()},
+                 periodicity_residual=self.periodicity_residual, max_floquet_modulus=self.max_floquet_modulus,
+                 stable=self.stable, iterations=self.iterations, solve_s=self.solve_s, guess=self.guess,
+                 status=self.status, success=self.success)
+        return d
+
+
+class PeriodicProblem:
+    """One periodic wingbeat of the model: what is free, constrained and optimized.
+
+    Parameters
+    ----------
+    model : dynamics.Model, optional
+        Defaults to ``build_model()``.
+    free : sequence of str
+        Coefficients among k_s, k_r, k_d that are decision variables; the others and C_in
+        are NLP parameters.
+    bounds : dict, optional
+        ``name -> (lo, hi)`` for free coefficients (default (0, inf)).
+    objective : {"feasibility", "max_PL", "max_L"} or callable
+        "feasibility": find the orbit (zero objective). A callable gets the symbol dict
+        and returns the expression to MINIMIZE.
+    min_L : float, optional
+        Constraint L >= min_L.
+    amplitude_bounds : dict, optional
+        ``angle -> bound [rad]`` for angles among phi, theta, psi.
+    amplitude_mode : {"pointwise", "half_peak_to_peak"}
+        "pointwise": |angle| <= bound at every transcription point (simple bounds).
+        "half_peak_to_peak": (max - min)/2 <= bound with max/min variables bounding the
+        angle at every point.
+    constraints : sequence of callables
+        ``c(sym) -> (expr, lb, ub)``, extra constraints on the symbols.
+    options : SolverOptions, optional
+    """
+
+    def __init__(self, model: Model | None = None, *, free=(), bounds=None, objective="feasibility",
+                 min_L=None, amplitude_bounds=None, amplitude_mode="pointwise", constraints=(),
+                 options: SolverOptions | None = None):
+        self.model = model or build_model()
+        free = tuple(free)
+        bad = [n for n in free if n not in ("k_s", "k_r", "k_d")]
+        if bad:
+            raise ValueError(f"free must name stiffnesses among k_s, k_r, k_d, got {bad}")
+        if len(set(free)) != len(free):
+            raise ValueError(f"free names a coefficient twice: {free}")
+        self.free = free
+        self.fixed = tuple(n for n in PARAM_NAMES if n not in free)
+        self.bounds = {n: (0.0, math.inf) for n in free}
+        for n, b in (bounds or {}).items():
+            if n not in free:
+                raise ValueError(f"bounds given for {n!r}, which is not free (free: {free})")
+            lo, hi = float(b[0]), float(b[1])
+            if not lo <= hi:
+                raise ValueError(f"bounds for {n} must have lo <= hi, got {b}")
+            self.bounds[n] = (lo, hi)
+        if not (callable(objective) or objective in OBJECTIVES):
+            raise ValueError(f"objective must be one of {OBJECTIVES} or a callable, got {objective!r}")
+        self.objective = objective
+        self.min_L = None if min_L is None else float(min_L)
+        self.amplitude_bounds = dict(amplitude_bounds or {})
+        for a, b in self.amplitude_bounds.items():
+            if a not in ANGLES:
+                raise ValueError(f"amplitude_bounds keys must be among {tuple(ANGLES)}, got {a!r}")
+            if not (float(b) > 0):
+                raise ValueError(f"amplitude bound of {a} must be positive [rad], got {b!r}")
+        if amplitude_mode not in AMPLITUDE_MODES:
+            raise ValueError(f"amplitude_mode must be one of {AMPLITUDE_MODES}, got {amplitude_mode!r}")
+        self.amplitude_mode = amplitude_mode
+        self.constraints = tuple(constraints)
+        self.options = options or SolverOptions()
+        morph, conv = self.model.morphology, self.model.conventions
+        self.lift_scale = morph.weight  # N
+        self.power_scale = morph.weight * POWER_VELOCITY  # W
+        self.lift_wings = conv.lift_wings
+
+    def transcribe(self, transcription) -> "PeriodicSolver":
+        """Build the NLP solver once for this transcription."""
+        return PeriodicSolver(self, transcription)
+
+
+class PeriodicSolver:
+    """The NLP of a :class:`PeriodicProblem` under one transcription, built once.
+
+    Attributes
+    ----------
+    w : NamedVector
+        Decision vector layout (``w.names``; transcription blocks, lifted means, free
+        stiffnesses, max/min variables).
+    par : NamedVector
+        NLP parameters (the fixed coefficients).
+    constraint_names : list of str
+        One name per constraint block, in order.
+    build_s : float
+        Wall time of the build [s].
+    """
+
+    def __init__(self, problem: PeriodicProblem, transcription):
+        tic = time.perf_counter()
+        self.problem = problem
+        self.transcription = transcription
+        model = problem.model
+        sym_type = getattr(transcription, "sym_type", ca.SX)
+        n_x = len(STATE_NAMES)
+        w = NamedVector("w")
+        transcription.declare(w, n_x)
+        w.add("mean_lift")
+        w.add("mean_power")
+        for n in problem.free:
+            w.add(n)
+        bounded = list(problem.amplitude_bounds)
+        if problem.amplitude_mode == "half_peak_to_peak":
+            for a in bounded:
+                w.add(f"max_{a}")
+                w.add(f"min_{a}")
+        par = NamedVector("par")
+        for n in problem.fixed:
+            par.add(n)
+        W = w.symbols(sym_type)
+        P = par.symbols(sym_type)
+        coef = {n: (W[n] if n in W else P[n]) for n in PARAM_NAMES}
+        p = ca.vertcat(*[coef[n] for n in PARAM_NAMES])
+        disc = transcription.discretize(model, W, p)
+        self.w, self.par, self.disc = w, par, disc
+
+        cons = list(disc.constraints)
+        cons.append(("mean_lift", W["mean_lift"] - disc.integrals[0] / problem.lift_scale, 0.0, 0.0))
+        cons.append(("mean_power", W["mean_power"] - disc.integrals[1] / problem.power_scale, 0.0, 0.0))
+        L = problem.lift_wings * W["mean_lift"]
+        PL = W["mean_lift"] / W["mean_power"]
+        sym = dict(coef, L=L, PL=PL, mean_lift=W["mean_lift"], mean_power=W["mean_power"],
+                   x0=disc.x0, points=disc.points)
+        if problem.amplitude_mode == "half_peak_to_peak":
+            for a in bounded:
+                row = disc.points[ANGLES[a], :].T
+                mx, mn = W[f"max_{a}"], W[f"min_{a}"]
+                sym[f"max_{a}"], sym[f"min_{a}"] = mx, mn
+                cons.append((f"max_{a}", row - mx, -math.inf, 0.0))
+                cons.append((f"min_{a}", row - mn, 0.0, math.inf))
+                cons.append((f"amplitude_{a}", 0.5 * (mx - mn), 0.0, float(problem.amplitude_bounds[a])))
+        if problem.min_L is not None:
+            cons.append(("min_L", L, problem.min_L, math.inf))
+        for i, c in enumerate(problem.constraints):
+            expr, lb, ub = c(sym)
+            cons.append((f"extra[{i}]", expr, lb, ub))
+        self.symbols = sym
+
+        if callable(problem.objective):
+            f = problem.objective(sym)
+        elif problem.objective == "max_PL":
+            f = -PL
+        elif problem.objective == "max_L":
+            f = -L
+        else:
+            f = 0
+        g_parts, lbg, ubg, self._g_slices = [], [], [], {}
+        k = 0
+        for name, expr, lb, ub in cons:
+            expr = ca.vec(expr)
+            n = expr.numel()
+            g_parts.append(expr)
+            lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)))
+            ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)))
+            self._g_slices[name] = slice(k, k + n)
+            k += n
+        self.constraint_names = [c[0] for c in cons]
+        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self.lbx, self.ubx = np.full(w.size, -math.inf), np.full(w.size, math.inf)
+        for n in problem.free:
+            self.lbx[w.indices(n)], self.ubx[w.indices(n)] = problem.bounds[n]
+        if problem.amplitude_mode == "pointwise":
+            for a in bounded:
+                b = float(problem.amplitude_bounds[a])
+                for blk in disc.state_blocks:
+                    idx = w.indices(blk)[ANGLES[a], :]
+                    self.lbx[idx], self.ubx[idx] = -b, b
+        g_all = ca.vertcat(*g_parts)
+        nlp = {"x": w.flat, "p": par.flat, "f": f, "g": g_all}
+        self._g = ca.Function("g", [w.flat, par.flat], [g_all], ["w", "p"], ["g"])
+        self._nlp_shape = (w.size, k)
+        self.solver = ca.nlpsol("periodic", "ipopt", nlp, problem.options.ipopt_options())
+        self._means = ca.Function("means", [w.flat, par.flat], [disc.integrals], ["w", "p"], ["integrals"])
+        self._checker = None
+        self._simulator = None
+        self.build_s = time.perf_counter() - tic
+
+    # --- helpers ------------------------------------------------------------------------
+    @property
+    def n_variables(self) -> int:
+        return self._nlp_shape[0]
+
+    @property
+    def n_constraints(self) -> int:
+        return self._nlp_shape[1]
+
+    def constraint_values(self, result: PeriodicResult, name: str) -> np.ndarray:
+        """The values of one named constraint block at a result."""
+        if name not in self._g_slices:
+            raise KeyError(f"no constraint {name!r}; constraints: {', '.join(self.constraint_names)}")
+        g = np.array(self._g(result.w, self._par_values(result.params))).ravel()
+        return g[self._g_slices[name]]
+
+    @property
+    def checker(self) -> OnePeriod:
+        """CVODES over one wingbeat (periodicity check, Floquet), built on first use."""
+        if self._checker is None:
+            o = self.problem.options
+            self._checker = OnePeriod(self.problem.model.ode, 1.0, n_grid=o.n_grid,
+                                      rtol=o.check_rtol, atol=o.check_rtol)
+        return self._checker
+
+    @property
+    def simulator(self) -> Simulator:
+        """The shooting simulator behind ``guess="shooting"``, built on first use."""
+        if self._simulator is None:
+            o = self.problem.options
+            self._simulator = Simulator(self.problem.model, ShootingOptions(
+                n_wingbeats=o.guess_wingbeats, n_average=1, samples_per_wingbeat=max(50, o.n_grid)))
+        return self._simulator
+
+    def _par_values(self, params: dict) -> np.ndarray:
+        return self.par.pack({n: params[n] for n in self.problem.fixed})
+
+    def guess_from_trajectory(self, t, x, params: dict) -> np.ndarray:
+        """Initial decision vector from one wingbeat ``x`` (6, N) sampled on ``t`` (N,).
+
+        ``t`` is taken mod 1 (a last wingbeat of a transient is fine).
+        """
+        t = np.mod(np.asarray(t, dtype=float) - np.floor(np.min(t) + 1e-12), 1.0)
+        x = np.asarray(x, dtype=float)
+        order = np.argsort(t, kind="stable")
+        ts, xs = t[order], x[:, order]
+
+        def x_of_t(tq):
+            tq = np.mod(np.asarray(tq, float), 1.0)
+            return np.vstack([np.interp(tq, ts, xs[i], period=1.0) for i in range(xs.shape[0])])
+
+        vals = self.transcription.guess(x_of_t)
+        return self._complete_guess(vals, params, x_of_t)
+
+    def _complete_guess(self, vals: dict, params: dict, x_of_t) -> np.ndarray:
+        # the lifted means and max/min variables start consistent with the guessed states
+        w0 = self.w.pack(vals)
+        for n in self.problem.free:
+            w0[self.w.indices(n)] = params[n]
+        q = np.array(self._means(w0, self._par_values(params))).ravel()
+        w0[self.w.indices("mean_lift")] = q[0] / self.problem.lift_scale
+        w0[self.w.indices("mean_power")] = q[1] / self.problem.power_scale
+        if self.problem.amplitude_mode == "half_peak_to_peak":
+            xs = x_of_t(np.linspace(0, 1, 201))
+            for a in self.problem.amplitude_bounds:
+                w0[self.w.indices(f"max_{a}")] = xs[ANGLES[a]].max()
+                w0[self.w.indices(f"min_{a}")] = xs[ANGLES[a]].min()
+        return w0
+
+    def harmonic_guess(self, params: dict, stroke=0.5, rotation=0.5) -> np.ndarray:
+        """First-harmonic guess: stroke lagging the drive by 90 deg, rotation in phase with it [rad]."""
+        w = 2 * math.pi
+
+        def x_of_t(tq):
+            tq = np.asarray(tq, float)
+            phi = stroke * np.sin(w * tq - math.pi / 2)
+            psi = rotation * np.sin(w * tq)
+            z = np.zeros_like(tq)
+            return np.vstack([phi, z, psi, stroke * w * np.cos(w * tq - math.pi / 2), z, rotation * w * np.cos(w * tq)])
+
+        return self._complete_guess(self.transcription.guess(x_of_t), params, x_of_t)
+
+    # --- solve --------------------------------------------------------------------------
+    def solve(self, k_s, k_r, k_d, C_in, *, guess="shooting", check=True) -> PeriodicResult:
+        """Find the periodic wingbeat for these coefficients (free ones: initial values).
+
+        Parameters
+        ----------
+        guess : {"shooting", "harmonic"}, PeriodicResult, (t, x) tuple or ndarray
+            "shooting": the last wingbeat of a transient from rest; "harmonic": a first
+            harmonic; a previous result (same solver): warm start from its solution
+            (and multipliers with ``warm_start_multipliers``); ``(t, x)``: one sampled
+            wingbeat; an array: a full decision vector.
+        check : bool
+            Integrate the found x(0) over one wingbeat with CVODES (periodicity residual,
+            trajectory error) and compute its Floquet multipliers.
+        """
+        pv = check_params(k_s, k_r, k_d, C_in)
+        params = dict(zip(PARAM_NAMES, pv.tolist()))
+        args = dict(p=self._par_values(params), lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        if isinstance(guess, str):
+            if guess == "shooting":
+                sim = self.simulator.run(*pv)
+                if not sim.success:
+                    return PeriodicResult(status=f"failed: shooting guess: {sim.status}", params=params,
+                                          guess="shooting", transcription=self.transcription.describe())
+                args["x0"] = self.guess_from_trajectory(*sim.last_cycles(1), params)
+            elif guess == "harmonic":
+                args["x0"] = self.harmonic_guess(params)
+            else:
+                raise ValueError(f"guess must be one of {GUESSES}, a PeriodicResult, (t, x) or an array; got {guess!r}")
+            source = guess
+        elif isinstance(guess, PeriodicResult):
+            if guess.w.size != self.w.size:
+                raise ValueError("guess is a PeriodicResult of another NLP (different size); pass (guess.t, guess.x)")
+            args["x0"] = guess.w.copy()  # free coefficients start at the previous optimum
+            if self.problem.options.warm_start_multipliers and guess.lam_g.size:
+                args["lam_g0"], args["lam_x0"] = guess.lam_g, guess.lam_x
+            source = "warm"
+        elif isinstance(guess, tuple) and len(guess) == 2:
+            args["x0"] = self.guess_from_trajectory(guess[0], guess[1], params)
+            source = "given"
+        else:
+            w0 = np.asarray(guess, dtype=float).ravel()
+            if w0.size != self.w.size:
+                raise ValueError(f"guess vector must have {self.w.size} entries, got {w0.size}")
+            args["x0"] = w0
+            source = "given"
+        args["x0"] = np.clip(args["x0"], self.lbx, self.ubx)
+        tic = time.perf_counter()
+        try:
+            sol = self.solver(**args)
+            err = ""
+        except RuntimeError as e:
+            sol, err = None, str(e)
+        solve_s = time.perf_counter() - tic
+        stats = self.solver.stats()
+        status = stats.get("return_status", "unknown") if sol is not None else f"failed: {err.strip().splitlines()[-1] if err.strip() else 'error'}"
+        res = PeriodicResult(status=status, message=err, iterations=int(stats.get("iter_count", 0)),
+                             solve_s=solve_s, guess=source, transcription=self.transcription.describe(),
+                             ipopt_success=bool(stats.get("success", False)) and sol is not None)
+        if sol is None:
+            res.params = params
+            return res
+        self._fill(res, sol, params, check)
+        return res
+
+    def _fill(self, res: PeriodicResult, sol, params, check):
+        wv = np.array(sol["x"]).ravel()
+        res.w, res.lam_g, res.lam_x = wv, np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()
+        res.objective = float(sol["f"])
+        vals = self.w.unpack(wv)
+        res.variables = vals
+        params = dict(params)
+        for n in self.problem.free:
+            params[n] = vals[n]
+        res.params = params
+        pv = np.array([params[n] for n in PARAM_NAMES])
+        q = np.array(self._means(wv, self._par_values(params))).ravel()
+        res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in q[:3])
+        res.L = self.problem.lift_wings * res.mean_lift / self.problem.lift_scale
+        res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
+        n = self.problem.options.n_grid
+        res.t = np.linspace(0.0, 1.0, n + 1)
+        res.x = self.transcription.trajectory(vals, res.t)
+        for a, i in ANGLES.items():
+            lo, hi = float(res.x[i].min()), float(res.x[i].max())
+            res.extremes[a] = (lo, hi)
+            res.amplitudes[a] = 0.5 * (hi - lo)
+        res.success = res.ipopt_success and bool(np.all(np.isfinite(res.x)))
+        if check:
+            chk = self.checker.check(res.x[:, 0], pv)
+            if chk.status != "ok":
+                res.status = f"{res.status}; check {chk.status}"
+                res.success = False
+                return
+            res.x_check = chk.x
+            res.periodicity_residual = chk.residual
+            res.trajectory_error = float(np.max(np.abs(chk.x - res.x)))
+            try:
+                res.floquet = self.checker.floquet(res.x[:, 0], pv)
+            except RuntimeError as e:
+                res.message = f"Floquet failed: {e}"
