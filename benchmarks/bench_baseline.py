@@ -1,0 +1,100 @@
+"""Benchmark: the paper's GA + Nelder-Mead baseline on C_in = 21, categories A and B.
+
+    python benchmarks/bench_baseline.py [--c-in 21] [--min-lift 1] [--population 20]
+        [--generations 5] [--nm-evals 100] [--workers 0] [--seed 0] [--quick]
+
+Prints, per category: best PL, its L, the amplitudes, the number of model evaluations, the wall
+time and the status (an infeasible best is reported as such, never as an optimum). The
+collocation optimizer (issue 4) plugs into :func:`head_to_head`, which runs both methods on the
+same problems in one run and prints the ratio of wall times and the PL difference.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Callable
+
+from ocp.baseline import GANelderMeadOptions, optimize_ga_nm
+from ocp.optimum import OptimumResult, StiffnessProblem
+from ocp.shooting import ShootingOptions
+
+COLUMNS = ("case", "method", "status", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg",
+           "n_evaluations", "solve_s")
+
+
+def print_rows(results: list[OptimumResult]) -> None:
+    """One line per result, the columns of COLUMNS."""
+    print("  ".join(f"{c:>14}" for c in COLUMNS))
+    for r in results:
+        row = r.row()
+        cells = []
+        for c in COLUMNS:
+            v = row[c]
+            cells.append(f"{v:>14.6g}" if isinstance(v, float) else f"{str(v):>14}")
+        print("  ".join(cells))
+        if not r.success:
+            print(f"    -> {r.case} {r.method}: {r.status} (numbers above are the least-violating point, not an optimum)")
+
+
+def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
+                 collocation: Callable[[StiffnessProblem], OptimumResult] | None = None,
+                 progress: Callable[[str], None] | None = print) -> list[tuple[OptimumResult, OptimumResult | None]]:
+    """Run the baseline and, when given, the collocation optimizer on each problem, in one run.
+
+    ``collocation(problem) -> OptimumResult`` is the issue-4 optimizer (to be plugged in by
+    whoever builds it). Prints both results, the wall-time ratio baseline / collocation and the
+    relative PL difference; the issue's target is collocation PL >= baseline PL (to 0.5 %) at
+    least 50 times faster.
+    """
+    pairs = []
+    for prob in problems:
+        base = optimize_ga_nm(prob, options, progress=progress)
+        coll = collocation(prob) if collocation is not None else None
+        pairs.append((base, coll))
+    print_rows([r for pair in pairs for r in pair if r is not None])
+    if collocation is not None:
+        print("\nhead to head (target: collocation PL >= baseline PL - 0.5 %, at least 50x faster):")
+        for base, coll in pairs:
+            speed = base.solve_s / coll.solve_s if coll.solve_s > 0 else float("nan")
+            dPL = (coll.PL - base.PL) / abs(base.PL) if base.PL else float("nan")
+            both_ok = base.success and coll.success
+            print(f"  {base.case}: wall ratio baseline/collocation = {speed:.1f}x, PL collocation - baseline = "
+                  f"{100 * dPL:+.2f} %{'' if both_ok else ' (not both feasible: compare with care)'}; "
+                  f"target met: {both_ok and speed >= 50 and dPL >= -0.005}")
+    return pairs
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--c-in", type=float, default=21.0, help="input torque coefficient (default 21)")
+    ap.add_argument("--min-lift", type=float, default=1.0, help="lower bound on L (paper: 1)")
+    ap.add_argument("--categories", nargs="+", default=["A", "B"], choices=["A", "B"])
+    ap.add_argument("--population", type=int, default=20)
+    ap.add_argument("--generations", type=int, default=5)
+    ap.add_argument("--nm-evals", type=int, default=100, help="Nelder-Mead evaluation budget")
+    ap.add_argument("--workers", type=int, default=0, help="processes for the GA population (0: every core)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--quick", action="store_true", help="6 wingbeats, population 6, 2 generations, 10 NM evaluations")
+    args = ap.parse_args(argv)
+    if args.quick:
+        opts = GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=args.workers,
+                                   seed=args.seed, shooting=ShootingOptions(n_wingbeats=6, n_average=2))
+    else:
+        opts = GANelderMeadOptions(population=args.population, generations=args.generations,
+                                   nm_max_evaluations=args.nm_evals, workers=args.workers, seed=args.seed)
+    problems = [StiffnessProblem(c, args.c_in, min_lift=args.min_lift) for c in args.categories]
+    sh = opts.shooting
+    print(f"GA + Nelder-Mead baseline: C_in = {args.c_in:g}, L >= {args.min_lift:g}, population {opts.population}, "
+          f"{opts.generations} generations, NM <= {opts.nm_max_evaluations} evaluations, {opts.n_workers} worker(s), "
+          f"{sh.n_wingbeats} wingbeats (last {sh.n_average} averaged), seed {opts.seed}")
+    tic = time.perf_counter()
+    pairs = head_to_head(problems, opts, collocation=None)
+    print(f"\ntotal wall time {time.perf_counter() - tic:.1f} s")
+    for base, _ in pairs:
+        print(f"  {base.case}: {base.message}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
