@@ -4,7 +4,7 @@
 R1-R4 (k_s = 33.92, C_in = 21) for 40 wingbeats from rest with one Simulator and writes
 
 - ``table_ii.csv``: L and PL of the last 10 wingbeats, kinematics, status, the paper's L and
-  PL and the differences;
+  PL, the differences and the power balance of the averaged wingbeats;
 - ``kinematics_vs_paper.csv``: the kinematics the paper's text quotes for R3 and R1, ours
   beside theirs;
 - ``fig5_angles.png`` (stroke, rotation, deviation over the last wingbeat), ``fig6_chords.png``
@@ -35,7 +35,7 @@ from ._common import make_parser, run_main, write_run_record
 STUDY = "cases"
 COLUMNS = ["case", "C_in", "k_s", "k_r", "k_d", "L", "PL", "L_paper", "PL_paper",
            "stroke_amp_deg", "rotation_amp_deg", "deviation_min_deg", "deviation_max_deg", "status",
-           "L_diff", "L_ratio", "PL_diff", "PL_ratio"]
+           "L_diff", "L_ratio", "PL_diff", "PL_ratio", "power_balance"]
 KINEMATICS_COLUMNS = ["case", "quantity", "relation", "ours", "paper", "difference", "claim_holds"]
 SNAPSHOT_STEP = 0.025
 """Spacing of the chord snapshots of Figure 6 [wingbeats] (the paper's 0.025/1)."""
@@ -83,18 +83,24 @@ def run_cases(simulator: Simulator, cases: pd.DataFrame) -> list[CaseRun]:
 
 
 def table_ii(runs: list[CaseRun], paper_table: pd.DataFrame) -> pd.DataFrame:
-    """Our Table II beside the paper's, with differences (ours - paper) and ratios (ours / paper)."""
+    """Our Table II beside the paper's, with differences (ours - paper) and ratios (ours / paper).
+
+    ``power_balance`` is (mean input + mean aerodynamic power) / mean input power over the
+    averaged wingbeats: zero on a periodic cycle, so it says whether the transient has died.
+    """
     rows = []
     for run in runs:
         res = run.result if run.success else None
         L = res.L if res else math.nan
         PL = res.PL if res else math.nan
         L_p, PL_p = float(paper_table.loc[run.name, "L"]), float(paper_table.loc[run.name, "PL"])
+        # on a periodic cycle the input work is all dissipated by the air: ~0 once transients die
+        power_balance = (res.mean_power + res.mean_aero_power) / res.mean_power if res else math.nan
         angles = {f"{a}_deg": math.degrees(getattr(res, a)) if res else math.nan
                   for a in ("stroke_amp", "rotation_amp", "deviation_min", "deviation_max")}
         rows.append(dict(case=run.name, **run.params, L=L, PL=PL, L_paper=L_p, PL_paper=PL_p, **angles,
                          status=run.status, L_diff=L - L_p, L_ratio=L / L_p, PL_diff=PL - PL_p,
-                         PL_ratio=PL / PL_p))
+                         PL_ratio=PL / PL_p, power_balance=power_balance))
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
@@ -106,21 +112,15 @@ def kinematics_vs_paper(table: pd.DataFrame) -> pd.DataFrame:
               ("R3", "rotation_amp_deg", "=", r3["rotation_amp_deg"]),
               ("R3", "deviation_max_deg", "=", r3["deviation_max_deg"]),
               ("R1", "rotation_amp_deg", ">", r1["rotation_amp_deg_above"]),
-              ("R1", "deviation_min_deg", ">=", r1["deviation_min_deg"]),
-              ("R1", "deviation_max_deg", "<=", r1["deviation_max_deg"])]
+              ("R1", "deviation_min_deg", "=", r1["deviation_min_deg"]),
+              ("R1", "deviation_max_deg", "=", r1["deviation_max_deg"])]
     rows = []
     for case, quantity, relation, value in claims:
         ours = float(by_case.loc[case, quantity]) if case in by_case.index else math.nan
-        if not math.isfinite(ours):
-            holds = ""
-        elif relation == ">":
+        if relation == ">" and math.isfinite(ours):
             holds = "yes" if ours > value else "no"
-        elif relation == ">=":
-            holds = "yes" if ours >= value else "no"
-        elif relation == "<=":
-            holds = "yes" if ours <= value else "no"
         else:
-            holds = ""  # a value, not a bound: judged by the difference
+            holds = ""  # a quoted value, not a bound: judged by the difference
         rows.append(dict(case=case, quantity=quantity, relation=relation, ours=ours, paper=value,
                          difference=ours - value, claim_holds=holds))
     return pd.DataFrame(rows, columns=KINEMATICS_COLUMNS)
@@ -185,6 +185,7 @@ def figure_angles(runs, options, path: Path):
         ax.grid(alpha=0.3)
         _stroke_halves(ax)
     axes[0].legend(ncol=5, fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.06))
+    fig.suptitle(f"Figure 5: wing angles over wingbeat {options.n_wingbeats}", fontsize=10)
     axes[-1].set_xlabel(f"stroke cycle (wingbeat {options.n_wingbeats})")
     axes[-1].set_xlim(0, 1)
     fig.savefig(path, dpi=130)

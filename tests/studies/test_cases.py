@@ -41,6 +41,7 @@ def test_table_columns_statuses_and_paper_values(table):
     np.testing.assert_array_equal(by_case["PL_paper"], ref.loc[by_case.index, "PL"])
     np.testing.assert_allclose(by_case["L_diff"], by_case["L"] - by_case["L_paper"])
     np.testing.assert_allclose(by_case["PL_ratio"], by_case["PL"] / by_case["PL_paper"])
+    assert np.isfinite(by_case["power_balance"]).all()
 
 
 def test_table_numbers_are_the_simulators(table):
@@ -51,6 +52,8 @@ def test_table_numbers_are_the_simulators(table):
     assert r3["PL"] == pytest.approx(res.PL, rel=1e-12)
     assert r3["stroke_amp_deg"] == pytest.approx(math.degrees(res.stroke_amp), rel=1e-12)
     assert r3["deviation_max_deg"] == pytest.approx(math.degrees(res.deviation_max), rel=1e-12)
+    balance = (res.mean_power + res.mean_aero_power) / res.mean_power
+    assert r3["power_balance"] == pytest.approx(balance, rel=1e-12)
 
 
 def test_kinematics_beside_the_papers(quick_run, table):
