@@ -1,0 +1,153 @@
+"""Every open choice of MODEL.md changes something, and bad values are refused by name."""
+import math
+
+import numpy as np
+import pytest
+
+from dynamics import Conventions, build_model
+from ocp import ShootingOptions, Simulator
+
+R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
+P_R3 = list(R3.values())
+SHORT = ShootingOptions(n_wingbeats=6, n_average=2, rtol=1e-9, atol=1e-9)
+
+# states where every term is active: translation and pitch, leading and trailing edge first,
+# theta != 0 (non-orthogonal Euler axes), plus one near rest (where the smoothing acts)
+_rng = np.random.default_rng(7)
+STATES = [np.r_[_rng.uniform(-0.8, 0.8, 3), _rng.uniform(-8, 8, 3)] for _ in range(6)] + [np.full(6, 1e-3)]
+
+# base -> flipped conventions (the base is the default unless the choice needs another to act)
+BLADE = Conventions(span_integration="blade_element", n_blade_elements=6)
+RHS_FLIPS = {
+    "euler_sequence": (Conventions(), dict(euler_sequence="zyx")),
+    "chord_side": (Conventions(), dict(chord_side=1)),
+    "aoa_range": (Conventions(), dict(aoa_range="folded")),
+    "rotational_force_point": (Conventions(), dict(rotational_force_point="mid_chord")),
+    "joint_torques": (Conventions(), dict(joint_torques="vector_sum")),
+    "span_integration": (Conventions(), dict(span_integration="blade_element", n_blade_elements=6)),
+    "n_blade_elements": (BLADE, dict(n_blade_elements=12)),
+    "smoothing": (Conventions(), dict(smoothing=0.0)),
+    "include_aerodynamics": (Conventions(), dict(include_aerodynamics=False)),
+    "include_gravity": (Conventions(), dict(include_gravity=False)),
+}
+RESULT_FLIPS = {
+    "lift_wings": dict(lift_wings=1),
+    "power_loading": dict(power_loading="mean_of_ratios"),
+    "amplitude_definition": dict(amplitude_definition="first_harmonic"),
+    "fourier_basis": dict(fourier_basis="cos"),
+}
+UNCONSUMED = {
+    # read by nothing in dynamics/ or ocp/shooting.py yet: the Table III bound and the Table IV
+    # deviation phase belong to the optimizer. Strict xfail: it turns red once they are used,
+    # so that this test gets the check it then needs.
+    "amplitude_bound": dict(amplitude_bound=1.0),
+    "deviation_phase": dict(deviation_phase="per_harmonic"),
+}
+
+
+def test_every_field_is_covered():
+    assert set(RHS_FLIPS) | set(RESULT_FLIPS) | set(UNCONSUMED) == set(Conventions.field_names())
+
+
+def _rhs_table(conv):
+    """rhs and the aerodynamic moment at every state, each row scaled by its own size."""
+    model = build_model(conv)
+    rows = []
+    for x in STATES:
+        xdot = np.array(model.rhs(x, 0.3, P_R3)).ravel()
+        M = np.array(model.outputs(x, 0.3, P_R3)[6]).ravel()
+        rows.append(np.r_[xdot / np.linalg.norm(xdot), M / max(np.linalg.norm(M), 1e-300)])
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("name", sorted(RHS_FLIPS))
+def test_choice_changes_the_rhs(name):
+    base, change = RHS_FLIPS[name]
+    a, b = _rhs_table(base), _rhs_table(base.with_(**change))
+    rel = np.abs(a - b).max()
+    assert rel > 1e-5, f"{name}: rhs unchanged (max relative difference {rel:.1e})"
+
+
+def _result(conv):
+    res = Simulator(build_model(conv), SHORT).run(**R3)
+    assert res.success, res.status
+    return res
+
+
+@pytest.fixture(scope="module")
+def base_result():
+    return _result(Conventions())
+
+
+def test_lift_wings_scales_L(base_result):
+    one = _result(Conventions(**RESULT_FLIPS["lift_wings"]))
+    assert one.mean_lift == base_result.mean_lift
+    assert base_result.L == pytest.approx(2 * one.L, rel=1e-15)
+
+
+def test_power_loading_definition_changes_PL(base_result):
+    res = _result(Conventions(**RESULT_FLIPS["power_loading"]))
+    assert base_result.PL == pytest.approx(base_result.mean_lift / base_result.mean_power, rel=1e-15)
+    assert res.mean_lift == base_result.mean_lift and res.mean_power == base_result.mean_power
+    assert abs(res.PL - base_result.PL) > 1e-3 * abs(base_result.PL)
+
+
+def test_amplitude_definition_changes_amplitudes(base_result):
+    res = _result(Conventions(**RESULT_FLIPS["amplitude_definition"]))
+    for attr, name, i in (("stroke_amp", "phi", 0), ("rotation_amp", "psi", 2), ("deviation_amp", "theta", 1)):
+        _, x = base_result.last_cycles(SHORT.n_average)
+        assert getattr(base_result, attr) == pytest.approx(0.5 * (x[i].max() - x[i].min()), rel=1e-12)
+        assert getattr(res, attr) == pytest.approx(res.fourier[name].amplitudes[0], rel=1e-15)
+    assert abs(res.rotation_amp - base_result.rotation_amp) > 1e-4 * base_result.rotation_amp
+
+
+def test_fourier_basis_shifts_phases_by_a_quarter_turn(base_result):
+    res = _result(Conventions(**RESULT_FLIPS["fourier_basis"]))
+    for name in ("phi", "psi", "theta"):
+        s, c = base_result.fourier[name], res.fourier[name]
+        np.testing.assert_allclose(c.amplitudes, s.amplitudes, rtol=1e-12)
+        # A sin(x + g) = A cos(x + g - pi/2)
+        np.testing.assert_allclose(np.cos(c.phases - (s.phases - math.pi / 2)), 1.0, atol=1e-12)
+        assert np.abs(c.phases - s.phases).max() > 1.0
+
+
+@pytest.mark.parametrize("name", sorted(UNCONSUMED))
+@pytest.mark.xfail(strict=True, reason="choice not consumed by dynamics/ or ocp/shooting.py yet")
+def test_unconsumed_choice_changes_a_result(name, base_result):
+    conv = Conventions(**UNCONSUMED[name])
+    res = _result(conv)
+    same_rhs = np.array_equal(_rhs_table(conv), _rhs_table(Conventions()))
+    same_result = res.summary() == base_result.summary() and all(
+        np.array_equal(res.fourier[k].phases, base_result.fourier[k].phases) for k in res.fourier)
+    assert not (same_rhs and same_result), f"{name} changes nothing"
+
+
+@pytest.mark.parametrize("name", sorted(Conventions.choices()))
+def test_unknown_choice_value_raises_naming_the_field(name):
+    with pytest.raises(ValueError, match=rf"Conventions\.{name}\b"):
+        Conventions(**{name: "no-such-choice"})
+
+
+@pytest.mark.parametrize("changes, name", [
+    (dict(n_blade_elements=0), "n_blade_elements"),
+    (dict(n_blade_elements=2.5), "n_blade_elements"),
+    (dict(smoothing=-1e-3), "smoothing"),
+    (dict(smoothing=float("nan")), "smoothing"),
+    (dict(amplitude_bound=0.0), "amplitude_bound"),
+    (dict(amplitude_bound=4.0), "amplitude_bound"),
+])
+def test_bad_numeric_option_raises_naming_the_field(changes, name):
+    with pytest.raises(ValueError, match=rf"Conventions\.{name}\b"):
+        Conventions(**changes)
+
+
+def test_unknown_field_name_is_refused():
+    with pytest.raises(TypeError):
+        Conventions().with_(no_such_choice=1)
+
+
+def test_defaults_are_allowed_choices_and_recorded():
+    conv = Conventions()
+    d = conv.as_dict()
+    for name, allowed in Conventions.choices().items():
+        assert d[name] == getattr(conv, name) and d[name] in allowed
