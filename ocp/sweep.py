@@ -1,0 +1,780 @@
+"""Parameter sweeps of transients from rest: case grids, fast simulators, executors,
+a resumable CSV and the region rule of the stiffness map (Section III, Figure 4).
+
+A sweep is a list of cases ``(k_r, k_d, k_s, C_in)``, each a shooting transient whose
+cycle means and amplitudes make one CSV row. Rows are appended and flushed as cases
+finish, keyed by their exact parameter tuple, so a killed sweep restarted on the same file
+computes only the missing cases. The integrator is built once per worker (process, or
+thread of a dask worker) with the coefficients as parameters.
+
+Speed: the default scheme is a fixed-step classical Runge-Kutta (RK4) of the model's ODE
+and quadratures, one step per output sample, evaluated as one CasADi ``mapaccum`` over the
+whole transient and compiled to C when a C compiler is found. It has no error control: its
+accuracy is checked against CVODES at tight tolerance by the tests and by
+``benchmarks/bench_sweep.py``. ``scheme="cvodes"`` (with BDF or Adams) is the error-
+controlled alternative.
+"""
+from __future__ import annotations
+
+import contextlib
+import csv
+import functools
+import hashlib
+import math
+import multiprocessing
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from dynamics import Model, build_model
+
+from .shooting import ShootingOptions, SimulationResult, Simulator, check_params
+
+KEY_COLUMNS = ("k_r", "k_d", "k_s", "C_in")
+"""The parameter tuple keying a row, in CSV order."""
+RESULT_COLUMNS = ("L", "PL", "stroke_amp_deg", "rotation_amp_deg", "deviation_min_deg", "deviation_max_deg")
+COLUMNS = KEY_COLUMNS + RESULT_COLUMNS + ("region", "status")
+"""Columns of ``sweep.csv``."""
+SCHEMES = ("rk4", "cvodes", "idas")
+COMPILE = ("auto", "always", "never")
+REGIONS = (1, 2, 3, 4)
+
+
+# --------------------------------------------------------------------------- grid
+
+def axis_values(start, stop, step, name: str = "axis") -> tuple[float, ...]:
+    """Values ``start, start + step, ..., <= stop`` (stop included when on the grid).
+
+    Values are ``start + i * step`` rounded to 12 significant digits, so a grid given as
+    ``2 20 2`` is exactly ``2.0, 4.0, ..., 20.0`` and keys rows reproducibly.
+
+    Raises ValueError (naming ``name``) for a non-positive step, ``stop < start``,
+    non-finite numbers or more than 10^7 values.
+    """
+    try:
+        start, stop, step = float(start), float(stop), float(step)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: START STOP STEP must be numbers, got {start!r} {stop!r} {step!r}") from None
+    if not all(math.isfinite(v) for v in (start, stop, step)):
+        raise ValueError(f"{name}: START STOP STEP must be finite, got {start} {stop} {step}")
+    if step <= 0:
+        raise ValueError(f"{name}: STEP must be > 0, got {step:g}")
+    if stop < start:
+        raise ValueError(f"{name}: STOP ({stop:g}) must be >= START ({start:g})")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if n > 10 ** 7:
+        raise ValueError(f"{name}: {n} values is too many (at most 10^7); use a larger STEP")
+    return tuple(float(f"{start + i * step:.12g}") for i in range(n))
+
+
+@dataclass(frozen=True)
+class SweepGrid:
+    """A full-factorial grid of the four coefficients.
+
+    Attributes
+    ----------
+    k_r, k_d, k_s, C_in : tuple of float
+        Values of each coefficient [-]; a single value fixes it.
+    """
+
+    k_r: tuple
+    k_d: tuple
+    k_s: tuple = (33.92,)
+    C_in: tuple = (21.0,)
+
+    def __post_init__(self):
+        for name in KEY_COLUMNS:
+            vals = tuple(float(v) for v in np.atleast_1d(getattr(self, name)))
+            if not vals:
+                raise ValueError(f"SweepGrid.{name} needs at least one value")
+            for v in vals:
+                if not math.isfinite(v) or v < 0:
+                    raise ValueError(f"SweepGrid.{name} values must be finite and >= 0, got {v!r}")
+            object.__setattr__(self, name, vals)
+
+    @classmethod
+    def paper(cls) -> "SweepGrid":
+        """Section III: k_r = 2..20 step 2, k_d = 30..2010 step 20, k_s = 33.92, C_in = 21."""
+        return cls(axis_values(2, 20, 2, "k_r"), axis_values(30, 2010, 20, "k_d"))
+
+    @property
+    def shape(self) -> tuple[int, int, int, int]:
+        return tuple(len(getattr(self, n)) for n in KEY_COLUMNS)
+
+    def __len__(self) -> int:
+        return int(np.prod(self.shape))
+
+    def cases(self) -> list[tuple[float, float, float, float]]:
+        """Every case as a key ``(k_r, k_d, k_s, C_in)``, k_r slowest... C_in fastest."""
+        return [(a, b, c, d) for a in self.k_r for b in self.k_d for c in self.k_s for d in self.C_in]
+
+
+# ----------------------------------------------------------------------- simulators
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How each case of a sweep is integrated.
+
+    Attributes
+    ----------
+    scheme : {"rk4", "cvodes", "idas"}
+        "rk4": fixed-step classical Runge-Kutta, ``steps_per_sample`` steps per output
+        sample, no error control (checked against CVODES by the benchmark and tests).
+        "cvodes"/"idas": the error-controlled SUNDIALS integrators of ocp.shooting.
+    steps_per_sample : int
+        RK4 steps per output sample (step = 1 / (samples_per_wingbeat * steps_per_sample)
+        wingbeats).
+    compile : {"auto", "always", "never"}
+        RK4 only: generate C and compile it with ``cc`` ("auto": when a compiler is found,
+        else CasADi's virtual machine; "always": fail without one).
+    linear_multistep_method : {"bdf", "adams"}
+        CVODES only. Adams suits this non-stiff system better than BDF.
+    nonlinear_solver_iteration : {"newton", "functional"}
+        CVODES only. "functional" (fixed point) needs no Jacobian.
+    shooting : ShootingOptions
+        Wingbeats, averaging, output samples, tolerances (rtol/atol: CVODES/IDAS only).
+    cache_dir : str, optional
+        Where compiled RK4 libraries are kept, keyed by a hash of their C source (default
+        ``<tempdir>/wingbeat-sweep-<uid>``), so workers and later runs compile once.
+    """
+
+    scheme: str = "rk4"
+    steps_per_sample: int = 1
+    compile: str = "auto"
+    linear_multistep_method: str = "bdf"
+    nonlinear_solver_iteration: str = "newton"
+    shooting: ShootingOptions = field(default_factory=ShootingOptions)
+    cache_dir: str | None = None
+
+    def __post_init__(self):
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
+        if self.compile not in COMPILE:
+            raise ValueError(f"compile must be one of {COMPILE}, got {self.compile!r}")
+        if self.linear_multistep_method not in ("bdf", "adams"):
+            raise ValueError(f"linear_multistep_method must be 'bdf' or 'adams', got {self.linear_multistep_method!r}")
+        if self.nonlinear_solver_iteration not in ("newton", "functional"):
+            raise ValueError("nonlinear_solver_iteration must be 'newton' or 'functional', "
+                             f"got {self.nonlinear_solver_iteration!r}")
+        if self.scheme == "idas" and (self.linear_multistep_method, self.nonlinear_solver_iteration) != ("bdf", "newton"):
+            raise ValueError("IDAS is BDF with Newton only; use scheme='cvodes' for Adams or functional iteration")
+        v = self.steps_per_sample
+        if not (isinstance(v, (int, np.integer)) and v >= 1):
+            raise ValueError(f"steps_per_sample must be a positive integer, got {v!r}")
+        if not isinstance(self.shooting, ShootingOptions):
+            raise TypeError(f"shooting must be a ShootingOptions, got {type(self.shooting).__name__}")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def step(self) -> float:
+        """RK4 step [wingbeats]."""
+        return 1.0 / (self.shooting.samples_per_wingbeat * self.steps_per_sample)
+
+
+class SweepSimulator(Simulator):
+    """A :class:`ocp.Simulator` whose integrator follows :class:`SweepOptions`.
+
+    Same ``run(k_s, k_r, k_d, C_in)`` and :class:`SimulationResult` as the parent (the
+    analysis of cycle means, amplitudes and Fourier fits is the parent's); only the
+    transient's integrator differs. Built once, reused for every case.
+
+    Attributes
+    ----------
+    compiled : bool
+        Whether the RK4 scheme runs as compiled C.
+    """
+
+    def __init__(self, model: Model | None = None, options: SweepOptions | None = None):
+        self.sweep_options = o = options or SweepOptions()
+        integrator = "idas" if o.scheme == "idas" else "cvodes"
+        super().__init__(model, replace(o.shooting, integrator=integrator))
+        self.compiled = False
+        if o.scheme == "rk4":
+            self._integrator, self.compiled = _rk4_transient(self.model, o)
+        elif o.scheme == "cvodes" and (o.linear_multistep_method, o.nonlinear_solver_iteration) != ("bdf", "newton"):
+            s = self.options
+            opts = dict(abstol=s.atol, reltol=s.rtol, max_num_steps=s.max_num_steps,
+                        linear_multistep_method=o.linear_multistep_method,
+                        nonlinear_solver_iteration=o.nonlinear_solver_iteration)
+            self._integrator = ca.integrator("shoot", "cvodes", self.model.ode, 0.0, self.t[1:], opts)
+
+    def run_case(self, key: Sequence[float]) -> dict:
+        """One CSV row (dict over :data:`COLUMNS`, region blank) of the case ``key``.
+
+        Never raises for a failing case: an exception becomes the row's status.
+        """
+        k_r, k_d, k_s, C_in = (float(v) for v in key)
+        try:
+            res = self.run(k_s, k_r, k_d, C_in)
+        except Exception as err:  # a case must not stop the sweep; its row says why
+            msg = str(err).strip().splitlines()
+            return failed_row(key, f"failed: {type(err).__name__}: {msg[-1] if msg else ''}")
+        return result_row(key, res)
+
+
+def result_row(key: Sequence[float], res: SimulationResult) -> dict:
+    """CSV row of a simulated case; numbers are NaN unless the result succeeded."""
+    row = dict(zip(KEY_COLUMNS, (float(v) for v in key)))
+    ok = res.success
+    vals = (res.L, res.PL, math.degrees(res.stroke_amp), math.degrees(res.rotation_amp),
+            math.degrees(res.deviation_min), math.degrees(res.deviation_max))
+    row.update({c: (float(v) if ok else math.nan) for c, v in zip(RESULT_COLUMNS, vals)})
+    row.update(region="", status=res.status)
+    return row
+
+
+def failed_row(key: Sequence[float], status: str) -> dict:
+    row = dict(zip(KEY_COLUMNS, (float(v) for v in key)))
+    row.update({c: math.nan for c in RESULT_COLUMNS})
+    row.update(region="", status=status)
+    return row
+
+
+def _rk4_transient(model: Model, o: SweepOptions):
+    """``Function (x0[6], p[4]) -> (xf[6, N], qf[3, N])`` on the Simulator's output grid.
+
+    Same interface as the CasADi integrator it replaces (states and accumulated
+    quadratures at t = 1/spw, 2/spw, ..., n_wingbeats). Returns ``(function, compiled)``.
+    """
+    s = o.shooting
+    n_out = s.n_wingbeats * s.samples_per_wingbeat
+    h = o.step
+    xs, ps, ts = ca.SX.sym("x", 6), ca.SX.sym("p", 4), ca.SX.sym("t")
+    none = ca.SX(0, 1)
+
+    def f(x, t):
+        out = model.ode(t, x, none, ps, none)
+        return out[0], out[2]
+
+    k1, l1 = f(xs, ts)
+    k2, l2 = f(xs + h / 2 * k1, ts + h / 2)
+    k3, l3 = f(xs + h / 2 * k2, ts + h / 2)
+    k4, l4 = f(xs + h * k3, ts + h)
+    step = ca.Function("wb_rk4_step", [xs, ts, ps],
+                       [xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), h / 6 * (l1 + 2 * l2 + 2 * l3 + l4)])
+    # one output interval = steps_per_sample steps; t0 is its start time
+    x, q, t0, p = ca.MX.sym("x", 6), ca.MX.sym("q", 3), ca.MX.sym("t0"), ca.MX.sym("p", 4)
+    xi, qi = x, q
+    for i in range(o.steps_per_sample):
+        xi, dq = step(xi, t0 + i * h, p)
+        qi = qi + dq
+    interval = ca.Function("wb_rk4_interval", [x, q, t0, p], [xi, qi])
+    acc = interval.mapaccum("wb_rk4_acc", n_out, [0, 1], [0, 1])
+    x0, p0 = ca.MX.sym("x0", 6), ca.MX.sym("p", 4)
+    t_starts = ca.DM(np.arange(n_out) / s.samples_per_wingbeat).T
+    xf, qf = acc(x0, ca.DM.zeros(3), t_starts, p0)
+    name = "wb_rk4_transient"
+    fun = ca.Function(name, [x0, p0], [xf, qf], ["x0", "p"], ["xf", "qf"])
+    if o.compile == "never":
+        return fun, False
+    try:
+        return _compiled(fun, name, o.cache_dir), True
+    except (OSError, RuntimeError, subprocess.SubprocessError) as err:
+        if o.compile == "always":
+            raise RuntimeError(f"compiling the RK4 scheme failed ({err}); install a C compiler "
+                               "(cc) or use compile='auto'/'never'") from err
+        return fun, False
+
+
+def _compiled(fun: ca.Function, name: str, cache_dir: str | None) -> ca.Function:
+    """Generate C for ``fun``, compile it once per source hash, and load it."""
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise OSError("no C compiler (cc/gcc) on PATH")
+    cg = ca.CodeGenerator(f"{name}.c", dict(with_header=False))
+    cg.add(fun)
+    source = cg.dump()
+    flags = ["-O2", "-fPIC", "-shared"]
+    digest = hashlib.sha256((source + " ".join(flags) + cc).encode()).hexdigest()[:16]
+    folder = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / f"wingbeat-sweep-{os.getuid()}"
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{name}_{digest}.so"
+    if not lib.exists():
+        # unique scratch names, then an atomic rename: workers may compile at once
+        tag = f"{os.getpid()}_{threading.get_ident()}"
+        src, tmp = folder / f"{name}_{digest}_{tag}.c", folder / f"{name}_{digest}_{tag}.so"
+        src.write_text(source)
+        try:
+            subprocess.run([cc, *flags, str(src), "-o", str(tmp), "-lm"], check=True,
+                           capture_output=True, text=True, timeout=300)
+            os.replace(tmp, lib)
+        except subprocess.CalledProcessError as err:
+            raise RuntimeError(f"{cc} failed: {err.stderr.strip()[:500]}") from None
+        finally:
+            src.unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
+    return ca.external(name, str(lib))
+
+
+@functools.lru_cache(maxsize=8)
+def _worker_simulator(options: SweepOptions, thread: int) -> SweepSimulator:
+    """The simulator of one worker thread: built on first use, then reused.
+
+    Cached per thread because a CasADi Function's work memory is not shared safely
+    between threads (dask workers may run several threads in one process).
+    """
+    return SweepSimulator(options=options)
+
+
+def run_chunk(options: SweepOptions, keys: Sequence[Sequence[float]]) -> tuple[list[dict], bool]:
+    """Rows of ``keys`` by this worker's simulator (what executors ship to workers),
+    and whether the simulator runs compiled code."""
+    sim = _worker_simulator(options, threading.get_ident())
+    return [sim.run_case(k) for k in keys], sim.compiled
+
+
+# ---------------------------------------------------------------------- CSV store
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)
+    return str(v)
+
+
+class SweepStore:
+    """``sweep.csv``: rows appended and flushed one by one, keyed by ``(k_r, k_d, k_s, C_in)``.
+
+    Opening an existing file reads its keys (so finished cases are skipped) and drops an
+    incomplete last line left by a killed writer. A file whose header is not
+    :data:`COLUMNS` is refused.
+    """
+
+    def __init__(self, path: Path | str):
+        self.path = Path(path)
+        self.done: dict[tuple, dict] = {}
+        if self.path.exists() and self.path.stat().st_size > 0:
+            self._load()
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with self.path.open("w", newline="") as fh:
+                fh.write(",".join(COLUMNS) + "\n")
+
+    def _load(self):
+        raw = self.path.read_bytes()
+        if not raw.endswith(b"\n"):
+            # a writer killed mid-line: keep only whole rows
+            raw = raw[:raw.rfind(b"\n") + 1]
+            with self.path.open("r+b") as fh:
+                fh.truncate(len(raw))
+        lines = raw.decode().splitlines()
+        header = tuple(lines[0].split(",")) if lines else ()
+        if header != COLUMNS:
+            raise ValueError(f"{self.path} has columns {','.join(header) or '(none)'}, expected "
+                             f"{','.join(COLUMNS)}; use another --out folder or remove the file")
+        for row in csv.DictReader(lines):
+            parsed = parse_row(row)
+            self.done[key_of(parsed)] = parsed
+
+    def append(self, row: dict):
+        """Write one row and flush it to the file."""
+        key = key_of(row)
+        if key in self.done:
+            return
+        with self.path.open("a", newline="") as fh:
+            fh.write(",".join(_fmt(row[c]) for c in COLUMNS) + "\n")
+            fh.flush()
+        self.done[key] = row
+
+    def rows(self, keys: Iterable[tuple] | None = None) -> list[dict]:
+        """Stored rows (all, or those of ``keys`` that are stored, in that order)."""
+        if keys is None:
+            return list(self.done.values())
+        return [self.done[k] for k in keys if k in self.done]
+
+    def rewrite(self, rows: Iterable[dict]):
+        """Replace the file's rows atomically (a kill leaves the old or the new file)."""
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with tmp.open("w", newline="") as fh:
+            fh.write(",".join(COLUMNS) + "\n")
+            for r in rows:
+                fh.write(",".join(_fmt(r[c]) for c in COLUMNS) + "\n")
+        os.replace(tmp, self.path)
+        self.done = {}
+        self._load()
+
+
+def key_of(row: dict) -> tuple:
+    return tuple(float(row[c]) for c in KEY_COLUMNS)
+
+
+def parse_row(row: dict) -> dict:
+    out = {c: float(row[c]) for c in KEY_COLUMNS}
+    out.update({c: (float(row[c]) if row[c] not in ("", None) else math.nan) for c in RESULT_COLUMNS})
+    out["region"] = int(row["region"]) if row.get("region") not in ("", None) else ""
+    out["status"] = row["status"]
+    return out
+
+
+# ----------------------------------------------------------------------- progress
+
+class Progress:
+    """A one-line progress bar on a stream: cases done, rate, time left.
+
+    On a terminal the line is redrawn in place (at most 10 times a second); otherwise a
+    line is printed every ``log_every`` seconds and at the end.
+    """
+
+    def __init__(self, total: int, done: int = 0, stream=None, enabled: bool = True, log_every: float = 5.0):
+        self.total, self.start_done, self.done = total, done, done
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.log_every = log_every
+        self.t0 = self._last = time.perf_counter()
+        self._last_log = self.t0
+
+    def text(self) -> str:
+        el = time.perf_counter() - self.t0
+        new = self.done - self.start_done
+        rate = new / el if el > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        frac = self.done / self.total if self.total else 1.0
+        bar = "#" * int(30 * frac)
+        eta = f"{left:.1f} s left" if math.isfinite(left) else "-- left"
+        return (f"sweep [{bar:<30}] {self.done}/{self.total} ({100 * frac:.0f}%) "
+                f"{rate:.1f} cases/s, {eta}, {el:.1f} s")
+
+    def update(self, n: int = 1):
+        self.done += n
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if self.tty and (now - self._last > 0.1 or self.done >= self.total):
+            self.stream.write("\r" + self.text())
+            self.stream.flush()
+            self._last = now
+        elif not self.tty and now - self._last_log >= self.log_every:
+            self.stream.write(self.text() + "\n")
+            self.stream.flush()
+            self._last_log = now
+
+    def close(self):
+        if self.enabled:
+            self.stream.write(("\r" if self.tty else "") + self.text() + "\n")
+            self.stream.flush()
+
+
+# ---------------------------------------------------------------------- executors
+
+@dataclass
+class SweepReport:
+    """What one call of :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    n_cases : int
+        Cases of the grid.
+    n_resumed : int
+        Cases already in the CSV, not recomputed.
+    n_computed : int
+        Cases computed by this call.
+    n_failed : int
+        Failed cases among the grid's rows (any run).
+    wall_time : float
+        Seconds spent by this call computing [s].
+    complete : bool
+        Every case of the grid has a row.
+    compiled : bool or None
+        Whether the RK4 scheme ran compiled (None: not known, e.g. remote workers).
+    """
+
+    n_cases: int
+    n_resumed: int
+    n_computed: int
+    n_failed: int
+    wall_time: float
+    complete: bool
+    executor: str
+    workers: int
+    compiled: bool | None = None
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def default_workers() -> int:
+    """Cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def run_sweep(cases: SweepGrid | Sequence[Sequence[float]], path: Path | str,
+              options: SweepOptions | None = None, *, workers: int | None = None,
+              executor: str = "local", scheduler=None, max_cases: int | None = None,
+              chunk_size: int | None = None, progress: bool = True, stream=None) -> SweepReport:
+    """Compute the cases missing from the CSV at ``path`` and append their rows.
+
+    Parameters
+    ----------
+    cases : SweepGrid or sequence of (k_r, k_d, k_s, C_in)
+    path : path of ``sweep.csv`` (created, or resumed when it exists)
+    options : SweepOptions
+    workers : int, optional
+        Local processes (default: the usable cores; 1 runs in this process). Ignored by
+        the dask executor, which uses the cluster's workers.
+    executor : {"local", "dask"}
+    scheduler : str or distributed.Client, optional
+        dask only: the scheduler's address (``tcp://host:8786``) or a connected Client.
+    max_cases : int, optional
+        Stop after computing this many cases (the rest stays missing, for a later call).
+    chunk_size : int, optional
+        Cases per task (default: enough tasks to balance the workers, at most 50 a task).
+    progress : bool
+        Draw a progress bar on ``stream`` (default stderr).
+
+    Returns
+    -------
+    SweepReport
+        A failed case is a row with its status, never an exception; the region column is
+        left blank (see :func:`classify_regions`).
+    """
+    options = options or SweepOptions()
+    keys = cases.cases() if isinstance(cases, SweepGrid) else [tuple(float(v) for v in k) for k in cases]
+    for k in keys:
+        if len(k) != 4:
+            raise ValueError(f"a case is (k_r, k_d, k_s, C_in), got {k!r}")
+        check_params(k[2], k[0], k[1], k[3])
+    if executor not in ("local", "dask"):
+        raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
+    if executor == "dask" and scheduler is None:
+        raise ValueError("the dask executor needs a scheduler address (--scheduler tcp://HOST:PORT)")
+    if max_cases is not None and max_cases < 0:
+        raise ValueError(f"max_cases must be >= 0, got {max_cases}")
+    keys = list(dict.fromkeys(keys))  # a grid given twice is one case
+    store = SweepStore(path)
+    todo = [k for k in keys if k not in store.done]
+    n_resumed = len(keys) - len(todo)
+    if max_cases is not None:
+        todo = todo[:max_cases]
+    workers = default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    bar = Progress(len(keys), n_resumed, stream=stream, enabled=progress)
+    tic = time.perf_counter()
+    compiled = None
+    if todo:
+        if executor == "dask":
+            workers, compiled = _dask_run(todo, options, scheduler, store, bar, chunk_size)
+        elif workers == 1:
+            sim = _worker_simulator(options, threading.get_ident())
+            compiled = sim.compiled
+            for k in todo:
+                store.append(sim.run_case(k))
+                bar.update()
+        else:
+            compiled = _pool_run(todo, options, workers, store, bar, chunk_size)
+    bar.close()
+    wall = time.perf_counter() - tic
+    rows = store.rows(keys)
+    n_failed = sum(1 for r in rows if r["status"] != "ok")
+    return SweepReport(len(keys), n_resumed, len(todo), n_failed, wall, len(rows) == len(keys),
+                       executor, workers, compiled)
+
+
+def _chunks(todo: list, slots: int, chunk_size: int | None) -> list[list]:
+    size = chunk_size or max(1, min(50, len(todo) // (8 * slots)))
+    return [todo[i:i + size] for i in range(0, len(todo), size)]
+
+
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_blas_env():
+    """Set the BLAS thread variables to 1 (unless set) while worker processes start.
+
+    Each case's Fourier fit is a small least-squares solve; on a loaded machine a
+    multithreaded BLAS in every worker spins and slows a case ~10x (measured 53 ms vs
+    8 ms). Spawned workers read these variables when they import numpy.
+    """
+    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
+    for v in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(v, "1")
+    try:
+        yield
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def _pool_run(todo, options, workers, store, bar, chunk_size):
+    """Local processes, one simulator each; a bounded number of chunks in flight.
+
+    Workers are spawned, not forked, so that they import numpy with a single-threaded
+    BLAS (see :func:`single_threaded_blas_env`) whatever the parent imported.
+    """
+    chunks = _chunks(todo, workers, chunk_size)
+    with single_threaded_blas_env(), \
+            ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return _drain(chunks, lambda c: pool.submit(run_chunk, options, c), 4 * workers, store, bar,
+                      lambda fs: wait(fs, return_when=FIRST_COMPLETED)[0])
+
+
+def _dask_run(todo, options, scheduler, store, bar, chunk_size) -> tuple[int, bool]:
+    try:
+        import distributed
+    except ImportError:
+        raise ValueError("the dask executor needs dask.distributed: pip install 'wingbeat[dask]'") from None
+    client = scheduler if isinstance(scheduler, distributed.Client) else distributed.Client(scheduler)
+    try:
+        slots = max(1, sum(client.nthreads().values()))
+        chunks = _chunks(todo, slots, chunk_size)
+        seq = distributed.as_completed()
+
+        def submit(c):
+            fut = client.submit(run_chunk, options, c, pure=False)
+            seq.add(fut)
+            return fut
+
+        def first_done(fs):
+            return {next(seq)}
+
+        compiled = _drain(chunks, submit, 4 * slots, store, bar, first_done)
+    finally:
+        if client is not scheduler:
+            client.close()
+    return slots, compiled
+
+
+def _drain(chunks, submit, in_flight, store, bar, first_done):
+    """Keep ``in_flight`` chunks submitted; write each chunk's rows as it completes.
+
+    Returns whether every worker ran compiled code."""
+    pending = iter(chunks)
+    running = set()
+    compiled = True
+    for c in pending:
+        running.add(submit(c))
+        if len(running) >= in_flight:
+            break
+    while running:
+        for fut in first_done(running):
+            running.discard(fut)
+            rows, chunk_compiled = fut.result()
+            compiled = compiled and chunk_compiled
+            for row in rows:
+                store.append(row)
+                bar.update()
+            nxt = next(pending, None)
+            if nxt is not None:
+                running.add(submit(nxt))
+    return compiled
+
+
+# ------------------------------------------------------------------------ regions
+
+REGION_RULE = (
+    "scores s_X = (X - min X) / (max X - min X) over the ok cases of the map, for X = L, PL and "
+    "the deviation extent D = deviation_max - deviation_min; "
+    "region 2 (almost no lift): s_L < 1/3; "
+    "region 1 (lift with a large, non-planar deviation): s_L >= 1/3 and s_D >= 1/3; "
+    "region 3 (best lift and power loading, near-planar: insect-like): s_L >= 1/2, s_PL >= 1/2, s_D < 1/3; "
+    "region 4 (some lift, but low lift or power loading): every other ok case; "
+    "failed cases: no region")
+"""The region rule of :func:`classify_regions`, as stored with the results."""
+
+
+def classify_regions(rows: Sequence[dict]) -> list:
+    """Region (1-4, or "" for a failed case) of each row of a map, by :data:`REGION_RULE`.
+
+    The paper reads four regions off Figure 4 by eye (Section III): 1, small k_r and k_d,
+    enough lift, erratic large deviation (R1); 2, almost no lift (R2); 3, the largest,
+    best lift and power loading, insect-like (R3); 4, high k_d and low k_r, low lift and
+    power loading (R4). This rule puts those words on measured quantities only (never
+    on the stiffnesses, nor on the paper's absolute L = 1), each scored against the
+    map's own range so that it holds whatever the model's overall lift level:
+
+    ========  =================================================================
+    region    rule (s_X = (X - min X) / (max X - min X) over the map's ok cases)
+    ========  =================================================================
+    2         s_L < 1/3                                   almost no lift
+    1         s_L >= 1/3 and s_D >= 1/3                   lift, large deviation
+    3         s_L >= 1/2 and s_PL >= 1/2 and s_D < 1/3    best L and PL, planar
+    4         any other ok case                           low lift or PL
+    ========  =================================================================
+
+    with D = deviation_max_deg - deviation_min_deg the deviation extent. A quantity
+    constant over the map scores 1 (no case is below the others).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows with L, PL, deviation_min_deg, deviation_max_deg and status.
+
+    Returns
+    -------
+    list of int or ""
+    """
+    ok = [r["status"] == "ok" and all(math.isfinite(r[c]) for c in RESULT_COLUMNS) for r in rows]
+    L = np.array([r["L"] for r in rows], dtype=float)
+    PL = np.array([r["PL"] for r in rows], dtype=float)
+    D = np.array([r["deviation_max_deg"] - r["deviation_min_deg"] for r in rows], dtype=float)
+    mask = np.array(ok, dtype=bool)
+
+    def score(v):
+        if not mask.any():
+            return np.full_like(v, np.nan)
+        lo, hi = v[mask].min(), v[mask].max()
+        return np.ones_like(v) if hi == lo else (v - lo) / (hi - lo)
+
+    sL, sPL, sD = score(L), score(PL), score(D)
+    out = []
+    for i, good in enumerate(ok):
+        if not good:
+            out.append("")
+        elif sL[i] < 1 / 3:
+            out.append(2)
+        elif sD[i] >= 1 / 3:
+            out.append(1)
+        elif sL[i] >= 1 / 2 and sPL[i] >= 1 / 2:
+            out.append(3)
+        else:
+            out.append(4)
+    return out
+
+
+def region_shares(regions: Sequence) -> list[dict]:
+    """Cases and share of the map of each region (failed cases as region "none").
+
+    Returns rows ``{"region", "n_cases", "share"}``, shares summing to 1.
+    """
+    n = len(regions)
+    labels = list(REGIONS) + ["none"]
+    counts = {lab: 0 for lab in labels}
+    for r in regions:
+        counts[r if r in REGIONS else "none"] += 1
+    return [{"region": lab, "n_cases": counts[lab], "share": counts[lab] / n if n else math.nan}
+            for lab in labels]
+
+
+def finish_regions(path: Path | str, keys: Sequence[tuple]) -> list[dict]:
+    """Classify the map of ``keys`` stored at ``path`` and write the region column.
+
+    Rows of other keys in the file keep theirs. The file is replaced atomically.
+    Returns the map's rows (in ``keys`` order) with their regions.
+    """
+    store = SweepStore(path)
+    rows = [dict(r) for r in store.rows(keys)]
+    for r, reg in zip(rows, classify_regions(rows)):
+        r["region"] = reg
+    updated = {key_of(r): r for r in rows}
+    store.rewrite([updated.get(k, r) for k, r in store.done.items()])
+    return rows

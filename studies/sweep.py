@@ -1,0 +1,221 @@
+"""Figure 4: lift-to-weight ratio and power loading over (k_d, k_r), and its four regions.
+
+``python -m studies.sweep [--out DIR] [--k-r START STOP STEP] [--k-d START STOP STEP]
+[--k-s V] [--c-in V] [--workers N] [--executor local|dask] [--scheduler ADDRESS] [--quick]``
+
+Writes ``DIR/sweep.csv`` (one row per case, appended as cases finish: a killed run
+restarted with the same arguments computes only the missing cases), ``regions.csv``
+(share of the map in each region, ocp.sweep.REGION_RULE), ``representative.csv`` (R1-R4,
+ours beside Table II), ``figure4.png`` and ``run.json``.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+
+from dynamics import Conventions
+from ocp.shooting import ShootingOptions
+from ocp.sweep import (COLUMNS, REGION_RULE, SCHEMES, SweepGrid, SweepOptions, SweepSimulator, axis_values,
+                       default_workers, finish_regions, region_shares, run_sweep)
+
+from . import paper
+from ._common import make_parser, run_main, write_run_record
+
+STUDY = "sweep"
+PAPER_GRID = {"k_r": (2, 20, 2), "k_d": (30, 2010, 20)}
+QUICK_GRID = {"k_r": (2, 14, 6), "k_d": (70, 1410, 670)}
+QUICK_SHOOTING = {"n_wingbeats": 6, "n_average": 2}
+REGION_WORDS = {1: "lift with a large, non-planar deviation", 2: "almost no lift",
+                3: "best lift and power loading, near-planar (insect-like)", 4: "some lift, low lift or power loading"}
+PAPER_REGION = {"R1": 1, "R2": 2, "R3": 3, "R4": 4}
+"""Table II's representative case of each region."""
+
+
+def build_parser():
+    p = make_parser(STUDY, __doc__.splitlines()[0])
+    p.add_argument("--k-r", nargs=3, type=float, metavar=("START", "STOP", "STEP"),
+                   help="rotation stiffness grid (default 2 20 2; --quick 2 14 6)")
+    p.add_argument("--k-d", nargs=3, type=float, metavar=("START", "STOP", "STEP"),
+                   help="deviation stiffness grid (default 30 2010 20; --quick 70 1410 670)")
+    p.add_argument("--k-s", type=float, default=33.92, help="stroke stiffness (default 33.92)")
+    p.add_argument("--c-in", type=float, default=21.0, help="input torque coefficient (default 21)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: usable cores)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", default=None, help="dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--scheme", choices=SCHEMES, default="rk4",
+                   help="integrator: fixed-step compiled RK4 (default) or CVODES/IDAS with error control")
+    p.add_argument("--max-cases", type=int, default=None,
+                   help="compute at most this many missing cases, then stop (resume later)")
+    return p
+
+
+def parse(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    if args.max_cases is not None and args.max_cases < 0:
+        parser.error(f"--max-cases must be >= 0, got {args.max_cases}")
+    if args.executor == "dask" and not args.scheduler:
+        parser.error("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+    if args.scheduler and args.executor != "dask":
+        parser.error("--scheduler is only used with --executor dask")
+    for name in ("k_s", "c_in"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and v >= 0):
+            parser.error(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v:g}")
+    base = QUICK_GRID if args.quick else PAPER_GRID
+    try:
+        k_r = axis_values(*(args.k_r or base["k_r"]), name="--k-r")
+        k_d = axis_values(*(args.k_d or base["k_d"]), name="--k-d")
+    except ValueError as err:
+        parser.error(str(err))
+    return args, SweepGrid(k_r, k_d, (args.k_s,), (args.c_in,))
+
+
+def representative(options: SweepOptions, rows: list[dict], k_s: float, C_in: float) -> pd.DataFrame:
+    """R1-R4 (Table II's stiffnesses at this run's k_s, C_in): ours beside the paper's.
+
+    Cases off the grid (the paper's R4, k_d = 1800, is not on its own 20-step grid) are
+    simulated here and take the region of the nearest grid case in (k_d / 2000, k_r / 20).
+    """
+    sim = SweepSimulator(options=options)
+    by_key = {(r["k_r"], r["k_d"]): r for r in rows}
+    pts = np.array([[r["k_d"] / 2000, r["k_r"] / 20] for r in rows]) if rows else np.zeros((0, 2))
+    out = []
+    for case, ref in paper.table_ii().iterrows():
+        k_r, k_d = float(ref["k_r"]), float(ref["k_d"])
+        row = by_key.get((k_r, k_d)) or sim.run_case((k_r, k_d, k_s, C_in))
+        on_grid = (k_r, k_d) in by_key
+        region = row["region"] if on_grid else ""
+        if not on_grid and len(pts):
+            i = int(np.argmin(np.hypot(*(pts - [k_d / 2000, k_r / 20]).T)))
+            region = rows[i]["region"]
+        out.append({
+            "case": case, "k_r": k_r, "k_d": k_d, "k_s": k_s, "C_in": C_in, "on_grid": on_grid,
+            "status": row["status"],
+            "L": row["L"], "L_paper": ref["L"], "L_diff": row["L"] - ref["L"],
+            "PL": row["PL"], "PL_paper": ref["PL"], "PL_diff": row["PL"] - ref["PL"],
+            "stroke_amp_deg": row["stroke_amp_deg"], "rotation_amp_deg": row["rotation_amp_deg"],
+            "deviation_min_deg": row["deviation_min_deg"], "deviation_max_deg": row["deviation_max_deg"],
+            "region": region, "region_paper": PAPER_REGION[case],
+            "paper_at_these_params": bool(k_s == ref["k_s"] and C_in == ref["C_in"]),
+        })
+    return pd.DataFrame(out)
+
+
+def figure(df: pd.DataFrame, reps: pd.DataFrame, shares: pd.DataFrame, path):
+    """Figure 4: contours of L (a) and PL (b) over (k_d, k_r), cubic interpolation."""
+    import matplotlib.pyplot as plt
+    from scipy.interpolate import griddata
+
+    ok = df[df.status == "ok"]
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
+    colors = {1: "tab:red", 2: "tab:gray", 3: "tab:green", 4: "tab:blue"}
+    can_contour = len(ok) >= 4 and ok.k_d.nunique() >= 2 and ok.k_r.nunique() >= 2
+    for ax, col, title in ((axes[0], "L", "(a) lift-to-weight ratio L"), (axes[1], "PL", "(b) mean power loading PL [s/m]")):
+        if can_contour:
+            kd = np.linspace(ok.k_d.min(), ok.k_d.max(), 300)
+            kr = np.linspace(ok.k_r.min(), ok.k_r.max(), 150)
+            KD, KR = np.meshgrid(kd, kr)
+            # scaled axes: k_d spans ~100x the range of k_r, cubic interpolation needs comparable scales
+            sx, sy = ok.k_d.max() - ok.k_d.min(), ok.k_r.max() - ok.k_r.min()
+            Z = griddata((ok.k_d / sx, ok.k_r / sy), ok[col], (KD / sx, KR / sy), method="cubic")
+            cs = ax.contourf(KD, KR, Z, levels=20, cmap="viridis")
+            fig.colorbar(cs, ax=ax, label=col)
+            if col == "L":
+                if ok.L.min() <= 1 <= ok.L.max():
+                    ax.contour(KD, KR, Z, levels=[1.0], colors="w", linewidths=2)
+                    ax.plot([], [], "w-", lw=2, label="L = 1")
+                else:
+                    ax.text(0.02, 0.02, f"L = 1 contour absent: L in [{ok.L.min():.3g}, {ok.L.max():.3g}]",
+                            transform=ax.transAxes, color="w", fontsize=9,
+                            bbox=dict(facecolor="k", alpha=0.5, lw=0))
+        else:
+            sc = ax.scatter(ok.k_d, ok.k_r, c=ok[col], s=60, cmap="viridis")
+            fig.colorbar(sc, ax=ax, label=col)
+        for reg, color in colors.items():
+            sub = df[df.region == reg]
+            share = float(shares.loc[shares.region == reg, "share"].iloc[0])
+            ax.scatter(sub.k_d, sub.k_r, s=6, color=color, alpha=0.8, label=f"region {reg} ({100 * share:.0f} %)")
+        failed = df[df.status != "ok"]
+        if len(failed):
+            ax.scatter(failed.k_d, failed.k_r, marker="x", color="k", label="failed")
+        ax.scatter(reps.k_d, reps.k_r, marker="*", s=200, color="w", edgecolors="k", zorder=5)
+        for _, r in reps.iterrows():
+            ax.annotate(r["case"], (r["k_d"], r["k_r"]), xytext=(6, 4), textcoords="offset points",
+                        color="w", fontweight="bold", zorder=6)
+        ax.set_xlabel("deviation stiffness k_d")
+        ax.set_title(title)
+    axes[0].set_ylabel("rotation stiffness k_r")
+    axes[1].legend(loc="upper right", fontsize=8, framealpha=0.8)
+    fig.suptitle("Figure 4 (ours): k_s = {:g}, C_in = {:g}; regions by ocp.sweep.REGION_RULE".format(
+        df.k_s.iloc[0], df.C_in.iloc[0]), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    started = time.perf_counter()
+    args, grid = parse(argv)
+    shooting = ShootingOptions(**QUICK_SHOOTING) if args.quick else ShootingOptions()
+    options = SweepOptions(scheme=args.scheme, shooting=shooting)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    workers = args.workers or default_workers()
+    print(f"sweep: {len(grid)} cases ({grid.shape[0]} k_r x {grid.shape[1]} k_d), k_s = {args.k_s:g}, "
+          f"C_in = {args.c_in:g}, {shooting.n_wingbeats} wingbeats from rest, last {shooting.n_average} "
+          f"averaged, scheme {options.scheme}, executor {args.executor}", file=sys.stderr)
+    report = run_sweep(grid, out / "sweep.csv", options, workers=workers, executor=args.executor,
+                       scheduler=args.scheduler, max_cases=args.max_cases)
+    if not report.complete:
+        print(f"stopped after {report.n_computed} new cases (--max-cases): {report.n_resumed + report.n_computed}"
+              f" of {report.n_cases} done; run again with the same arguments to resume")
+        return 0
+    rows = finish_regions(out / "sweep.csv", grid.cases())
+    df = pd.DataFrame(rows, columns=list(COLUMNS))
+    shares = pd.DataFrame(region_shares(df.region.tolist()))
+    stats = []
+    for reg in shares.region:
+        sub = df[df.region == reg] if reg != "none" else df[df.status != "ok"]
+        stats.append({"L_mean": sub.L.mean(), "PL_mean": sub.PL.mean(),
+                      "description": REGION_WORDS.get(reg, "failed integrations")})
+    shares = pd.concat([shares, pd.DataFrame(stats)], axis=1)
+    shares.to_csv(out / "regions.csv", index=False)
+    reps = representative(options, rows, args.k_s, args.c_in)
+    reps.to_csv(out / "representative.csv", index=False)
+    figure(df, reps, shares, out / "figure4.png")
+
+    ok = df[df.status == "ok"]
+    print(f"{report.n_cases} cases: {report.n_resumed} resumed, {report.n_computed} computed in "
+          f"{report.wall_time:.1f} s ({report.workers} {args.executor} workers, compiled={report.compiled}); "
+          f"{report.n_failed} failed")
+    if len(ok):
+        print(f"L in [{ok.L.min():.4g}, {ok.L.max():.4g}], PL in [{ok.PL.min():.4g}, {ok.PL.max():.4g}] s/m")
+        if ok.L.max() < 1:
+            print("L = 1 contour absent: no case lifts the weight (the literal model's drive is weak; "
+                  "the paper's Figure 4 has L up to ~1.6)")
+    print("regions (" + REGION_RULE + "):")
+    print(shares.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print("representative cases, ours vs Table II (paper region i = case Ri):")
+    cols = ["case", "k_r", "k_d", "on_grid", "L", "L_paper", "L_diff", "PL", "PL_paper", "PL_diff",
+            "region", "region_paper"]
+    print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    write_run_record(out, STUDY, conventions=Conventions(), solver_options=options.as_dict(),
+                     started=started, extra={
+                         "grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},
+                         "sweep": report.as_dict(), "region_rule": REGION_RULE,
+                         "region_shares": shares[["region", "n_cases", "share"]].to_dict("records"),
+                         "L_range": [float(ok.L.min()), float(ok.L.max())] if len(ok) else None,
+                         "PL_range": [float(ok.PL.min()), float(ok.PL.max())] if len(ok) else None,
+                         "L_equals_1_contour": bool(len(ok) and ok.L.min() <= 1 <= ok.L.max())})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_main(main))
