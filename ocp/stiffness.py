@@ -1,0 +1,571 @@
+"""Optimal spring stiffnesses over periodic wingbeats by direct collocation (Section IV).
+
+API in a few lines::
+
+    from ocp.optimum import StiffnessProblem
+    from ocp.stiffness import StiffnessOptimizer, StiffnessOptions
+    opt = StiffnessOptimizer("B", min_lift=1.0)             # two NLPs built ONCE (C_in a parameter)
+    res = opt.optimize(StiffnessProblem("B", 21.0))         # OptimumResult, method "collocation"
+    res2 = opt.optimize(StiffnessProblem("B", 23.0), previous=res)   # continuation start
+    res.status            # "ok", "infeasible: max L = 0.115 < 1", or "failed: ..."
+    res.extra["fourier"]  # Table IV column of the optimal kinematics
+    thr = opt.lift_threshold(21.0)                          # smallest C_in with max L >= min_lift
+
+The NLP (:class:`ocp.periodic.PeriodicProblem`) has the collocation states of one periodic
+wingbeat and the free stiffnesses as decision variables, the cycle means of lift and power as
+lifted variables tied to their quadratures (so ``PL = mean_lift / mean_power`` stays sparse),
+L >= min_lift, the Table III bounds, and ``(max - min)/2 <= Conventions.amplitude_bound`` of
+every angle over every collocation point. Two solvers share that layout: ``max_PL`` (with
+the lift constraint) and ``max_L`` (without it). ``max_L`` runs first: if the best attainable L
+over the starts is below ``min_lift`` the problem is reported infeasible with the max-L point's
+numbers, instead of trusting an Ipopt run to prove infeasibility of a nonconvex problem.
+
+Starts: the paper's R3 stiffnesses, the best point of a coarse shooting scan over the free
+stiffnesses, the previous C_in's optimum (continuation), and for ``max_PL`` the max-L point.
+The best converged start is kept and ``starts`` says how many agree with it.
+
+Every optimum is then checked: Floquet multipliers of the CVODES orbit through the NLP's
+x(0) (``stable``), and a transient from rest with the optimal stiffnesses whose L and PL are
+reported beside the NLP's.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from dynamics import Model, build_model
+
+from .collocation import Collocation
+from .fourier import fit_fourier
+from .optimum import StiffnessProblem, OptimumResult, TABLE_III_BOUNDS, K_D_CATEGORY_A, C_IN_DEFAULT
+from .periodic import PeriodicProblem, PeriodicResult, SolverOptions
+from .shooting import ShootingOptions, Simulator
+
+METHOD = "collocation"
+R3_STIFFNESS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0}
+"""Case R3 of Table II (Section III's insect-like motion): the first start [-]."""
+ANGLE_ROWS = {"phi": 0, "theta": 1, "psi": 2}
+TABLE_IV_ROWS = ("phi_0_deg", "psi_0_deg", "theta_0_deg", "A_phi1_deg", "A_psi1_deg", "A_theta_deg",
+                 "gamma_phi_deg", "delta_psi_deg", "delta_theta_deg")
+"""Rows of the paper's Table IV (studies/data/table_iv_fourier.csv), in order."""
+EXTRA_FOURIER_ROWS = ("phi_base_harmonic", "psi_base_harmonic", "theta_base_harmonic",
+                      "gamma_psi_deg", "gamma_theta_deg", "fit_rms_deg")
+"""Further rows of our Fourier analysis (base frequency of each angle in drive harmonics)."""
+
+
+@dataclass(frozen=True)
+class StiffnessOptions:
+    """Settings of the collocation stiffness optimizer.
+
+    Attributes
+    ----------
+    collocation : Collocation
+        Transcription of the wingbeat (intervals, degree, event alignment).
+    tol : float
+        Ipopt tolerance (collocation defects in rad per wingbeat).
+    max_iter : int
+        Ipopt iterations per start.
+    scan : dict
+        Coarse shooting scan: stiffness name -> values [-]; only free ones are used.
+    scan_wingbeats, scan_average : int
+        Wingbeats of each scan transient from rest, and how many are averaged.
+    agree_tol : float
+        Relative difference of PL and of every free stiffness under which a start agrees
+        with the best one.
+    lift_active_tol : float
+        ``L - min_lift`` below which the lift constraint counts as active [-].
+    transient : ShootingOptions
+        The check transient from rest (paper: 40 wingbeats, the last 10 averaged).
+    n_harmonics : int
+        Harmonics of the Fourier analysis of the optimal kinematics.
+    n_fourier_samples : int
+        Uniform samples of the optimal wingbeat fitted by the Fourier analysis.
+    threshold_growth : float
+        Factor between C_in steps of the max-L continuation of :meth:`lift_threshold`.
+    threshold_rtol : float
+        Relative width of the final C_in bracket of :meth:`lift_threshold`.
+    threshold_c_max : float
+        Largest C_in tried by :meth:`lift_threshold` [-].
+    """
+
+    collocation: Collocation = Collocation(n_intervals=20, degree=4)
+    tol: float = 1e-8
+    max_iter: int = 500
+    scan: dict = field(default_factory=lambda: {"k_s": (25.0, 50.0, 100.0), "k_r": (4.0, 12.0),
+                                                "k_d": (300.0, 3000.0)})
+    scan_wingbeats: int = 15
+    scan_average: int = 3
+    agree_tol: float = 1e-3
+    lift_active_tol: float = 1e-5
+    transient: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
+    n_harmonics: int = 5
+    n_fourier_samples: int = 200
+    threshold_growth: float = 1.3
+    threshold_rtol: float = 2e-3
+    threshold_c_max: float = 1000.0
+
+    def __post_init__(self):
+        if not isinstance(self.collocation, Collocation):
+            raise ValueError("StiffnessOptions.collocation must be an ocp.collocation.Collocation")
+        for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
+        for name in ("max_iter", "scan_wingbeats", "scan_average", "n_harmonics", "n_fourier_samples"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 1):
+                raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
+        if self.scan_average > self.scan_wingbeats:
+            raise ValueError("StiffnessOptions.scan_average must not exceed scan_wingbeats")
+        if not self.threshold_growth > 1:
+            raise ValueError(f"StiffnessOptions.threshold_growth must be > 1, got {self.threshold_growth!r}")
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["collocation"] = self.collocation.describe()
+        return d
+
+
+@dataclass
+class Attempt:
+    """One start of one NLP: where it came from and what Ipopt returned."""
+
+    start: str
+    objective: str
+    result: PeriodicResult
+
+    @property
+    def success(self) -> bool:
+        return self.result.success
+
+
+@dataclass(frozen=True)
+class ThresholdResult:
+    """Smallest C_in at which the best attainable L reaches ``target``.
+
+    Attributes
+    ----------
+    C_in : float
+        Upper end of the final bracket [-] (max L >= target there); nan if not found.
+    bracket : (float, float)
+        C_in below (max L < target) and above.
+    target : float
+        The lift-to-weight ratio sought.
+    path : tuple of (C_in, max L, status)
+        Every max-L solve of the continuation, in order.
+    status : str
+        "ok", or why no threshold was found.
+    k_s, k_r, k_d : float
+        Stiffnesses of the max-L point at ``C_in``.
+    """
+
+    C_in: float
+    bracket: tuple
+    target: float
+    path: tuple
+    status: str
+    k_s: float = math.nan
+    k_r: float = math.nan
+    k_d: float = math.nan
+
+
+def wrap_deg(a):
+    """Angle(s) wrapped to (-180, 180] [deg]."""
+    a = np.asarray(a, dtype=float)
+    w = -((-a + 180.0) % 360.0 - 180.0)
+    return float(w) if w.ndim == 0 else w
+
+
+def fourier_table(t, x, basis: str = "sin", deviation_phase: str = "raw", n_harmonics: int = 5) -> dict:
+    """Table IV column of one periodic wingbeat (Section IV's Fourier analysis).
+
+    Parameters
+    ----------
+    t : array (N,)
+        Uniform samples of exactly one wingbeat [wingbeats] (end point excluded).
+    x : array (>=3, N)
+        phi, theta, psi [rad] on ``t`` (rates ignored).
+    basis : {"sin", "cos"}
+        Conventions.fourier_basis.
+    deviation_phase : {"raw", "per_harmonic"}
+        Conventions.deviation_phase: gamma_theta of the deviation's base harmonic as fitted,
+        or minus n times gamma_phi1 (n its harmonic number) instead of gamma_phi1.
+    n_harmonics : int
+
+    Returns
+    -------
+    dict
+        TABLE_IV_ROWS and EXTRA_FOURIER_ROWS: constant terms, first-harmonic amplitudes,
+        the deviation's base-harmonic amplitude [deg], gamma_phi1 and the offsets
+        delta_psi = gamma_psi1 - gamma_phi1, delta_theta [deg, wrapped to (-180, 180]],
+        and each angle's base harmonic (1 = driving frequency).
+    """
+    x = np.asarray(x, dtype=float)
+    fits = {a: fit_fourier(t, np.degrees(x[i]), n_harmonics, basis) for a, i in ANGLE_ROWS.items()}
+    phi, psi, theta = fits["phi"], fits["psi"], fits["theta"]
+    g_phi = math.degrees(phi.phases[0])
+    n_th = theta.base_harmonic
+    g_th = math.degrees(theta.phases[n_th - 1])
+    ref = g_phi if deviation_phase == "raw" else n_th * g_phi
+    return {
+        "phi_0_deg": phi.constant, "psi_0_deg": psi.constant, "theta_0_deg": theta.constant,
+        "A_phi1_deg": float(phi.amplitudes[0]), "A_psi1_deg": float(psi.amplitudes[0]),
+        "A_theta_deg": float(theta.amplitudes[n_th - 1]),
+        "gamma_phi_deg": wrap_deg(g_phi), "delta_psi_deg": wrap_deg(math.degrees(psi.phases[0]) - g_phi),
+        "delta_theta_deg": wrap_deg(g_th - ref),
+        "phi_base_harmonic": phi.base_harmonic, "psi_base_harmonic": psi.base_harmonic,
+        "theta_base_harmonic": n_th, "gamma_psi_deg": wrap_deg(math.degrees(psi.phases[0])),
+        "gamma_theta_deg": wrap_deg(g_th),
+        "fit_rms_deg": max(phi.residual_rms, psi.residual_rms, theta.residual_rms),
+    }
+
+
+def relative_gap(a: float, b: float) -> float:
+    """|a - b| / max(|b|, 1e-12)."""
+    return abs(a - b) / max(abs(b), 1e-12)
+
+
+class StiffnessOptimizer:
+    """Collocation optimizer of one category: NLPs built once, reused for every C_in.
+
+    Parameters
+    ----------
+    category : {"A", "B"}
+    model : dynamics.Model, optional
+        Default ``build_model()``.
+    options : StiffnessOptions, optional
+    min_lift : float
+        Lower bound on L of the ``max_PL`` NLP [-] (paper: 1). Fixed at build time.
+    bounds : dict, optional
+        Stiffness bounds (Table III by default).
+    k_d_fixed : float
+        k_d of category A [-].
+    """
+
+    def __init__(self, category: str, model: Model | None = None, options: StiffnessOptions | None = None,
+                 min_lift: float = 1.0, bounds: dict | None = None, k_d_fixed: float = K_D_CATEGORY_A):
+        tic = time.perf_counter()
+        self.template = StiffnessProblem(category, C_IN_DEFAULT[0], bounds=dict(bounds or TABLE_III_BOUNDS),
+                                         min_lift=float(min_lift), k_d_fixed=float(k_d_fixed))
+        self.category = category
+        self.model = model or build_model()
+        self.options = options or StiffnessOptions()
+        conv = self.model.conventions
+        if conv.amplitude_definition != "half_peak_to_peak":
+            raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
+                             "Conventions(amplitude_definition='half_peak_to_peak') or the ga-nm method")
+        o = self.options
+        amp = {a: conv.amplitude_bound for a in ANGLE_ROWS}
+        free = self.template.free
+        bnds = {n: self.template.bounds[n] for n in free}
+        sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats)
+        common = dict(free=free, bounds=bnds, amplitude_bounds=amp, amplitude_mode="half_peak_to_peak",
+                      options=sopt)
+        self.max_pl = PeriodicProblem(self.model, objective="max_PL", min_L=float(min_lift),
+                                      **common).transcribe(o.collocation)
+        self.max_l = PeriodicProblem(self.model, objective="max_L", **common).transcribe(o.collocation)
+        self.scanner = Simulator(self.model, ShootingOptions(n_wingbeats=o.scan_wingbeats, n_average=o.scan_average,
+                                                             samples_per_wingbeat=50))
+        self.transient = Simulator(self.model, o.transient)
+        self.build_s = time.perf_counter() - tic
+
+    @property
+    def min_lift(self) -> float:
+        return self.template.min_lift
+
+    def problem(self, C_in: float) -> StiffnessProblem:
+        """The StiffnessProblem of this optimizer at ``C_in``."""
+        t = self.template
+        return StiffnessProblem(t.category, float(C_in), bounds=dict(t.bounds), min_lift=t.min_lift,
+                                k_d_fixed=t.k_d_fixed)
+
+    def _check_problem(self, problem: StiffnessProblem):
+        t = self.template
+        if (problem.category, problem.min_lift, problem.k_d_fixed) != (t.category, t.min_lift, t.k_d_fixed) \
+                or problem.bounds != t.bounds:
+            raise ValueError("the problem's category, min_lift, bounds or k_d_fixed differ from the optimizer's; "
+                             "build a StiffnessOptimizer for it (they are fixed when the NLP is built)")
+
+    # --- starts -------------------------------------------------------------------------
+    def scan(self, C_in: float) -> list[dict]:
+        """Coarse shooting scan over the free stiffnesses at ``C_in``: one dict per point."""
+        free = self.template.free
+        axes = [self.options.scan[n] for n in free]
+        rows = []
+        for vals in itertools.product(*axes):
+            params = self.template.full_params(dict(zip(free, vals)))
+            params["C_in"] = float(C_in)
+            res = self.scanner.run(**params)
+            rows.append(dict(params=params, result=res, L=res.L if res.success else -math.inf,
+                             PL=res.PL if res.success else -math.inf,
+                             amp_ok=res.success and max(res.stroke_amp, res.rotation_amp, res.deviation_amp)
+                             <= self.model.conventions.amplitude_bound))
+        return rows
+
+    def _start_params(self, values: dict, C_in: float) -> dict:
+        p = self.template.full_params({n: values[n] for n in self.template.free})
+        p["C_in"] = float(C_in)
+        return p
+
+    def _guess_from(self, sim_result, solver, params):
+        return solver.guess_from_trajectory(*sim_result.last_cycles(1), params)
+
+    def _run(self, solver, params: dict, guess, start: str, objective: str) -> Attempt:
+        try:
+            res = solver.solve(**params, guess=guess, check=False)
+        except (RuntimeError, ValueError) as err:
+            res = PeriodicResult(status=f"failed: {err}", params=params)
+        return Attempt(start, objective, res)
+
+    # --- the optimization ---------------------------------------------------------------
+    def optimize(self, problem: StiffnessProblem, previous: OptimumResult | None = None,
+                 case: str | None = None, check: bool = True) -> OptimumResult:
+        """Maximize PL at ``problem.C_in``; see the module docstring for the phases.
+
+        Parameters
+        ----------
+        problem : StiffnessProblem
+            Must match the optimizer's category, min_lift and bounds.
+        previous : OptimumResult, optional
+            A result of this optimizer (another C_in): its NLP solutions are continuation starts.
+        case : str, optional
+            Row name (default A1..B6 for the paper's C_in, else e.g. ``B@C_in=40``).
+        check : bool
+            Floquet stability, transient from rest and Fourier analysis of the optimum.
+        """
+        self._check_problem(problem)
+        tic = time.perf_counter()
+        C = float(problem.C_in)
+        case = case or default_case(problem)
+        r3 = self._start_params(R3_STIFFNESS, C)
+        scan = self.scan(C)
+        best_l = max(scan, key=lambda r: r["L"] if r["amp_ok"] else -math.inf)
+        feas = [r for r in scan if r["amp_ok"] and r["L"] >= self.min_lift]
+        best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
+        sim_r3 = self.scanner.run(**r3)
+
+        # phase 1: the best attainable L under the same bounds
+        attempts = []
+        guesses = []
+        if sim_r3.success:
+            guesses.append(("R3", r3, sim_r3))
+        if best_l["result"].success:
+            guesses.append(("scan", best_l["params"], best_l["result"]))
+        for name, params, sim in guesses:
+            attempts.append(self._run(self.max_l, params, self._guess_from(sim, self.max_l, params), name, "max_L"))
+        prev_l = previous.extra.get("max_L_result") if previous is not None else None
+        if isinstance(prev_l, PeriodicResult) and prev_l.success:
+            attempts.append(self._run(self.max_l, {**prev_l.params, "C_in": C}, prev_l, "continuation", "max_L"))
+        ok_l = [a for a in attempts if a.success]
+        if not ok_l:
+            return self._failed(problem, case, "failed: no max-L start converged: "
+                                + "; ".join(f"{a.start}: {a.result.status}" for a in attempts), attempts, tic)
+        best_lift = max(ok_l, key=lambda a: a.result.L)
+        max_L = best_lift.result.L
+
+        if max_L < self.min_lift:
+            res = self._result(problem, case, best_lift.result, attempts, "max_L", tic, check)
+            res.status = f"infeasible: max L = {max_L:.4g} < {self.min_lift:g}"
+            res.message = (f"best attainable L over {len(ok_l)} max-L starts is {max_L:.6g} (stiffnesses and "
+                           f"kinematics of that point reported); L >= {self.min_lift:g} needs a larger C_in")
+            res.extra["max_L_result"] = best_lift.result
+            res.extra["max_L"] = max_L
+            return res
+
+        # phase 2: max PL subject to L >= min_lift, from every start and from the max-L point
+        pl_attempts = []
+        for name, params, sim in ([("R3", r3, sim_r3)] if sim_r3.success else []) + (
+                [("scan", best_pl["params"], best_pl["result"])] if best_pl["result"].success else []):
+            pl_attempts.append(self._run(self.max_pl, params, self._guess_from(sim, self.max_pl, params), name,
+                                         "max_PL"))
+        lr = best_lift.result
+        pl_attempts.append(self._run(self.max_pl, lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point", "max_PL"))
+        prev_pl = previous.extra.get("periodic") if previous is not None else None
+        if isinstance(prev_pl, PeriodicResult) and prev_pl.success and previous.status == "ok":
+            pl_attempts.append(self._run(self.max_pl, {**prev_pl.params, "C_in": C}, prev_pl, "continuation",
+                                         "max_PL"))
+        attempts += pl_attempts
+        ok = [a for a in pl_attempts if a.success and a.result.L >= self.min_lift - 1e-6]
+        if not ok:
+            res = self._result(problem, case, lr, attempts, "max_L", tic, check)
+            res.status = "failed: no max-PL start converged although max L = " \
+                         f"{max_L:.4g} >= {self.min_lift:g}: " + "; ".join(
+                             f"{a.start}: {a.result.status}" for a in pl_attempts)
+            res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
+            return res
+        best = max(ok, key=lambda a: a.result.PL)
+        res = self._result(problem, case, best.result, attempts, "max_PL", tic, check)
+        res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
+        return res
+
+    def _agreement(self, best: PeriodicResult, attempts: list[Attempt], objective: str) -> str:
+        key = "PL" if objective == "max_PL" else "L"
+        same = [a for a in attempts if a.objective == objective]
+        agree = 0
+        for a in same:
+            if not a.success:
+                continue
+            r = a.result
+            gaps = [relative_gap(getattr(r, key), getattr(best, key))]
+            gaps += [relative_gap(r.params[n], best.params[n]) for n in self.template.free]
+            agree += max(gaps) <= self.options.agree_tol
+        names = ",".join(a.start + ("" if a.success else "(failed)") for a in same)
+        return f"{agree}/{len(same)} agree to {self.options.agree_tol:g} ({objective}: {names})"
+
+    def _failed(self, problem, case, status, attempts, tic) -> OptimumResult:
+        return OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
+                             status=status, starts=f"0/{len(attempts)}", solve_s=time.perf_counter() - tic,
+                             n_evaluations=len(attempts), message=status,
+                             extra=dict(attempts=attempts))
+
+    def _result(self, problem, case, best: PeriodicResult, attempts, objective, tic, check) -> OptimumResult:
+        p = best.params
+        res = OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
+                            status="ok", k_s=p["k_s"], k_r=p["k_r"], k_d=p["k_d"], PL=best.PL, L=best.L,
+                            stroke_amp_deg=math.degrees(best.amplitudes["phi"]),
+                            rotation_amp_deg=math.degrees(best.amplitudes["psi"]),
+                            deviation_amp_deg=math.degrees(best.amplitudes["theta"]),
+                            starts=self._agreement(best, attempts, objective), n_evaluations=len(attempts),
+                            history=[(a.start, a.objective, a.result.status, a.result.L, a.result.PL)
+                                     for a in attempts])
+        solver = self.max_pl if objective == "max_PL" else self.max_l
+        lift_active = objective == "max_PL" and best.L - self.min_lift <= self.options.lift_active_tol
+        res.extra = dict(periodic=best, attempts=attempts, objective=objective, lift_active=lift_active,
+                         ipopt_status=best.status, iterations=best.iterations)
+        res.message = f"{objective}: Ipopt {best.status} in {best.iterations} iterations"
+        if check:
+            self._check(res, solver, best)
+        res.solve_s = time.perf_counter() - tic
+        return res
+
+    def _check(self, res: OptimumResult, solver, best: PeriodicResult):
+        """Floquet stability, transient from rest and Fourier analysis of an optimum, into ``res``."""
+        vals = best.variables
+        t0 = solver.disc.start(vals)
+        x_start = solver.disc.trajectory(vals, [t0])[:, 0]
+        pv = np.array([best.params[n] for n in ("k_s", "k_r", "k_d", "C_in")])
+        chk = solver.checker.check(x_start, pv, t0)
+        res.extra["periodicity_residual"] = chk.residual
+        if chk.status == "ok":
+            try:
+                fl = solver.checker.floquet(x_start, pv, t0)
+                res.stable, res.max_floquet_modulus = fl.stable, fl.max_modulus
+                res.extra["floquet"] = fl
+            except RuntimeError as err:
+                res.message += f"; Floquet failed: {str(err).strip().splitlines()[-1]}"
+        else:
+            res.message += f"; CVODES check {chk.status}"
+        tr = self.transient.run(**{n: best.params[n] for n in ("k_s", "k_r", "k_d", "C_in")})
+        res.extra["transient"] = tr
+        if tr.success:
+            res.PL_transient, res.L_transient = tr.PL, tr.L
+        else:
+            res.message += f"; transient {tr.status}"
+        conv = self.model.conventions
+        o = self.options
+        t = np.arange(o.n_fourier_samples) / o.n_fourier_samples
+        res.extra["fourier"] = fourier_table(t, solver.disc.trajectory(vals, t), conv.fourier_basis,
+                                             conv.deviation_phase, o.n_harmonics)
+
+    # --- where L = min_lift becomes attainable ------------------------------------------
+    def lift_threshold(self, C_start: float, target: float | None = None, start: OptimumResult | None = None,
+                       progress=None) -> ThresholdResult:
+        """Smallest C_in with max L >= ``target`` (default min_lift), by max-L continuation.
+
+        C_in grows by ``threshold_growth`` from ``C_start`` (each max-L solve warm-started
+        from the previous one) until max L >= target, then the bracket is bisected down to
+        ``threshold_rtol``. Max L is a local optimum from these starts: the threshold is an
+        upper bound on the true one.
+        """
+        o = self.options
+        target = self.min_lift if target is None else float(target)
+        say = progress or (lambda line: None)
+        path = []
+        prev = start.extra.get("max_L_result") if start is not None else None
+
+        def solve(C, warm):
+            if isinstance(warm, PeriodicResult) and warm.success:
+                params = {**warm.params, "C_in": C}
+                r = self._run(self.max_l, params, warm, "continuation", "max_L").result
+                if r.success:
+                    return r
+            params = self._start_params(R3_STIFFNESS, C)
+            return self._run(self.max_l, params, "shooting", "R3", "max_L").result
+
+        C = float(C_start)
+        r = solve(C, prev)
+        path.append((C, r.L, r.status))
+        say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
+        if not r.success:
+            return ThresholdResult(math.nan, (math.nan, math.nan), target, tuple(path), f"failed at C_in = {C:g}")
+        lo, lo_r, hi, hi_r = None, None, None, None
+        if r.L >= target:
+            hi, hi_r = C, r
+        else:
+            lo, lo_r = C, r
+            while hi is None:
+                C = C * o.threshold_growth
+                if C > o.threshold_c_max:
+                    return ThresholdResult(math.nan, (lo, math.nan), target, tuple(path),
+                                           f"max L < {target:g} up to C_in = {o.threshold_c_max:g}")
+                r = solve(C, lo_r)
+                path.append((C, r.L, r.status))
+                say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
+                if not r.success:
+                    return ThresholdResult(math.nan, (lo, math.nan), target, tuple(path), f"failed at C_in = {C:g}")
+                if r.L >= target:
+                    hi, hi_r = C, r
+                else:
+                    lo, lo_r = C, r
+        if lo is None:
+            return ThresholdResult(hi, (math.nan, hi), target, tuple(path),
+                                   f"max L >= {target:g} already at C_start = {hi:g}",
+                                   hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
+        while (hi - lo) > o.threshold_rtol * hi:
+            C = 0.5 * (lo + hi)
+            r = solve(C, hi_r)
+            path.append((C, r.L, r.status))
+            if not r.success:
+                break
+            if r.L >= target:
+                hi, hi_r = C, r
+            else:
+                lo, lo_r = C, r
+        say(f"threshold: max L = {target:g} between C_in = {lo:.5g} and {hi:.5g}")
+        return ThresholdResult(hi, (lo, hi), target, tuple(path), "ok",
+                               hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
+
+
+def default_case(problem: StiffnessProblem) -> str:
+    """A1..B6 when C_in is one of the paper's, else e.g. ``B@C_in=40``."""
+    for i, c in enumerate(C_IN_DEFAULT, start=1):
+        if math.isclose(problem.C_in, c):
+            return problem.case_name(i)
+    return f"{problem.category}@C_in={problem.C_in:g}"
+
+
+def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check: bool = True) -> list[OptimumResult]:
+    """Optimize every C_in in order, each continued from the previous one; failures are kept.
+
+    ``progress(line)`` is called after each C_in.
+    """
+    say = progress or (lambda line: None)
+    out, prev = [], None
+    for C in c_ins:
+        try:
+            res = optimizer.optimize(optimizer.problem(C), previous=prev, check=check)
+        except (RuntimeError, ValueError) as err:
+            p = optimizer.problem(C)
+            res = OptimumResult(case=default_case(p), category=p.category, C_in=float(C), method=METHOD,
+                                status=f"failed: {err}", message=str(err))
+        out.append(res)
+        say(f"{res.case} C_in = {C:g}: {res.status}; k_s = {res.k_s:.4g}, k_r = {res.k_r:.4g}, "
+            f"k_d = {res.k_d:.4g}, PL = {res.PL:.4g}, L = {res.L:.4g} (transient L = {res.L_transient:.4g}, "
+            f"PL = {res.PL_transient:.4g}), stable = {res.stable}, starts {res.starts}, {res.solve_s:.1f} s")
+        if res.extra.get("periodic") is not None:
+            prev = res
+    return out
