@@ -688,7 +688,7 @@ REGION_RULE = (
     "region 1 (lift with a large, non-planar deviation): s_L >= 1/3 and s_D >= 1/3; "
     "region 3 (best lift and power loading, near-planar: insect-like): s_L >= 1/2, s_PL >= 1/2, s_D < 1/3; "
     "region 4 (some lift, but low lift or power loading): every other ok case; "
-    "failed cases: no region")
+    "a quantity constant over the map scores 1 (L, PL) or 0 (D); failed cases: no region")
 """The region rule of :func:`classify_regions`, as stored with the results."""
 
 
@@ -712,7 +712,7 @@ def classify_regions(rows: Sequence[dict]) -> list:
     ========  =================================================================
 
     with D = deviation_max_deg - deviation_min_deg the deviation extent. A quantity
-    constant over the map scores 1 (no case is below the others).
+    constant over the map marks no case as bad: L and PL score 1, D scores 0.
 
     Parameters
     ----------
@@ -729,13 +729,14 @@ def classify_regions(rows: Sequence[dict]) -> list:
     D = np.array([r["deviation_max_deg"] - r["deviation_min_deg"] for r in rows], dtype=float)
     mask = np.array(ok, dtype=bool)
 
-    def score(v):
+    def score(v, if_constant):
         if not mask.any():
             return np.full_like(v, np.nan)
         lo, hi = v[mask].min(), v[mask].max()
-        return np.ones_like(v) if hi == lo else (v - lo) / (hi - lo)
+        return np.full_like(v, if_constant) if hi == lo else (v - lo) / (hi - lo)
 
-    sL, sPL, sD = score(L), score(PL), score(D)
+    # a quantity that does not vary over the map marks no case as bad (low L or PL, large D)
+    sL, sPL, sD = score(L, 1.0), score(PL, 1.0), score(D, 0.0)
     out = []
     for i, good in enumerate(ok):
         if not good:

@@ -1,0 +1,103 @@
+"""studies.sweep: the --quick map into a tmp dir, resume, and one-line errors on bad arguments."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ocp import ShootingOptions
+from ocp.sweep import COLUMNS, SweepOptions, SweepSimulator, classify_regions
+from studies import paper
+from studies.sweep import QUICK_SHOOTING, main
+
+
+def test_quick_smoke(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["--quick", "--out", str(out), "--workers", "1"]) == 0
+    for name in ("sweep.csv", "regions.csv", "representative.csv", "figure4.png", "run.json"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    text = capsys.readouterr().out
+    assert "L = 1 contour absent" in text or "L = 1" in text
+
+    df = pd.read_csv(out / "sweep.csv")
+    assert list(df.columns) == list(COLUMNS)
+    assert len(df) == 9 and not df.duplicated(["k_r", "k_d", "k_s", "C_in"]).any()
+    assert set(df.k_r) == {2.0, 8.0, 14.0} and set(df.k_d) == {70.0, 740.0, 1410.0}
+    assert (df.status == "ok").all() and (df.L > 0).all() and (df.PL > 0).all()
+    # the stored regions are the rule applied to the stored numbers
+    assert df.region.tolist() == classify_regions(df.to_dict("records"))
+
+    # a stored row is the simulator's answer for that case
+    sim = SweepSimulator(options=SweepOptions(shooting=ShootingOptions(**QUICK_SHOOTING)))
+    row = df[(df.k_r == 8) & (df.k_d == 1410)].iloc[0]
+    res = sim.run(33.92, 8, 1410, 21)
+    assert row.L == pytest.approx(res.L, rel=1e-12)
+    assert row.stroke_amp_deg == pytest.approx(np.degrees(res.stroke_amp), rel=1e-12)
+
+    regions = pd.read_csv(out / "regions.csv")
+    assert regions.share.sum() == pytest.approx(1.0)
+    assert regions.n_cases.sum() == 9
+    for reg in (1, 2, 3, 4):
+        n = int(regions.loc[regions.region.astype(str) == str(reg), "n_cases"].iloc[0])
+        assert n == int((df.region == reg).sum())
+
+    reps = pd.read_csv(out / "representative.csv").set_index("case")
+    table = paper.table_ii()
+    assert list(reps.index) == ["R1", "R2", "R3", "R4"]
+    np.testing.assert_allclose(reps.L_paper, table.L)
+    np.testing.assert_allclose(reps.L_diff, reps.L - reps.L_paper)
+    np.testing.assert_allclose(reps.PL_diff, reps.PL - reps.PL_paper)
+    assert bool(reps.loc["R1", "on_grid"]) and not bool(reps.loc["R4", "on_grid"])
+    assert reps.loc["R3", "L"] == pytest.approx(row.L, rel=1e-12)
+
+    record = json.loads((out / "run.json").read_text())
+    assert record["study"] == "sweep" and record["sweep"]["n_computed"] == 9
+    assert record["L_equals_1_contour"] == bool(df.L.min() <= 1 <= df.L.max())
+
+    # the same command again resumes: nothing recomputed, nothing duplicated
+    assert main(["--quick", "--out", str(out), "--workers", "1"]) == 0
+    again = json.loads((out / "run.json").read_text())["sweep"]
+    assert (again["n_resumed"], again["n_computed"]) == (9, 0)
+    pd.testing.assert_frame_equal(pd.read_csv(out / "sweep.csv"), df)
+
+
+def test_quick_stopped_then_resumed_matches_one_run(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["--quick", "--out", str(a), "--workers", "1", "--k-d", "70", "740", "670"]) == 0
+    assert main(["--quick", "--out", str(b), "--workers", "1", "--k-d", "70", "740", "670", "--max-cases", "4"]) == 0
+    assert len(pd.read_csv(b / "sweep.csv")) == 4 and not (b / "regions.csv").exists()
+    assert main(["--quick", "--out", str(b), "--workers", "1", "--k-d", "70", "740", "670"]) == 0
+    key = ["k_r", "k_d"]
+    da = pd.read_csv(a / "sweep.csv").sort_values(key).reset_index(drop=True)
+    db = pd.read_csv(b / "sweep.csv").sort_values(key).reset_index(drop=True)
+    assert len(db) == 6
+    pd.testing.assert_frame_equal(da, db)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--k-r", "2", "1", "1"], "--k-r: STOP"),
+    (["--k-d", "30", "2010", "0"], "--k-d: STEP must be > 0"),
+    (["--k-r", "a", "2", "1"], "invalid float"),
+    (["--k-d", "30", "2010"], "expected 3 arguments"),
+    (["--workers", "0"], "--workers must be >= 1"),
+    (["--executor", "dask"], "needs --scheduler"),
+    (["--scheduler", "tcp://x:1"], "only used with --executor dask"),
+    (["--k-s", "-1"], "--k-s must be"),
+    (["--executor", "spark"], "invalid choice"),
+])
+def test_bad_arguments_exit_2_with_one_line(tmp_path, capsys, args, words):
+    with pytest.raises(SystemExit) as err:
+        main(args + ["--out", str(tmp_path)])
+    assert err.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0]
+    assert not (tmp_path / "sweep.csv").exists()
+
+
+def test_command_line_exit_status(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "studies.sweep", "--k-r", "5", "1", "1", "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "STOP" in proc.stderr
