@@ -134,10 +134,18 @@ def test_rotational_damping_opposes_pitch_rate(conv, w_y):
 
 @pytest.mark.parametrize("aoa_range", ["paper", "folded"])
 @pytest.mark.parametrize("chord_side", [-1, 1])
-@pytest.mark.parametrize("alpha_deg", [100.0, 135.0, 160.0])
-def test_trailing_edge_first_lift_points_to_the_normal_force_side(aoa_range, chord_side, alpha_deg):
+@pytest.mark.parametrize("alpha_deg", [10.0, 45.0, 80.0, 100.0, 135.0, 160.0, 175.0])
+def test_lift_points_to_the_normal_force_side(aoa_range, chord_side, alpha_deg):
     """A plate's pressure force is normal to it and opposes its normal velocity: the lift
-    component (perpendicular to u) must lie on the side of -sign(u_x) e_x."""
+    component (perpendicular to u) must lie on the side of -sign(u_x) e_x, leading or trailing
+    edge first (alpha > 90 deg).
+
+    The literal reading evaluates the Dickinson fit beyond its 0-90 deg range: C_L(alpha) < 0
+    (lift flipped to the normal-force side) only for 91.7 < alpha < 168.6 deg; near 180 deg
+    (trailing edge first, edgewise) C_L -> 0.67 > 0 puts the lift on the wrong side.
+    """
+    if aoa_range == "paper" and alpha_deg > 168.6:
+        pytest.xfail("literal Dickinson fit beyond 168.6 deg: lift on the side opposite the normal force")
     conv = EXACT.with_(aoa_range=aoa_range, chord_side=chord_side)
     f = aero(conv)
     for ux_sign in (-1.0, 1.0):
@@ -147,8 +155,9 @@ def test_trailing_edge_first_lift_points_to_the_normal_force_side(aoa_range, cho
         lift_vec = F - (F @ u) / (u @ u) * u
         normal_side = np.array([-np.sign(u[0]), 0.0, 0.0])
         assert lift_vec @ normal_side > 0
-        # both readings give a plausible size: the fit at alpha (paper) or at pi - alpha (folded)
-        a_fit = math.radians(alpha_deg) if aoa_range == "paper" else math.pi - math.radians(alpha_deg)
+        # the size: the fit at alpha (paper) or at the folded angle min(alpha, pi - alpha)
+        a = math.radians(alpha_deg)
+        a_fit = a if aoa_range == "paper" else min(a, math.pi - a)
         size = 0.5 * Morphology.fruit_fly().rho_air * (u @ u) * Morphology.fruit_fly().chord_moment(2, 1)
         assert np.linalg.norm(lift_vec) == pytest.approx(size * abs(float(aerodynamics.lift_coefficient(a_fit))),
                                                          rel=1e-12)

@@ -1,9 +1,12 @@
 """Equations of motion: conservation, linear modes, derivatives, rest, smoothing limit, joint torques."""
 import math
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pandas as pd
 import pytest
+import scipy.integrate
 import scipy.linalg
 
 from dynamics import Conventions, Morphology, build_model
@@ -12,6 +15,7 @@ from ocp import ShootingOptions, Simulator
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 P_R3 = [R3["k_s"], R3["k_r"], R3["k_d"], R3["C_in"]]
 CONSERVATIVE = Conventions(include_aerodynamics=False)
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def _integrate(model, x0, p, t_grid, tol=1e-12, method="adams"):
@@ -45,7 +49,7 @@ def test_energy_is_conserved_without_air_and_input(conservative):
 
 
 def test_energy_is_conserved_by_the_shipped_bdf_simulator(conservative):
-    sim = Simulator(conservative, ShootingOptions(n_wingbeats=40, n_average=1, rtol=1e-13, atol=1e-13))
+    sim = Simulator(conservative, ShootingOptions(n_wingbeats=40, n_average=1, rtol=1e-14, atol=1e-14))
     res = sim.run(R3["k_s"], R3["k_r"], R3["k_d"], 0.0, x0=[0.3, 0.05, -0.4, 1.0, -0.5, 2.0])
     assert res.success, res.status
     E = sim.dense_outputs(res)["energy"]
@@ -76,6 +80,12 @@ def _linear_frequencies(morph, conv, k_s, k_r, k_d):
     K = np.diag([k_s, k_d, k_r])
     w2, V = scipy.linalg.eigh(K, M)
     return np.sqrt(w2) / (2 * math.pi), V
+
+
+def test_linear_frequencies_match_the_hand_computed_reference():
+    ref = pd.read_csv(DATA / "natural_frequencies_r3.csv", comment="#")["frequency_per_wingbeat"].to_numpy()
+    freqs, _ = _linear_frequencies(Morphology.fruit_fly(), CONSERVATIVE, R3["k_s"], R3["k_r"], R3["k_d"])
+    np.testing.assert_allclose(freqs, ref, rtol=1e-9)
 
 
 def _zero_crossing_frequency(t, y):
