@@ -92,51 +92,73 @@ class OnePeriod:
             raise ValueError(f"period must be positive and finite, got {period!r}")
         self.period = float(period)
         self.t = np.linspace(0.0, self.period, int(n_grid) + 1)
+        shifted = shift_time(ode)
         opts = dict(abstol=atol, reltol=rtol, max_num_steps=max_num_steps)
-        self._grid = ca.integrator("one_period_grid", "cvodes", ode, 0.0, self.t[1:], opts)
-        self._final = ca.integrator("one_period", "cvodes", ode, 0.0, self.period, opts)
+        self._grid = ca.integrator("one_period_grid", "cvodes", shifted, 0.0, self.t[1:], opts)
+        self._final = ca.integrator("one_period", "cvodes", shifted, 0.0, self.period, opts)
         x0 = ca.MX.sym("x0", self._final.size1_in("x0"))
         p = ca.MX.sym("p", self._final.size1_in("p"))
         xf = self._final(x0=x0, p=p)["xf"]
         self._monodromy = ca.Function("monodromy", [x0, p], [ca.jacobian(xf, x0)], ["x0", "p"], ["M"])
 
-    def check(self, x0, p) -> CycleCheck:
-        """Integrate ``x0`` over one period; the residual says how periodic it is."""
+    @staticmethod
+    def _p(p, t0):
+        return np.concatenate([np.asarray(p, dtype=float).ravel(), [float(t0)]])
+
+    def check(self, x0, p, t0: float = 0.0) -> CycleCheck:
+        """Integrate ``x0`` from ``t0`` over one period; the residual says how periodic it is.
+
+        The returned ``t`` is ``t0 + self.t``.
+        """
         x0 = np.asarray(x0, dtype=float).ravel()
         try:
-            sol = self._grid(x0=x0, p=np.asarray(p, dtype=float).ravel())
+            sol = self._grid(x0=x0, p=self._p(p, t0))
         except RuntimeError as err:
             lines = str(err).strip().splitlines()
-            return CycleCheck(self.t, np.zeros((x0.size, 0)), math.nan, np.zeros(0),
+            return CycleCheck(t0 + self.t, np.zeros((x0.size, 0)), math.nan, np.zeros(0),
                               status=f"failed: {lines[-1] if lines else 'integrator error'}", message=str(err))
         x = np.hstack([x0[:, None], np.array(sol["xf"])])
         qf = np.array(sol["qf"])
         means = qf[:, -1] / self.period if qf.size else np.zeros(0)
         res = float(np.max(np.abs(x[:, -1] - x0)))
         status = "ok" if np.all(np.isfinite(x)) else "failed: non-finite state"
-        return CycleCheck(self.t, x, res, means, status=status)
+        return CycleCheck(t0 + self.t, x, res, means, status=status)
 
-    def monodromy(self, x0, p) -> np.ndarray:
-        """``dx(T)/dx(0)`` (n x n) by CVODES forward sensitivities."""
-        return np.array(self._monodromy(np.asarray(x0, float).ravel(), np.asarray(p, float).ravel()))
+    def flow(self, x0, p, t0: float = 0.0) -> np.ndarray:
+        """State after one period from ``x0`` at ``t0``."""
+        return np.array(self._final(x0=np.asarray(x0, float).ravel(), p=self._p(p, t0))["xf"]).ravel()
 
-    def floquet(self, x0, p) -> FloquetResult:
-        """Floquet multipliers of the orbit through ``x0`` (raises RuntimeError if CVODES fails)."""
-        return FloquetResult.from_monodromy(self.monodromy(x0, p))
+    def monodromy(self, x0, p, t0: float = 0.0) -> np.ndarray:
+        """``dx(t0 + T)/dx(t0)`` (n x n) by CVODES forward sensitivities."""
+        return np.array(self._monodromy(np.asarray(x0, float).ravel(), self._p(p, t0)))
 
-    def monodromy_fd(self, x0, p, step: float = 1e-6) -> np.ndarray:
+    def floquet(self, x0, p, t0: float = 0.0) -> FloquetResult:
+        """Floquet multipliers of the orbit through ``x0`` at ``t0`` (RuntimeError if CVODES fails)."""
+        return FloquetResult.from_monodromy(self.monodromy(x0, p, t0))
+
+    def monodromy_fd(self, x0, p, t0: float = 0.0, step: float = 1e-6) -> np.ndarray:
         """Central finite-difference monodromy, for verification."""
         x0 = np.asarray(x0, dtype=float).ravel()
-        p = np.asarray(p, dtype=float).ravel()
         n = x0.size
         M = np.zeros((n, n))
         for j in range(n):
             e = np.zeros(n)
             e[j] = step
-            xp = np.array(self._final(x0=x0 + e, p=p)["xf"]).ravel()
-            xm = np.array(self._final(x0=x0 - e, p=p)["xf"]).ravel()
-            M[:, j] = (xp - xm) / (2 * step)
+            M[:, j] = (self.flow(x0 + e, p, t0) - self.flow(x0 - e, p, t0)) / (2 * step)
         return M
+
+
+def shift_time(ode: ca.Function) -> ca.Function:
+    """The same DAE-signature ode with ``t -> t0 + t`` and ``p -> [p; t0]`` (for CVODES from t0)."""
+    t = ca.MX.sym("t")
+    x = ca.MX.sym("x", ode.size1_in("x"))
+    z = ca.MX.sym("z", ode.size1_in("z"))
+    p = ca.MX.sym("p", ode.size1_in("p"))
+    u = ca.MX.sym("u", ode.size1_in("u"))
+    t0 = ca.MX.sym("t0")
+    out = ode(t=t0 + t, x=x, z=z, p=p, u=u)
+    return ca.Function(f"{ode.name()}_shifted", [t, x, z, ca.vertcat(p, t0), u],
+                       [out["ode"], out["alg"], out["quad"], out["zero"]], ca.dyn_in(), ca.dyn_out())
 
 
 def trace_integral(rhs: ca.Function, x_traj, t_traj, p) -> float:

@@ -4,7 +4,7 @@ API in five lines::
 
     from ocp.periodic import PeriodicProblem
     from ocp.collocation import Collocation
-    solver = PeriodicProblem(model).transcribe(Collocation(n_intervals=20, degree=4))  # built once
+    solver = PeriodicProblem(model).transcribe(Collocation(n_intervals=40, degree=4))  # built once
     res = solver.solve(k_s=33.92, k_r=8, k_d=1410, C_in=21)          # guess="shooting" by default
     res2 = solver.solve(k_s=33.92, k_r=8.2, k_d=1410, C_in=21, guess=res)   # warm start
     res.success, res.status, res.L, res.PL, res.periodicity_residual, res.floquet.stable
@@ -22,7 +22,7 @@ For the stiffness optimizer (issue 4)::
                               objective="max_PL", min_L=1.0,
                               amplitude_bounds={"phi": pi/2, "psi": pi/2, "theta": pi/2},
                               amplitude_mode="half_peak_to_peak")   # or "pointwise": |angle| <= b
-    solver = problem.transcribe(Collocation(20, 4))
+    solver = problem.transcribe(Collocation(40, 4))
     res = solver.solve(k_s=33.92, k_r=8, k_d=50000, C_in=21)   # free values = initial guesses
     res.params["k_s"]                                          # optimal value
 
@@ -159,8 +159,11 @@ class PeriodicResult:
         ``max |x_cvodes(1) - x(0)|`` integrating the found x(0) over one wingbeat [rad, rad/wb].
     trajectory_error : float
         ``max |x_cvodes(t) - x(t)|`` over the grid.
+    t0 : float
+        Start of the transcription's cycle [wingbeats] (a mesh node; 0 unless the mesh is
+        aligned on events). The checks integrate from there.
     x_check : ndarray (6, N)
-        The CVODES trajectory on the grid.
+        The CVODES trajectory on ``t0 + t``.
     floquet : FloquetResult or None
         Multipliers, max modulus and stability of the CVODES orbit through x(0).
     variables : dict
@@ -189,6 +192,7 @@ class PeriodicResult:
     extremes: dict = field(default_factory=dict)
     periodicity_residual: float = math.nan
     trajectory_error: float = math.nan
+    t0: float = 0.0
     x_check: np.ndarray = field(default_factory=lambda: np.zeros((6, 0)))
     floquet: FloquetResult | None = None
     variables: dict = field(default_factory=dict)
@@ -385,6 +389,10 @@ class PeriodicSolver:
         self.lbx, self.ubx = np.full(w.size, -math.inf), np.full(w.size, math.inf)
         for n in problem.free:
             self.lbx[w.indices(n)], self.ubx[w.indices(n)] = problem.bounds[n]
+        for n, v in disc.lbx.items():
+            self.lbx[w.indices(n)] = v
+        for n, v in disc.ubx.items():
+            self.ubx[w.indices(n)] = v
         if problem.amplitude_mode == "pointwise":
             for a in bounded:
                 b = float(problem.amplitude_bounds[a])
@@ -395,7 +403,10 @@ class PeriodicSolver:
         nlp = {"x": w.flat, "p": par.flat, "f": f, "g": g_all}
         self._g = ca.Function("g", [w.flat, par.flat], [g_all], ["w", "p"], ["g"])
         self._nlp_shape = (w.size, k)
-        self.solver = ca.nlpsol("periodic", "ipopt", nlp, problem.options.ipopt_options())
+        ipopt = problem.options.ipopt_options()
+        if getattr(transcription, "hessian", None):  # e.g. shooting: CVODES second order is slow
+            ipopt["ipopt.hessian_approximation"] = transcription.hessian
+        self.solver = ca.nlpsol("periodic", "ipopt", nlp, ipopt)
         self._means = ca.Function("means", [w.flat, par.flat], [disc.integrals], ["w", "p"], ["integrals"])
         self._checker = None
         self._simulator = None
@@ -452,10 +463,10 @@ class PeriodicSolver:
             tq = np.mod(np.asarray(tq, float), 1.0)
             return np.vstack([np.interp(tq, ts, xs[i], period=1.0) for i in range(xs.shape[0])])
 
-        vals = self.transcription.guess(x_of_t)
-        return self._complete_guess(vals, params, x_of_t)
+        return self._complete_guess(params, x_of_t)
 
-    def _complete_guess(self, vals: dict, params: dict, x_of_t) -> np.ndarray:
+    def _complete_guess(self, params: dict, x_of_t) -> np.ndarray:
+        vals = self.disc.guess(x_of_t, np.array([params[n] for n in PARAM_NAMES]))
         # the lifted means and max/min variables start consistent with the guessed states
         w0 = self.w.pack(vals)
         for n in self.problem.free:
@@ -481,7 +492,7 @@ class PeriodicSolver:
             z = np.zeros_like(tq)
             return np.vstack([phi, z, psi, stroke * w * np.cos(w * tq - math.pi / 2), z, rotation * w * np.cos(w * tq)])
 
-        return self._complete_guess(self.transcription.guess(x_of_t), params, x_of_t)
+        return self._complete_guess(params, x_of_t)
 
     # --- solve --------------------------------------------------------------------------
     def solve(self, k_s, k_r, k_d, C_in, *, guess="shooting", check=True) -> PeriodicResult:
@@ -553,34 +564,37 @@ class PeriodicSolver:
         res.w, res.lam_g, res.lam_x = wv, np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()
         res.objective = float(sol["f"])
         vals = self.w.unpack(wv)
-        res.variables = vals
+        res.variables = dict(vals)
         params = dict(params)
         for n in self.problem.free:
             params[n] = vals[n]
         res.params = params
         pv = np.array([params[n] for n in PARAM_NAMES])
+        vals["_p"] = pv  # shooting transcriptions integrate to draw their trajectory
         q = np.array(self._means(wv, self._par_values(params))).ravel()
         res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in q[:3])
         res.L = self.problem.lift_wings * res.mean_lift / self.problem.lift_scale
         res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
         n = self.problem.options.n_grid
         res.t = np.linspace(0.0, 1.0, n + 1)
-        res.x = self.transcription.trajectory(vals, res.t)
+        res.x = self.disc.trajectory(vals, res.t)
+        res.t0 = self.disc.start(vals)
         for a, i in ANGLES.items():
             lo, hi = float(res.x[i].min()), float(res.x[i].max())
             res.extremes[a] = (lo, hi)
             res.amplitudes[a] = 0.5 * (hi - lo)
         res.success = res.ipopt_success and bool(np.all(np.isfinite(res.x)))
         if check:
-            chk = self.checker.check(res.x[:, 0], pv)
+            x_start = self.disc.trajectory(vals, [res.t0])[:, 0]  # a node of the mesh
+            chk = self.checker.check(x_start, pv, res.t0)
             if chk.status != "ok":
                 res.status = f"{res.status}; check {chk.status}"
                 res.success = False
                 return
             res.x_check = chk.x
             res.periodicity_residual = chk.residual
-            res.trajectory_error = float(np.max(np.abs(chk.x - res.x)))
+            res.trajectory_error = float(np.max(np.abs(chk.x - self.disc.trajectory(vals, chk.t))))
             try:
-                res.floquet = self.checker.floquet(res.x[:, 0], pv)
+                res.floquet = self.checker.floquet(x_start, pv, res.t0)
             except RuntimeError as e:
                 res.message = f"Floquet failed: {e}"
