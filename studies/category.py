@@ -1,0 +1,412 @@
+"""Shared driver of the stiffness-optimization studies (Section IV, Table IV, Figures 8 and 9).
+
+``python -m studies.category_a`` / ``python -m studies.category_b`` with
+``[--out DIR] [--c-in 17 19 ...] [--quick] [--method {collocation,ga-nm,both}] [--min-lift V]
+[--other DIR] [--no-threshold]`` optimize every C_in (collocation: ``ocp.stiffness``; ga-nm:
+``ocp.baseline``) and write into DIR:
+
+- ``optima.csv``: ``ocp.optimum.OPTIMA_COLUMNS`` then method, Floquet modulus, message,
+  lift_active, max_L, L_diff, PL_diff (transient minus NLP), periodicity_residual;
+- ``table_iv.csv``: the paper's Table IV rows (and our extra Fourier rows), one column per
+  case; ``table_iv_paper_vs_ours.md``: paper beside ours with the difference;
+- ``kinematics.csv``: the optimal wingbeat of each case (t, phi, theta, psi);
+- ``fig8_optima.png``: optimal k_s, k_r, k_d and PL against C_in, with the other category
+  when its results are in ``--other`` (default the sibling folder ``category_a``/``_b``);
+- ``fig9_wing.png``: wing-tip path and chord snapshots of A3 and B3 (whichever are present);
+- ``summary.json`` and ``run.json``; the summary is also printed.
+
+A C_in that fails or is infeasible is reported in its row and the study goes on.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ._common import make_parser, run_main, write_run_record  # sets the headless backend first
+
+import matplotlib.pyplot as plt  # noqa: E402
+
+from dynamics import build_model  # noqa: E402
+from dynamics.geometry import chord_snapshots, tip_path  # noqa: E402
+from ocp.collocation import Collocation  # noqa: E402
+from ocp.optimum import C_IN_DEFAULT, OPTIMA_COLUMNS, OptimumResult  # noqa: E402
+from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
+from ocp.stiffness import (EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, StiffnessOptimizer, StiffnessOptions,  # noqa: E402
+                           fourier_table, optimize_category)
+
+from . import paper  # noqa: E402
+
+METHODS = ("collocation", "ga-nm", "both")
+PAPER_C_IN_THRESHOLD = 16.8
+"""Section IV: C_in >= 16.8 gives L >= 1 in category B."""
+EXTRA_COLUMNS = ("lift_active", "max_L", "L_diff", "PL_diff", "periodicity_residual")
+FIGURES = ("fig8_optima.png", "fig9_wing.png")
+QUICK_C_IN = (19.0, 21.0)
+SNAPSHOT_STEP = 0.025
+"""Spacing of the chord snapshots of Figure 9 [wingbeats]."""
+CATEGORY_COLOURS = {"A": "tab:blue", "B": "tab:red"}
+
+
+def stiffness_options(quick: bool) -> StiffnessOptions:
+    """Full: 20 x 4 Radau mesh, 40-wingbeat check transient. Quick: coarse mesh, short transients."""
+    if not quick:
+        return StiffnessOptions()
+    return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,
+                            scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)},
+                            scan_wingbeats=8, scan_average=2,
+                            transient=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50),
+                            threshold_growth=1.6, threshold_rtol=5e-2)
+
+
+def ga_nm_options(quick: bool):
+    """The baseline's budget (imported lazily: ocp.baseline needs pymoo)."""
+    from ocp.baseline import GANelderMeadOptions
+    if quick:
+        return GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10,
+                                   shooting=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50))
+    return GANelderMeadOptions()
+
+
+def _unavailable(problem, err) -> OptimumResult:
+    from ocp.stiffness import default_case
+    return OptimumResult(case=default_case(problem), category=problem.category, C_in=float(problem.C_in),
+                         method="ga-nm", status=f"failed: ga-nm not available ({err})", message=str(err))
+
+
+def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say) -> list[OptimumResult]:
+    """The GA + Nelder-Mead baseline at every C_in (a clear failed row if it is not installed)."""
+    try:
+        from ocp.baseline import optimize_ga_nm
+        options = ga_nm_options(quick)
+    except ImportError as err:
+        return [_unavailable(optimizer.problem(C), err) for C in c_ins]
+    out = []
+    for C in c_ins:
+        problem = optimizer.problem(C)
+        try:
+            res = optimize_ga_nm(problem, options, optimizer.model)
+        except ImportError as err:
+            res = _unavailable(problem, err)
+        except (RuntimeError, ValueError) as err:
+            from ocp.stiffness import default_case
+            res = OptimumResult(case=default_case(problem), category=problem.category, C_in=float(C),
+                                method="ga-nm", status=f"failed: {err}", message=str(err))
+        say(f"{res.case} C_in = {C:g} ga-nm: {res.status}; k_s = {res.k_s:.4g}, k_r = {res.k_r:.4g}, "
+            f"k_d = {res.k_d:.4g}, PL = {res.PL:.4g}, L = {res.L:.4g}, {res.solve_s:.1f} s")
+        out.append(res)
+    return out
+
+
+def kinematics(res: OptimumResult, simulator: Simulator):
+    """(t, x) of one wingbeat of a result: the NLP's orbit, or the last wingbeat of a transient."""
+    per = res.extra.get("periodic")
+    if per is not None:
+        return per.t[:-1], per.x[:, :-1]
+    if not math.isfinite(res.k_s):
+        return None
+    tr = simulator.run(res.k_s, res.k_r, res.k_d, res.C_in)
+    if not tr.success:
+        return None
+    t, x = tr.last_cycles(1)
+    return t[1:] - math.floor(t[0] + 0.5), x[:, 1:]
+
+
+def optima_frame(results: list[OptimumResult]) -> pd.DataFrame:
+    rows = []
+    for r in results:
+        row = r.row()
+        e = r.extra
+        row.update(lift_active=e.get("lift_active"), max_L=e.get("max_L", math.nan),
+                   L_diff=r.L_transient - r.L, PL_diff=r.PL_transient - r.PL,
+                   periodicity_residual=e.get("periodicity_residual", math.nan))
+        rows.append(row)
+    cols = list(OPTIMA_COLUMNS) + ["method", "max_floquet_modulus", "n_evaluations", "message"] + list(EXTRA_COLUMNS)
+    return pd.DataFrame(rows, columns=cols)
+
+
+def fourier_columns(results, simulator, conventions, n_harmonics) -> tuple[pd.DataFrame, list]:
+    """Table IV (rows) x cases (columns), and the kinematics rows for kinematics.csv."""
+    cols, kin = {}, []
+    for r in results:
+        tx = kinematics(r, simulator)
+        if tx is None:
+            continue
+        t, x = tx
+        f = r.extra.get("fourier") or fourier_table(t, x, conventions.fourier_basis, conventions.deviation_phase,
+                                                    n_harmonics)
+        cols[r.case] = {**f, "L": r.L, "PL": r.PL}
+        kin += [dict(case=r.case, method=r.method, status=r.status, t=ti, phi=xi[0], theta=xi[1], psi=xi[2])
+                for ti, xi in zip(t, x.T)]
+    index = list(TABLE_IV_ROWS) + list(EXTRA_FOURIER_ROWS) + ["L", "PL"]
+    table = pd.DataFrame(cols, index=index)
+    table.index.name = "row"
+    return table, kin
+
+
+def paper_vs_ours(table: pd.DataFrame, results: list[OptimumResult], category: str) -> str:
+    """Markdown: for every Table IV row and case, the paper's value, ours and ours - paper."""
+    ref = paper.table("table_iv_fourier").set_index("row")
+    status = {r.case: r.status for r in results}
+    lines = [f"# Table IV, category {category}: paper vs ours", "",
+             "Angles in degrees. A blank paper value: the paper prints none (no deviation in category A).",
+             "A case whose status is not `ok` shows the kinematics of its best attainable point, NOT an optimum "
+             "under L >= min_lift.", "", "| case | status |", "|---|---|"]
+    lines += [f"| {c} | {status.get(c, 'missing')} |" for c in table.columns]
+    lines += ["", "| row | case | paper | ours | ours - paper |", "|---|---|---|---|---|"]
+    for row in TABLE_IV_ROWS:
+        for c in table.columns:
+            p = ref.loc[row, c] if c in ref.columns else math.nan
+            o = table.loc[row, c]
+            d = o - p if np.isfinite(p) and np.isfinite(o) else math.nan
+            fmt = (lambda v: "" if not np.isfinite(v) else f"{v:.4g}")
+            lines.append(f"| {row} | {c} | {fmt(p)} | {fmt(o)} | {fmt(d)} |")
+    return "\n".join(lines) + "\n"
+
+
+def _sibling(out: Path, category: str, other: Path | None) -> Path:
+    o = "b" if category == "A" else "a"
+    return other if other is not None else out.parent / f"category_{o}"
+
+
+def _load_optima(folder: Path) -> pd.DataFrame | None:
+    path = folder / "optima.csv"
+    return pd.read_csv(path) if path.is_file() else None
+
+
+def figure_optima(frames: dict, path: Path):
+    """Figure 8: k_s, k_r, k_d, PL of the optima against C_in, one line per category and method."""
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6.5), sharex=True, constrained_layout=True)
+    for ax, q in zip(axes.ravel(), ("k_s", "k_r", "k_d", "PL")):
+        for cat, df in sorted(frames.items()):
+            for method, g in df.groupby("method"):
+                ok = g["status"] == "ok"
+                ls = "-" if method == "collocation" else "--"
+                ax.plot(g["C_in"], g[q], ls, color=CATEGORY_COLOURS[cat], alpha=0.35)
+                ax.plot(g["C_in"][ok], g[q][ok], "o", color=CATEGORY_COLOURS[cat], label=f"{cat} {method} (optimum)")
+                ax.plot(g["C_in"][~ok], g[q][~ok], "x", color=CATEGORY_COLOURS[cat],
+                        label=f"{cat} {method} (infeasible: max-L point)")
+            if q == "PL":
+                ax.axhline(paper.MEAN_PL[cat], color=CATEGORY_COLOURS[cat], ls=":", label=f"paper mean PL {cat}")
+        ax.set_ylabel(q + (" [s/m]" if q == "PL" else " [-]"))
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("C_in [-]")
+    handles, labels = axes[1, 1].get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    fig.legend(uniq.values(), uniq.keys(), loc="outside lower center", ncol=3, fontsize=7)
+    fig.suptitle("Figure 8: optimal stiffnesses and power loading vs C_in (x: L >= min_lift infeasible)")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def figure_wing(kin: dict, model, path: Path):
+    """Figure 9: tip path (stroke vs elevation angle) and chord snapshots of each case in ``kin``."""
+    n = max(1, len(kin))
+    fig, axes = plt.subplots(n, 2, figsize=(10, 3.6 * n), squeeze=False, constrained_layout=True)
+    if not kin:
+        axes[0, 0].text(0.5, 0.5, "no A3/B3 results", ha="center", transform=axes[0, 0].transAxes)
+    for row, (case, (t, x, status)) in zip(axes, sorted(kin.items())):
+        tip = tip_path(x, model)
+        R = model.morphology.R
+        stroke = np.degrees(np.arctan2(-tip[0], tip[1]))
+        elev = np.degrees(np.arcsin(np.clip(tip[2] / R, -1, 1)))
+        row[0].plot(np.append(stroke, stroke[0]), np.append(elev, elev[0]), "k-")
+        row[0].set_xlabel("tip stroke angle [deg]")
+        row[0].set_ylabel("tip elevation [deg]")
+        row[0].set_title(f"{case} tip path ({status})", fontsize=9)
+        row[0].grid(alpha=0.3)
+        step = max(1, int(round(SNAPSHOT_STEP * len(t))))
+        snap = chord_snapshots(x[:, ::step], model)
+        le, te = snap.leading_edge * 1e3, snap.trailing_edge * 1e3
+        for i in range(le.shape[1]):
+            row[1].plot([le[0, i], te[0, i]], [le[1, i], te[1, i]], "-", color="tab:blue", lw=1)
+            row[1].plot(le[0, i], le[1, i], "o", color="tab:blue", ms=2.5)
+        row[1].set_aspect("equal", adjustable="datalim")
+        row[1].set_xlabel("stroke arc [mm]")
+        row[1].set_ylabel("vertical [mm]")
+        row[1].set_title(f"{case} chord every {SNAPSHOT_STEP} wingbeat (dot: leading edge)", fontsize=9)
+    fig.suptitle("Figure 9: optimal wingbeats of A3 and B3")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def _load_kinematics(folder: Path, case: str):
+    path = folder / "kinematics.csv"
+    if not path.is_file():
+        return None
+    df = pd.read_csv(path)
+    df = df[df["case"] == case]
+    if df.empty:
+        return None
+    df = df[df["method"] == df["method"].iloc[0]]
+    x = np.vstack([df["phi"], df["theta"], df["psi"]]).astype(float)
+    return df["t"].to_numpy(float), x, str(df["status"].iloc[0])
+
+
+def linear_fit(x, y) -> dict:
+    """Least-squares line y = a + b x and its R^2 (nan when fewer than 3 points)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    m = np.isfinite(x) & np.isfinite(y)
+    x, y = x[m], y[m]
+    if x.size < 3 or np.ptp(x) == 0:
+        return dict(slope=math.nan, intercept=math.nan, r2=math.nan, n=int(x.size))
+    b, a = np.polyfit(x, y, 1)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum((y - (a + b * x)) ** 2)) / ss if ss > 0 else 1.0
+    return dict(slope=float(b), intercept=float(a), r2=r2, n=int(x.size))
+
+
+def summarize(frames: dict, thresholds: dict, min_lift: float) -> dict:
+    """Per category: feasible count, mean PL, lift activity, k_s(C_in) fit; A -> B change."""
+    out = {"min_lift": min_lift, "paper_mean_PL": dict(paper.MEAN_PL),
+           "paper_C_in_threshold_B": PAPER_C_IN_THRESHOLD, "categories": {}}
+    for cat, df in sorted(frames.items()):
+        df = df[df["method"] == ("collocation" if (df["method"] == "collocation").any() else df["method"].iloc[0])]
+        ok = df[df["status"] == "ok"]
+        act = ok["lift_active"].astype(bool) if "lift_active" in ok else pd.Series(dtype=bool)
+        out["categories"][cat] = dict(
+            method=str(df["method"].iloc[0]), n=len(df), n_feasible=len(ok),
+            mean_PL=float(ok["PL"].mean()) if len(ok) else math.nan,
+            mean_PL_all_points=float(df["PL"].mean()), max_L=[float(v) for v in df.get("max_L", df["L"])],
+            lift_active=f"{int(act.sum())}/{len(ok)}", k_s_fit=linear_fit(ok["C_in"], ok["k_s"]),
+            k_s_fit_all_points=linear_fit(df["C_in"], df["k_s"]),
+            C_in_threshold=thresholds.get(cat, {}).get("C_in", math.nan) if isinstance(thresholds.get(cat), dict)
+            else math.nan, threshold=thresholds.get(cat))
+    cats = out["categories"]
+    if "A" in cats and "B" in cats:
+        a, b = cats["A"]["mean_PL"], cats["B"]["mean_PL"]
+        out["change_A_to_B_percent"] = 100 * (b / a - 1) if np.isfinite(a) and np.isfinite(b) else math.nan
+    out["paper_change_A_to_B_percent"] = 100 * (paper.MEAN_PL["B"] / paper.MEAN_PL["A"] - 1)
+    return out
+
+
+def summary_text(s: dict) -> str:
+    f = (lambda v, p=4: "n/a" if v is None or not np.isfinite(v) else f"{v:.{p}g}")
+    lines = [f"Summary (min_lift = {s['min_lift']:g}; paper: L >= 1)"]
+    for cat, c in s["categories"].items():
+        lines.append(f"  category {cat} ({c['method']}): {c['n_feasible']}/{c['n']} C_in feasible; "
+                     f"mean PL of optima = {f(c['mean_PL'])} s/m (paper {paper.MEAN_PL[cat]:.4f})"
+                     + ("" if c["n_feasible"] else f"; mean PL of the max-L points = {f(c['mean_PL_all_points'])}"))
+        lines.append(f"    best attainable L per C_in: " + ", ".join(f(v, 3) for v in c["max_L"]))
+        lines.append(f"    L = min_lift active at the optimum: {c['lift_active']} (paper: active)")
+        fit = c["k_s_fit"] if c["n_feasible"] >= 3 else c["k_s_fit_all_points"]
+        which = "optima" if c["n_feasible"] >= 3 else "all reported points"
+        lines.append(f"    k_s vs C_in ({which}): k_s = {f(fit['intercept'])} + {f(fit['slope'])} C_in, "
+                     f"R^2 = {f(fit['r2'])} (paper: linear)")
+        thr = c.get("threshold")
+        if isinstance(thr, dict):
+            lines.append(f"    smallest C_in with max L >= {thr['target']:g}: {f(thr['C_in'])} "
+                         f"(bracket {f(thr['bracket'][0])}..{f(thr['bracket'][1])}, {thr['status']}; "
+                         f"paper: {PAPER_C_IN_THRESHOLD} for category B)")
+    if "change_A_to_B_percent" in s:
+        lines.append(f"  mean PL change A -> B: {f(s['change_A_to_B_percent'], 3)} % "
+                     f"(paper {s['paper_change_A_to_B_percent']:+.1f} %: {paper.MEAN_PL['A']} -> {paper.MEAN_PL['B']})")
+    return "\n".join(lines)
+
+
+def parse(category: str, argv):
+    study = f"category_{category.lower()}"
+    parser = make_parser(study, f"Optimal stiffnesses of category {category} (Section IV, Table IV, Figures 8, 9).")
+    parser.add_argument("--c-in", type=float, nargs="+", default=None,
+                        help=f"input torque coefficients (default {' '.join(f'{c:g}' for c in C_IN_DEFAULT)}; "
+                             f"quick: {' '.join(f'{c:g}' for c in QUICK_C_IN)})")
+    parser.add_argument("--method", choices=METHODS, default="collocation",
+                        help="collocation (ocp.stiffness), ga-nm (ocp.baseline) or both")
+    parser.add_argument("--min-lift", type=float, default=1.0, help="lower bound on L (paper: 1)")
+    parser.add_argument("--other", type=Path, default=None,
+                        help="results folder of the other category for Figures 8/9 and the summary "
+                             "(default: the sibling category_a / category_b folder)")
+    parser.add_argument("--no-threshold", action="store_true",
+                        help="skip the search of the smallest C_in at which L >= min_lift is attainable")
+    args = parser.parse_args(argv)
+    if args.c_in is not None and not all(math.isfinite(c) and c > 0 for c in args.c_in):
+        parser.error("--c-in values must be positive numbers")
+    if not (math.isfinite(args.min_lift) and args.min_lift > 0):
+        parser.error("--min-lift must be a positive number")
+    return study, args
+
+
+def main_for(category: str, argv=None) -> int:
+    """Run the study of one category (the body of ``studies.category_a/b``)."""
+    started = time.perf_counter()
+    study, args = parse(category, argv)
+    c_ins = tuple(args.c_in) if args.c_in else (QUICK_C_IN if args.quick else C_IN_DEFAULT)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+
+    def say(line):
+        print(line, flush=True)
+
+    model = build_model()
+    options = stiffness_options(args.quick)
+    say(f"category {category}: building the collocation NLPs ({options.collocation.describe()}) ...")
+    optimizer = StiffnessOptimizer(category, model, options, min_lift=args.min_lift)
+    say(f"built in {optimizer.build_s:.1f} s; C_in = {', '.join(f'{c:g}' for c in c_ins)}, method {args.method}")
+    results, thresholds = [], {}
+    if args.method in ("collocation", "both"):
+        coll = optimize_category(optimizer, c_ins, progress=say)
+        results += coll
+        if not args.no_threshold:
+            last = next((r for r in reversed(coll) if r.extra.get("max_L_result") is not None), None)
+            c0 = last.C_in if last is not None else max(c_ins)
+            thr = optimizer.lift_threshold(c0, start=last, progress=say)
+            thresholds[category] = dict(C_in=thr.C_in, bracket=list(thr.bracket), target=thr.target,
+                                        status=thr.status, k_s=thr.k_s, k_r=thr.k_r, k_d=thr.k_d,
+                                        path=[list(p) for p in thr.path])
+    if args.method in ("ga-nm", "both"):
+        results += run_ga_nm(optimizer, c_ins, args.quick, say)
+
+    frame = optima_frame(results)
+    frame.to_csv(out / "optima.csv", index=False)
+    primary = [r for r in results if r.method == ("collocation" if args.method != "ga-nm" else "ga-nm")]
+    conv = model.conventions
+    table, kin = fourier_columns(primary, optimizer.transient, conv, options.n_harmonics)
+    table.to_csv(out / "table_iv.csv")
+    pd.DataFrame(kin, columns=["case", "method", "status", "t", "phi", "theta", "psi"]).to_csv(
+        out / "kinematics.csv", index=False)
+    if args.method == "both":
+        gtab, _ = fourier_columns([r for r in results if r.method == "ga-nm"], optimizer.transient, conv,
+                                  options.n_harmonics)
+        gtab.to_csv(out / "table_iv_ga_nm.csv")
+    (out / "table_iv_paper_vs_ours.md").write_text(paper_vs_ours(table, primary, category))
+
+    sib = _sibling(out, category, args.other)
+    frames = {category: frame}
+    other_cat = "B" if category == "A" else "A"
+    other = _load_optima(sib)
+    if other is not None and len(other):
+        frames[other_cat] = other
+    figure_optima(frames, out / FIGURES[0])
+    kin3 = {}
+    for cat, folder in ((category, out), (other_cat, sib)):
+        k = _load_kinematics(folder, f"{cat}3")
+        if k is not None:
+            kin3[f"{cat}3"] = k
+    figure_wing(kin3, model, out / FIGURES[1])
+
+    if other is not None:
+        try:
+            prev = json.loads((sib / "summary.json").read_text())
+            if other_cat in prev.get("thresholds", {}):
+                thresholds[other_cat] = prev["thresholds"][other_cat]
+        except (OSError, ValueError):
+            pass
+    summ = summarize(frames, thresholds, args.min_lift)
+    summ["thresholds"] = thresholds
+    (out / "summary.json").write_text(json.dumps(summ, indent=2, default=str) + "\n")
+    text = summary_text(summ)
+    say(text)
+    write_run_record(out, study, conventions=conv, solver_options=options.as_dict(), started=started,
+                     extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
+                                build_s=optimizer.build_s, summary=summ,
+                                per_c_in_s={r.case + " " + r.method: r.solve_s for r in results}))
+    return 0
+
+
+def run(category: str, argv=None) -> int:
+    return run_main(lambda a: main_for(category, a), argv)
