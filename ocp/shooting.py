@@ -184,9 +184,9 @@ class Simulator:
         """
         p = check_params(k_s, k_r, k_d, C_in)
         params = dict(zip(("k_s", "k_r", "k_d", "C_in"), p.tolist()))
-        x0 = np.zeros(6) if x0 is None else np.asarray(x0, dtype=float).reshape(6)
-        if not np.all(np.isfinite(x0)):
-            raise ValueError("x0 must be 6 finite numbers")
+        x0 = np.zeros(6) if x0 is None else np.asarray(x0, dtype=float).ravel()
+        if x0.shape != (6,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be 6 finite numbers (phi, theta, psi, dphi, dtheta, dpsi), got {x0.tolist()}")
         o = self.options
         tic = time.perf_counter()
         try:
