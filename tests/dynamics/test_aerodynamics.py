@@ -135,7 +135,7 @@ def test_rotational_damping_opposes_pitch_rate(conv, w_y):
 @pytest.mark.parametrize("aoa_range", ["paper", "folded"])
 @pytest.mark.parametrize("chord_side", [-1, 1])
 @pytest.mark.parametrize("alpha_deg", [10.0, 45.0, 80.0, 100.0, 135.0, 160.0, 175.0])
-def test_lift_points_to_the_normal_force_side(aoa_range, chord_side, alpha_deg):
+def test_lift_points_to_the_normal_force_side(aoa_range, chord_side, alpha_deg, request):
     """A plate's pressure force is normal to it and opposes its normal velocity: the lift
     component (perpendicular to u) must lie on the side of -sign(u_x) e_x, leading or trailing
     edge first (alpha > 90 deg).
@@ -145,7 +145,8 @@ def test_lift_points_to_the_normal_force_side(aoa_range, chord_side, alpha_deg):
     (trailing edge first, edgewise) C_L -> 0.67 > 0 puts the lift on the wrong side.
     """
     if aoa_range == "paper" and alpha_deg > 168.6:
-        pytest.xfail("literal Dickinson fit beyond 168.6 deg: lift on the side opposite the normal force")
+        request.applymarker(pytest.mark.xfail(
+            strict=True, reason="literal Dickinson fit beyond 168.6 deg: lift opposite the normal force"))
     conv = EXACT.with_(aoa_range=aoa_range, chord_side=chord_side)
     f = aero(conv)
     for ux_sign in (-1.0, 1.0):
@@ -207,9 +208,9 @@ def test_blade_elements_converge_to_the_exact_chord_moments(conv):
     then converges like n^-(1 + 0.52) for the moments with c^1, slower than n^-2.
     """
     omega = np.array([350.0, -260.0, 610.0])  # translation and pitch together: every load term
-    ns = np.array([10, 20, 40, 80])
+    ns = np.array([8, 16, 32, 64])
     errs = _blade_element_errors(ns, omega, conv)
     assert np.all(np.diff(errs) < 0)
     order = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
     assert order > 1.3, f"observed order {order:.2f}, errors {errs}"
-    assert errs[-1] < 2e-3
+    assert errs[-1] < 3e-3

@@ -141,7 +141,7 @@ def test_bad_initial_state_and_unknown_option_raise(model):
     sim = Simulator(model, ShootingOptions(n_wingbeats=1, n_average=1))
     with pytest.raises(ValueError, match="x0"):
         sim.run(**R3, x0=[0, 0, 0, float("nan"), 0, 0])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="x0"):
         sim.run(**R3, x0=[0, 0, 0])
     with pytest.raises(TypeError, match="n_beats"):
         simulate(**R3, model=model, n_beats=3)
