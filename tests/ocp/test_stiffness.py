@@ -1,0 +1,152 @@
+"""Tests of ocp.stiffness: Fourier rows in closed form, and optima checked by shooting.
+
+The model's lift is ~0.1 of the weight at the paper's C_in (a reported disagreement), so the
+feasible problems here use a low ``min_lift`` and the infeasible one the paper's L >= 1.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from ocp.optimum import OPTIMA_COLUMNS, StiffnessProblem
+from ocp.shooting import ShootingOptions, Simulator
+from ocp.stiffness import (TABLE_IV_ROWS, StiffnessOptimizer, StiffnessOptions, fourier_table, relative_gap,
+                           wrap_deg)
+
+MIN_LIFT = 0.08
+"""Feasible at C_in = 21 in category A (max L there is ~0.115)."""
+SCAN = {"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)}
+
+
+def test_wrap_deg():
+    np.testing.assert_allclose(wrap_deg([190.0, -190.0, 180.0, -180.0, 30.0, 725.0]),
+                               [-170.0, 170.0, 180.0, 180.0, 30.0, 5.0])
+
+
+@pytest.mark.parametrize("mode", ["raw", "per_harmonic"])
+def test_fourier_table_closed_form(mode):
+    t = np.arange(200) / 200
+    w = 2 * np.pi * t
+    phi = np.radians(-0.3 + 55.0 * np.sin(w - np.radians(140.0)) + 2.0 * np.sin(3 * w + 0.4))
+    psi = np.radians(0.2 + 53.0 * np.sin(w - np.radians(140.0 + 104.0)))
+    theta = np.radians(2.5 + 3.8 * np.sin(2 * w + np.radians(50.0)) + 0.5 * np.sin(w))
+    row = fourier_table(t, np.vstack([phi, theta, psi]), "sin", mode, n_harmonics=5)
+    assert set(TABLE_IV_ROWS) <= set(row)
+    assert row["phi_0_deg"] == pytest.approx(-0.3, abs=1e-10)
+    assert row["psi_0_deg"] == pytest.approx(0.2, abs=1e-10)
+    assert row["theta_0_deg"] == pytest.approx(2.5, abs=1e-10)
+    assert row["A_phi1_deg"] == pytest.approx(55.0, rel=1e-10)
+    assert row["A_psi1_deg"] == pytest.approx(53.0, rel=1e-10)
+    assert row["A_theta_deg"] == pytest.approx(3.8, rel=1e-10)  # the base (2nd) harmonic, not the 1st
+    assert row["theta_base_harmonic"] == 2 and row["phi_base_harmonic"] == 1
+    assert row["gamma_phi_deg"] == pytest.approx(-140.0, abs=1e-8)
+    assert row["delta_psi_deg"] == pytest.approx(-104.0, abs=1e-8)
+    expected = 50.0 - (-140.0) if mode == "raw" else 50.0 - 2 * (-140.0)
+    assert row["delta_theta_deg"] == pytest.approx(wrap_deg(expected), abs=1e-8)
+
+
+def test_options_validate():
+    with pytest.raises(ValueError, match="tol"):
+        StiffnessOptions(tol=0.0)
+    with pytest.raises(ValueError, match="scan_average"):
+        StiffnessOptions(scan_wingbeats=3, scan_average=5)
+
+
+@pytest.fixture(scope="module")
+def feasible():
+    opt = StiffnessOptimizer("A", options=StiffnessOptions(scan=SCAN), min_lift=MIN_LIFT)
+    res21 = opt.optimize(opt.problem(21.0))
+    return opt, res21
+
+
+@pytest.mark.slow
+def test_problem_mismatch_is_refused(feasible):
+    opt, _ = feasible
+    with pytest.raises(ValueError, match="build a StiffnessOptimizer"):
+        opt.optimize(StiffnessProblem("A", 21.0, min_lift=1.0))
+
+
+@pytest.mark.slow
+def test_feasible_optimum_lift_active_checked_and_stable(feasible):
+    opt, res = feasible
+    assert res.status == "ok", res.message
+    assert list(res.row())[:len(OPTIMA_COLUMNS)] == list(OPTIMA_COLUMNS)
+    # PL falls as L rises in this model, so the optimum sits on L = min_lift
+    assert res.L == pytest.approx(MIN_LIFT, abs=1e-6)
+    assert res.extra["lift_active"] is True
+    assert res.extra["max_L"] > MIN_LIFT
+    lo, hi = opt.template.bounds["k_s"]
+    assert lo < res.k_s < hi
+    assert res.k_d == opt.template.k_d_fixed
+    # a transient from rest lands on the same orbit: its L and PL agree with the NLP's
+    assert res.L_transient == pytest.approx(res.L, rel=1e-3)
+    assert res.PL_transient == pytest.approx(res.PL, rel=1e-3)
+    assert res.stable is True and res.max_floquet_modulus < 1
+    assert res.extra["periodicity_residual"] < 1e-2
+    assert res.starts.startswith(tuple(f"{k}/" for k in range(1, 10)))
+
+
+@pytest.mark.slow
+def test_optimum_matches_a_shooting_scan_along_the_lift_constraint(feasible):
+    # first-order check by an independent method: on L(k_s, k_r) = min_lift (k_s solved for
+    # by shooting at each k_r) the shooting PL must peak at the NLP's k_r
+    opt, res = feasible
+    per = res.extra["periodic"]
+    sim = Simulator(opt.model, ShootingOptions(n_wingbeats=8, n_average=2, samples_per_wingbeat=100))
+    x0 = per.x[:, 0]  # start on the optimal orbit (t = 0) so short transients suffice
+
+    def run(k_s, k_r):
+        r = sim.run(k_s, k_r, res.k_d, res.C_in, x0=x0)
+        assert r.success
+        return r
+
+    k_rs = res.k_r * np.array([0.8, 0.9, 1.0, 1.1, 1.2])
+    pls = []
+    for k_r in k_rs:
+        k_s = brentq(lambda ks: run(ks, k_r).L - MIN_LIFT, 0.7 * res.k_s, 1.4 * res.k_s, xtol=1e-6)
+        pls.append(run(k_s, k_r).PL)
+    c = np.polyfit(k_rs - res.k_r, pls, 2)
+    assert c[0] < 0
+    vertex = res.k_r - c[1] / (2 * c[0])
+    assert vertex == pytest.approx(res.k_r, rel=0.02)
+    assert max(pls) == pytest.approx(res.PL, rel=2e-3)
+
+
+@pytest.mark.slow
+def test_continuation_start_gives_the_cold_start_optimum(feasible):
+    opt, res21 = feasible
+    warm = opt.optimize(opt.problem(23.0), previous=res21, check=False)
+    cold = opt.optimize(opt.problem(23.0), check=False)
+    assert warm.status == cold.status == "ok"
+    assert "continuation" in warm.starts and "continuation" not in cold.starts
+    for k in ("k_s", "k_r", "PL", "L"):
+        assert relative_gap(getattr(warm, k), getattr(cold, k)) < 1e-4, k
+
+
+@pytest.mark.slow
+def test_paper_lift_is_reported_infeasible_with_the_max_lift_point():
+    opt = StiffnessOptimizer("A", options=StiffnessOptions(scan=SCAN), min_lift=1.0)
+    res = opt.optimize(opt.problem(21.0))
+    assert res.status.startswith("infeasible: max L = ")
+    assert not res.success
+    max_L = res.extra["max_L"]
+    assert max_L < 1.0 and res.L == max_L
+    assert f"{max_L:.4g}" in res.status
+    # no shooting scan point beats the NLP's best attainable lift (within the mesh error)
+    scan = opt.scan(21.0)
+    assert max(r["L"] for r in scan if r["amp_ok"]) <= max_L * (1 + 1e-3)
+    # and along k_r at the NLP's k_s, shooting L peaks at the NLP's k_r
+    sim = Simulator(opt.model, ShootingOptions(n_wingbeats=8, n_average=2))
+    x0 = res.extra["periodic"].x[:, 0]
+    k_rs = res.k_r * np.array([0.9, 1.0, 1.1])
+    Ls = [sim.run(res.k_s, k, res.k_d, 21.0, x0=x0).L for k in k_rs]
+    assert Ls[1] >= max(Ls[0], Ls[2])
+    assert Ls[1] == pytest.approx(max_L, rel=1e-3)
+    # the threshold: max L reaches 1 between the bracket ends, checked by the max-L NLP itself
+    thr = opt.lift_threshold(21.0, start=res)
+    assert thr.status == "ok"
+    lo, hi = thr.bracket
+    assert lo < hi == thr.C_in and (hi - lo) <= opt.options.threshold_rtol * hi
+    assert any(math.isclose(c, hi) and L >= 1.0 for c, L, _ in thr.path)
+    assert any(math.isclose(c, lo) and L < 1.0 for c, L, _ in thr.path)
