@@ -1,0 +1,120 @@
+"""Smoke tests of ``python -m studies.category_a`` / ``category_b`` (--quick): files and numbers."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ocp.optimum import OPTIMA_COLUMNS
+from ocp.shooting import Simulator
+from ocp.stiffness import TABLE_IV_ROWS, fourier_table
+from studies import category, category_a, category_b, paper
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+FILES = ("optima.csv", "table_iv.csv", "table_iv_paper_vs_ours.md", "kinematics.csv", "summary.json", "run.json",
+         *category.FIGURES)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("results")
+    a, b = root / "category_a", root / "category_b"
+    assert category_a.main(["--out", str(a), "--quick", "--c-in", "21"]) == 0
+    # B after A: its Figure 8/9 and summary pick up the sibling category_a folder
+    assert category_b.main(["--out", str(b), "--quick", "--c-in", "19", "21", "--min-lift", "0.05",
+                            "--no-threshold"]) == 0
+    return a, b
+
+
+@pytest.mark.slow
+def test_files_written(runs):
+    for folder in runs:
+        for name in FILES:
+            assert (folder / name).is_file(), name
+        for fig in category.FIGURES:
+            assert (folder / fig).read_bytes()[:8] == PNG_MAGIC
+
+
+@pytest.mark.slow
+def test_paper_lift_infeasible_row_and_threshold(runs):
+    a, _ = runs
+    df = pd.read_csv(a / "optima.csv")
+    assert list(df.columns[:len(OPTIMA_COLUMNS)]) == list(OPTIMA_COLUMNS)
+    row = df.iloc[0]
+    assert row["case"] == "A3" and row["C_in"] == 21.0
+    assert row["status"].startswith("infeasible: max L = ") and row["L"] < 1
+    assert row["L"] == pytest.approx(row["max_L"])
+    s = json.loads((a / "summary.json").read_text())
+    thr = s["thresholds"]["A"]
+    assert thr["status"] == "ok" and thr["C_in"] > 21.0
+    assert s["categories"]["A"]["n_feasible"] == 0
+
+
+@pytest.mark.slow
+def test_feasible_rows_are_the_librarys_numbers(runs):
+    _, b = runs
+    df = pd.read_csv(b / "optima.csv")
+    assert list(df["case"]) == ["B2", "B3"]
+    assert (df["status"] == "ok").all()
+    np.testing.assert_allclose(df["L"], 0.05, atol=1e-6)  # the lift constraint is active
+    assert df["lift_active"].all()
+    np.testing.assert_allclose(df["L_diff"], df["L_transient"] - df["L"])
+    np.testing.assert_allclose(df["PL_transient"], df["PL"], rtol=5e-3)
+    # the transient column is the Simulator's, rerun at the row's stiffnesses
+    sim = Simulator(options=category.stiffness_options(True).transient)
+    r = df.iloc[1]
+    tr = sim.run(r["k_s"], r["k_r"], r["k_d"], r["C_in"])
+    assert tr.L == pytest.approx(r["L_transient"], rel=1e-9)
+    assert tr.PL == pytest.approx(r["PL_transient"], rel=1e-9)
+
+
+@pytest.mark.slow
+def test_table_iv_from_the_kinematics_and_beside_the_paper(runs):
+    _, b = runs
+    tab = pd.read_csv(b / "table_iv.csv", index_col="row")
+    assert list(tab.index[:len(TABLE_IV_ROWS)]) == list(TABLE_IV_ROWS)
+    assert list(tab.columns) == ["B2", "B3"]
+    kin = pd.read_csv(b / "kinematics.csv")
+    k = kin[kin["case"] == "B3"]
+    ours = fourier_table(k["t"].to_numpy(), np.vstack([k["phi"], k["theta"], k["psi"]]))
+    # kinematics.csv is the NLP's grid, table_iv its own finer samples: agreement to the fit
+    assert ours["A_phi1_deg"] == pytest.approx(tab.loc["A_phi1_deg", "B3"], rel=1e-3)
+    assert ours["gamma_phi_deg"] == pytest.approx(tab.loc["gamma_phi_deg", "B3"], abs=0.1)
+    md = (b / "table_iv_paper_vs_ours.md").read_text()
+    ref = paper.table("table_iv_fourier").set_index("row")
+    p = ref.loc["A_phi1_deg", "B3"]
+    o = tab.loc["A_phi1_deg", "B3"]
+    assert f"| A_phi1_deg | B3 | {p:.4g} | {o:.4g} | {o - p:.4g} |" in md
+
+
+@pytest.mark.slow
+def test_summary_has_both_categories(runs):
+    _, b = runs
+    s = json.loads((b / "summary.json").read_text())
+    assert set(s["categories"]) == {"A", "B"}
+    assert s["paper_mean_PL"] == paper.MEAN_PL
+    cb = s["categories"]["B"]
+    assert cb["n_feasible"] == 2 and cb["lift_active"] == "2/2"
+    df = pd.read_csv(b / "optima.csv")
+    assert cb["mean_PL"] == pytest.approx(df["PL"].mean())
+    assert math.isnan(s["change_A_to_B_percent"])  # A had no feasible optimum
+    assert s["paper_change_A_to_B_percent"] == pytest.approx(100 * (0.3541 / 0.3306 - 1))
+    assert "A" in s["thresholds"]  # read from the sibling folder
+
+
+def test_linear_fit_known_line():
+    f = category.linear_fit([17, 19, 21, 23], [3 + 2 * c for c in (17, 19, 21, 23)])
+    assert f["slope"] == pytest.approx(2) and f["intercept"] == pytest.approx(3) and f["r2"] == pytest.approx(1)
+    assert math.isnan(category.linear_fit([1, 2], [1, 2])["slope"])
+
+
+@pytest.mark.parametrize("args, msg", [(["--c-in", "-3"], "--c-in"), (["--min-lift", "0"], "--min-lift"),
+                                       (["--method", "nope"], "--method")])
+def test_cli_errors_are_one_line(tmp_path, args, msg):
+    proc = subprocess.run([sys.executable, "-m", "studies.category_a", "--out", str(tmp_path), *args],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert msg in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
