@@ -48,8 +48,11 @@ class Conventions:
         fits evaluated as written and the centre of pressure ``c (0.82 alpha/pi + 0.05)``
         from the leading edge. ``"folded"``: alpha folded to [0, pi/2] by the plate's symmetry,
         lift turned to the normal-force side and the centre of pressure measured from the edge
-        that leads. Default ``"paper"``, the literal reading; both make lift point to the side
-        of a real plate's normal force.
+        that leads. Default ``"paper"``, the literal reading. Both orient lift towards the side
+        of a real plate's normal force wherever the fit's C_L has the plate's sign; with
+        ``"paper"`` the fit, used beyond its measured 0-90 deg, has the wrong sign just above
+        90 deg (90 < alpha < 91.7 deg, where C_L(90) = 0.10 instead of 0) and beyond 168.6 deg,
+        so lift points the wrong way there (R3 spends 2 % of its cycle in the first band).
     rotational_force_point : {"centre_of_pressure", "mid_chord"}
         (4) Where the rotational (Sane & Dickinson) force acts along the chord. Default the
         centre of pressure: the paper names no other point for aerodynamic loads.

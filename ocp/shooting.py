@@ -37,7 +37,8 @@ class ShootingOptions:
     rtol, atol : float
         Integrator tolerances.
     n_harmonics : int
-        Harmonics of the Fourier fits.
+        Harmonics of the Fourier fits (10: the deviation of R3 rings at its natural frequency,
+        about 6 per wingbeat, which 5 harmonics leave as a 13 % residual).
     max_num_steps : int
         Integrator step limit per output interval.
     """
@@ -48,7 +49,7 @@ class ShootingOptions:
     samples_per_wingbeat: int = 100
     rtol: float = 1e-8
     atol: float = 1e-8
-    n_harmonics: int = 5
+    n_harmonics: int = 10
     max_num_steps: int = 100000
 
     def __post_init__(self):
