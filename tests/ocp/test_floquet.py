@@ -1,0 +1,70 @@
+"""Monodromy and Floquet multipliers: closed form (linear), finite differences and Liouville (full model)."""
+import math
+
+import numpy as np
+import pytest
+
+from dynamics import build_model
+from ocp.floquet import FloquetResult, OnePeriod, liouville_ode
+from ocp.periodic import PeriodicProblem
+from ocp.collocation import Collocation
+
+from _oscillator import linear_model, monodromy, periodic_state
+
+R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
+
+
+def test_linear_damped_oscillator_monodromy_is_expm():
+    model = linear_model(c=0.8)
+    p = [30.0, 12.0, 200.0, 20.0]
+    one = OnePeriod(model.ode, 1.0, n_grid=10)
+    x0 = periodic_state(*p, model.c, [0.0])[:, 0]
+    M = one.monodromy(x0, p)
+    np.testing.assert_allclose(M, monodromy(30.0, 12.0, 200.0, model.c), atol=1e-8)
+    fl = one.floquet(x0, p)
+    # every oscillator's multipliers have modulus exp(-c/2 T)
+    np.testing.assert_allclose(np.abs(fl.multipliers), math.exp(-model.c / 2), rtol=1e-7)
+    assert fl.stable and fl.max_modulus < 1
+    assert one.check(x0, p).residual < 1e-6  # states ~10: the integrator's own error
+
+
+def test_verdict_is_strict_unit_circle():
+    assert not FloquetResult.from_monodromy(np.diag([1.0, 0.5])).stable
+    assert not FloquetResult.from_monodromy(np.diag([-1.2, 0.5])).stable
+    assert FloquetResult.from_monodromy(np.array([[0.0, -0.9], [0.9, 0.0]])).stable
+
+
+@pytest.fixture(scope="module")
+def r3_cycle():
+    model = build_model()
+    solver = PeriodicProblem(model).transcribe(Collocation(n_intervals=20, degree=4))
+    res = solver.solve(**R3, guess="harmonic")
+    assert res.success, res.status
+    return model, solver, res
+
+
+def test_full_model_sensitivities_match_finite_differences(r3_cycle):
+    model, solver, res = r3_cycle
+    p = list(R3.values())
+    x0 = solver.disc.trajectory(res.variables, [res.t0])[:, 0]
+    # tight tolerances: the difference quotient amplifies the integrator's error by 1/step
+    one = OnePeriod(model.ode, 1.0, n_grid=1, rtol=1e-12, atol=1e-12)
+    M = one.monodromy(x0, p, res.t0)
+    M_fd = one.monodromy_fd(x0, p, res.t0, step=1e-5)
+    np.testing.assert_allclose(M, M_fd, atol=2e-5 * np.abs(M).max())
+    # the base point does not change the multipliers (t0 = 0 versus the mesh start)
+    fl0 = solver.checker.floquet(res.x[:, 0], p, 0.0)
+    np.testing.assert_allclose(np.sort(np.abs(fl0.multipliers)), np.sort(np.abs(res.floquet.multipliers)),
+                               rtol=1e-3, atol=1e-6)
+
+
+def test_full_model_liouville(r3_cycle):
+    """det M = exp(int tr(df/dx) dt) along the orbit (the trace integrated by CVODES)."""
+    model, solver, res = r3_cycle
+    p = list(R3.values())
+    x0 = solver.disc.trajectory(res.variables, [res.t0])[:, 0]
+    log_det = np.log(abs(np.linalg.det(res.floquet.monodromy)))
+    one = OnePeriod(liouville_ode(model.rhs), 1.0, n_grid=1)
+    trace_int = one.check(x0, p, res.t0).means[0]
+    assert log_det == pytest.approx(trace_int, rel=1e-6, abs=1e-8)
+    assert np.prod(np.abs(res.floquet.multipliers)) == pytest.approx(math.exp(trace_int), rel=1e-6)
