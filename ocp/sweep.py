@@ -144,6 +144,7 @@ class SweepOptions:
         CVODES only. "functional" (fixed point) needs no Jacobian.
     shooting : ShootingOptions
         Wingbeats, averaging, output samples, tolerances (rtol/atol: CVODES/IDAS only).
+        Its ``integrator`` field is ignored: ``scheme`` decides.
     cache_dir : str, optional
         Where compiled RK4 libraries are kept, keyed by a hash of their C source (default
         ``<tempdir>/wingbeat-sweep-<uid>``), so workers and later runs compile once.
@@ -370,6 +371,9 @@ class SweepStore:
             with self.path.open("r+b") as fh:
                 fh.truncate(len(raw))
         lines = raw.decode().splitlines()
+        if not lines:  # killed while writing the header
+            self.path.write_text(",".join(COLUMNS) + "\n")
+            return
         header = tuple(lines[0].split(",")) if lines else ()
         if header != COLUMNS:
             raise ValueError(f"{self.path} has columns {','.join(header) or '(none)'}, expected "

@@ -91,10 +91,11 @@ def representative(options: SweepOptions, rows: list[dict], k_s: float, C_in: fl
         k_r, k_d = float(ref["k_r"]), float(ref["k_d"])
         row = by_key.get((k_r, k_d)) or sim.run_case((k_r, k_d, k_s, C_in))
         on_grid = (k_r, k_d) in by_key
-        region = row["region"] if on_grid else ""
+        region, source = (row["region"], "its own row") if on_grid else ("", "")
         if not on_grid and len(pts):
             i = int(np.argmin(np.hypot(*(pts - [k_d / 2000, k_r / 20]).T)))
             region = rows[i]["region"]
+            source = f"nearest grid case (k_r={rows[i]['k_r']:g}, k_d={rows[i]['k_d']:g})"
         out.append({
             "case": case, "k_r": k_r, "k_d": k_d, "k_s": k_s, "C_in": C_in, "on_grid": on_grid,
             "status": row["status"],
@@ -102,7 +103,7 @@ def representative(options: SweepOptions, rows: list[dict], k_s: float, C_in: fl
             "PL": row["PL"], "PL_paper": ref["PL"], "PL_diff": row["PL"] - ref["PL"],
             "stroke_amp_deg": row["stroke_amp_deg"], "rotation_amp_deg": row["rotation_amp_deg"],
             "deviation_min_deg": row["deviation_min_deg"], "deviation_max_deg": row["deviation_max_deg"],
-            "region": region, "region_paper": PAPER_REGION[case],
+            "region": region, "region_source": source, "region_paper": PAPER_REGION[case],
             "paper_at_these_params": bool(k_s == ref["k_s"] and C_in == ref["C_in"]),
         })
     return pd.DataFrame(out)
@@ -132,8 +133,8 @@ def figure(df: pd.DataFrame, reps: pd.DataFrame, shares: pd.DataFrame, path):
                     ax.contour(KD, KR, Z, levels=[1.0], colors="w", linewidths=2)
                     ax.plot([], [], "w-", lw=2, label="L = 1")
                 else:
-                    ax.text(0.02, 0.02, f"L = 1 contour absent: L in [{ok.L.min():.3g}, {ok.L.max():.3g}]",
-                            transform=ax.transAxes, color="w", fontsize=9,
+                    ax.text(0.98, 0.98, f"L = 1 contour absent: L in [{ok.L.min():.3g}, {ok.L.max():.3g}]",
+                            transform=ax.transAxes, color="w", fontsize=9, ha="right", va="top",
                             bbox=dict(facecolor="k", alpha=0.5, lw=0))
         else:
             sc = ax.scatter(ok.k_d, ok.k_r, c=ok[col], s=60, cmap="viridis")

@@ -146,6 +146,13 @@ def test_resume_drops_a_half_written_last_line(tmp_path):
     assert len(read_rows(path)) == len(GRID)
 
 
+def test_store_recovers_a_half_written_header(tmp_path):
+    path = tmp_path / "sweep.csv"
+    path.write_text(",".join(COLUMNS)[:10])
+    assert SweepStore(path).done == {}
+    assert path.read_text() == ",".join(COLUMNS) + "\n"
+
+
 def test_store_refuses_a_foreign_csv(tmp_path):
     path = tmp_path / "sweep.csv"
     path.write_text("a,b\n1,2\n")
