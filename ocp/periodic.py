@@ -598,3 +598,42 @@ class PeriodicSolver:
                 res.floquet = self.checker.floquet(x_start, pv, res.t0)
             except RuntimeError as e:
                 res.message = f"Floquet failed: {e}"
+
+
+def mesh_refinement(model: Model, params: dict, meshes, reference: PeriodicResult | None = None,
+                    guess="harmonic") -> list[dict]:
+    """L and PL on a list of collocation meshes, against a CVODES single-shooting reference.
+
+    Parameters
+    ----------
+    meshes : sequence of ``Collocation``
+    reference : PeriodicResult, optional
+        Defaults to single shooting (CVODES, rtol 1e-10) of the same orbit.
+
+    Returns
+    -------
+    list of dict
+        One row per mesh: n_intervals, degree, scheme, L, PL, L_error, PL_error (relative),
+        order (log2 of the error ratio to the previous row with the same degree when the
+        intervals doubled, or NaN), status.
+    """
+    from .multiple_shooting import MultipleShooting
+
+    if reference is None:
+        reference = PeriodicProblem(model).transcribe(MultipleShooting(n_intervals=1)).solve(**params, guess=guess)
+    if not reference.success:
+        raise RuntimeError(f"mesh_refinement: reference solve failed ({reference.status})")
+    rows = []
+    for mesh in meshes:
+        res = PeriodicProblem(model).transcribe(mesh).solve(**params, guess=guess, check=False)
+        e = max(abs(res.L / reference.L - 1), abs(res.PL / reference.PL - 1)) if res.success else math.nan
+        row = dict(n_intervals=mesh.n_intervals, degree=mesh.degree, scheme=mesh.scheme, L=res.L, PL=res.PL,
+                   L_ref=reference.L, PL_ref=reference.PL, L_error=abs(res.L / reference.L - 1),
+                   PL_error=abs(res.PL / reference.PL - 1), error=e, order=math.nan, status=res.status)
+        for prev in rows[::-1]:
+            if prev["degree"] == mesh.degree and prev["scheme"] == mesh.scheme \
+                    and mesh.n_intervals == 2 * prev["n_intervals"] and prev["error"] > 0 and e > 0:
+                row["order"] = math.log2(prev["error"] / e)
+                break
+        rows.append(row)
+    return rows

@@ -1,0 +1,136 @@
+"""The periodic motions of Table II's R1-R4, found directly by collocation, beside the paper's
+40-wingbeat transients: are they periodic, stable, and where do the transients land?
+
+``python -m studies.limit_cycles [--out DIR] [--quick]`` writes ``limit_cycles.csv``,
+``limit_cycles.png`` (each cycle beside its transient's last wingbeat), ``mesh_refinement.csv``
+(R3; not with --quick) and ``run.json``.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pandas as pd
+
+from studies._common import make_parser, run_main, write_run_record  # noqa: I001  (sets Agg first)
+
+import matplotlib.pyplot as plt  # noqa: E402
+
+from dynamics import build_model  # noqa: E402
+from ocp.collocation import Collocation  # noqa: E402
+from ocp.periodic import PeriodicProblem, SolverOptions, mesh_refinement  # noqa: E402
+from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
+from studies import paper  # noqa: E402
+
+STUDY = "limit_cycles"
+COLUMNS = ("case", "L", "PL", "L_transient", "PL_transient", "periodicity_residual", "max_floquet_modulus",
+           "stable", "solve_s", "status")
+LAND_TOL = 5e-3
+"""Relative L/PL agreement for "the transient lands on the cycle" (issue 3's 0.5 %)."""
+
+
+def find_cycles(cases: pd.DataFrame, mesh: Collocation, model=None, n_wingbeats: int = 40):
+    """Collocation cycle and transient from rest for every case; returns (rows, curves)."""
+    model = model or build_model()
+    solver = PeriodicProblem(model, options=SolverOptions()).transcribe(mesh)
+    sim = Simulator(model, ShootingOptions(n_wingbeats=n_wingbeats, n_average=1))
+    rows, curves = [], {}
+    for case, c in cases.iterrows():
+        params = dict(k_s=c.k_s, k_r=c.k_r, k_d=c.k_d, C_in=c.C_in)
+        tr = sim.run(**params)
+        res = solver.solve(**params, guess="shooting")
+        if not res.success:  # a failed solve is reported; the harmonic guess gets its chance
+            alt = solver.solve(**params, guess="harmonic")
+            res = alt if alt.success else res
+        t_last, x_last = tr.last_cycles(1) if tr.success else (np.zeros(0), np.zeros((6, 0)))
+        gap = math.nan
+        if res.success and tr.success:
+            gap = float(np.max(np.abs(x_last - solver.disc.trajectory(res.variables, t_last))))
+        lands = bool(res.success and tr.success and abs(tr.L / res.L - 1) < LAND_TOL
+                     and abs(tr.PL / res.PL - 1) < LAND_TOL)
+        row = dict(case=case, L=res.L, PL=res.PL, L_transient=tr.L, PL_transient=tr.PL,
+                   periodicity_residual=res.periodicity_residual, max_floquet_modulus=res.max_floquet_modulus,
+                   stable=res.stable, solve_s=res.solve_s, status=res.status,
+                   L_paper=c.L, PL_paper=c.PL, L_minus_paper=res.L - c.L, PL_minus_paper=res.PL - c.PL,
+                   transient_lands=lands, transient_state_gap=gap, guess=res.guess, iterations=res.iterations,
+                   trajectory_error=res.trajectory_error,
+                   stroke_amp_deg=math.degrees(res.amplitudes.get("phi", math.nan)),
+                   rotation_amp_deg=math.degrees(res.amplitudes.get("psi", math.nan)),
+                   deviation_amp_deg=math.degrees(res.amplitudes.get("theta", math.nan)),
+                   transient_status=tr.status, build_s=solver.build_s)
+        rows.append(row)
+        curves[case] = (res, t_last - (t_last[0] if t_last.size else 0.0), x_last)
+    return rows, curves, solver
+
+
+def plot_cycles(curves: dict, path):
+    names = (("phi", 0), ("theta", 1), ("psi", 2))
+    fig, axes = plt.subplots(3, len(curves), figsize=(3.2 * len(curves), 7), sharex=True, squeeze=False)
+    for j, (case, (res, t_tr, x_tr)) in enumerate(curves.items()):
+        for i, (name, row) in enumerate(names):
+            ax = axes[i, j]
+            if res.success:
+                ax.plot(res.t, np.degrees(res.x[row]), lw=2, label="collocation cycle")
+            if t_tr.size:
+                ax.plot(t_tr, np.degrees(x_tr[row]), "--", lw=1.2, label="transient, wingbeat 40")
+            if i == 0:
+                ax.set_title(f"{case}: {'stable' if res.stable else 'unstable' if res.success else 'failed'}")
+            if j == 0:
+                ax.set_ylabel(f"{name} [deg]")
+            if i == 2:
+                ax.set_xlabel("t [wingbeats]")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def summary_lines(df: pd.DataFrame) -> list[str]:
+    lines = []
+    for _, r in df.iterrows():
+        periodic = r.status == "Solve_Succeeded"
+        verdict = ("stable" if r.stable else "UNSTABLE") if periodic else "no periodic orbit found"
+        land = "lands on it" if r.transient_lands else "does NOT land on it (within 0.5 %)"
+        lines.append(f"{r.case}: periodic orbit {'found' if periodic else 'not found'} ({r.status}), {verdict} "
+                     f"(max |mu| = {r.max_floquet_modulus:.4f}); the 40-wingbeat transient {land}: "
+                     f"L {r.L:.4f} vs {r.L_transient:.4f}, PL {r.PL:.4f} vs {r.PL_transient:.4f}; "
+                     f"paper L {r.L_paper:.2f}, PL {r.PL_paper:.4f} (ours minus paper: "
+                     f"{r.L_minus_paper:+.3f}, {r.PL_minus_paper:+.4f}); residual {r.periodicity_residual:.1e}")
+    return lines
+
+
+def main(argv=None) -> int:
+    started = time.perf_counter()
+    parser = make_parser(STUDY, __doc__.splitlines()[0])
+    args = parser.parse_args(argv)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    model = build_model()
+    mesh = Collocation(n_intervals=20, degree=4) if args.quick else Collocation(n_intervals=40, degree=4)
+    cases = paper.table_ii()
+    rows, curves, solver = find_cycles(cases, mesh, model)
+    df = pd.DataFrame(rows)
+    cols = list(COLUMNS) + [c for c in df.columns if c not in COLUMNS]
+    df[cols].to_csv(out / "limit_cycles.csv", index=False)
+    plot_cycles(curves, out / "limit_cycles.png")
+    extra = dict(mesh=mesh.describe(), build_s=solver.build_s)
+    if not args.quick:
+        r3 = cases.loc["R3"]
+        meshes = [Collocation(n, 4) for n in (10, 20, 40, 80)] + [Collocation(20, d) for d in (2, 3, 5, 6)]
+        ref = mesh_refinement(model, dict(k_s=r3.k_s, k_r=r3.k_r, k_d=r3.k_d, C_in=r3.C_in), meshes)
+        pd.DataFrame(ref).to_csv(out / "mesh_refinement.csv", index=False)
+        orders = [f"{r['order']:.1f}" for r in ref if not math.isnan(r["order"])]
+        extra["refinement_orders_degree4"] = orders
+        print("mesh refinement (R3, Radau degree 4, intervals doubling): observed orders " + ", ".join(orders))
+        for r in ref:
+            print(f"  N={r['n_intervals']:3d} d={r['degree']}: L {r['L']:.8f} PL {r['PL']:.8f} rel. error {r['error']:.1e}")
+    write_run_record(out, STUDY, conventions=model.conventions, solver_options=solver.problem.options.as_dict(),
+                     started=started, extra=extra)
+    print("\n".join(summary_lines(df)))
+    print(f"wrote {out / 'limit_cycles.csv'}, {out / 'limit_cycles.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(run_main(main))
