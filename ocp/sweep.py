@@ -619,6 +619,19 @@ def single_threaded_blas_env():
                 os.environ[v] = old
 
 
+def _exit_with_parent(parent: int, every: float = 1.0):
+    """Worker initializer: end this worker when the sweep's process is gone.
+
+    A sweep killed with SIGKILL cannot stop its pool; its workers would idle forever.
+    """
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _pool_run(todo, options, workers, store, bar, chunk_size):
     """Local processes, one simulator each; a bounded number of chunks in flight.
 
@@ -627,7 +640,8 @@ def _pool_run(todo, options, workers, store, bar, chunk_size):
     """
     chunks = _chunks(todo, workers, chunk_size)
     with single_threaded_blas_env(), \
-            ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
         return _drain(chunks, lambda c: pool.submit(run_chunk, options, c), 4 * workers, store, bar,
                       lambda fs: wait(fs, return_when=FIRST_COMPLETED)[0])
 
