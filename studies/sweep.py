@@ -77,6 +77,21 @@ def parse(argv=None):
     return args, SweepGrid(k_r, k_d, (args.k_s,), (args.c_in,))
 
 
+def paper_kinematics(case: str, row: dict) -> dict:
+    """Section III's angles of R1 and R3 [deg] beside ours (NaN where the paper gives none)."""
+    known = {"R3": {"stroke_amp_deg": paper.R3_KINEMATICS["stroke_amp_deg"],
+                    "rotation_amp_deg": paper.R3_KINEMATICS["rotation_amp_deg"],
+                    "deviation_max_deg": paper.R3_KINEMATICS["deviation_max_deg"]},
+             "R1": {"deviation_min_deg": paper.R1_KINEMATICS["deviation_min_deg"],
+                    "deviation_max_deg": paper.R1_KINEMATICS["deviation_max_deg"]}}.get(case, {})
+    out = {}
+    for col in ("stroke_amp_deg", "rotation_amp_deg", "deviation_min_deg", "deviation_max_deg"):
+        ref = known.get(col, math.nan)
+        out[f"{col}_paper"] = ref
+        out[f"{col}_diff"] = row[col] - ref
+    return out
+
+
 def representative(options: SweepOptions, rows: list[dict], k_s: float, C_in: float) -> pd.DataFrame:
     """R1-R4 (Table II's stiffnesses at this run's k_s, C_in): ours beside the paper's.
 
@@ -103,6 +118,7 @@ def representative(options: SweepOptions, rows: list[dict], k_s: float, C_in: fl
             "PL": row["PL"], "PL_paper": ref["PL"], "PL_diff": row["PL"] - ref["PL"],
             "stroke_amp_deg": row["stroke_amp_deg"], "rotation_amp_deg": row["rotation_amp_deg"],
             "deviation_min_deg": row["deviation_min_deg"], "deviation_max_deg": row["deviation_max_deg"],
+            **paper_kinematics(case, row),
             "region": region, "region_source": source, "region_paper": PAPER_REGION[case],
             "paper_at_these_params": bool(k_s == ref["k_s"] and C_in == ref["C_in"]),
         })
@@ -207,6 +223,10 @@ def main(argv=None) -> int:
     cols = ["case", "k_r", "k_d", "on_grid", "L", "L_paper", "L_diff", "PL", "PL_paper", "PL_diff",
             "region", "region_paper"]
     print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    angles = ["case"] + [f"{c}{s}" for c in ("stroke_amp_deg", "rotation_amp_deg", "deviation_max_deg")
+                         for s in ("", "_paper")]
+    print("angles [deg], ours vs Section III (R1: rotation beyond 120 deg, deviation 17.3 to 49 deg):")
+    print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     write_run_record(out, STUDY, conventions=Conventions(), solver_options=options.as_dict(),
                      started=started, extra={
                          "grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},

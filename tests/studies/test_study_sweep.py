@@ -51,6 +51,10 @@ def test_quick_smoke(tmp_path, capsys):
     np.testing.assert_allclose(reps.PL_diff, reps.PL - reps.PL_paper)
     assert bool(reps.loc["R1", "on_grid"]) and not bool(reps.loc["R4", "on_grid"])
     assert reps.loc["R3", "L"] == pytest.approx(row.L, rel=1e-12)
+    assert reps.loc["R3", "stroke_amp_deg_paper"] == paper.R3_KINEMATICS["stroke_amp_deg"]
+    assert reps.loc["R3", "stroke_amp_deg_diff"] == pytest.approx(
+        reps.loc["R3", "stroke_amp_deg"] - paper.R3_KINEMATICS["stroke_amp_deg"])
+    assert np.isnan(reps.loc["R2", "stroke_amp_deg_paper"])
 
     record = json.loads((out / "run.json").read_text())
     assert record["study"] == "sweep" and record["sweep"]["n_computed"] == 9
