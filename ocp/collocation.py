@@ -232,7 +232,7 @@ class Collocation:
                 om = model.outputs(x=X[:, k], t=tk[k], p=p)["omega"]
                 cons.append((f"event[{e}]", om[EVENT_COMPONENTS[comp]] / model.morphology.f, 0.0, 0.0))
             lbx["tk"], ubx["tk"] = -1.0, 2.0
-            lbx["hk"], ubx["hk"] = MIN_SEGMENT * rel.min() * 0 + 1e-9, 1.0
+            lbx["hk"], ubx["hk"] = MIN_SEGMENT * rel, 1.0  # no segment shorter than MIN_SEGMENT
 
         coll = self
 

@@ -9,7 +9,10 @@ API in five lines::
     res2 = solver.solve(k_s=33.92, k_r=8.2, k_d=1410, C_in=21, guess=res)   # warm start
     res.success, res.status, res.L, res.PL, res.periodicity_residual, res.floquet.stable
 
-The drive fixes the period (one wingbeat), so no phase condition is needed. The problem
+The drive fixes the period (one wingbeat), so no phase condition is needed. By default the
+collocation mesh starts at a stroke reversal (``res.t0``, a mesh node; see
+:mod:`ocp.collocation`), the trajectory ``res.x`` is reported on a uniform grid over [0, 1],
+and every check (periodicity residual, Floquet) integrates from that node with CVODES. The problem
 (:class:`PeriodicProblem`) says what is free, constrained and optimized; the transcription
 (:class:`ocp.collocation.Collocation`, :class:`ocp.multiple_shooting.MultipleShooting`) says
 how the ODE is discretized, like rockit's ``ocp.method(...)``. ``transcribe`` builds the NLP
@@ -390,9 +393,9 @@ class PeriodicSolver:
         for n in problem.free:
             self.lbx[w.indices(n)], self.ubx[w.indices(n)] = problem.bounds[n]
         for n, v in disc.lbx.items():
-            self.lbx[w.indices(n)] = v
+            self.lbx[w.indices(n).ravel(order="F")] = v
         for n, v in disc.ubx.items():
-            self.ubx[w.indices(n)] = v
+            self.ubx[w.indices(n).ravel(order="F")] = v
         if problem.amplitude_mode == "pointwise":
             for a in bounded:
                 b = float(problem.amplitude_bounds[a])
