@@ -214,6 +214,10 @@ def main(argv=None) -> int:
           f"{report.n_failed} failed")
     if len(ok):
         print(f"L in [{ok.L.min():.4g}, {ok.L.max():.4g}], PL in [{ok.PL.min():.4g}, {ok.PL.max():.4g}] s/m")
+        r = float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else math.nan
+        best_L, best_PL = ok.loc[ok.L.idxmax()], ok.loc[ok.PL.idxmax()]
+        print(f"L and PL over the map: Pearson r = {r:.2f} (the paper: high L and high PL coincide); "
+              f"max L at (k_r, k_d) = ({best_L.k_r:g}, {best_L.k_d:g}), max PL at ({best_PL.k_r:g}, {best_PL.k_d:g})")
         if ok.L.max() < 1:
             print("L = 1 contour absent: no case lifts the weight (the literal model's drive is weak; "
                   "the paper's Figure 4 has L up to ~1.6)")
@@ -234,6 +238,7 @@ def main(argv=None) -> int:
                          "region_shares": shares[["region", "n_cases", "share"]].to_dict("records"),
                          "L_range": [float(ok.L.min()), float(ok.L.max())] if len(ok) else None,
                          "PL_range": [float(ok.PL.min()), float(ok.PL.max())] if len(ok) else None,
+                         "L_PL_correlation": float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else None,
                          "L_equals_1_contour": bool(len(ok) and ok.L.min() <= 1 <= ok.L.max())})
     return 0
 
