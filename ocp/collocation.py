@@ -97,14 +97,19 @@ class Collocation:
     events: tuple = ("omega_z", "omega_z")
     n_graded: int = 0
     grading: float = 4.0
+    graph: str = "sx"
 
-    sym_type = ca.SX
+    @property
+    def sym_type(self):
+        return ca.SX if self.graph == "sx" else ca.MX
 
     def __post_init__(self):
         for name in ("n_intervals", "degree"):
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise ValueError(f"Collocation.{name} must be a positive integer, got {v!r}")
+        if self.graph not in ("sx", "map"):
+            raise ValueError(f"Collocation.graph must be 'sx' or 'map', got {self.graph!r}")
         if self.scheme not in SCHEMES:
             raise ValueError(f"Collocation.scheme must be one of {SCHEMES}, got {self.scheme!r}")
         object.__setattr__(self, "events", tuple(self.events or ()))
@@ -161,7 +166,7 @@ class Collocation:
     def describe(self) -> dict:
         return dict(method="collocation", n_intervals=int(self.n_intervals), degree=int(self.degree),
                     scheme=self.scheme, events="+".join(self.events) or "uniform",
-                    n_graded=int(self.n_graded), grading=float(self.grading))
+                    n_graded=int(self.n_graded), grading=float(self.grading), graph=self.graph)
 
     # --- transcription ------------------------------------------------------------------
     def declare(self, w: NamedVector, n_x: int) -> None:
@@ -205,18 +210,10 @@ class Collocation:
             starts, lengths = [tk[k] for k in range(N)], [hk[k] for k in range(N)]
         else:
             starts, lengths = [k * h_nom for k in range(N)], [h_nom] * N
-        cons, integral = [], 0
-        for k in range(N):
-            t_k, h = starts[k], lengths[k]
-            Z = [X[:, k]] + [Xc[:, k * d + j] for j in range(d)]
-            for j in range(1, d + 1):
-                out = model.ode(t=t_k + tau[j] * h, x=Z[j], p=p)
-                # h f - sum C Z = 0, divided by the nominal h to be in rate units
-                dZ = sum(C[r, j] * Z[r] for r in range(d + 1))
-                cons.append((f"collocation[{k},{j}]", (h * out["ode"] - dZ) / h_nom, 0.0, 0.0))
-                integral = integral + h * B[j] * out["quad"]
-            x_end = sum(D[r] * Z[r] for r in range(d + 1))
-            cons.append((f"continuity[{k}]" if k < N - 1 else "periodicity", x_end - X[:, (k + 1) % N], 0.0, 0.0))
+        if self.graph == "map":
+            cons, integral = self._mapped(model, X, Xc, starts, lengths, p, C, D, B, tau, h_nom)
+        else:
+            cons, integral = self._inlined(model, X, Xc, starts, lengths, p, C, D, B, tau, h_nom)
         lbx, ubx = {}, {}
         if self.events:
             seg, first = self._seg_index()
@@ -257,6 +254,47 @@ class Collocation:
         return Discretized(constraints=cons, integrals=integral, x0=X[:, 0],
                            t0=starts[0], points=ca.horzcat(X, Xc), state_blocks=("X", "Xc"),
                            guess=guess, trajectory=trajectory, start=start, lbx=lbx, ubx=ubx)
+
+    def _mapped(self, model, X, Xc, starts, lengths, p, C, D, B, tau, h_nom):
+        N, d = self.n_intervals, self.degree
+        nx = X.shape[0]
+        xk = ca.SX.sym("xk", nx)
+        zc = ca.SX.sym("zc", nx * d)
+        tk, h = ca.SX.sym("tk"), ca.SX.sym("h")
+        ps = ca.SX.sym("p", p.shape[0])
+        Z = [xk] + [zc[j * nx:(j + 1) * nx] for j in range(d)]
+        defects, q = [], 0
+        for j in range(1, d + 1):
+            out = model.ode(t=tk + tau[j] * h, x=Z[j], p=ps)
+            dZ = sum(C[r, j] * Z[r] for r in range(d + 1))
+            defects.append((h * out["ode"] - dZ) / h_nom)
+            q = q + h * B[j] * out["quad"]
+        x_end = sum(D[r] * Z[r] for r in range(d + 1))
+        F = ca.Function("interval", [xk, zc, tk, h, ps], [ca.vertcat(*defects), x_end, q])
+        T = ca.horzcat(*starts) if isinstance(starts[0], ca.MX) else ca.DM(starts).T
+        H = ca.horzcat(*lengths) if isinstance(lengths[0], ca.MX) else ca.DM(lengths).T
+        dfc, ends, qs = F.map(N, "serial")(X, ca.reshape(Xc, nx * d, N), T, H, p)
+        cons = [("collocation", dfc, 0.0, 0.0)]
+        if N > 1:
+            cons.append(("continuity", ends[:, :N - 1] - X[:, 1:], 0.0, 0.0))
+        cons.append(("periodicity", ends[:, N - 1] - X[:, 0], 0.0, 0.0))
+        return cons, ca.sum2(qs)
+
+    def _inlined(self, model, X, Xc, starts, lengths, p, C, D, B, tau, h_nom):
+        N, d = self.n_intervals, self.degree
+        cons, integral = [], 0
+        for k in range(N):
+            t_k, h = starts[k], lengths[k]
+            Z = [X[:, k]] + [Xc[:, k * d + j] for j in range(d)]
+            for j in range(1, d + 1):
+                out = model.ode(t=t_k + tau[j] * h, x=Z[j], p=p)
+                # h f - sum C Z = 0, divided by the nominal h to be in rate units
+                dZ = sum(C[r, j] * Z[r] for r in range(d + 1))
+                cons.append((f"collocation[{k},{j}]", (h * out["ode"] - dZ) / h_nom, 0.0, 0.0))
+                integral = integral + h * B[j] * out["quad"]
+            x_end = sum(D[r] * Z[r] for r in range(d + 1))
+            cons.append((f"continuity[{k}]" if k < N - 1 else "periodicity", x_end - X[:, (k + 1) % N], 0.0, 0.0))
+        return cons, integral
 
     def _guess_events(self, model, x_of_t, pv) -> np.ndarray:
         """Event times of a guessed cycle: its zero crossings matched to ``events`` cyclically.

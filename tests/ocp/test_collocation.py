@@ -60,6 +60,18 @@ def test_linear_oscillator_orbit_and_means(scheme):
     assert res.L == pytest.approx(2 * lift, rel=1e-7) and res.PL == pytest.approx(lift / power, rel=1e-7)
 
 
+def test_mapped_graph_is_the_same_nlp():
+    """graph="map" (MX over a mapped SX interval) solves the same equations as the inlined SX."""
+    model = linear_model()
+    out = []
+    for graph in ("sx", "map"):
+        solver = PeriodicProblem(model).transcribe(Collocation(n_intervals=6, degree=3, graph=graph, events=()))
+        res = solver.solve(**P, guess="harmonic", check=False)
+        assert res.success, (graph, res.status)
+        out.append(res)
+    np.testing.assert_allclose(out[0].w, out[1].w, atol=1e-10)
+
+
 def test_linear_oscillator_convergence_order():
     """Mesh-point error of Radau IIA with degree d falls like h^(2d-1) on a smooth problem."""
     model = linear_model()
