@@ -37,7 +37,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from dynamics import Model, build_model
+from dynamics import Model
 
 from .shooting import ShootingOptions, SimulationResult, Simulator, check_params
 
