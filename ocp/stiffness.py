@@ -88,15 +88,15 @@ class StiffnessOptions:
         Factor between C_in steps of the max-L continuation of :meth:`lift_threshold`.
     threshold_rtol : float
         Relative width of the final C_in bracket of :meth:`lift_threshold`.
-    threshold_c_max : float
-        Largest C_in tried by :meth:`lift_threshold` [-].
+    threshold_c_max, threshold_c_min : float
+        Largest and smallest C_in tried by :meth:`lift_threshold` [-].
     """
 
     collocation: Collocation = Collocation(n_intervals=20, degree=4)
     tol: float = 1e-8
     max_iter: int = 500
     scan: dict = field(default_factory=lambda: {"k_s": (25.0, 50.0, 100.0), "k_r": (4.0, 12.0),
-                                                "k_d": (300.0, 3000.0)})
+                                                "k_d": (50.0, 300.0, 3000.0)})
     scan_wingbeats: int = 15
     scan_average: int = 3
     agree_tol: float = 1e-3
@@ -107,6 +107,7 @@ class StiffnessOptions:
     threshold_growth: float = 1.3
     threshold_rtol: float = 2e-3
     threshold_c_max: float = 1000.0
+    threshold_c_min: float = 1.0
 
     def __post_init__(self):
         if not isinstance(self.collocation, Collocation):
@@ -477,7 +478,8 @@ class StiffnessOptimizer:
         """Smallest C_in with max L >= ``target`` (default min_lift), by max-L continuation.
 
         C_in grows by ``threshold_growth`` from ``C_start`` (each max-L solve warm-started
-        from the previous one) until max L >= target, then the bracket is bisected down to
+        from the previous one) until max L >= target (or shrinks until max L < target when
+        it is reached at ``C_start``), then the bracket is bisected down to
         ``threshold_rtol``. Max L is a local optimum from these starts: the threshold is an
         upper bound on the true one.
         """
@@ -497,7 +499,10 @@ class StiffnessOptimizer:
             return self._run(self.max_l, params, "shooting", "R3", "max_L").result
 
         C = float(C_start)
-        r = solve(C, prev)
+        if isinstance(prev, PeriodicResult) and prev.success and math.isclose(prev.params["C_in"], C):
+            r = prev  # the optimizer's own max-L point at this C_in (re-solving may change basin)
+        else:
+            r = solve(C, prev)
         path.append((C, r.L, r.status))
         say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
         if not r.success:
@@ -521,10 +526,22 @@ class StiffnessOptimizer:
                     hi, hi_r = C, r
                 else:
                     lo, lo_r = C, r
-        if lo is None:
-            return ThresholdResult(hi, (math.nan, hi), target, tuple(path),
-                                   f"max L >= {target:g} already at C_start = {hi:g}",
-                                   hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
+        while lo is None:
+            # feasible at the start: walk down instead
+            C = C / o.threshold_growth
+            if C < o.threshold_c_min:
+                return ThresholdResult(hi, (math.nan, hi), target, tuple(path),
+                                       f"max L >= {target:g} down to C_in = {hi:g}",
+                                       hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
+            r = solve(C, hi_r)
+            path.append((C, r.L, r.status))
+            say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
+            if not r.success:
+                return ThresholdResult(math.nan, (math.nan, hi), target, tuple(path), f"failed at C_in = {C:g}")
+            if r.L >= target:
+                hi, hi_r = C, r
+            else:
+                lo, lo_r = C, r
         while (hi - lo) > o.threshold_rtol * hi:
             C = 0.5 * (lo + hi)
             r = solve(C, hi_r)

@@ -34,7 +34,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from dynamics import build_model  # noqa: E402
 from dynamics.geometry import chord_snapshots, tip_path  # noqa: E402
 from ocp.collocation import Collocation  # noqa: E402
-from ocp.optimum import C_IN_DEFAULT, OPTIMA_COLUMNS, OptimumResult  # noqa: E402
+from ocp.optimum import C_IN_DEFAULT, OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumResult  # noqa: E402
 from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.stiffness import (EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, StiffnessOptimizer, StiffnessOptions,  # noqa: E402
                            fourier_table, optimize_category)
@@ -255,6 +255,9 @@ def linear_fit(x, y) -> dict:
     x, y = x[m], y[m]
     if x.size < 3 or np.ptp(x) == 0:
         return dict(slope=math.nan, intercept=math.nan, r2=math.nan, n=int(x.size))
+    if np.ptp(y) <= 1e-6 * max(float(np.max(np.abs(y))), 1.0):
+        # a constant (e.g. k_s pinned at its bound): a line through noise would fake an R^2
+        return dict(slope=0.0, intercept=float(y.mean()), r2=math.nan, n=int(x.size), constant=True)
     b, a = np.polyfit(x, y, 1)
     ss = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(np.sum((y - (a + b * x)) ** 2)) / ss if ss > 0 else 1.0
@@ -281,6 +284,8 @@ def summarize(frames: dict, thresholds: dict, min_lift: float) -> dict:
     if "A" in cats and "B" in cats:
         a, b = cats["A"]["mean_PL"], cats["B"]["mean_PL"]
         out["change_A_to_B_percent"] = 100 * (b / a - 1) if np.isfinite(a) and np.isfinite(b) else math.nan
+        a, b = cats["A"]["mean_PL_all_points"], cats["B"]["mean_PL_all_points"]
+        out["change_A_to_B_percent_all_points"] = 100 * (b / a - 1) if np.isfinite(a) and np.isfinite(b) else math.nan
     out["paper_change_A_to_B_percent"] = 100 * (paper.MEAN_PL["B"] / paper.MEAN_PL["A"] - 1)
     return out
 
@@ -296,8 +301,12 @@ def summary_text(s: dict) -> str:
         lines.append(f"    L = min_lift active at the optimum: {c['lift_active']} (paper: active)")
         fit = c["k_s_fit"] if c["n_feasible"] >= 3 else c["k_s_fit_all_points"]
         which = "optima" if c["n_feasible"] >= 3 else "all reported points"
-        lines.append(f"    k_s vs C_in ({which}): k_s = {f(fit['intercept'])} + {f(fit['slope'])} C_in, "
-                     f"R^2 = {f(fit['r2'])} (paper: linear)")
+        if fit.get("constant"):
+            lines.append(f"    k_s vs C_in ({which}): constant k_s = {f(fit['intercept'])} (at its bound "
+                         f"{'yes' if fit['intercept'] <= TABLE_III_BOUNDS['k_s'][0] + 1e-3 else 'no'}; paper: grows linearly)")
+        else:
+            lines.append(f"    k_s vs C_in ({which}): k_s = {f(fit['intercept'])} + {f(fit['slope'])} C_in, "
+                         f"R^2 = {f(fit['r2'])} (paper: linear)")
         thr = c.get("threshold")
         if isinstance(thr, dict):
             lines.append(f"    smallest C_in with max L >= {thr['target']:g}: {f(thr['C_in'])} "
@@ -305,7 +314,9 @@ def summary_text(s: dict) -> str:
                          f"paper: {PAPER_C_IN_THRESHOLD} for category B)")
     if "change_A_to_B_percent" in s:
         lines.append(f"  mean PL change A -> B: {f(s['change_A_to_B_percent'], 3)} % "
-                     f"(paper {s['paper_change_A_to_B_percent']:+.1f} %: {paper.MEAN_PL['A']} -> {paper.MEAN_PL['B']})")
+                     f"(paper {s['paper_change_A_to_B_percent']:+.1f} %: {paper.MEAN_PL['A']} -> {paper.MEAN_PL['B']}); "
+                     f"over all reported points (max-L points where infeasible): "
+                     f"{f(s['change_A_to_B_percent_all_points'], 3)} %")
     return "\n".join(lines)
 
 
@@ -352,9 +363,9 @@ def main_for(category: str, argv=None) -> int:
         coll = optimize_category(optimizer, c_ins, progress=say)
         results += coll
         if not args.no_threshold:
-            last = next((r for r in reversed(coll) if r.extra.get("max_L_result") is not None), None)
-            c0 = last.C_in if last is not None else max(c_ins)
-            thr = optimizer.lift_threshold(c0, start=last, progress=say)
+            first = next((r for r in coll if r.extra.get("max_L_result") is not None), None)
+            c0 = first.C_in if first is not None else min(c_ins)
+            thr = optimizer.lift_threshold(c0, start=first, progress=say)
             thresholds[category] = dict(C_in=thr.C_in, bracket=list(thr.bracket), target=thr.target,
                                         status=thr.status, k_s=thr.k_s, k_r=thr.k_r, k_d=thr.k_d,
                                         path=[list(p) for p in thr.path])

@@ -150,3 +150,15 @@ def test_paper_lift_is_reported_infeasible_with_the_max_lift_point():
     assert lo < hi == thr.C_in and (hi - lo) <= opt.options.threshold_rtol * hi
     assert any(math.isclose(c, hi) and L >= 1.0 for c, L, _ in thr.path)
     assert any(math.isclose(c, lo) and L < 1.0 for c, L, _ in thr.path)
+
+
+@pytest.mark.slow
+def test_threshold_walks_down_when_the_start_is_feasible(feasible):
+    opt, res21 = feasible  # max L(21) ~ 0.115 > MIN_LIFT
+    thr = opt.lift_threshold(21.0, start=res21)
+    assert thr.status == "ok"
+    lo, hi = thr.bracket
+    assert lo < hi < 21.0 and (hi - lo) <= opt.options.threshold_rtol * hi
+    # the optimizer at both ends of the bracket: infeasible just below, feasible just above
+    assert opt.optimize(opt.problem(lo), check=False).status.startswith("infeasible")
+    assert opt.optimize(opt.problem(hi), check=False).status == "ok"
