@@ -17,7 +17,6 @@ starts at ``tk[0]`` (the ODE is 1-periodic in t, so any start is the same orbit)
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca

@@ -8,7 +8,7 @@ By Liouville's formula ``det M = exp(int_0^T tr(df/dx) dt)``, which the tests us
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -159,19 +159,6 @@ def shift_time(ode: ca.Function) -> ca.Function:
     out = ode(t=t0 + t, x=x, z=z, p=p, u=u)
     return ca.Function(f"{ode.name()}_shifted", [t, x, z, ca.vertcat(p, t0), u],
                        [out["ode"], out["alg"], out["quad"], out["zero"]], ca.dyn_in(), ca.dyn_out())
-
-
-def trace_integral(rhs: ca.Function, x_traj, t_traj, p) -> float:
-    """``int tr(df/dx) dt`` along a sampled trajectory (trapezoid), for Liouville's formula.
-
-    ``rhs`` is ``(x, t, p) -> xdot``; ``x_traj`` (n, N) on ``t_traj`` (N,).
-    """
-    x = ca.SX.sym("x", rhs.size1_in(0))
-    t = ca.SX.sym("t")
-    ps = ca.SX.sym("p", rhs.size1_in(2))
-    tr = ca.Function("tr", [x, t, ps], [ca.trace(ca.jacobian(rhs(x, t, ps), x))])
-    vals = np.array(tr.map(len(t_traj))(x_traj, np.asarray(t_traj)[None, :], p)).ravel()
-    return float(np.trapezoid(vals, t_traj)) if hasattr(np, "trapezoid") else float(np.trapz(vals, t_traj))
 
 
 def liouville_ode(rhs: ca.Function) -> ca.Function:

@@ -73,7 +73,6 @@ class MultipleShooting:
         integral = ca.sum2(qf)
         grid = np.linspace(0.0, h, self.n_sub + 1)
         dense = ca.integrator("shoot_dense", "cvodes", shifted, 0.0, grid[1:], opts)
-        ms = self
 
         def guess(x_of_t, pv):
             return {"X": x_of_t(starts)}
@@ -93,7 +92,6 @@ class MultipleShooting:
         def start(values):
             return 0.0
 
-        del ms
         return Discretized(constraints=cons, integrals=integral, x0=X[:, 0], t0=0.0, points=X,
                            state_blocks=("X",), guess=guess, trajectory=trajectory, start=start,
                            lbx={}, ubx={})

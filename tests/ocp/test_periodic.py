@@ -1,7 +1,5 @@
 """Periodic wingbeats of the full model: CVODES checks, the transient, warm starts, refinement,
 cross-transcription agreement, and the optimizer-facing options (free stiffnesses, constraints)."""
-import math
-
 import numpy as np
 import pytest
 
