@@ -58,7 +58,8 @@ def main(argv=None):
     print(f"  warm solve, k_r + 1 %             {warm_kr:8.3f} s   {w2.iterations} it  (target < 0.15 s)")
     print(f"  warm solve + CVODES check + Floquet {check:6.3f} s   residual {full.periodicity_residual:.1e}, "
           f"max |mu| {full.max_floquet_modulus:.4f}")
-    print(f"  40-wingbeat transient (CVODES)    {transient:8.3f} s")
+    print(f"  40-wingbeat transient (CVODES)    {transient:8.3f} s   (integration alone {tr.wall_time:.3f} s, "
+          "the rest is its cycle analysis)")
     print(f"  L  collocation {res.L:.6f}  transient {tr.L:.6f}  diff {res.L / tr.L - 1:+.2e}")
     print(f"  PL collocation {res.PL:.6f}  transient {tr.PL:.6f}  diff {res.PL / tr.PL - 1:+.2e}")
     print(f"  ratios: transient / cold = {transient / cold:.2f}, transient / warm(k_r) = {transient / warm_kr:.2f}, "
