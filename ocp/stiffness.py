@@ -323,44 +323,57 @@ class StiffnessOptimizer:
         return Attempt(start, objective, res)
 
     # --- the optimization ---------------------------------------------------------------
-    def optimize(self, problem: StiffnessProblem, previous: OptimumResult | None = None,
-                 case: str | None = None, check: bool = True) -> OptimumResult:
+    def optimize(self, problem: StiffnessProblem, previous=None, case: str | None = None, check: bool = True,
+                 *, fresh: bool = True, prior=()) -> OptimumResult:
         """Maximize PL at ``problem.C_in``; see the module docstring for the phases.
 
         Parameters
         ----------
         problem : StiffnessProblem
             Must match the optimizer's category, min_lift and bounds.
-        previous : OptimumResult, optional
-            A result of this optimizer (another C_in): its NLP solutions are continuation starts.
+        previous : OptimumResult or sequence of them, optional
+            Results of this optimizer at other C_in: their NLP solutions are continuation starts.
         case : str, optional
             Row name (default A1..B6 for the paper's C_in, else e.g. ``B@C_in=40``).
         check : bool
             Floquet stability, transient from rest and Fourier analysis of the optimum.
+        fresh : bool
+            Run the R3 and coarse-scan starts (False: only continuation and ``prior``).
+        prior : sequence of Attempt
+            Attempts already made at this C_in (``res.extra["attempts"]``), counted again
+            instead of re-run.
         """
         self._check_problem(problem)
+        if previous is None:
+            previous = []
+        elif isinstance(previous, OptimumResult):
+            previous = [previous]
         tic = time.perf_counter()
         C = float(problem.C_in)
         case = case or default_case(problem)
-        r3 = self._start_params(R3_STIFFNESS, C)
-        scan = self.scan(C)
-        best_l = max(scan, key=lambda r: r["L"] if r["amp_ok"] else -math.inf)
-        feas = [r for r in scan if r["amp_ok"] and r["L"] >= self.min_lift]
-        best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
-        sim_r3 = self.scanner.run(**r3)
+        prior = list(prior)
+        guesses = []
+        if fresh:
+            r3 = self._start_params(R3_STIFFNESS, C)
+            scan = self.scan(C)
+            best_l = max(scan, key=lambda r: r["L"] if r["amp_ok"] else -math.inf)
+            feas = [r for r in scan if r["amp_ok"] and r["L"] >= self.min_lift]
+            best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
+            sim_r3 = self.scanner.run(**r3)
+            if sim_r3.success:
+                guesses.append(("R3", r3, sim_r3))
+            if best_l["result"].success:
+                guesses.append(("scan", best_l["params"], best_l["result"]))
 
         # phase 1: the best attainable L under the same bounds
-        attempts = []
-        guesses = []
-        if sim_r3.success:
-            guesses.append(("R3", r3, sim_r3))
-        if best_l["result"].success:
-            guesses.append(("scan", best_l["params"], best_l["result"]))
+        attempts = [a for a in prior if a.objective == "max_L"]
         for name, params, sim in guesses:
             attempts.append(self._run(self.max_l, params, self._guess_from(sim, self.max_l, params), name, "max_L"))
-        prev_l = previous.extra.get("max_L_result") if previous is not None else None
-        if isinstance(prev_l, PeriodicResult) and prev_l.success:
-            attempts.append(self._run(self.max_l, {**prev_l.params, "C_in": C}, prev_l, "continuation", "max_L"))
+        for prev in previous:
+            prev_l = prev.extra.get("max_L_result")
+            if isinstance(prev_l, PeriodicResult) and prev_l.success:
+                attempts.append(self._run(self.max_l, {**prev_l.params, "C_in": C}, prev_l,
+                                          f"continuation({prev.C_in:g})", "max_L"))
         ok_l = [a for a in attempts if a.success]
         if not ok_l:
             return self._failed(problem, case, "failed: no max-L start converged: "
@@ -378,17 +391,24 @@ class StiffnessOptimizer:
             return res
 
         # phase 2: max PL subject to L >= min_lift, from every start and from the max-L point
-        pl_attempts = []
-        for name, params, sim in ([("R3", r3, sim_r3)] if sim_r3.success else []) + (
-                [("scan", best_pl["params"], best_pl["result"])] if best_pl["result"].success else []):
-            pl_attempts.append(self._run(self.max_pl, params, self._guess_from(sim, self.max_pl, params), name,
-                                         "max_PL"))
+        pl_attempts = [a for a in prior if a.objective == "max_PL"]
+        if fresh:
+            if sim_r3.success:
+                pl_attempts.append(self._run(self.max_pl, r3, self._guess_from(sim_r3, self.max_pl, r3), "R3",
+                                             "max_PL"))
+            if best_pl["result"].success:
+                pp = best_pl["params"]
+                pl_attempts.append(self._run(self.max_pl, pp, self._guess_from(best_pl["result"], self.max_pl, pp),
+                                             "scan", "max_PL"))
         lr = best_lift.result
-        pl_attempts.append(self._run(self.max_pl, lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point", "max_PL"))
-        prev_pl = previous.extra.get("periodic") if previous is not None else None
-        if isinstance(prev_pl, PeriodicResult) and prev_pl.success and previous.status == "ok":
-            pl_attempts.append(self._run(self.max_pl, {**prev_pl.params, "C_in": C}, prev_pl, "continuation",
+        if not any(a is best_lift for a in prior):
+            pl_attempts.append(self._run(self.max_pl, lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point",
                                          "max_PL"))
+        for prev in previous:
+            prev_pl = prev.extra.get("periodic")
+            if isinstance(prev_pl, PeriodicResult) and prev_pl.success and prev.status == "ok":
+                pl_attempts.append(self._run(self.max_pl, {**prev_pl.params, "C_in": C}, prev_pl,
+                                             f"continuation({prev.C_in:g})", "max_PL"))
         attempts += pl_attempts
         ok = [a for a in pl_attempts if a.success and a.result.L >= self.min_lift - 1e-6]
         if not ok:
@@ -437,10 +457,21 @@ class StiffnessOptimizer:
         lift_active = objective == "max_PL" and best.L - self.min_lift <= self.options.lift_active_tol
         res.extra = dict(periodic=best, attempts=attempts, objective=objective, lift_active=lift_active,
                          ipopt_status=best.status, iterations=best.iterations)
-        res.message = f"{objective}: Ipopt {best.status} in {best.iterations} iterations"
+        won = next((a.start for a in attempts if a.result is best), "?")
+        res.extra["best_start"] = won
+        res.message = f"{objective}: best from start '{won}', Ipopt {best.status} in {best.iterations} iterations"
         if check:
             self._check(res, solver, best)
         res.solve_s = time.perf_counter() - tic
+        return res
+
+    def check_result(self, res: OptimumResult) -> OptimumResult:
+        """Run the checks (Floquet, transient, Fourier) on a result made with ``check=False``."""
+        best = res.extra.get("periodic")
+        if best is not None:
+            tic = time.perf_counter()
+            self._check(res, self.max_pl if res.extra.get("objective") == "max_PL" else self.max_l, best)
+            res.solve_s += time.perf_counter() - tic
         return res
 
     def _check(self, res: OptimumResult, solver, best: PeriodicResult):
@@ -572,6 +603,7 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
     """
     say = progress or (lambda line: None)
     out, prev = [], None
+    c_ins = [float(c) for c in c_ins]
     for C in c_ins:
         try:
             res = optimizer.optimize(optimizer.problem(C), previous=prev, check=check)
@@ -585,4 +617,36 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
             f"PL = {res.PL_transient:.4g}), stable = {res.stable}, starts {res.starts}, {res.solve_s:.1f} s")
         if res.extra.get("periodic") is not None:
             prev = res
+    # backward continuation: a basin found at a larger C_in may be better at a smaller one
+    for i in range(len(out) - 2, -1, -1):
+        nxt, cur = out[i + 1], out[i]
+        if nxt.extra.get("periodic") is None or cur.extra.get("attempts") is None:
+            continue
+        try:
+            cand = optimizer.optimize(optimizer.problem(cur.C_in), previous=nxt, case=cur.case, check=False,
+                                      fresh=False, prior=cur.extra["attempts"])
+        except (RuntimeError, ValueError):
+            continue
+        if better(cand, cur):
+            if check:
+                optimizer.check_result(cand)
+            cand.solve_s += cur.solve_s
+            out[i] = cand
+            say(f"{cand.case} C_in = {cand.C_in:g} improved by backward continuation: {cand.status}; "
+                f"k_s = {cand.k_s:.4g}, k_r = {cand.k_r:.4g}, k_d = {cand.k_d:.4g}, PL = {cand.PL:.4g}, "
+                f"L = {cand.L:.4g} (transient L = {cand.L_transient:.4g}, PL = {cand.PL_transient:.4g}), "
+                f"stable = {cand.stable}, starts {cand.starts}")
+        else:
+            cur.solve_s += cand.solve_s
+            if cand.status == cur.status:
+                cur.starts = cand.starts  # the same best, with the backward start counted
     return out
+
+
+def better(new: OptimumResult, old: OptimumResult, rtol: float = 1e-9) -> bool:
+    """Whether ``new`` beats ``old``: feasible over not, then higher PL; both infeasible: higher max L."""
+    if new.status == "ok":
+        return old.status != "ok" or new.PL > old.PL * (1 + rtol)
+    if new.status.startswith("infeasible") and old.status.startswith("infeasible"):
+        return new.extra.get("max_L", -math.inf) > old.extra.get("max_L", -math.inf) * (1 + rtol)
+    return False

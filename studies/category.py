@@ -363,9 +363,10 @@ def main_for(category: str, argv=None) -> int:
         coll = optimize_category(optimizer, c_ins, progress=say)
         results += coll
         if not args.no_threshold:
-            first = next((r for r in coll if r.extra.get("max_L_result") is not None), None)
-            c0 = first.C_in if first is not None else min(c_ins)
-            thr = optimizer.lift_threshold(c0, start=first, progress=say)
+            # from the largest C_in: continuation carries the best basin found upwards
+            last = next((r for r in reversed(coll) if r.extra.get("max_L_result") is not None), None)
+            c0 = last.C_in if last is not None else max(c_ins)
+            thr = optimizer.lift_threshold(c0, start=last, progress=say)
             thresholds[category] = dict(C_in=thr.C_in, bracket=list(thr.bracket), target=thr.target,
                                         status=thr.status, k_s=thr.k_s, k_r=thr.k_r, k_d=thr.k_d,
                                         path=[list(p) for p in thr.path])
