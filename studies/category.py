@@ -192,6 +192,8 @@ def figure_optima(frames: dict, path: Path):
                         label=f"{cat} {method} (infeasible: max-L point)")
             if q == "PL":
                 ax.axhline(paper.MEAN_PL[cat], color=CATEGORY_COLOURS[cat], ls=":", label=f"paper mean PL {cat}")
+        if q == "k_d":
+            ax.set_yscale("log")  # category A's k_d = 50000 sits far above B's Table III range
         ax.set_ylabel(q + (" [s/m]" if q == "PL" else " [-]"))
         ax.grid(alpha=0.3)
     for ax in axes[1]:
