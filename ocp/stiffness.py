@@ -104,7 +104,7 @@ class StiffnessOptions:
     transient: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
     n_harmonics: int = 5
     n_fourier_samples: int = 200
-    threshold_growth: float = 1.3
+    threshold_growth: float = 1.15
     threshold_rtol: float = 2e-3
     threshold_c_max: float = 1000.0
     threshold_c_min: float = 1.0
@@ -511,8 +511,9 @@ class StiffnessOptimizer:
         C_in grows by ``threshold_growth`` from ``C_start`` (each max-L solve warm-started
         from the previous one) until max L >= target (or shrinks until max L < target when
         it is reached at ``C_start``), then the bracket is bisected down to
-        ``threshold_rtol``. Max L is a local optimum from these starts: the threshold is an
-        upper bound on the true one.
+        ``threshold_rtol``; every solve continues from the bracket's ends (and from a cold R3
+        start when max L would fall below a smaller C_in's). Max L is a local optimum from
+        these starts: the threshold is an upper bound on the true one.
         """
         o = self.options
         target = self.min_lift if target is None else float(target)
@@ -520,14 +521,19 @@ class StiffnessOptimizer:
         path = []
         prev = start.extra.get("max_L_result") if start is not None else None
 
-        def solve(C, warm):
-            if isinstance(warm, PeriodicResult) and warm.success:
-                params = {**warm.params, "C_in": C}
-                r = self._run(self.max_l, params, warm, "continuation", "max_L").result
-                if r.success:
-                    return r
-            params = self._start_params(R3_STIFFNESS, C)
-            return self._run(self.max_l, params, "shooting", "R3", "max_L").result
+        def solve(C, *warms):
+            # continue from every neighbour; max L should not fall as C_in grows, so a drop
+            # below a smaller C_in's max L means a lost basin: then also try a cold R3 start
+            warms = [w for w in warms if isinstance(w, PeriodicResult) and w.success]
+            tries = [self._run(self.max_l, {**w.params, "C_in": C}, w, "continuation", "max_L").result
+                     for w in warms]
+            ok = [r for r in tries if r.success]
+            floor = max((w.L for w in warms if w.params["C_in"] < C), default=-math.inf)
+            if not ok or max(r.L for r in ok) < floor:
+                tries.append(self._run(self.max_l, self._start_params(R3_STIFFNESS, C), "shooting", "R3",
+                                       "max_L").result)
+                ok = [r for r in tries if r.success]
+            return max(ok, key=lambda r: r.L) if ok else tries[-1]
 
         C = float(C_start)
         if isinstance(prev, PeriodicResult) and prev.success and math.isclose(prev.params["C_in"], C):
@@ -575,7 +581,7 @@ class StiffnessOptimizer:
                 lo, lo_r = C, r
         while (hi - lo) > o.threshold_rtol * hi:
             C = 0.5 * (lo + hi)
-            r = solve(C, hi_r)
+            r = solve(C, lo_r, hi_r)
             path.append((C, r.L, r.status))
             if not r.success:
                 break
