@@ -644,6 +644,10 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
                 f"stable = {cand.stable}, starts {cand.starts}")
         else:
             cur.solve_s += cand.solve_s
+            kept = {id(a) for a in cur.extra["attempts"]}
+            # the rejected pass's Ipopt work, so the iteration count matches the wall time
+            cur.extra["backward_iterations"] = sum(a.result.iterations for a in cand.extra.get("attempts", ())
+                                                   if id(a) not in kept)
             if cand.status == cur.status:
                 cur.starts = cand.starts  # the same best, with the backward start counted
     return out
