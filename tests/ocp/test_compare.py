@@ -1,0 +1,106 @@
+"""ocp.compare: comparison rows of two methods' OptimumResults (synthetic results, known answers)."""
+import math
+
+import numpy as np
+import pytest
+
+from ocp import compare
+from ocp.optimum import OptimumResult
+from ocp.periodic import PeriodicResult
+from ocp.stiffness import Attempt
+
+
+def coll(C_in, PL, L, solve_s, iterations=(10, 20), status="ok", category="A", **extra):
+    attempts = [Attempt(f"s{i}", "max_PL", PeriodicResult(status="Solve_Succeeded", success=True, iterations=n,
+                                                         solve_s=0.01 * n)) for i, n in enumerate(iterations)]
+    return OptimumResult(case=f"{category}@{C_in:g}", category=category, C_in=C_in, method="collocation",
+                         status=status, PL=PL, L=L, solve_s=solve_s, n_evaluations=len(attempts),
+                         extra=dict(attempts=attempts, **extra))
+
+
+def base(C_in, PL, L, solve_s, n_evaluations=200, status="ok", category="A", history=()):
+    return OptimumResult(case=f"{category}@{C_in:g}", category=category, C_in=C_in, method="ga-nm", status=status,
+                         PL=PL, L=L, solve_s=solve_s, n_evaluations=n_evaluations, history=list(history))
+
+
+def by(rows, method, C_in):
+    return next(r for r in rows if r["method"] == method and r["C_in"] == C_in)
+
+
+def test_rows_pair_methods_by_c_in_with_ratio_and_differences():
+    rows = compare.comparison_rows([coll(23.0, 0.41, 0.2, 2.0), coll(21.0, 0.40, 0.1, 4.0, iterations=(7, 8, 9))],
+                                   [base(21.0, 0.398, 0.11, 300.0, 321), base(23.0, 0.42, 0.2, 40.0)])
+    assert [(r["C_in"], r["method"]) for r in rows] == [(21.0, "collocation"), (21.0, "ga-nm"),
+                                                        (23.0, "collocation"), (23.0, "ga-nm")]
+    assert all(set(r) == set(compare.METHODS_COLUMNS) for r in rows)
+    c, b = by(rows, "collocation", 21.0), by(rows, "ga-nm", 21.0)
+    assert c["n_evaluations"] == 7 + 8 + 9 and c["n_solves"] == 3 and c["evaluation_unit"] == "NLP iterations"
+    assert b["n_evaluations"] == 321 and b["evaluation_unit"] == "model evaluations"
+    assert c["nlp_s"] == pytest.approx(0.01 * (7 + 8 + 9)) and math.isnan(b["nlp_s"])
+    for r in (c, b):  # pair columns repeated on both rows
+        assert r["wall_ratio"] == pytest.approx(300.0 / 4.0)
+        assert r["PL_diff"] == pytest.approx(0.40 - 0.398)
+        assert r["PL_diff_percent"] == pytest.approx(100 * 0.002 / 0.398)
+        assert r["L_diff"] == pytest.approx(0.1 - 0.11)
+        assert r["compared"] == "PL" and r["target_met"] is True
+    # 23: collocation 20x faster but 2.4 % worse: the target fails on both counts
+    c23 = by(rows, "collocation", 23.0)
+    assert c23["wall_ratio"] == pytest.approx(20.0) and c23["PL_diff_percent"] == pytest.approx(100 * -0.01 / 0.42)
+    assert c23["target_met"] is False
+    text = compare.summary_text(rows)
+    assert "The baseline found a better optimum at A@23" in text and "met at 1/2 C_in" in text
+
+
+@pytest.mark.parametrize("pl_coll, ratio, met", [(0.398 * (1 - 0.004), 60.0, True), (0.398 * (1 - 0.006), 60.0, False),
+                                                (0.5, 49.0, False), (0.5, 50.0, True)])
+def test_target_edges(pl_coll, ratio, met):
+    rows = compare.comparison_rows([coll(21.0, pl_coll, 1.0, 1.0)], [base(21.0, 0.398, 1.0, ratio)])
+    assert rows[0]["target_met"] is met
+
+
+def test_both_infeasible_compares_best_lift_and_mixed_compares_nothing():
+    rows = compare.comparison_rows(
+        [coll(21.0, 0.35, 0.1152, 2.0, status="infeasible: max L = 0.1152 < 1"),
+         coll(23.0, 0.5, 1.0, 2.0)],
+        [base(21.0, 0.356, 0.1150, 200.0, status="infeasible: best L = 0.115 < 1"),
+         base(23.0, 0.3, 0.9, 200.0, status="infeasible: best L = 0.9 < 1")])
+    r = by(rows, "ga-nm", 21.0)
+    assert r["compared"] == "best L (both infeasible)" and r["target_met"] is True
+    assert r["L_diff_percent"] == pytest.approx(100 * 0.0002 / 0.115)
+    m = by(rows, "collocation", 23.0)
+    assert m["compared"].startswith("none") and m["target_met"] is False
+    assert "infeasible for both (1 C_in)" in compare.summary_text(rows)
+
+
+def test_missing_partner_row_alone_and_bad_input():
+    rows = compare.comparison_rows([coll(21.0, 0.4, 0.1, 1.0)], [base(19.0, 0.4, 0.1, 50.0)])
+    assert [(r["C_in"], r["method"]) for r in rows] == [(19.0, "ga-nm"), (21.0, "collocation")]
+    assert all(math.isnan(r["wall_ratio"]) and r["target_met"] is False for r in rows)
+    assert compare.summary_text(rows).startswith("No C_in was solved by both")
+    with pytest.raises(ValueError, match="expected method 'collocation'"):
+        compare.comparison_rows([base(21.0, 0.4, 0.1, 1.0)], [])
+    with pytest.raises(ValueError, match="one result per category and C_in"):
+        compare.comparison_rows([coll(21.0, 0.4, 0.1, 1.0), coll(21.0, 0.4, 0.1, 1.0)], [])
+
+
+def test_categories_are_not_paired_with_each_other():
+    rows = compare.comparison_rows([coll(21.0, 0.4, 0.1, 1.0, category="A")],
+                                   [base(21.0, 0.4, 0.1, 50.0, category="B")])
+    assert all(math.isnan(r["wall_ratio"]) for r in rows)
+
+
+def test_nlp_iterations_count_the_rejected_backward_pass():
+    r = coll(21.0, 0.4, 0.1, 1.0, iterations=(5, 6), backward_iterations=30)
+    assert compare.nlp_iterations(r) == 41
+    assert compare.work(r) == (41, 2)
+    assert compare.work(base(21.0, 0.4, 0.1, 1.0, n_evaluations=77)) == (77, 1)
+
+
+def test_baseline_curve_is_carried_to_the_end_of_the_run():
+    h = [(0.5, 1, 0.2, 0.05, False), (3.0, 20, 0.3, 0.09, True)]
+    cur = compare.baseline_curve(base(21.0, 0.3, 0.09, 10.0, n_evaluations=150, history=h))
+    np.testing.assert_array_equal(cur["wall_s"], [0.5, 3.0, 10.0])
+    np.testing.assert_array_equal(cur["n_evaluations"], [1, 20, 150])
+    np.testing.assert_array_equal(cur["PL"], [0.2, 0.3, 0.3])
+    np.testing.assert_array_equal(cur["feasible"], [False, True, True])
+    assert compare.baseline_curve(base(21.0, 0.3, 0.09, 10.0))["wall_s"].size == 0
