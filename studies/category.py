@@ -2,7 +2,7 @@
 
 ``python -m studies.category_a`` / ``python -m studies.category_b`` with
 ``[--out DIR] [--c-in 17 19 ...] [--quick] [--method {collocation,ga-nm,both}] [--min-lift V]
-[--other DIR] [--no-threshold]`` optimize every C_in (collocation: ``ocp.stiffness``; ga-nm:
+[--other DIR] [--no-threshold] [--workers N]`` optimize every C_in (collocation: ``ocp.stiffness``; ga-nm:
 ``ocp.baseline``) and write into DIR:
 
 - ``optima.csv``: ``ocp.optimum.OPTIMA_COLUMNS`` then method, Floquet modulus, message,
@@ -13,7 +13,15 @@
 - ``fig8_optima.png``: optimal k_s, k_r, k_d and PL against C_in, with the other category
   when its results are in ``--other`` (default the sibling folder ``category_a``/``_b``);
 - ``fig9_wing.png``: wing-tip path and chord snapshots of A3 and B3 (whichever are present);
-- ``summary.json`` and ``run.json``; the summary is also printed.
+- ``summary.json`` and ``run.json``; the summary is also printed;
+- with ``--method both``: ``table_iv_ga_nm.csv`` (the baseline's kinematics), ``methods.csv``
+  (``ocp.compare.METHODS_COLUMNS``: per C_in both methods' PL, L, status, NLP iterations or
+  model evaluations, wall time, the wall-time ratio ga-nm / collocation and the differences
+  collocation - ga-nm) and ``pl_vs_wall_time.png`` (the baseline's best-so-far PL and L
+  against wall time, the collocation optima as points at their solve time); a one-paragraph
+  comparison is printed last.
+
+``--workers N`` sets the baseline's processes (0: every core).
 
 A C_in that fails or is infeasible is reported in its row and the study goes on.
 """
@@ -30,9 +38,11 @@ import pandas as pd
 from ._common import make_parser, run_main, write_run_record  # sets the headless backend first
 
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from dynamics import build_model  # noqa: E402
 from dynamics.geometry import chord_snapshots, tip_path  # noqa: E402
+from ocp import compare  # noqa: E402
 from ocp.collocation import Collocation  # noqa: E402
 from ocp.optimum import C_IN_DEFAULT, OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumResult  # noqa: E402
 from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
@@ -46,6 +56,7 @@ PAPER_C_IN_THRESHOLD = 16.8
 """Section IV: C_in >= 16.8 gives L >= 1 in category B."""
 EXTRA_COLUMNS = ("lift_active", "max_L", "L_diff", "PL_diff", "periodicity_residual")
 FIGURES = ("fig8_optima.png", "fig9_wing.png")
+COMPARISON_FILES = ("methods.csv", "pl_vs_wall_time.png")
 QUICK_C_IN = (19.0, 21.0)
 SNAPSHOT_STEP = 0.025
 """Spacing of the chord snapshots of Figure 9 [wingbeats]."""
@@ -63,13 +74,13 @@ def stiffness_options(quick: bool) -> StiffnessOptions:
                             threshold_growth=1.6, threshold_rtol=5e-2)
 
 
-def ga_nm_options(quick: bool):
-    """The baseline's budget (imported lazily: ocp.baseline needs pymoo)."""
+def ga_nm_options(quick: bool, workers: int = 1):
+    """The baseline's budget (imported lazily: ocp.baseline needs pymoo); ``workers`` processes."""
     from ocp.baseline import GANelderMeadOptions
     if quick:
-        return GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10,
+        return GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=workers,
                                    shooting=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50))
-    return GANelderMeadOptions()
+    return GANelderMeadOptions(workers=workers)
 
 
 def _unavailable(problem, err) -> OptimumResult:
@@ -78,11 +89,11 @@ def _unavailable(problem, err) -> OptimumResult:
                          method="ga-nm", status=f"failed: ga-nm not available ({err})", message=str(err))
 
 
-def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say) -> list[OptimumResult]:
+def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say, workers: int = 1) -> list[OptimumResult]:
     """The GA + Nelder-Mead baseline at every C_in (a clear failed row if it is not installed)."""
     try:
         from ocp.baseline import optimize_ga_nm
-        options = ga_nm_options(quick)
+        options = ga_nm_options(quick, workers)
     except ImportError as err:
         return [_unavailable(optimizer.problem(C), err) for C in c_ins]
     out = []
@@ -97,7 +108,8 @@ def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say) -> list[Op
             res = OptimumResult(case=default_case(problem), category=problem.category, C_in=float(C),
                                 method="ga-nm", status=f"failed: {err}", message=str(err))
         say(f"{res.case} C_in = {C:g} ga-nm: {res.status}; k_s = {res.k_s:.4g}, k_r = {res.k_r:.4g}, "
-            f"k_d = {res.k_d:.4g}, PL = {res.PL:.4g}, L = {res.L:.4g}, {res.solve_s:.1f} s")
+            f"k_d = {res.k_d:.4g}, PL = {res.PL:.4g}, L = {res.L:.4g}, {res.n_evaluations} evaluations, "
+            f"{res.solve_s:.1f} s")
         out.append(res)
     return out
 
@@ -166,6 +178,61 @@ def paper_vs_ours(table: pd.DataFrame, results: list[OptimumResult], category: s
             fmt = (lambda v: "" if not np.isfinite(v) else f"{v:.4g}")
             lines.append(f"| {row} | {c} | {fmt(p)} | {fmt(o)} | {fmt(d)} |")
     return "\n".join(lines) + "\n"
+
+
+def figure_pl_vs_wall_time(collocation: list[OptimumResult], baseline: list[OptimumResult], path: Path,
+                           min_lift: float):
+    """PL and L against wall time: the baseline's best-so-far curves, the collocation optima as points.
+
+    One colour per C_in, all C_in overlaid on a log time axis; filled markers are feasible
+    points (L >= min_lift and amplitudes within bounds), open ones infeasible.
+    """
+    c_ins = sorted({float(r.C_in) for r in collocation + baseline})
+    cmap = plt.get_cmap("viridis")
+    colour = {c: cmap(i / max(1, len(c_ins) - 1)) for i, c in enumerate(c_ins)}
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
+    for ax, q in zip(axes, ("PL", "L")):
+        for r in baseline:
+            cur = compare.baseline_curve(r)
+            if not cur["wall_s"].size:
+                continue
+            col = colour[float(r.C_in)]
+            ax.step(cur["wall_s"], cur[q], where="post", color=col, lw=1.2)
+            f = cur["feasible"]
+            ax.plot(cur["wall_s"][f], cur[q][f], "o", color=col, ms=3.5)
+            ax.plot(cur["wall_s"][~f], cur[q][~f], "o", mfc="none", color=col, ms=3.5)
+        for r in collocation:
+            if math.isfinite(r.solve_s) and math.isfinite(getattr(r, q)):
+                ax.plot(r.solve_s, getattr(r, q), "*", ms=13, color=colour[float(r.C_in)],
+                        mfc=colour[float(r.C_in)] if r.success else "none", mec="k" if r.success else None)
+        if q == "L":
+            ax.axhline(min_lift, color="k", ls=":", lw=1)
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels of a short log range overlap
+        ax.set_xlabel("wall time [s] (log)")
+        ax.set_ylabel("PL [s/m]" if q == "PL" else "L [-]")
+        ax.grid(alpha=0.3, which="both")
+    handles = [plt.Line2D([], [], color="grey", lw=1.2, marker="o", ms=3.5, label="ga-nm best so far"),
+               plt.Line2D([], [], color="grey", ls="", marker="*", ms=11, label="collocation optimum at its solve time"),
+               plt.Line2D([], [], color="grey", ls="", marker="o", mfc="none", label="open: infeasible point"),
+               plt.Line2D([], [], color="k", ls=":", label=f"min_lift = {min_lift:g}")]
+    handles += [plt.Line2D([], [], color=colour[c], lw=4, label=f"C_in = {c:g}") for c in c_ins]
+    fig.legend(handles=handles, loc="outside right center", fontsize=8)
+    cat = "/".join(sorted({r.category for r in collocation + baseline}))
+    fig.suptitle(f"Category {cat}: PL and L against wall time, GA + Nelder-Mead vs collocation "
+                 f"(L >= {min_lift:g}{'' if min_lift == 1 else ', NOT the paper constraint L >= 1'})", fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def write_comparison(out: Path, collocation: list[OptimumResult], baseline: list[OptimumResult],
+                     min_lift: float) -> tuple[pd.DataFrame, str]:
+    """methods.csv and pl_vs_wall_time.png; returns the frame and the comparison paragraph."""
+    rows = compare.comparison_rows(collocation, baseline)
+    frame = pd.DataFrame(rows, columns=list(compare.METHODS_COLUMNS))
+    frame.to_csv(out / COMPARISON_FILES[0], index=False)
+    figure_pl_vs_wall_time(collocation, baseline, out / COMPARISON_FILES[1], min_lift)
+    return frame, compare.summary_text(rows)
 
 
 def _sibling(out: Path, category: str, other: Path | None) -> Path:
@@ -334,6 +401,8 @@ def parse(category: str, argv):
     parser.add_argument("--other", type=Path, default=None,
                         help="results folder of the other category for Figures 8/9 and the summary "
                              "(default: the sibling category_a / category_b folder)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes evaluating the ga-nm population (0: every core; default 1)")
     parser.add_argument("--no-threshold", action="store_true",
                         help="skip the search of the smallest C_in at which L >= min_lift is attainable")
     args = parser.parse_args(argv)
@@ -341,6 +410,8 @@ def parse(category: str, argv):
         parser.error("--c-in values must be positive numbers")
     if not (math.isfinite(args.min_lift) and args.min_lift > 0):
         parser.error("--min-lift must be a positive number")
+    if args.workers < 0:
+        parser.error("--workers must be >= 0")
     return study, args
 
 
@@ -360,7 +431,7 @@ def main_for(category: str, argv=None) -> int:
     say(f"category {category}: building the collocation NLPs ({options.collocation.describe()}) ...")
     optimizer = StiffnessOptimizer(category, model, options, min_lift=args.min_lift)
     say(f"built in {optimizer.build_s:.1f} s; C_in = {', '.join(f'{c:g}' for c in c_ins)}, method {args.method}")
-    results, thresholds = [], {}
+    results, thresholds, coll, base = [], {}, [], []
     if args.method in ("collocation", "both"):
         coll = optimize_category(optimizer, c_ins, progress=say)
         results += coll
@@ -373,7 +444,8 @@ def main_for(category: str, argv=None) -> int:
                                         status=thr.status, k_s=thr.k_s, k_r=thr.k_r, k_d=thr.k_d,
                                         path=[list(p) for p in thr.path])
     if args.method in ("ga-nm", "both"):
-        results += run_ga_nm(optimizer, c_ins, args.quick, say)
+        base = run_ga_nm(optimizer, c_ins, args.quick, say, args.workers)
+        results += base
 
     frame = optima_frame(results)
     frame.to_csv(out / "optima.csv", index=False)
@@ -415,10 +487,21 @@ def main_for(category: str, argv=None) -> int:
     (out / "summary.json").write_text(json.dumps(summ, indent=2, default=str) + "\n")
     text = summary_text(summ)
     say(text)
+    comparison = None
+    if args.method == "both":
+        cframe, comparison = write_comparison(out, coll, base, args.min_lift)
+        say(f"\nMethods (methods.csv; wall_ratio = ga-nm / collocation wall time, diff = collocation - ga-nm"
+            f"{'' if args.min_lift == 1 else f'; min_lift = {args.min_lift:g} is NOT the paper constraint L >= 1'}):")
+        say(cframe[["case", "method", "status", "PL", "L", "n_evaluations", "evaluation_unit", "wall_s",
+                    "nlp_s", "wall_ratio", "PL_diff_percent", "L_diff_percent", "target_met"]].to_string(index=False))
+        comparison += (f" The collocation NLPs were built once in {optimizer.build_s:.1f} s, not included in the "
+                       f"per-C_in wall times.")
+        say("\n" + comparison)
     write_run_record(out, study, conventions=conv, solver_options=options.as_dict(), started=started,
                      extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
                                 build_s=optimizer.build_s, summary=summ,
-                                per_c_in_s={r.case + " " + r.method: r.solve_s for r in results}))
+                                per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
+                                ga_nm_workers=args.workers, comparison=comparison))
     return 0
 
 

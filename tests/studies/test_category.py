@@ -120,3 +120,36 @@ def test_cli_errors_are_one_line(tmp_path, args, msg):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert msg in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def both_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("both") / "category_a"
+    assert category_a.main(["--out", str(out), "--quick", "--c-in", "21", "--method", "both",
+                            "--min-lift", "0.08", "--no-threshold"]) == 0
+    return out
+
+
+@pytest.mark.slow
+def test_method_both_writes_the_comparison(both_run):
+    from ocp import compare
+    assert (both_run / "pl_vs_wall_time.png").read_bytes()[:8] == PNG_MAGIC
+    m = pd.read_csv(both_run / "methods.csv")
+    assert list(m.columns) == list(compare.METHODS_COLUMNS)
+    assert sorted(m["method"]) == ["collocation", "ga-nm"] and (m["case"] == "A3").all()
+    opt = pd.read_csv(both_run / "optima.csv").set_index("method")
+    c, g = (m[m["method"] == k].iloc[0] for k in ("collocation", "ga-nm"))
+    for r in (c, g):  # the methods' own numbers, as in optima.csv
+        o = opt.loc[r["method"]]
+        assert r["status"] == o["status"]
+        for q in ("PL", "L", "k_s", "k_r"):
+            assert r[q] == pytest.approx(o[q], rel=1e-12)
+        assert r["wall_s"] == pytest.approx(o["solve_s"], rel=1e-12)
+        assert r["wall_ratio"] == pytest.approx(g["wall_s"] / c["wall_s"])
+        assert r["PL_diff"] == pytest.approx(c["PL"] - g["PL"])
+        assert r["L_diff"] == pytest.approx(c["L"] - g["L"])
+    assert g["n_evaluations"] == opt.loc["ga-nm", "n_evaluations"] and g["evaluation_unit"] == "model evaluations"
+    # collocation: Ipopt iterations over its starts (optima.csv counts the starts)
+    assert c["n_solves"] == opt.loc["collocation", "n_evaluations"] and c["n_evaluations"] > c["n_solves"]
+    run = json.loads((both_run / "run.json").read_text())
+    assert run["comparison"].startswith("Collocation vs GA + Nelder-Mead on 1 C_in")
