@@ -6,7 +6,8 @@
 Prints, per category: best PL, its L, the amplitudes, the number of model evaluations, the wall
 time and the status (an infeasible best is reported as such, never as an optimum). The
 collocation optimizer (issue 4) plugs into :func:`head_to_head`, which runs both methods on the
-same problems in one run and prints the ratio of wall times and the PL difference.
+same problems in one run and prints the ratio of wall times and the PL difference
+(``benchmarks/bench_head_to_head.py`` does that).
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import sys
 import time
 from typing import Callable
 
+from ocp import compare
 from ocp.baseline import GANelderMeadOptions, optimize_ga_nm
 from ocp.optimum import OptimumResult, StiffnessProblem
 from ocp.shooting import ShootingOptions
@@ -42,10 +44,12 @@ def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
                  progress: Callable[[str], None] | None = print) -> list[tuple[OptimumResult, OptimumResult | None]]:
     """Run the baseline and, when given, the collocation optimizer on each problem, in one run.
 
-    ``collocation(problem) -> OptimumResult`` is the issue-4 optimizer (to be plugged in by
-    whoever builds it). Prints both results, the wall-time ratio baseline / collocation and the
-    relative PL difference; the issue's target is collocation PL >= baseline PL (to 0.5 %) at
-    least 50 times faster.
+    ``collocation(problem) -> OptimumResult`` is the issue-4 optimizer (``benchmarks/
+    bench_head_to_head.py`` plugs it in). Prints both results and, per problem, the rows of
+    :func:`ocp.compare.comparison_rows`: the work (model evaluations / NLP iterations), wall
+    times, their ratio baseline / collocation and the PL (or, both infeasible, best-L)
+    difference; the issue's target is collocation PL >= baseline PL (to 0.5 %) at least 50
+    times faster.
     """
     pairs = []
     for prob in problems:
@@ -54,14 +58,19 @@ def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
         pairs.append((base, coll))
     print_rows([r for pair in pairs for r in pair if r is not None])
     if collocation is not None:
-        print("\nhead to head (target: collocation PL >= baseline PL - 0.5 %, at least 50x faster):")
-        for base, coll in pairs:
-            speed = base.solve_s / coll.solve_s if coll.solve_s > 0 else float("nan")
-            dPL = (coll.PL - base.PL) / abs(base.PL) if base.PL else float("nan")
-            both_ok = base.success and coll.success
-            print(f"  {base.case}: wall ratio baseline/collocation = {speed:.1f}x, PL collocation - baseline = "
-                  f"{100 * dPL:+.2f} %{'' if both_ok else ' (not both feasible: compare with care)'}; "
-                  f"target met: {both_ok and speed >= 50 and dPL >= -0.005}")
+        rows = compare.comparison_rows([c for _, c in pairs], [b for b, _ in pairs])
+        print(f"\nhead to head (target: collocation >= baseline - {100 * compare.PL_RTOL:g} % at least "
+              f"{compare.MIN_SPEEDUP:g}x faster; PL compared when both are feasible, best L when both are not):")
+        for r in rows:
+            print(f"  {r['case']} {r['method']:>11}: {r['status']}; PL = {r['PL']:.6g}, L = {r['L']:.5g}, "
+                  f"{r['n_evaluations']} {r['evaluation_unit']}"
+                  + (f" over {r['n_solves']} NLP solves" if r["method"] == compare.COLLOCATION else "")
+                  + f", wall {r['wall_s']:.2f} s"
+                  + (f" ({r['nlp_s']:.2f} s in Ipopt)" if r["method"] == compare.COLLOCATION else ""))
+            if r["method"] == compare.BASELINE:
+                print(f"  {r['case']}: wall ratio ga-nm/collocation = {r['wall_ratio']:.1f}x, collocation - ga-nm: "
+                      f"PL {r['PL_diff_percent']:+.2f} %, L {r['L_diff_percent']:+.2f} %; compared: {r['compared']}; "
+                      f"target met: {r['target_met']}")
     return pairs
 
 

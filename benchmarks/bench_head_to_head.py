@@ -1,0 +1,100 @@
+"""Benchmark: collocation vs the paper's GA + Nelder-Mead, head to head on C_in = 21, A and B.
+
+    python benchmarks/bench_head_to_head.py [--c-in 21] [--min-lift 1 0.08] [--categories A B]
+        [--population 20] [--generations 5] [--nm-evals 100] [--workers 0] [--seed 0] [--quick]
+
+One run does both methods on every (min_lift, category) and prints for each: best PL, its L,
+the model evaluations (GA + NM) or NLP iterations (collocation, summed over its starts), the
+wall time and the ratio of wall times ga-nm / collocation, with and without building the
+collocation NLPs (built once per category and min_lift, then reused for every C_in: the
+per-problem time excludes it, as a study amortizes it over six C_in).
+
+Target (issue 5): collocation's PL at least the baseline's (to 0.5 %) at least 50x faster.
+With the literal model L >= 1 (the paper's constraint) is infeasible at C_in = 21 for both
+methods: there both report their best attainable L, which is what is compared. A smaller
+min_lift (default second value 0.08) is feasible and is NOT the paper's constraint.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from bench_baseline import head_to_head
+
+from ocp import compare
+from ocp.baseline import GANelderMeadOptions
+from ocp.collocation import Collocation
+from ocp.optimum import StiffnessProblem
+from ocp.shooting import ShootingOptions
+from ocp.stiffness import StiffnessOptimizer, StiffnessOptions
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--c-in", type=float, default=21.0, help="input torque coefficient (default 21)")
+    ap.add_argument("--min-lift", type=float, nargs="+", default=[1.0, 0.08],
+                    help="lower bounds on L, one head to head each (default 1 = the paper's, and 0.08)")
+    ap.add_argument("--categories", nargs="+", default=["A", "B"], choices=["A", "B"])
+    ap.add_argument("--population", type=int, default=20)
+    ap.add_argument("--generations", type=int, default=5)
+    ap.add_argument("--nm-evals", type=int, default=100, help="Nelder-Mead evaluation budget")
+    ap.add_argument("--workers", type=int, default=0, help="processes for the GA population (0: every core)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--quick", action="store_true",
+                    help="GA 6x2 + 10 NM on 6-wingbeat transients, collocation 10 x 3 mesh (a smoke run)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        ga = GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=args.workers,
+                                 seed=args.seed, shooting=ShootingOptions(n_wingbeats=6, n_average=2))
+        so = StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,
+                              scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)}, scan_wingbeats=8,
+                              scan_average=2, transient=ShootingOptions(n_wingbeats=10, n_average=3))
+    else:
+        ga = GANelderMeadOptions(population=args.population, generations=args.generations,
+                                 nm_max_evaluations=args.nm_evals, workers=args.workers, seed=args.seed)
+        so = StiffnessOptions()
+    sh = ga.shooting
+    print(f"head to head at C_in = {args.c_in:g}, categories {' '.join(args.categories)}, "
+          f"min_lift {' and '.join(f'{m:g}' for m in args.min_lift)}")
+    print(f"  ga-nm: population {ga.population}, {ga.generations} generations, NM <= {ga.nm_max_evaluations} "
+          f"evaluations, {ga.n_workers} worker(s), {sh.n_wingbeats}-wingbeat transients (last {sh.n_average} "
+          f"averaged), seed {ga.seed}")
+    print(f"  collocation: {so.collocation.describe()}, tol {so.tol:g}, starts R3 + scan + max-L point, "
+          f"checks (Floquet, {so.transient.n_wingbeats}-wingbeat transient, Fourier) included in its wall time")
+    tic = time.perf_counter()
+    summary = []
+    for min_lift in args.min_lift:
+        note = "the paper's constraint" if min_lift == 1 else "NOT the paper's constraint L >= 1"
+        print(f"\n=== min_lift = {min_lift:g} ({note}) ===")
+        optimizers, build_s = {}, {}
+        for cat in args.categories:
+            t0 = time.perf_counter()
+            optimizers[cat] = StiffnessOptimizer(cat, options=so, min_lift=min_lift)
+            build_s[cat] = time.perf_counter() - t0
+        problems = [StiffnessProblem(cat, args.c_in, min_lift=min_lift) for cat in args.categories]
+        pairs = head_to_head(problems, ga, collocation=lambda p: optimizers[p.category].optimize(p), progress=None)
+        rows = compare.comparison_rows([c for _, c in pairs], [b for b, _ in pairs])
+        for base, coll in pairs:
+            b = build_s[coll.category]
+            r = next(x for x in rows if x["case"] == coll.case and x["method"] == compare.COLLOCATION)
+            with_build = base.solve_s / (coll.solve_s + b)
+            print(f"  {coll.case}: collocation NLP build {b:.2f} s; wall ratio including the build "
+                  f"{with_build:.1f}x (without: {r['wall_ratio']:.1f}x)")
+            summary.append((min_lift, coll.case, r, base, coll, with_build))
+    print(f"\nsummary (min_lift, case: ga-nm vs collocation; ratio = ga-nm / collocation wall time):")
+    for min_lift, case, r, base, coll, with_build in summary:
+        note = "" if min_lift == 1 else " [not the paper's L >= 1]"
+        print(f"  L >= {min_lift:g}{note} {case}: ga-nm {base.status}, PL {base.PL:.5g}, L {base.L:.4g}, "
+              f"{base.n_evaluations} evaluations, {base.solve_s:.1f} s | collocation {coll.status}, PL {coll.PL:.5g} "
+              f"(transient {coll.PL_transient:.5g}), L {coll.L:.4g}, {compare.nlp_iterations(coll)} iterations, "
+              f"{coll.solve_s:.2f} s | ratio {r['wall_ratio']:.1f}x ({with_build:.1f}x with build); "
+              f"{r['compared']}: collocation - ga-nm = "
+              f"{r['PL_diff_percent'] if r['compared'] == 'PL' else r['L_diff_percent']:+.2f} %; "
+              f"target met: {r['target_met']}")
+    print(f"\ntotal wall time {time.perf_counter() - tic:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
