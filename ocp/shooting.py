@@ -172,10 +172,19 @@ class Simulator:
         o = self.options
         n = o.n_wingbeats * o.samples_per_wingbeat
         self.t = np.linspace(0.0, o.n_wingbeats, n + 1)
-        opts = dict(abstol=o.atol, reltol=o.rtol, max_num_steps=o.max_num_steps)
-        dae = self.model.ode if o.integrator == "cvodes" else self.model.dae
-        self._integrator = ca.integrator("shoot", o.integrator, dae, 0.0, self.t[1:], opts)
+        self._integrator = self._build_integrator()
         self._outputs_map = self.model.outputs.map(len(self.t))
+
+    def _build_integrator(self, **extra_options) -> ca.Function:
+        """The transient ``(x0, p[, z0]) -> (xf, qf)`` on ``self.t[1:]``, built once.
+
+        Subclasses with another scheme (e.g. :class:`ocp.sweep.SweepSimulator`) override it;
+        ``extra_options`` go to ``casadi.integrator`` (e.g. ``linear_multistep_method``).
+        """
+        o = self.options
+        opts = dict(abstol=o.atol, reltol=o.rtol, max_num_steps=o.max_num_steps, **extra_options)
+        dae = self.model.ode if o.integrator == "cvodes" else self.model.dae
+        return ca.integrator("shoot", o.integrator, dae, 0.0, self.t[1:], opts)
 
     def run(self, k_s, k_r, k_d, C_in, x0=None) -> SimulationResult:
         """Integrate from ``x0`` (default: rest, wing vertical at mid-stroke).

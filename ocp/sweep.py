@@ -200,17 +200,19 @@ class SweepSimulator(Simulator):
 
     def __init__(self, model: Model | None = None, options: SweepOptions | None = None):
         self.sweep_options = o = options or SweepOptions()
+        self.compiled = False
         integrator = "idas" if o.scheme == "idas" else "cvodes"
         super().__init__(model, replace(o.shooting, integrator=integrator))
-        self.compiled = False
+
+    def _build_integrator(self) -> ca.Function:
+        o = self.sweep_options
         if o.scheme == "rk4":
-            self._integrator, self.compiled = _rk4_transient(self.model, o)
-        elif o.scheme == "cvodes" and (o.linear_multistep_method, o.nonlinear_solver_iteration) != ("bdf", "newton"):
-            s = self.options
-            opts = dict(abstol=s.atol, reltol=s.rtol, max_num_steps=s.max_num_steps,
-                        linear_multistep_method=o.linear_multistep_method,
-                        nonlinear_solver_iteration=o.nonlinear_solver_iteration)
-            self._integrator = ca.integrator("shoot", "cvodes", self.model.ode, 0.0, self.t[1:], opts)
+            function, self.compiled = _rk4_transient(self.model, o)
+            return function
+        if o.scheme == "cvodes":
+            return super()._build_integrator(linear_multistep_method=o.linear_multistep_method,
+                                             nonlinear_solver_iteration=o.nonlinear_solver_iteration)
+        return super()._build_integrator()
 
     def run_case(self, key: Sequence[float]) -> dict:
         """One CSV row (dict over :data:`COLUMNS`, region blank) of the case ``key``.
