@@ -1,0 +1,547 @@
+"""How faithful is the model to the paper, and which open choice decides it (issue 7).
+
+Four pieces, each usable alone:
+
+- :func:`one_at_a_time`: the default :class:`dynamics.Conventions` and every open choice
+  flipped alone from it (each discrete field to each alternative value, plus smoothing 0);
+  :func:`run_sensitivity` rebuilds the model once per choice and measures it with
+  :func:`measure_conventions` (Table II from rest, R3's periodic cycle, a coarse k_r x k_d map,
+  the category optima at a few C_in).
+- Wingbeat measurements as pure numpy functions of one sampled wingbeat:
+  :func:`half_strokes` (mean lift, lift peak position, early and late lift of each half
+  stroke), :func:`force_effectiveness`, :func:`map_statistics`.
+- :func:`fit_log_scale`: a 1-D fit of a positive scale by bounded minimization over log s,
+  started from a log-spaced scan; :func:`rms_log_error` is the misfit of (L, PL) against
+  the paper's; :func:`scaled_table_ii` evaluates Table II with the coefficients (or the air
+  density) scaled. A DIAGNOSIS only: no scale is ever a default.
+- :func:`beside`: a table of the paper's numbers beside ours with ``difference = ours - paper``.
+
+Quantities: L lift-to-weight ratio [-], PL power loading [s/m], angles in degrees.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from dynamics import Conventions, build_model
+from dynamics.morphology import G_ACCEL, Morphology
+
+from .collocation import Collocation
+from .optimum import TABLE_III_BOUNDS
+from .shooting import ShootingOptions, SimulationResult, Simulator
+from .sweep import classify_regions, region_shares
+
+EXTRA_FLIPS = (("smoothing", 0.0),)
+"""Numerical devices flipped beside the discrete choices: smoothing 0 is the exact non-smooth model."""
+SCALE_VARIANTS = ("C_in", "inertia", "aero")
+"""What a diagnostic scale s multiplies: ``C_in`` the input-torque coefficient alone;
+``inertia`` all four coefficients (k_s, k_r, k_d, C_in), i.e. a reference inertia
+I_ref = s I_xx in the nondimensionalization; ``aero`` the air density (every aerodynamic force
+and moment, lift included)."""
+PARAMS = ("k_s", "k_r", "k_d", "C_in")
+EARLY_FRACTION = 0.5
+"""Part of each half stroke counted as "early" (its first half) by :func:`half_strokes`."""
+LATE_FRACTION = 0.25
+"""Part of each half stroke counted as "near its end" (its last quarter)."""
+
+
+# --------------------------------------------------------------------------- choices
+
+@dataclass(frozen=True)
+class Choice:
+    """One set of conventions of a sensitivity study: the default or one field flipped.
+
+    Attributes
+    ----------
+    name : str
+        The flipped field ("default" for none).
+    value : object
+        Its value in ``conventions`` (None for the default).
+    conventions : Conventions
+    """
+
+    name: str
+    value: object
+    conventions: Conventions
+
+    @property
+    def label(self) -> str:
+        return "default" if self.name == "default" else f"{self.name}={self.value}"
+
+
+def one_at_a_time(base: Conventions | None = None, extra: Sequence = EXTRA_FLIPS) -> list[Choice]:
+    """The base conventions, then every discrete choice flipped alone to each other allowed value.
+
+    Parameters
+    ----------
+    base : Conventions, optional
+        Default ``Conventions()``.
+    extra : sequence of (field, value)
+        Further single-field flips (default: smoothing 0); one equal to the base is skipped.
+
+    Returns
+    -------
+    list of Choice
+        ``[default, flip 1, ...]``; each flip differs from ``base`` in exactly one field.
+    """
+    base = base or Conventions()
+    out = [Choice("default", None, base)]
+    for name, allowed in Conventions.choices().items():
+        for value in allowed:
+            if value != getattr(base, name):
+                out.append(Choice(name, value, base.with_(**{name: value})))
+    for name, value in extra:
+        if getattr(base, name) != value:
+            out.append(Choice(name, value, base.with_(**{name: value})))
+    return out
+
+
+def run_sensitivity(choices: Sequence[Choice], measure: Callable[[Conventions], dict],
+                    progress: Callable[[str], None] | None = None) -> list[dict]:
+    """One row per choice: ``choice``, ``field``, ``value`` and what ``measure(conventions)`` returns.
+
+    A choice that ``measure`` refuses (ValueError, RuntimeError) gets ``status = "refused: ..."``
+    and its numbers stay missing; the others go on.
+    """
+    say = progress or (lambda line: None)
+    rows = []
+    for ch in choices:
+        tic = time.perf_counter()
+        try:
+            measured = dict(measure(ch.conventions))
+            measured.setdefault("status", "ok")
+        except (ValueError, RuntimeError) as err:
+            measured = {"status": f"refused: {str(err).strip().splitlines()[0]}"}
+        measured["wall_s"] = time.perf_counter() - tic
+        say(f"sensitivity {ch.label}: {measured['status']} ({measured['wall_s']:.1f} s)")
+        rows.append({"choice": ch.label, "field": ch.name, "value": ch.value, **measured})
+    return rows
+
+
+# --------------------------------------------------------------------- measurements
+
+def _rolled_to_reversal(dphi: np.ndarray) -> int:
+    """Index of the first sample where the stroke rate turns from < 0 to >= 0 (0 if none)."""
+    s = np.sign(dphi)
+    s[s == 0] = 1
+    turns = np.flatnonzero((np.roll(s, 1) < 0) & (s > 0))
+    return int(turns[0]) if turns.size else 0
+
+
+def half_strokes(dphi, lift) -> dict:
+    """Lift over the two half strokes of one uniformly sampled periodic wingbeat.
+
+    The wingbeat is rolled to start at a stroke reversal (dphi turning positive); half 1 is
+    the stroke with dphi >= 0, half 2 the one with dphi < 0 (each one contiguous arc).
+
+    Parameters
+    ----------
+    dphi : array (N,)
+        Stroke rate over one wingbeat, end point excluded [any unit].
+    lift : array (N,)
+        Instantaneous lift on the same samples [any unit; results are in it].
+
+    Returns
+    -------
+    dict
+        For k = 1, 2: ``mean_k`` mean lift; ``peak_pos_k`` position of the lift maximum within
+        the half stroke (0 start, 1 end); ``early_k`` mean lift over its first
+        :data:`EARLY_FRACTION`; ``late_min_k`` minimum lift over its last :data:`LATE_FRACTION`;
+        ``fraction_k`` the half's share of the wingbeat. NaN when the stroke does not reverse.
+    """
+    dphi, lift = np.asarray(dphi, float), np.asarray(lift, float)
+    if dphi.shape != lift.shape or dphi.ndim != 1 or dphi.size < 4:
+        raise ValueError(f"dphi and lift must be 1-D of the same length >= 4, got {dphi.shape}, {lift.shape}")
+    nan = {f"{k}_{i}": math.nan for k in ("mean", "peak_pos", "early", "late_min", "fraction") for i in (1, 2)}
+    if not ((dphi > 0).any() and (dphi < 0).any()):
+        return nan
+    i0 = _rolled_to_reversal(dphi)
+    d, f = np.roll(dphi, -i0), np.roll(lift, -i0)
+    neg = np.flatnonzero(d < 0)
+    split = int(neg[0])
+    out = {}
+    for k, seg in ((1, f[:split]), (2, f[split:])):
+        n = seg.size
+        early = seg[:max(1, int(round(EARLY_FRACTION * n)))]
+        late = seg[n - max(1, int(round(LATE_FRACTION * n))):]
+        out.update({f"mean_{k}": float(seg.mean()), f"peak_pos_{k}": float(np.argmax(seg) / max(n - 1, 1)),
+                    f"early_{k}": float(early.mean()), f"late_min_{k}": float(late.min()),
+                    f"fraction_{k}": n / d.size})
+    return out
+
+
+def asymmetry(a: float, b: float) -> float:
+    """|a - b| / (|a| + |b|): 0 for equal half strokes, 1 when one carries everything."""
+    den = abs(a) + abs(b)
+    return abs(a - b) / den if den > 0 else 0.0
+
+
+def force_effectiveness(F_body) -> float:
+    """Mean vertical force over the mean magnitude of the aerodynamic force, (3, N) -> [-].
+
+    1: all the force lifts; near 0: the force mostly points in non-effective directions.
+    """
+    F = np.asarray(F_body, float)
+    mag = np.linalg.norm(F, axis=0).mean()
+    return float(F[2].mean() / mag) if mag > 0 else math.nan
+
+
+def map_statistics(rows: Sequence[dict]) -> dict:
+    """Correlation of L and PL over a map's ok cases and its region shares (ocp.sweep rule).
+
+    Returns ``L_PL_corr`` (Pearson), ``largest_region``, ``share_<r>`` for r = 1..4 and "none",
+    ``n_ok``, and the (k_r, k_d) of the L and PL maxima.
+    """
+    rows = [dict(r) for r in rows]
+    regions = classify_regions(rows) if rows else []
+    shares = region_shares(regions)
+    ok = [r for r, g in zip(rows, regions) if g != ""]
+    out = {f"share_{s['region']}": s["share"] for s in shares}
+    counts = {s["region"]: s["n_cases"] for s in shares if s["region"] != "none"}
+    out["largest_region"] = max(counts, key=counts.get) if ok else math.nan
+    out["n_ok"] = len(ok)
+    if len(ok) >= 3:
+        L, PL = np.array([r["L"] for r in ok]), np.array([r["PL"] for r in ok])
+        out["L_PL_corr"] = float(np.corrcoef(L, PL)[0, 1]) if L.std() > 0 and PL.std() > 0 else math.nan
+        iL, iP = int(np.argmax(L)), int(np.argmax(PL))
+        out.update(L_max_k_r=ok[iL]["k_r"], L_max_k_d=ok[iL]["k_d"], PL_max_k_r=ok[iP]["k_r"],
+                   PL_max_k_d=ok[iP]["k_d"])
+    else:
+        out["L_PL_corr"] = math.nan
+    return out
+
+
+def transient_measures(sim: Simulator, res: SimulationResult, prefix: str) -> dict:
+    """Half-stroke lift (in units of L), force effectiveness and angles of one transient's last wingbeat."""
+    if not res.success:
+        return {f"{prefix}_status": res.status}
+    dense = sim.dense_outputs(res)
+    mask = res.t >= res.t[-1] - 1 + 0.5 / sim.options.samples_per_wingbeat  # one wingbeat, end point once
+    conv, morph = sim.model.conventions, sim.model.morphology
+    to_L = conv.lift_wings / (morph.m_body * G_ACCEL)
+    hs = half_strokes(res.x[3, mask], to_L * dense["lift"][mask])
+    out = {f"{prefix}_{k}": v for k, v in hs.items()}
+    out[f"{prefix}_asymmetry"] = asymmetry(hs["mean_1"], hs["mean_2"])
+    out[f"{prefix}_effectiveness"] = force_effectiveness(dense["F_body"][:, mask])
+    out.update({f"{prefix}_L": res.L, f"{prefix}_PL": res.PL,
+                f"{prefix}_stroke_amp_deg": math.degrees(res.stroke_amp),
+                f"{prefix}_rotation_amp_deg": math.degrees(res.rotation_amp),
+                f"{prefix}_deviation_min_deg": math.degrees(res.deviation_min),
+                f"{prefix}_deviation_max_deg": math.degrees(res.deviation_max), f"{prefix}_status": res.status})
+    return out
+
+
+# --------------------------------------------------------------------------- scales
+
+def rms_log_error(ours: Sequence[tuple], paper: Sequence[tuple], floor: float = 1e-6) -> float:
+    """Root mean square of ln(ours / paper) over every (L, PL) pair, both quantities.
+
+    A non-finite or non-positive value of ours counts as ``floor`` (a large error, so that a
+    fit never prefers a failed or lift-less point).
+    """
+    ours, paper = np.asarray(ours, float), np.asarray(paper, float)
+    if ours.shape != paper.shape:
+        raise ValueError(f"ours and paper must have the same shape, got {ours.shape} and {paper.shape}")
+    o = np.where(np.isfinite(ours) & (ours > 0), ours, floor)
+    return float(np.sqrt(np.mean(np.log(o / paper) ** 2)))
+
+
+@dataclass(frozen=True)
+class ScaleFit:
+    """A fitted positive scale.
+
+    Attributes
+    ----------
+    scale : float
+        Best s found [-].
+    error : float
+        Objective at ``scale``.
+    status : str
+        "ok", or "at bound" when the minimum sits on an end of the search interval.
+    n_evaluations : int
+    history : tuple of (s, error)
+        Every evaluation, scan first.
+    """
+
+    scale: float
+    error: float
+    status: str
+    n_evaluations: int
+    history: tuple = field(repr=False, default=())
+
+
+def fit_log_scale(objective: Callable[[float], float], bounds=(0.25, 64.0), n_scan: int = 9,
+                  xatol: float = 1e-3, maxiter: int = 40) -> ScaleFit:
+    """Minimize ``objective(s)`` over s in ``bounds`` (s > 0) in ln s.
+
+    A scan at ``n_scan`` log-spaced points finds the best basin; scipy's bounded
+    ``minimize_scalar`` then refines it between the scan's neighbours of the best point
+    (``xatol`` in ln s).
+    """
+    from scipy.optimize import minimize_scalar
+
+    lo, hi = float(bounds[0]), float(bounds[1])
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise ValueError(f"bounds must satisfy 0 < lo < hi < inf, got {bounds}")
+    if n_scan < 3:
+        raise ValueError(f"n_scan must be >= 3, got {n_scan}")
+    history = []
+
+    def f(u):
+        s = math.exp(u)
+        e = float(objective(s))
+        history.append((s, e))
+        return e if math.isfinite(e) else math.inf
+
+    grid = np.linspace(math.log(lo), math.log(hi), n_scan)
+    vals = [f(u) for u in grid]
+    i = int(np.argmin(vals))
+    a, b = grid[max(i - 1, 0)], grid[min(i + 1, n_scan - 1)]
+    res = minimize_scalar(f, bounds=(a, b), method="bounded", options=dict(xatol=xatol, maxiter=maxiter))
+    best_s, best_e = min(history, key=lambda h: h[1])
+    at_bound = math.isclose(best_s, lo, rel_tol=10 * xatol) or math.isclose(best_s, hi, rel_tol=10 * xatol)
+    status = "at bound" if at_bound else ("ok" if res.success else f"not converged: {res.message}")
+    return ScaleFit(best_s, best_e, status, len(history), tuple(history))
+
+
+def scaled_params(params: dict, variant: str, s: float) -> dict:
+    """k_s, k_r, k_d, C_in with the coefficient scale of ``variant`` (``aero`` leaves them alone)."""
+    if variant not in SCALE_VARIANTS:
+        raise ValueError(f"variant must be one of {SCALE_VARIANTS}, got {variant!r}")
+    p = {k: float(params[k]) for k in PARAMS}
+    if variant == "C_in":
+        p["C_in"] *= s
+    elif variant == "inertia":
+        p = {k: v * s for k, v in p.items()}
+    return p
+
+
+def scaled_table_ii(cases: dict, variant: str, s: float, options: ShootingOptions,
+                    conventions: Conventions | None = None, morphology: Morphology | None = None,
+                    simulator: Simulator | None = None) -> dict:
+    """(L, PL) of every case from rest with scale ``s`` applied as ``variant``.
+
+    ``cases`` maps a name to its k_s, k_r, k_d, C_in. ``simulator`` (of the unscaled model)
+    is reused for the coefficient variants; ``aero`` builds a model with rho_air * s.
+    Failed cases give (nan, nan).
+    """
+    if variant == "aero":
+        morph = morphology or Morphology.fruit_fly()
+        sim = Simulator(build_model(conventions, morph.with_(rho_air=morph.rho_air * s)), options)
+    else:
+        sim = simulator or Simulator(build_model(conventions, morphology), options)
+    out = {}
+    for name, p in cases.items():
+        try:
+            r = sim.run(**scaled_params(p, variant, s))
+            out[name] = (r.L, r.PL) if r.success else (math.nan, math.nan)
+        except (ValueError, RuntimeError):
+            out[name] = (math.nan, math.nan)
+    return out
+
+
+# --------------------------------------------------------------------------- tables
+
+BESIDE_COLUMNS = ("section", "quantity", "paper", "ours", "difference", "ratio", "unit", "note")
+
+
+def beside(rows: Sequence[dict]):
+    """DataFrame of :data:`BESIDE_COLUMNS`: ``difference = ours - paper``, ``ratio = ours / paper``.
+
+    Each row needs section, quantity, paper, ours; unit and note are optional.
+    """
+    import pandas as pd
+
+    out = []
+    for r in rows:
+        p, o = float(r["paper"]), float(r["ours"])
+        out.append(dict(section=r["section"], quantity=r["quantity"], paper=p, ours=o, difference=o - p,
+                        ratio=o / p if p != 0 else math.nan, unit=r.get("unit", ""), note=r.get("note", "")))
+    return pd.DataFrame(out, columns=list(BESIDE_COLUMNS))
+
+
+# ----------------------------------------------------------------- one conventions set
+
+@dataclass(frozen=True)
+class MeasureOptions:
+    """What :func:`measure_conventions` computes for one set of conventions.
+
+    Attributes
+    ----------
+    shooting : ShootingOptions
+        Transients from rest (paper: 40 wingbeats, last 10 averaged).
+    cycle_mesh : Collocation or None
+        Mesh of R3's periodic cycle (None: skipped).
+    map_k_r, map_k_d : tuple of float
+        Coarse k_r x k_d map at k_s = 33.92, C_in = 21 (empty: skipped).
+    stiffness : StiffnessOptions or None
+        Collocation optimizer settings (None: optimizations skipped).
+    c_in_B : tuple of float
+        C_in of the category B optima (must include 21 for the sensitivity table).
+    c_in_A : tuple of float
+        C_in of the category A optima (compared with B at the same C_in).
+    min_lift : float
+        Lift bound of the optimizations [-]; the paper's is 1, below which our model stays
+        (max L at L >= 1 is reported as the phase-1 result either way).
+    """
+
+    shooting: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
+    cycle_mesh: Collocation | None = Collocation(n_intervals=20, degree=4)
+    map_k_r: tuple = (2.0, 8.0, 14.0, 20.0)
+    map_k_d: tuple = (30.0, 230.0, 630.0, 1410.0, 2010.0)
+    stiffness: object = None
+    c_in_B: tuple = (17.0, 21.0, 25.0)
+    c_in_A: tuple = (21.0,)
+    min_lift: float = 0.08
+
+
+def measure_conventions(conventions: Conventions, cases: dict, options: MeasureOptions,
+                        progress: Callable[[str], None] | None = None) -> dict:
+    """Every quantity the sensitivity table and the claim checks need, for one model.
+
+    Builds the model once. ``cases`` maps R1..R4 to their k_s, k_r, k_d, C_in.
+
+    Returns a flat dict: ``L_<case>``, ``PL_<case>``, the transient measures of R1-R3
+    (:func:`transient_measures`, prefixes ``R1``, ``R2``, ``R3``), ``R3_cycle_*`` (collocation
+    orbit and Floquet), ``map_*`` (:func:`map_statistics` of the coarse map), and with
+    optimizations ``B<C>_*``/``A<C>_*`` for every optimized C_in (max L, PL, k_s, lift
+    activity, Fourier rows) and ``B_k_s_slope``/``B_k_s_r2``. Optimizer refusals become
+    ``opt_status``.
+    """
+    say = progress or (lambda line: None)
+    model = build_model(conventions)
+    sim = Simulator(model, options.shooting)
+    out = {}
+    for name, p in cases.items():
+        r = sim.run(**{k: float(p[k]) for k in PARAMS})
+        out[f"L_{name}"], out[f"PL_{name}"] = (r.L, r.PL) if r.success else (math.nan, math.nan)
+        if name in ("R1", "R2", "R3"):
+            out.update(transient_measures(sim, r, name))
+    if options.cycle_mesh is not None and "R3" in cases:
+        out.update(_r3_cycle(model, cases["R3"], options.cycle_mesh))
+    if options.map_k_r and options.map_k_d:
+        r3 = cases.get("R3", {"k_s": 33.92, "C_in": 21.0})
+        rows = []
+        for k_r in options.map_k_r:
+            for k_d in options.map_k_d:
+                res = sim.run(float(r3["k_s"]), k_r, k_d, float(r3["C_in"]))
+                rows.append(dict(k_r=k_r, k_d=k_d, L=res.L, PL=res.PL, status=res.status,
+                                 stroke_amp_deg=math.degrees(res.stroke_amp),
+                                 rotation_amp_deg=math.degrees(res.rotation_amp),
+                                 deviation_min_deg=math.degrees(res.deviation_min),
+                                 deviation_max_deg=math.degrees(res.deviation_max)))
+        out.update({f"map_{k}": v for k, v in map_statistics(rows).items()})
+    if options.stiffness is not None:
+        try:
+            out.update(category_measures(model, options))
+            out["opt_status"] = "ok"
+        except (ValueError, RuntimeError) as err:
+            out["opt_status"] = f"refused: {str(err).strip().splitlines()[0]}"
+    say(f"measured {conventions}")
+    return out
+
+
+def _r3_cycle(model, p: dict, mesh: Collocation) -> dict:
+    from .periodic import PeriodicProblem
+
+    solver = PeriodicProblem(model).transcribe(mesh)
+    params = {k: float(p[k]) for k in PARAMS}
+    res = solver.solve(**params, guess="shooting")
+    if not res.success:
+        alt = solver.solve(**params, guess="harmonic")
+        res = alt if alt.success else res
+    return dict(R3_cycle_status=res.status, R3_cycle_success=bool(res.success), R3_cycle_L=res.L,
+                R3_cycle_PL=res.PL, R3_cycle_stable=res.stable, R3_cycle_max_floquet=res.max_floquet_modulus,
+                R3_cycle_residual=res.periodicity_residual)
+
+
+def category_measures(model, options: MeasureOptions) -> dict:
+    """Category B over ``options.c_in_B`` and A over ``options.c_in_A`` at ``options.min_lift``.
+
+    Raises ValueError when the optimizer refuses the conventions (e.g. first-harmonic
+    amplitudes). Without checks (no Floquet or transient): the Fourier rows come from the
+    NLP's own orbit.
+    """
+    from .stiffness import StiffnessOptimizer, optimize_category
+
+    out = {}
+    for cat, c_ins in (("B", options.c_in_B), ("A", options.c_in_A)):
+        if not c_ins:
+            continue
+        opt = StiffnessOptimizer(cat, model, options.stiffness, min_lift=options.min_lift,
+                                 bounds=dict(TABLE_III_BOUNDS))
+        out.update(optima_measures(cat, optimize_category(opt, c_ins, check=False), model.conventions,
+                                   opt.options.n_harmonics))
+    return out
+
+
+def optima_measures(category: str, results, conventions: Conventions, n_harmonics: int = 5) -> dict:
+    """Flat measurements of one category's optima (``ocp.optimum.OptimumResult`` list).
+
+    Keys ``<cat><C_in>_*`` (e.g. ``B21_PL``): status, max_L (phase 1: the best attainable L),
+    PL, L, k_s, k_r, k_d, lift_active and, for a feasible optimum, the Table IV Fourier rows of
+    its orbit and deviation_amp_deg. With 3 or more feasible optima: ``<cat>_k_s_slope`` and
+    ``<cat>_k_s_r2`` of the line k_s(C_in) (slope 0 and r2 NaN when k_s is constant, e.g. on a
+    bound); ``<cat>_gamma_phi_by_C_in`` maps C_in to gamma_phi [deg]; ``mean_PL_<cat>`` the mean
+    PL of the feasible optima (NaN if none).
+    """
+    from .stiffness import fourier_table
+
+    out = {}
+    gamma = {}
+    for res in results:
+        key = f"{category}{res.C_in:g}"
+        out.update({f"{key}_status": res.status, f"{key}_max_L": res.extra.get("max_L", math.nan),
+                    f"{key}_PL": res.PL if res.success else math.nan,
+                    f"{key}_L": res.L if res.success else math.nan,
+                    f"{key}_k_s": res.k_s, f"{key}_k_r": res.k_r, f"{key}_k_d": res.k_d,
+                    f"{key}_lift_active": res.extra.get("lift_active") if res.success else None})
+        per = res.extra.get("periodic")
+        if res.success and per is not None and per.success:
+            ft = fourier_table(per.t[:-1], per.x[:, :-1], conventions.fourier_basis, conventions.deviation_phase,
+                               n_harmonics)
+            out.update({f"{key}_{k}": v for k, v in ft.items()})
+            out[f"{key}_deviation_amp_deg"] = res.deviation_amp_deg
+            gamma[float(res.C_in)] = ft["gamma_phi_deg"]
+    ok = [r for r in results if r.success]
+    out[f"mean_PL_{category}"] = float(np.mean([r.PL for r in ok])) if ok else math.nan
+    out[f"{category}_gamma_phi_by_C_in"] = gamma
+    if len(ok) >= 3:
+        x = np.array([r.C_in for r in ok])
+        y = np.array([r.k_s for r in ok])
+        if np.ptp(y) <= 1e-6 * max(abs(y).max(), 1.0):
+            out[f"{category}_k_s_slope"], out[f"{category}_k_s_r2"] = 0.0, math.nan
+        else:
+            b, a = np.polyfit(x, y, 1)
+            ss = float(np.sum((y - y.mean()) ** 2))
+            out[f"{category}_k_s_slope"] = float(b)
+            out[f"{category}_k_s_r2"] = 1 - float(np.sum((y - a - b * x) ** 2)) / ss
+    return out
+
+
+def with_stiffness(options: MeasureOptions, stiffness) -> MeasureOptions:
+    """A copy of ``options`` with other optimizer settings (None skips the optimizations)."""
+    return replace(options, stiffness=stiffness)
+
+
+def table_ii_shift(row: dict, reference: dict, cases: Sequence[str] = ("R1", "R2", "R3", "R4")) -> float:
+    """RMS of ln(row / reference) over ``L_<case>`` and ``PL_<case>``: how far a choice moves Table II.
+
+    NaN when any value is missing or not positive in either (a log change is then undefined).
+    """
+    vals = []
+    for c in cases:
+        for q in ("L", "PL"):
+            a, b = row.get(f"{q}_{c}", math.nan), reference.get(f"{q}_{c}", math.nan)
+            try:
+                a, b = float(a), float(b)
+            except (TypeError, ValueError):
+                return math.nan
+            if not (a > 0 and b > 0):
+                return math.nan
+            vals.append(math.log(a / b))
+    return float(np.sqrt(np.mean(np.square(vals))))

@@ -1,0 +1,193 @@
+"""ocp.reproduction: one-at-a-time choices, wingbeat measurements, scale fits, tables (known answers)."""
+import math
+
+import numpy as np
+import pytest
+
+from dynamics import Conventions
+from ocp.optimum import OptimumResult
+from ocp.reproduction import (SCALE_VARIANTS, asymmetry, beside, fit_log_scale, force_effectiveness,
+                              half_strokes, map_statistics, one_at_a_time, optima_measures, rms_log_error,
+                              run_sensitivity, scaled_params, table_ii_shift)
+
+
+def _differing(a: Conventions, b: Conventions) -> list[str]:
+    return [n for n in Conventions.field_names() if getattr(a, n) != getattr(b, n)]
+
+
+def test_one_at_a_time_flips_exactly_one_field_and_covers_every_alternative():
+    base = Conventions()
+    choices = one_at_a_time(base)
+    assert choices[0].label == "default" and choices[0].conventions == base
+    expected = sum(len(v) - 1 for v in Conventions.choices().values()) + 1  # + smoothing 0
+    assert len(choices) == 1 + expected
+    seen = set()
+    for ch in choices[1:]:
+        assert _differing(ch.conventions, base) == [ch.name]
+        assert getattr(ch.conventions, ch.name) == ch.value != getattr(base, ch.name)
+        seen.add((ch.name, ch.value))
+    for name, allowed in Conventions.choices().items():
+        for v in allowed:
+            if v != getattr(base, name):
+                assert (name, v) in seen
+    assert ("smoothing", 0.0) in seen
+    assert len({c.label for c in choices}) == len(choices)
+
+
+def test_one_at_a_time_skips_an_extra_flip_equal_to_the_base():
+    base = Conventions(smoothing=0.0)
+    assert all(c.name != "smoothing" for c in one_at_a_time(base))
+
+
+def test_run_sensitivity_returns_a_row_per_choice_and_keeps_refusals():
+    choices = one_at_a_time()
+
+    def measure(conv):
+        if conv.amplitude_definition == "first_harmonic":
+            raise ValueError("the optimizer bounds half peak-to-peak amplitudes only")
+        return {"wings": conv.lift_wings}
+
+    rows = run_sensitivity(choices, measure)
+    assert [r["choice"] for r in rows] == [c.label for c in choices]
+    by = {r["choice"]: r for r in rows}
+    assert by["lift_wings=1"]["wings"] == 1 and by["default"]["wings"] == 2
+    assert by["amplitude_definition=first_harmonic"]["status"].startswith("refused: the optimizer")
+    assert "wings" not in by["amplitude_definition=first_harmonic"]
+    assert all(r["status"] == "ok" for c, r in by.items() if c != "amplitude_definition=first_harmonic")
+
+
+def _ramps(n=400):
+    """dphi = cos(2 pi t): half 1 (dphi >= 0) from t = 0.75; lift ramps 0 -> 2 in it, 0 -> -1 in half 2."""
+    t = (np.arange(n) + 0.5) / n  # no sample on a reversal
+    dphi = np.cos(2 * np.pi * t)
+    tau = (t - 0.75) % 1.0
+    lift = np.where(tau < 0.5, 2 * tau / 0.5, -(tau - 0.5) / 0.5)
+    return dphi, lift
+
+
+def test_half_strokes_of_known_ramps():
+    dphi, lift = _ramps()
+    hs = half_strokes(dphi, lift)
+    assert hs["fraction_1"] == pytest.approx(0.5, abs=0.01) and hs["fraction_2"] == pytest.approx(0.5, abs=0.01)
+    assert hs["mean_1"] == pytest.approx(1.0, abs=0.02)
+    assert hs["mean_2"] == pytest.approx(-0.5, abs=0.02)
+    assert hs["peak_pos_1"] == pytest.approx(1.0, abs=0.02)   # increasing: peak at the end
+    assert hs["peak_pos_2"] == pytest.approx(0.0, abs=0.02)   # decreasing: peak at the start
+    assert hs["early_1"] == pytest.approx(0.5, abs=0.02)      # mean of the ramp's first half
+    assert hs["late_min_1"] == pytest.approx(1.5, abs=0.02)   # last quarter starts at 1.5
+    assert hs["late_min_2"] == pytest.approx(-1.0, abs=0.02)
+
+
+def test_half_strokes_do_not_depend_on_where_the_samples_start():
+    dphi, lift = _ramps()
+    a = half_strokes(dphi, lift)
+    b = half_strokes(np.roll(dphi, 37), np.roll(lift, 37))
+    for k in a:
+        assert b[k] == pytest.approx(a[k], abs=1e-12)
+
+
+def test_half_strokes_without_reversal_are_nan_and_bad_shapes_raise():
+    hs = half_strokes(np.ones(10), np.ones(10))
+    assert all(math.isnan(v) for v in hs.values())
+    with pytest.raises(ValueError, match="same length"):
+        half_strokes(np.ones(10), np.ones(9))
+
+
+def test_asymmetry_and_force_effectiveness_closed_forms():
+    assert asymmetry(1.0, 1.0) == 0.0
+    assert asymmetry(1.0, 0.0) == 1.0
+    assert asymmetry(3.0, 1.0) == pytest.approx(0.5)
+    vertical = np.vstack([np.zeros(5), np.zeros(5), np.full(5, 2.0)])
+    horizontal = np.vstack([np.full(5, 2.0), np.zeros(5), np.zeros(5)])
+    assert force_effectiveness(vertical) == pytest.approx(1.0)
+    assert force_effectiveness(horizontal) == pytest.approx(0.0)
+    diagonal = np.vstack([np.ones(5), np.zeros(5), np.ones(5)])
+    assert force_effectiveness(diagonal) == pytest.approx(1 / math.sqrt(2))
+
+
+def _map_rows():
+    rows = []
+    for i, k_r in enumerate((2.0, 4.0, 6.0)):
+        for j, k_d in enumerate((30.0, 50.0)):
+            L = 0.1 * (i + 1) + 0.01 * j
+            rows.append(dict(k_r=k_r, k_d=k_d, L=L, PL=2 * L + 0.1, status="ok", stroke_amp_deg=30.0,
+                             rotation_amp_deg=30.0, deviation_min_deg=0.0, deviation_max_deg=1.0))
+    return rows
+
+
+def test_map_statistics_correlation_and_maxima():
+    st = map_statistics(_map_rows())
+    assert st["L_PL_corr"] == pytest.approx(1.0)
+    assert (st["L_max_k_r"], st["L_max_k_d"]) == (6.0, 50.0)
+    assert (st["PL_max_k_r"], st["PL_max_k_d"]) == (6.0, 50.0)
+    assert st["n_ok"] == 6
+    assert sum(st[f"share_{r}"] for r in (1, 2, 3, 4, "none")) == pytest.approx(1.0)
+
+
+def test_rms_log_error_known_values():
+    paper = [(1.0, 0.5), (2.0, 0.1)]
+    assert rms_log_error(paper, paper) == 0.0
+    e = math.e
+    assert rms_log_error([(e, 0.5 * e), (2 / e, 0.1 / e)], paper) == pytest.approx(1.0)
+    # a failed or negative value is a large error, never a pass
+    assert rms_log_error([(-1.0, 0.5), (2.0, math.nan)], paper) > 5
+    with pytest.raises(ValueError, match="same shape"):
+        rms_log_error([(1.0, 1.0)], paper)
+
+
+@pytest.mark.parametrize("true_scale", [0.7, 3.7, 21.0])
+def test_fit_log_scale_recovers_a_known_scale(true_scale):
+    fit = fit_log_scale(lambda s: (math.log(s) - math.log(true_scale)) ** 2 + 0.25, (0.25, 64.0), xatol=1e-5)
+    assert fit.scale == pytest.approx(true_scale, rel=1e-3)
+    assert fit.error == pytest.approx(0.25, abs=1e-6)
+    assert fit.status == "ok"
+    assert fit.n_evaluations == len(fit.history)
+
+
+def test_fit_log_scale_finds_the_better_of_two_basins_and_flags_a_bound():
+    # two minima: 0.5 (depth 0.3) and 10 (depth 0.1); the scan must pick the deeper one
+    f = lambda s: min((math.log(s / 0.5)) ** 2 + 0.3, (math.log(s / 10.0)) ** 2 + 0.1)  # noqa: E731
+    assert fit_log_scale(f, (0.25, 64.0), n_scan=9, xatol=1e-5).scale == pytest.approx(10.0, rel=1e-3)
+    edge = fit_log_scale(lambda s: -math.log(s), (0.25, 64.0))
+    assert edge.status == "at bound" and edge.scale == pytest.approx(64.0, rel=1e-2)
+    with pytest.raises(ValueError, match="bounds"):
+        fit_log_scale(lambda s: s, (2.0, 1.0))
+
+
+def test_scaled_params_variants():
+    p = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
+    assert scaled_params(p, "C_in", 2.0) == {**p, "C_in": 42.0}
+    assert scaled_params(p, "inertia", 2.0) == {k: 2 * v for k, v in p.items()}
+    assert scaled_params(p, "aero", 2.0) == p
+    assert set(SCALE_VARIANTS) == {"C_in", "inertia", "aero"}
+    with pytest.raises(ValueError, match="variant"):
+        scaled_params(p, "mass", 2.0)
+
+
+def test_beside_differences_are_ours_minus_paper():
+    df = beside([dict(section="II", quantity="L R3", paper=1.56, ours=0.09),
+                 dict(section="II", quantity="x", paper=0.0, ours=1.0, unit="s/m", note="n")])
+    assert df.loc[0, "difference"] == pytest.approx(0.09 - 1.56)
+    assert df.loc[0, "ratio"] == pytest.approx(0.09 / 1.56)
+    assert math.isnan(df.loc[1, "ratio"]) and df.loc[1, "unit"] == "s/m"
+
+
+def test_table_ii_shift_is_the_rms_log_change():
+    ref = {f"{q}_{c}": v for c, v in zip(("R1", "R2", "R3", "R4"), (1.0, 2.0, 3.0, 4.0)) for q in ("L", "PL")}
+    moved = {k: v * math.exp(0.1) for k, v in ref.items()}
+    assert table_ii_shift(moved, ref) == pytest.approx(0.1)
+    assert table_ii_shift(ref, ref) == 0.0
+    assert math.isnan(table_ii_shift({**ref, "L_R1": -1.0}, ref))
+
+
+def test_optima_measures_fits_k_s_and_means_only_feasible_optima():
+    results = [OptimumResult(case=f"B{i}", category="B", C_in=c, method="collocation", status="ok", k_s=2 * c + 1,
+                             k_r=4.0, k_d=100.0, PL=0.4 + 0.01 * i, L=0.08, extra={"max_L": 0.1 * c})
+               for i, c in enumerate((17.0, 21.0, 25.0))]
+    results.append(OptimumResult(case="B4", category="B", C_in=27.0, method="collocation",
+                                 status="infeasible: max L = 0.2 < 1", k_s=500.0, PL=9.0, extra={"max_L": 0.2}))
+    m = optima_measures("B", results, Conventions())
+    assert m["B_k_s_slope"] == pytest.approx(2.0) and m["B_k_s_r2"] == pytest.approx(1.0)
+    assert m["mean_PL_B"] == pytest.approx(0.41)
+    assert math.isnan(m["B27_PL"]) and m["B27_max_L"] == 0.2 and m["B21_max_L"] == pytest.approx(2.1)
+    assert m["B27_status"].startswith("infeasible")
