@@ -32,16 +32,12 @@ ASYMMETRY = 0.2
 """Half-stroke lift asymmetry |L1 - L2| / (|L1| + |L2|) above which a motion is non-symmetric."""
 EFFECTIVENESS = 0.5
 """Mean vertical force / mean force magnitude below which the force is mostly non-effective."""
-SYMMETRIC_DEG = 0.03
-"""Section IV: |phi_0|, |psi_0| < 0.03 deg."""
-C_IN_L1_B = 16.8
-"""Section IV: C_in >= 16.8 gives L >= 1 in category B."""
-C_IN_L1_III = 17.0
-"""Section III: C_in above about 17 gives L >= 1."""
-A_PHI1_DEG = 55.0
-"""Section IV: A_phi1 about 55 deg in both categories."""
-B_DEVIATION_DEG = 6.0
-"""Section IV: category B's figure-of-eight has about 6 deg of deviation."""
+# the paper's numbers the rules compare with (studies.paper, where their sources are named)
+SYMMETRIC_DEG = paper.SYMMETRIC_DEG
+C_IN_L1_B = paper.C_IN_L1_B
+C_IN_L1_III = paper.C_IN_L1_SECTION_III
+A_PHI1_DEG = paper.A_PHI1_DEG
+B_DEVIATION_DEG = paper.B_DEVIATION_DEG
 
 
 def _num(m: dict, key: str) -> float:
@@ -187,7 +183,7 @@ def _table_ii(case):
 
 def _resonant(m):
     ks = _num(m, "resonant_k_s")
-    return closeness(ks, 33.92), f"(2 pi)^2 I_zz / I_xx = {ks:.4g} from Table I (paper 33.92)"
+    return closeness(ks, paper.RESONANT_K_S), f"(2 pi)^2 I_zz / I_xx = {ks:.4g} from Table I (paper {paper.RESONANT_K_S})"
 
 
 def _threshold(key, ref, what):

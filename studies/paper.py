@@ -28,3 +28,18 @@ def table_ii() -> pd.DataFrame:
     """Table II indexed by case: C_in, k_s, k_r, k_d, PL [s/m], L."""
     df = table("table_ii_cases").set_index("case")
     return df.rename(columns={"PL_mean_s_per_m": "PL"})
+
+
+# Further numbers quoted in the text (000_ff3e69ed7fd9cf3c, Sections III and IV; see data/paper_claims.md)
+RESONANT_K_S = 33.92
+"""Section III: the resonant stroke stiffness (2 pi)^2 I_zz / I_xx [-]."""
+C_IN_L1_SECTION_III = 17.0
+"""Section III: C_in above about 17 gives L >= 1 [-]."""
+C_IN_L1_B = 16.8
+"""Section IV: C_in >= 16.8 gives L >= 1 in category B [-]."""
+A_PHI1_DEG = 55.0
+"""Section IV: first-harmonic stroke amplitude of the optima, about 55 deg in both categories."""
+B_DEVIATION_DEG = 6.0
+"""Section IV: deviation of category B's figure-of-eight, about 6 deg."""
+SYMMETRIC_DEG = 0.03
+"""Section IV: |phi_0|, |psi_0| < 0.03 deg (symmetric motions)."""

@@ -513,7 +513,7 @@ def main(argv=None) -> int:
     for _, r in kin.iterrows():
         rows.append(dict(section="Section III kinematics", quantity=f"{r.case} {r.quantity} ({r.relation})",
                          paper=r.paper, ours=r.ours, unit="deg", note=f"holds: {r.claim_holds}" if r.claim_holds else ""))
-    rows.append(dict(section="Section III", quantity="resonant k_s", paper=33.92, ours=model.morphology.resonant_k_s))
+    rows.append(dict(section="Section III", quantity="resonant k_s", paper=paper.RESONANT_K_S, ours=model.morphology.resonant_k_s))
     rows.append(dict(section="Figure 4", quantity="share of region 3 (paper: the largest)", paper=math.nan,
                      ours=stats.get("share_3", math.nan), note=f"largest region ours: {stats['largest_region']}"))
     if res_l1:
