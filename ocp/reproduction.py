@@ -545,3 +545,24 @@ def table_ii_shift(row: dict, reference: dict, cases: Sequence[str] = ("R1", "R2
                 return math.nan
             vals.append(math.log(a / b))
     return float(np.sqrt(np.mean(np.square(vals))))
+
+
+def table_ii_max_change(row: dict, reference: dict, cases: Sequence[str] = ("R1", "R2", "R3", "R4")) -> tuple:
+    """Largest |row / reference - 1| over ``L_<case>``, ``PL_<case>`` and where it is, e.g. (2.01, "L_R1").
+
+    Defined for sign changes too (where :func:`table_ii_shift` is not); (nan, "") if a value is missing.
+    """
+    best, where = -1.0, ""
+    for c in cases:
+        for q in ("L", "PL"):
+            k = f"{q}_{c}"
+            try:
+                a, b = float(row.get(k, math.nan)), float(reference.get(k, math.nan))
+            except (TypeError, ValueError):
+                return math.nan, ""
+            if not (math.isfinite(a) and math.isfinite(b)) or b == 0:
+                return math.nan, ""
+            d = abs(a / b - 1)
+            if d > best:
+                best, where = d, k
+    return best, where

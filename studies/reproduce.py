@@ -31,7 +31,7 @@ from ocp.collocation import Collocation  # noqa: E402
 from ocp.optimum import C_IN_DEFAULT  # noqa: E402
 from ocp.reproduction import (SCALE_VARIANTS, MeasureOptions, beside, fit_log_scale, measure_conventions,  # noqa: E402
                               map_statistics, one_at_a_time, optima_measures, rms_log_error, run_sensitivity,
-                              scaled_table_ii, table_ii_shift)
+                              scaled_table_ii, table_ii_max_change, table_ii_shift)
 from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.stiffness import TABLE_IV_ROWS, StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
 from ocp.sweep import SweepGrid, SweepOptions, axis_values, run_sweep  # noqa: E402
@@ -262,7 +262,8 @@ def md_table(df: pd.DataFrame, columns=None, digits: int = 4) -> str:
 
 
 SENSITIVITY_COLUMNS = ("choice", "status", "L_R1", "PL_R1", "L_R2", "PL_R2", "L_R3", "PL_R3", "L_R4", "PL_R4",
-                       "table_ii_shift", "table_ii_rms_log_error_vs_paper", "B21_max_L", "B21_status", "B21_PL",
+                       "table_ii_shift", "table_ii_max_change",
+                       "table_ii_max_change_at", "table_ii_rms_log_error_vs_paper", "B21_max_L", "B21_status", "B21_PL",
                        "B21_k_s", "B21_k_r", "B21_k_d", "A21_PL", "opt_status")
 
 
@@ -273,6 +274,7 @@ def sensitivity_frame(rows: list[dict]) -> pd.DataFrame:
     for r in rows:
         r = dict(r)
         r["table_ii_shift"] = table_ii_shift(r, default)
+        r["table_ii_max_change"], r["table_ii_max_change_at"] = table_ii_max_change(r, default)
         r["table_ii_rms_log_error_vs_paper"] = rms_log_error(
             [(r.get(f"L_{c}", math.nan), r.get(f"PL_{c}", math.nan)) for c in ref.index],
             [(ref.loc[c, "L"], ref.loc[c, "PL"]) for c in ref.index])
@@ -311,9 +313,12 @@ def write_report(out: Path, plan: Plan, parts: dict) -> Path:
     L += ["## Section IV: optimal PL of both categories", ""]
     if p.get("categories") is not None and len(p["categories"]):
         cat = p["categories"]
-        L += ["Under the paper's L >= 1, **our literal model has no feasible point at any C_in "
-              f"{', '.join(_fmt(c) for c in plan.c_in)}** when the largest attainable L is below 1: the table gives "
-              "that max L per C_in (phase 1 of the optimizer, a local maximum from several starts).", "",
+        n_feas = int((cat["max_L"] >= 1).sum())
+        head = (f"**our literal model has no feasible point at any C_in {', '.join(_fmt(c) for c in plan.c_in)}: the "
+                "largest attainable L is below 1 everywhere**" if n_feas == 0 else
+                f"L >= 1 is attainable at {n_feas} of {len(cat)} (category, C_in) pairs")
+        L += [f"Under the paper's L >= 1, {head}. The table gives the max L per C_in (phase 1 of the optimizer, a "
+              "local maximum from several starts) and the optimal PL where feasible.", "",
               md_table(cat, ["category", "case", "C_in", "status_L1", "max_L", "PL_L1"]), ""]
         for c, thr in p["thresholds"].items():
             L.append(f"- smallest C_in with max L >= 1, category {c}: {_fmt(thr.C_in)} (bracket "
@@ -344,7 +349,8 @@ def write_report(out: Path, plan: Plan, parts: dict) -> Path:
     L += ["Verdicts: " + ", ".join(f"{k} {v}" for k, v in counts.items()), ""]
     sens = p["sensitivity"]
     L += ["## Sensitivity: each open choice flipped alone", "",
-          "`table_ii_shift`: rms of ln(choice / default) over L and PL of R1-R4; "
+          "`table_ii_shift`: rms of ln(choice / default) over L and PL of R1-R4 (undefined when a sign flips); "
+          "`table_ii_max_change`: the largest |choice / default - 1| of those 8 numbers, at `table_ii_max_change_at`; "
           "`table_ii_rms_log_error_vs_paper`: rms of ln(ours / paper). Category B at C_in = 21: `B21_max_L` is the "
           f"largest attainable L (the paper's min_lift = 1 is infeasible wherever it is < 1); `B21_PL`, k's: the "
           f"optimum at min_lift = {p['min_lift']:g} (EXTRA); `A21_PL` the same for category A.", "",
@@ -361,7 +367,11 @@ def write_report(out: Path, plan: Plan, parts: dict) -> Path:
                   f"**{r['choice']}** (rms log change {_fmt(r['table_ii_shift'], 3)}, a typical factor "
                   f"{_fmt(math.exp(r['table_ii_shift']), 3)})" for _, r in top.iterrows())
               + ". Choices that only change the analysis (fourier_basis, deviation_phase, amplitude_definition) "
-              "leave L and PL unchanged by construction. Best agreement with the paper: "
+              "leave L and PL unchanged by construction. Largest single change (sign flips included): "
+              + "; ".join(f"**{r['choice']}** {_fmt(100 * r['table_ii_max_change'], 3)} % at {r['table_ii_max_change_at']}"
+                          for _, r in moved.dropna(subset=["table_ii_max_change"])
+                          .sort_values("table_ii_max_change", ascending=False).head(3).iterrows())
+              + ". Best agreement with the paper: "
               f"{sens.loc[sens['table_ii_rms_log_error_vs_paper'].idxmin(), 'choice']} (rms log error "
               f"{_fmt(sens['table_ii_rms_log_error_vs_paper'].min(), 3)}, default "
               f"{_fmt(sens.loc[sens['choice'] == 'default', 'table_ii_rms_log_error_vs_paper'].iloc[0], 3)}).", ""]

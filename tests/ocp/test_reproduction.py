@@ -8,7 +8,8 @@ from dynamics import Conventions
 from ocp.optimum import OptimumResult
 from ocp.reproduction import (SCALE_VARIANTS, asymmetry, beside, fit_log_scale, force_effectiveness,
                               half_strokes, map_statistics, one_at_a_time, optima_measures, rms_log_error,
-                              run_sensitivity, scaled_params, table_ii_shift)
+                              run_sensitivity, scaled_params, table_ii_max_change,
+                              table_ii_shift)
 
 
 def _differing(a: Conventions, b: Conventions) -> list[str]:
@@ -191,3 +192,11 @@ def test_optima_measures_fits_k_s_and_means_only_feasible_optima():
     assert m["mean_PL_B"] == pytest.approx(0.41)
     assert math.isnan(m["B27_PL"]) and m["B27_max_L"] == 0.2 and m["B21_max_L"] == pytest.approx(2.1)
     assert m["B27_status"].startswith("infeasible")
+
+
+def test_table_ii_max_change_handles_sign_flips():
+    ref = {f"{q}_{c}": 1.0 for c in ("R1", "R2", "R3", "R4") for q in ("L", "PL")}
+    assert table_ii_max_change(ref, ref) == (0.0, "L_R1")
+    flipped = {**ref, "PL_R3": -1.0, "L_R2": 1.5}
+    assert table_ii_max_change(flipped, ref) == (pytest.approx(2.0), "PL_R3")
+    assert math.isnan(table_ii_max_change({**ref, "L_R4": math.nan}, ref)[0])
