@@ -90,6 +90,11 @@ class StiffnessOptions:
         Relative width of the final C_in bracket of :meth:`lift_threshold`.
     threshold_c_max, threshold_c_min : float
         Largest and smallest C_in tried by :meth:`lift_threshold` [-].
+    mu_init : float
+        Ipopt's initial barrier parameter. Default 1e-5, not Ipopt's 0.1: the best category-B
+        optima sit on the lower bounds of k_s and k_d (k_s = 20, k_d = 30), and a large initial
+        barrier pushes every start off those bounds into a worse basin (at C_in = 21,
+        min_lift = 0.08: PL 0.4927 with 0.1, against 0.5039 with 1e-5, confirmed by transients).
     """
 
     collocation: Collocation = Collocation(n_intervals=20, degree=4)
@@ -108,11 +113,12 @@ class StiffnessOptions:
     threshold_rtol: float = 2e-3
     threshold_c_max: float = 1000.0
     threshold_c_min: float = 1.0
+    mu_init: float = 1e-5
 
     def __post_init__(self):
         if not isinstance(self.collocation, Collocation):
             raise ValueError("StiffnessOptions.collocation must be an ocp.collocation.Collocation")
-        for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol"):
+        for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol", "mu_init"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
@@ -263,7 +269,8 @@ class StiffnessOptimizer:
         amp = {a: conv.amplitude_bound for a in ANGLE_ROWS}
         free = self.template.free
         bnds = {n: self.template.bounds[n] for n in free}
-        sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats)
+        sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
+                             ipopt={"mu_init": o.mu_init})
         common = dict(free=free, bounds=bnds, amplitude_bounds=amp, amplitude_mode="half_peak_to_peak",
                       options=sopt)
         self.max_pl = PeriodicProblem(self.model, objective="max_PL", min_L=float(min_lift),
