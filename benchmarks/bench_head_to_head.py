@@ -60,8 +60,9 @@ def main(argv=None) -> int:
     print(f"  ga-nm: population {ga.population}, {ga.generations} generations, NM <= {ga.nm_max_evaluations} "
           f"evaluations, {ga.n_workers} worker(s), {sh.n_wingbeats}-wingbeat transients (last {sh.n_average} "
           f"averaged), seed {ga.seed}")
-    print(f"  collocation: {so.collocation.describe()}, tol {so.tol:g}, starts R3 + scan + max-L point, "
-          f"checks (Floquet, {so.transient.n_wingbeats}-wingbeat transient, Fourier) included in its wall time")
+    print(f"  collocation: {so.collocation.describe()}, tol {so.tol:g}, starts R3 + scan ({so.scan_scheme} scheme "
+          f"requested) + max-L point; checks (Floquet, {so.transient.n_wingbeats}-wingbeat CVODES transient, Fourier) "
+          f"timed apart: ratio 'opt' = optimizer alone, 'all' = checks included")
     tic = time.perf_counter()
     summary = []
     for min_lift in args.min_lift:
@@ -79,19 +80,24 @@ def main(argv=None) -> int:
             b = build_s[coll.category]
             r = next(x for x in rows if x["case"] == coll.case and x["method"] == compare.COLLOCATION)
             with_build = base.solve_s / (coll.solve_s + b)
-            print(f"  {coll.case}: collocation NLP build {b:.2f} s; wall ratio including the build "
-                  f"{with_build:.1f}x (without: {r['wall_ratio']:.1f}x)")
+            print(f"  {coll.case}: collocation scan scheme {coll.extra.get('scan_scheme', '?')}; wall "
+                  f"{coll.solve_s:.2f} s = optimize {r['optimize_s']:.2f} s (of which Ipopt {r['nlp_s']:.2f} s) + "
+                  f"checks {r['check_s']:.2f} s; NLP build {b:.2f} s; ratio ga-nm/collocation: optimizer alone "
+                  f"{r['optimize_ratio']:.1f}x, checks included {r['wall_ratio']:.1f}x, checks and build "
+                  f"included {with_build:.1f}x")
             summary.append((min_lift, coll.case, r, base, coll, with_build))
-    print(f"\nsummary (min_lift, case: ga-nm vs collocation; ratio = ga-nm / collocation wall time):")
+    print(f"\nsummary (min_lift, case: ga-nm vs collocation; ratio = ga-nm / collocation wall time, 'opt' = "
+          f"collocation's optimizer alone, 'all' = with its checks, 'build' = with checks and NLP build):")
     for min_lift, case, r, base, coll, with_build in summary:
         note = "" if min_lift == 1 else " [not the paper's L >= 1]"
         print(f"  L >= {min_lift:g}{note} {case}: ga-nm {base.status}, PL {base.PL:.5g}, L {base.L:.4g}, "
               f"{base.n_evaluations} evaluations, {base.solve_s:.1f} s | collocation {coll.status}, PL {coll.PL:.5g} "
               f"(transient {coll.PL_transient:.5g}), L {coll.L:.4g}, {compare.nlp_iterations(coll)} iterations, "
-              f"{coll.solve_s:.2f} s | ratio {r['wall_ratio']:.1f}x ({with_build:.1f}x with build); "
+              f"{coll.solve_s:.2f} s ({r['optimize_s']:.2f} s optimizing + {r['check_s']:.2f} s checks) | ratio opt "
+              f"{r['optimize_ratio']:.1f}x, all {r['wall_ratio']:.1f}x, build {with_build:.1f}x; "
               f"{r['compared']}: collocation - ga-nm = "
               f"{r['PL_diff_percent'] if r['compared'] == 'PL' else r['L_diff_percent']:+.2f} %; "
-              f"target met: {r['target_met']}")
+              f"target met: optimizer alone {r['target_met_optimize']}, checks included {r['target_met']}")
     print(f"\ntotal wall time {time.perf_counter() - tic:.1f} s")
     return 0
 

@@ -13,6 +13,12 @@ What is compared (``compared`` column)
       which for a lift violation alone is its highest L), with the same tolerance and speed-up;
     * anything else (one failed, one feasible and the other not): nothing, ``target_met`` False.
 
+Two wall-time ratios: ``wall_ratio`` divides by collocation's whole wall time, which includes
+the verification of its optimum (Floquet stability, a 40-wingbeat CVODES transient, Fourier
+analysis); ``optimize_ratio`` divides by the part spent finding the optimum only (the
+baseline verifies nothing, all its time is optimizing). ``target_met`` is judged with the
+first, ``target_met_optimize`` with the second.
+
 The baseline's PL is that of its 40-wingbeat transient; the collocation's PL is the periodic
 orbit's, its transient check in ``PL_transient`` (the like-for-like number).
 """
@@ -29,9 +35,13 @@ MIN_SPEEDUP = 50.0
 """Speed-up of collocation over the baseline required by the issue's target."""
 METHODS_COLUMNS = ("case", "category", "C_in", "method", "status", "PL", "L", "PL_transient", "L_transient",
                    "k_s", "k_r", "k_d", "n_evaluations", "evaluation_unit", "n_solves", "wall_s", "nlp_s",
-                   "wall_ratio", "PL_diff", "PL_diff_percent", "L_diff", "L_diff_percent", "compared", "target_met")
+                   "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff", "PL_diff_percent", "L_diff",
+                   "L_diff_percent", "compared", "target_met", "target_met_optimize")
 """Columns of ``methods.csv``; wall_ratio = wall_s(ga-nm) / wall_s(collocation), *_diff = collocation - ga-nm;
-nlp_s is the collocation's time inside Ipopt (the rest of wall_s: scan, guesses, checks)."""
+nlp_s is the collocation's time inside Ipopt (the rest of wall_s: scan, guesses, checks);
+optimize_s / check_s split wall_s into finding the optimum and verifying it (:func:`time_split`);
+optimize_ratio = wall_s(ga-nm) / optimize_s(collocation), the optimizers alone; target_met uses
+wall_ratio (checks included), target_met_optimize the same PL rule with optimize_ratio."""
 EVALUATION_UNITS = {COLLOCATION: "NLP iterations", BASELINE: "model evaluations"}
 
 
@@ -50,6 +60,19 @@ def nlp_seconds(res: OptimumResult) -> float:
     if res.method != COLLOCATION:
         return math.nan
     return float(sum(a.result.solve_s for a in res.extra.get("attempts") or () if math.isfinite(a.result.solve_s)))
+
+
+def time_split(res: OptimumResult) -> tuple[float, float]:
+    """(optimize_s, check_s) [s]: the wall time spent finding the optimum and verifying it.
+
+    Collocation: ``extra["optimize_s"]`` (scan, start guesses, Ipopt) and ``extra["check_s"]``
+    (Floquet, transient, Fourier analysis), see ``ocp.stiffness``; nan when the result does
+    not carry them. Baseline: its whole ``solve_s`` is optimizing (it runs no verification of
+    its optimum), check_s = 0.
+    """
+    if res.method != COLLOCATION:
+        return float(res.solve_s), 0.0
+    return float(res.extra.get("optimize_s", math.nan)), float(res.extra.get("check_s", math.nan))
 
 
 def work(res: OptimumResult) -> tuple[int, int]:
@@ -72,22 +95,30 @@ def pair_verdict(coll: OptimumResult | None, base: OptimumResult | None, pl_rtol
                  min_speedup: float = MIN_SPEEDUP) -> dict:
     """wall_ratio, the differences, what was compared and whether the target is met, for one pair."""
     nan = math.nan
-    out = dict(wall_ratio=nan, PL_diff=nan, PL_diff_percent=nan, L_diff=nan, L_diff_percent=nan,
-               compared="none", target_met=False)
+    out = dict(wall_ratio=nan, optimize_ratio=nan, PL_diff=nan, PL_diff_percent=nan, L_diff=nan,
+               L_diff_percent=nan, compared="none", target_met=False, target_met_optimize=False)
     if coll is None or base is None:
         out["compared"] = "none (one method missing)"
         return out
     if coll.solve_s > 0 and math.isfinite(coll.solve_s):
         out["wall_ratio"] = base.solve_s / coll.solve_s
+    opt_s = time_split(coll)[0]
+    if opt_s > 0 and math.isfinite(opt_s):
+        out["optimize_ratio"] = base.solve_s / opt_s
     out.update(PL_diff=coll.PL - base.PL, PL_diff_percent=100 * _relative(coll.PL, base.PL),
                L_diff=coll.L - base.L, L_diff_percent=100 * _relative(coll.L, base.L))
     fast = math.isfinite(out["wall_ratio"]) and out["wall_ratio"] >= min_speedup
+    fast_opt = math.isfinite(out["optimize_ratio"]) and out["optimize_ratio"] >= min_speedup
+    good = None
     if coll.status == "ok" and base.status == "ok":
         out["compared"] = "PL"
-        out["target_met"] = bool(fast and _relative(coll.PL, base.PL) >= -pl_rtol)
+        good = _relative(coll.PL, base.PL) >= -pl_rtol
     elif coll.status.startswith("infeasible") and base.status.startswith("infeasible"):
         out["compared"] = "best L (both infeasible)"
-        out["target_met"] = bool(fast and _relative(coll.L, base.L) >= -pl_rtol)
+        good = _relative(coll.L, base.L) >= -pl_rtol
+    if good is not None:
+        out["target_met"] = bool(fast and good)
+        out["target_met_optimize"] = bool(fast_opt and good)
     else:
         out["compared"] = f"none (collocation {coll.status!r}, ga-nm {base.status!r})"
     return out
@@ -124,11 +155,13 @@ def comparison_rows(collocation: list[OptimumResult], baseline: list[OptimumResu
             if res is None:
                 continue
             n_eval, n_solves = work(res)
+            opt_s, check_s = time_split(res)
             rows.append(dict(case=res.case, category=res.category, C_in=float(res.C_in), method=res.method,
                              status=res.status, PL=res.PL, L=res.L, PL_transient=res.PL_transient,
                              L_transient=res.L_transient, k_s=res.k_s, k_r=res.k_r, k_d=res.k_d,
                              n_evaluations=n_eval, evaluation_unit=EVALUATION_UNITS[res.method],
-                             n_solves=n_solves, wall_s=res.solve_s, nlp_s=nlp_seconds(res), **verdict))
+                             n_solves=n_solves, wall_s=res.solve_s, nlp_s=nlp_seconds(res), optimize_s=opt_s,
+                             check_s=check_s, **verdict))
     return rows
 
 
@@ -161,12 +194,16 @@ def summary_text(rows: list[dict], pl_rtol: float = PL_RTOL, min_speedup: float 
     pl = [p for p in both if p[COLLOCATION]["compared"] == "PL"]
     lo = [p for p in both if p[COLLOCATION]["compared"].startswith("best L")]
     met = sum(bool(p[COLLOCATION]["target_met"]) for p in both)
+    met_opt = sum(bool(p[COLLOCATION]["target_met_optimize"]) for p in both)
+    opt_fin = [x for x in (p[COLLOCATION]["optimize_ratio"] for p in both) if math.isfinite(x)]
     wall = {m: sum(p[m]["wall_s"] for p in both) for m in (COLLOCATION, BASELINE)}
     n_eval = {m: sum(p[m]["n_evaluations"] for p in both) for m in (COLLOCATION, BASELINE)}
     text = [f"Collocation vs GA + Nelder-Mead on {len(both)} C_in: total wall time {f(wall[COLLOCATION], 3)} s "
             f"({n_eval[COLLOCATION]} NLP iterations) vs {f(wall[BASELINE], 3)} s ({n_eval[BASELINE]} model "
             f"evaluations); wall-time ratio ga-nm/collocation {f(min(fin), 3) if fin else 'nan'}"
-            f"..{f(max(fin), 3) if fin else 'nan'}x (target >= {min_speedup:g}x)."]
+            f"..{f(max(fin), 3) if fin else 'nan'}x (target >= {min_speedup:g}x), collocation's checks of its "
+            f"optimum included; the optimizers alone (without those checks, which the baseline does not run) "
+            f"{f(min(opt_fin), 3) if opt_fin else 'nan'}..{f(max(opt_fin), 3) if opt_fin else 'nan'}x."]
     if pl:
         d = [p[COLLOCATION]["PL_diff_percent"] for p in pl]
         text.append(f"Where both are feasible ({len(pl)} C_in) PL collocation - ga-nm = "
@@ -183,5 +220,6 @@ def summary_text(rows: list[dict], pl_rtol: float = PL_RTOL, min_speedup: float 
     if rest:
         text.append(f"{rest} C_in not comparable (one method failed or only one feasible).")
     text.append(f"Target (collocation at least as good to {100 * pl_rtol:g} % and >= {min_speedup:g}x faster) "
-                f"met at {met}/{len(both)} C_in.")
+                f"met at {met}/{len(both)} C_in with the checks in collocation's time, at {met_opt}/{len(both)} "
+                f"for the optimizers alone.")
     return " ".join(text)

@@ -27,6 +27,12 @@ The best converged start is kept and ``starts`` says how many agree with it.
 Every optimum is then checked: Floquet multipliers of the CVODES orbit through the NLP's
 x(0) (``stable``), and a transient from rest with the optimal stiffnesses whose L and PL are
 reported beside the NLP's.
+
+Timing: ``solve_s`` is the whole wall time of a result (finding it and checking it, plus the
+backward-continuation passes of :func:`optimize_category`); ``extra["optimize_s"]`` is the part
+spent finding the optimum (scan, start guesses, every Ipopt start) and ``extra["check_s"]`` the
+part spent verifying it (Floquet, transient, Fourier analysis); ``optimize_s + check_s <=
+solve_s`` (the rest is bookkeeping).
 """
 from __future__ import annotations
 
@@ -44,6 +50,7 @@ from .fourier import fit_fourier
 from .optimum import StiffnessProblem, OptimumResult, TABLE_III_BOUNDS, K_D_CATEGORY_A, C_IN_DEFAULT
 from .periodic import PeriodicProblem, PeriodicResult, SolverOptions
 from .shooting import ShootingOptions, Simulator
+from .sweep import SweepOptions, SweepSimulator
 
 METHOD = "collocation"
 R3_STIFFNESS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0}
@@ -55,6 +62,9 @@ TABLE_IV_ROWS = ("phi_0_deg", "psi_0_deg", "theta_0_deg", "A_phi1_deg", "A_psi1_
 EXTRA_FOURIER_ROWS = ("phi_base_harmonic", "psi_base_harmonic", "theta_base_harmonic",
                       "gamma_psi_deg", "gamma_theta_deg", "fit_rms_deg")
 """Further rows of our Fourier analysis (base frequency of each angle in drive harmonics)."""
+SCAN_SCHEMES = ("auto", "rk4", "cvodes")
+SCAN_SAMPLES_PER_WINGBEAT = 50
+"""Output samples per wingbeat of the scan transients (the NLP guesses are taken from them)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +83,16 @@ class StiffnessOptions:
         Coarse shooting scan: stiffness name -> values [-]; only free ones are used.
     scan_wingbeats, scan_average : int
         Wingbeats of each scan transient from rest, and how many are averaged.
+    scan_scheme : {"auto", "rk4", "cvodes"}
+        Integrator of the scan transients (and of the R3 start's guess). "rk4": the fixed-step
+        RK4 of :class:`ocp.sweep.SweepSimulator` (~20x faster than CVODES; compiled C when a
+        compiler is found, else CasADi's VM); "cvodes": ``ocp.shooting.Simulator`` at its
+        tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
+        ranks starting points and seeds Ipopt's guess, so it needs no error control; the
+        checks of the optimum (Floquet, the ``transient``) always use CVODES.
+    scan_rk4_steps_per_wingbeat : int
+        RK4 steps per wingbeat of the scan (a multiple of its 50 output samples per wingbeat;
+        default 100, the step ``ocp.sweep`` is checked against CVODES with).
     agree_tol : float
         Relative difference of PL and of every free stiffness under which a start agrees
         with the best one.
@@ -104,6 +124,8 @@ class StiffnessOptions:
                                                 "k_d": (50.0, 300.0, 3000.0)})
     scan_wingbeats: int = 15
     scan_average: int = 3
+    scan_scheme: str = "auto"
+    scan_rk4_steps_per_wingbeat: int = 100
     agree_tol: float = 1e-3
     lift_active_tol: float = 1e-5
     transient: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
@@ -126,6 +148,12 @@ class StiffnessOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
+        if self.scan_scheme not in SCAN_SCHEMES:
+            raise ValueError(f"StiffnessOptions.scan_scheme must be one of {SCAN_SCHEMES}, got {self.scan_scheme!r}")
+        v = self.scan_rk4_steps_per_wingbeat
+        if not (isinstance(v, (int, np.integer)) and v >= 1 and v % SCAN_SAMPLES_PER_WINGBEAT == 0):
+            raise ValueError("StiffnessOptions.scan_rk4_steps_per_wingbeat must be a positive multiple of "
+                             f"{SCAN_SAMPLES_PER_WINGBEAT}, got {v!r}")
         if self.scan_average > self.scan_wingbeats:
             raise ValueError("StiffnessOptions.scan_average must not exceed scan_wingbeats")
         if not self.threshold_growth > 1:
@@ -276,10 +304,25 @@ class StiffnessOptimizer:
         self.max_pl = PeriodicProblem(self.model, objective="max_PL", min_L=float(min_lift),
                                       **common).transcribe(o.collocation)
         self.max_l = PeriodicProblem(self.model, objective="max_L", **common).transcribe(o.collocation)
-        self.scanner = Simulator(self.model, ShootingOptions(n_wingbeats=o.scan_wingbeats, n_average=o.scan_average,
-                                                             samples_per_wingbeat=50))
+        self.scanner, self.scan_scheme = self._build_scanner()
         self.transient = Simulator(self.model, o.transient)
         self.build_s = time.perf_counter() - tic
+
+    def _build_scanner(self):
+        """The scan's simulator and the scheme it runs ("rk4", "rk4 (CasADi VM)" or "cvodes")."""
+        o = self.options
+        sh = ShootingOptions(n_wingbeats=o.scan_wingbeats, n_average=o.scan_average,
+                             samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT)
+        if o.scan_scheme in ("auto", "rk4"):
+            steps = o.scan_rk4_steps_per_wingbeat // SCAN_SAMPLES_PER_WINGBEAT
+            try:
+                sim = SweepSimulator(self.model, SweepOptions(scheme="rk4", steps_per_sample=steps, shooting=sh,
+                                                              compile="always" if o.scan_scheme == "auto" else "auto"))
+                return sim, "rk4" if sim.compiled else "rk4 (CasADi VM)"
+            except RuntimeError:
+                if o.scan_scheme == "rk4":
+                    raise
+        return Simulator(self.model, sh), "cvodes"
 
     @property
     def min_lift(self) -> float:
@@ -445,10 +488,12 @@ class StiffnessOptimizer:
         return f"{agree}/{len(same)} agree to {self.options.agree_tol:g} ({objective}: {names})"
 
     def _failed(self, problem, case, status, attempts, tic) -> OptimumResult:
+        wall = time.perf_counter() - tic
         return OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
-                             status=status, starts=f"0/{len(attempts)}", solve_s=time.perf_counter() - tic,
+                             status=status, starts=f"0/{len(attempts)}", solve_s=wall,
                              n_evaluations=len(attempts), message=status,
-                             extra=dict(attempts=attempts))
+                             extra=dict(attempts=attempts, optimize_s=wall, check_s=0.0,
+                                        scan_scheme=self.scan_scheme))
 
     def _result(self, problem, case, best: PeriodicResult, attempts, objective, tic, check) -> OptimumResult:
         p = best.params
@@ -467,8 +512,13 @@ class StiffnessOptimizer:
         won = next((a.start for a in attempts if a.result is best), "?")
         res.extra["best_start"] = won
         res.message = f"{objective}: best from start '{won}', Ipopt {best.status} in {best.iterations} iterations"
+        res.extra["scan_scheme"] = self.scan_scheme
+        t_check = time.perf_counter()
+        res.extra["optimize_s"] = t_check - tic
+        res.extra["check_s"] = 0.0
         if check:
             self._check(res, solver, best)
+            res.extra["check_s"] = time.perf_counter() - t_check
         res.solve_s = time.perf_counter() - tic
         return res
 
@@ -478,7 +528,9 @@ class StiffnessOptimizer:
         if best is not None:
             tic = time.perf_counter()
             self._check(res, self.max_pl if res.extra.get("objective") == "max_PL" else self.max_l, best)
-            res.solve_s += time.perf_counter() - tic
+            dt = time.perf_counter() - tic
+            res.solve_s += dt
+            res.extra["check_s"] = res.extra.get("check_s", 0.0) + dt
         return res
 
     def _check(self, res: OptimumResult, solver, best: PeriodicResult):
@@ -644,6 +696,7 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
             if check:
                 optimizer.check_result(cand)
             cand.solve_s += cur.solve_s
+            _add_times(cand, cur)
             out[i] = cand
             say(f"{cand.case} C_in = {cand.C_in:g} improved by backward continuation: {cand.status}; "
                 f"k_s = {cand.k_s:.4g}, k_r = {cand.k_r:.4g}, k_d = {cand.k_d:.4g}, PL = {cand.PL:.4g}, "
@@ -651,6 +704,7 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
                 f"stable = {cand.stable}, starts {cand.starts}")
         else:
             cur.solve_s += cand.solve_s
+            _add_times(cur, cand)
             kept = {id(a) for a in cur.extra["attempts"]}
             # the rejected pass's Ipopt work, so the iteration count matches the wall time
             cur.extra["backward_iterations"] = sum(a.result.iterations for a in cand.extra.get("attempts", ())
@@ -658,6 +712,12 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
             if cand.status == cur.status:
                 cur.starts = cand.starts  # the same best, with the backward start counted
     return out
+
+
+def _add_times(into: OptimumResult, other: OptimumResult):
+    """Add ``other``'s optimize_s and check_s to ``into``'s (their solve_s is added by the caller)."""
+    for k in ("optimize_s", "check_s"):
+        into.extra[k] = into.extra.get(k, 0.0) + other.extra.get(k, 0.0)
 
 
 def better(new: OptimumResult, old: OptimumResult, rtol: float = 1e-9) -> bool:

@@ -490,10 +490,12 @@ def main_for(category: str, argv=None) -> int:
     comparison = None
     if args.method == "both":
         cframe, comparison = write_comparison(out, coll, base, args.min_lift)
-        say(f"\nMethods (methods.csv; wall_ratio = ga-nm / collocation wall time, diff = collocation - ga-nm"
+        say(f"\nMethods (methods.csv; wall_ratio = ga-nm / collocation wall time, optimize_ratio = the same "
+            f"with collocation's optimizing time only (its checks left out), diff = collocation - ga-nm"
             f"{'' if args.min_lift == 1 else f'; min_lift = {args.min_lift:g} is NOT the paper constraint L >= 1'}):")
         say(cframe[["case", "method", "status", "PL", "L", "n_evaluations", "evaluation_unit", "wall_s",
-                    "nlp_s", "wall_ratio", "PL_diff_percent", "L_diff_percent", "target_met"]].to_string(index=False))
+                    "nlp_s", "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff_percent",
+                    "L_diff_percent", "target_met", "target_met_optimize"]].to_string(index=False))
         comparison += (f" The collocation NLPs were built once in {optimizer.build_s:.1f} s, not included in the "
                        f"per-C_in wall times.")
         say("\n" + comparison)

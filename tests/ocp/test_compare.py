@@ -104,3 +104,24 @@ def test_baseline_curve_is_carried_to_the_end_of_the_run():
     np.testing.assert_array_equal(cur["PL"], [0.2, 0.3, 0.3])
     np.testing.assert_array_equal(cur["feasible"], [False, True, True])
     assert compare.baseline_curve(base(21.0, 0.3, 0.09, 10.0))["wall_s"].size == 0
+
+
+def test_optimize_ratio_leaves_the_checks_out():
+    # collocation 4 s in all, 1.5 s of it optimizing: 150 s of baseline is 37.5x all, 100x optimizing
+    c = coll(21.0, 0.40, 0.1, 4.0, optimize_s=1.5, check_s=2.4)
+    rows = compare.comparison_rows([c], [base(21.0, 0.40, 0.1, 150.0)])
+    rc, rb = by(rows, "collocation", 21.0), by(rows, "ga-nm", 21.0)
+    assert (rc["optimize_s"], rc["check_s"]) == (1.5, 2.4)
+    assert (rb["optimize_s"], rb["check_s"]) == (150.0, 0.0)  # the baseline verifies nothing
+    for r in (rc, rb):
+        assert r["wall_ratio"] == pytest.approx(150.0 / 4.0) and r["optimize_ratio"] == pytest.approx(150.0 / 1.5)
+        assert r["target_met"] is False and r["target_met_optimize"] is True
+    assert "optimizers alone" in compare.summary_text(rows) and "at 1/1 for the optimizers alone" in \
+        compare.summary_text(rows)
+    # a worse PL fails both; a result without the split has no optimize ratio
+    rows = compare.comparison_rows([coll(21.0, 0.39, 0.1, 4.0, optimize_s=1.5, check_s=2.4)],
+                                   [base(21.0, 0.40, 0.1, 150.0)])
+    assert rows[0]["target_met_optimize"] is False
+    rows = compare.comparison_rows([coll(21.0, 0.40, 0.1, 4.0)], [base(21.0, 0.40, 0.1, 150.0)])
+    assert math.isnan(rows[0]["optimize_ratio"]) and rows[0]["target_met_optimize"] is False
+    assert all(math.isnan(v) for v in compare.time_split(coll(21.0, 0.4, 0.1, 1.0)))

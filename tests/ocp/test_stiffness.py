@@ -51,6 +51,10 @@ def test_options_validate():
         StiffnessOptions(tol=0.0)
     with pytest.raises(ValueError, match="scan_average"):
         StiffnessOptions(scan_wingbeats=3, scan_average=5)
+    with pytest.raises(ValueError, match="scan_scheme"):
+        StiffnessOptions(scan_scheme="euler")
+    with pytest.raises(ValueError, match="scan_rk4_steps_per_wingbeat"):
+        StiffnessOptions(scan_rk4_steps_per_wingbeat=75)
 
 
 @pytest.fixture(scope="module")
@@ -162,3 +166,35 @@ def test_threshold_walks_down_when_the_start_is_feasible(feasible):
     # the optimizer at both ends of the bracket: infeasible just below, feasible just above
     assert opt.optimize(opt.problem(lo), check=False).status.startswith("infeasible")
     assert opt.optimize(opt.problem(hi), check=False).status == "ok"
+
+
+@pytest.mark.slow
+def test_scan_schemes_rank_alike_and_give_the_same_optimum(feasible):
+    # the scan only ranks starts: RK4 and CVODES scans must pick the same starts and so the
+    # same optimum (cross-method agreement; the checks of the optimum use CVODES either way)
+    opt, res = feasible
+    other = "cvodes" if opt.scan_scheme.startswith("rk4") else "rk4"
+    alt = StiffnessOptimizer("A", options=StiffnessOptions(scan=SCAN, scan_scheme=other), min_lift=MIN_LIFT)
+    assert {opt.scan_scheme.split()[0], alt.scan_scheme.split()[0]} == {"rk4", "cvodes"}
+    for a, b in zip(opt.scan(21.0), alt.scan(21.0)):
+        assert a["params"] == b["params"] and a["amp_ok"] == b["amp_ok"]
+        assert a["L"] == pytest.approx(b["L"], rel=1e-3) and a["PL"] == pytest.approx(b["PL"], rel=1e-3)
+    res_alt = alt.optimize(alt.problem(21.0), check=False)
+    assert res_alt.status == res.status == "ok"
+    assert res_alt.extra["best_start"] == res.extra["best_start"]
+    for k in ("k_s", "k_r", "PL", "L"):
+        assert relative_gap(getattr(res_alt, k), getattr(res, k)) < 1e-5, k
+
+
+@pytest.mark.slow
+def test_time_split_into_optimizing_and_checking(feasible):
+    opt, res = feasible
+    assert res.extra["optimize_s"] > 0 and res.extra["check_s"] > 0
+    assert res.extra["optimize_s"] + res.extra["check_s"] <= res.solve_s
+    # an unchecked result has spent nothing on checks; checking it later adds to both totals
+    r = opt.optimize(opt.problem(21.0), check=False)
+    assert r.extra["check_s"] == 0 and 0 < r.extra["optimize_s"] <= r.solve_s
+    before = r.solve_s
+    opt.check_result(r)
+    assert r.extra["check_s"] > 0 and r.solve_s == pytest.approx(before + r.extra["check_s"])
+    assert r.extra["optimize_s"] + r.extra["check_s"] <= r.solve_s * (1 + 1e-12)

@@ -146,8 +146,11 @@ def test_method_both_writes_the_comparison(both_run):
             assert r[q] == pytest.approx(o[q], rel=1e-12)
         assert r["wall_s"] == pytest.approx(o["solve_s"], rel=1e-12)
         assert r["wall_ratio"] == pytest.approx(g["wall_s"] / c["wall_s"])
+        assert r["optimize_ratio"] == pytest.approx(g["wall_s"] / c["optimize_s"])
         assert r["PL_diff"] == pytest.approx(c["PL"] - g["PL"])
         assert r["L_diff"] == pytest.approx(c["L"] - g["L"])
+    assert 0 < c["optimize_s"] and 0 < c["check_s"] and c["optimize_s"] + c["check_s"] <= c["wall_s"]
+    assert g["optimize_s"] == g["wall_s"] and g["check_s"] == 0
     assert g["n_evaluations"] == opt.loc["ga-nm", "n_evaluations"] and g["evaluation_unit"] == "model evaluations"
     # collocation: Ipopt iterations over its starts (optima.csv counts the starts)
     assert c["n_solves"] == opt.loc["collocation", "n_evaluations"] and c["n_evaluations"] > c["n_solves"]
