@@ -5,9 +5,12 @@
 
 One run does both methods on every (min_lift, category) and prints for each: best PL, its L,
 the model evaluations (GA + NM) or NLP iterations (collocation, summed over its starts), the
-wall time and the ratio of wall times ga-nm / collocation, with and without building the
-collocation NLPs (built once per category and min_lift, then reused for every C_in: the
-per-problem time excludes it, as a study amortizes it over six C_in).
+wall time and the ratio of wall times ga-nm / collocation three ways: the collocation
+optimizer alone (scan + start guesses + Ipopt, ``extra["optimize_s"]``; the baseline runs no
+verification, all its time is optimizing), with the checks of its optimum (Floquet stability,
+40-wingbeat CVODES transient, Fourier analysis: ``solve_s``, the ``wall_ratio`` of
+methods.csv), and with building the collocation NLPs too (built once per category and
+min_lift, then reused for every C_in, as a study amortizes it over six C_in).
 
 Target (issue 5): collocation's PL at least the baseline's (to 0.5 %) at least 50x faster.
 With the literal model L >= 1 (the paper's constraint) is infeasible at C_in = 21 for both
