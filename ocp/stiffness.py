@@ -21,7 +21,8 @@ over the starts is below ``min_lift`` the problem is reported infeasible with th
 numbers, instead of trusting an Ipopt run to prove infeasibility of a nonconvex problem.
 
 Starts: the paper's R3 stiffnesses, the best point of a coarse shooting scan over the free
-stiffnesses, the previous C_in's optimum (continuation), and for ``max_PL`` the max-L point.
+stiffnesses (by default by the compiled fixed-step RK4 of ``ocp.sweep``: it only ranks starts,
+see ``StiffnessOptions.scan_scheme``), the previous C_in's optimum (continuation), and for ``max_PL`` the max-L point.
 The best converged start is kept and ``starts`` says how many agree with it.
 
 Every optimum is then checked: Floquet multipliers of the CVODES orbit through the NLP's
