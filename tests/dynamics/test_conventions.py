@@ -36,17 +36,18 @@ RESULT_FLIPS = {
     "amplitude_definition": dict(amplitude_definition="first_harmonic"),
     "fourier_basis": dict(fourier_basis="cos"),
 }
-UNCONSUMED = {
-    # read by nothing in dynamics/ or ocp/shooting.py yet: the Table III bound and the Table IV
-    # deviation phase belong to the optimizer. Strict xfail: it turns red once they are used,
-    # so that this test gets the check it then needs.
+OPTIMIZER_ONLY = {
+    # read by the stiffness optimizer, not by the model or a transient: the Table III amplitude
+    # bound and the Table IV deviation phase. Their effect is tested where they act, in
+    # tests/ocp/test_stiffness.py (test_conventions_amplitude_bound_is_the_optimizers_bound,
+    # test_conventions_deviation_phase_reaches_table_iv).
     "amplitude_bound": dict(amplitude_bound=1.0),
     "deviation_phase": dict(deviation_phase="per_harmonic"),
 }
 
 
 def test_every_field_is_covered():
-    assert set(RHS_FLIPS) | set(RESULT_FLIPS) | set(UNCONSUMED) == set(Conventions.field_names())
+    assert set(RHS_FLIPS) | set(RESULT_FLIPS) | set(OPTIMIZER_ONLY) == set(Conventions.field_names())
 
 
 def _rhs_table(conv):
@@ -111,15 +112,12 @@ def test_fourier_basis_shifts_phases_by_a_quarter_turn(base_result):
         assert np.abs(c.phases - s.phases).max() > 1.0
 
 
-@pytest.mark.parametrize("name", sorted(UNCONSUMED))
-@pytest.mark.xfail(strict=True, reason="choice not consumed by dynamics/ or ocp/shooting.py yet")
-def test_unconsumed_choice_changes_a_result(name, base_result):
-    conv = Conventions(**UNCONSUMED[name])
+@pytest.mark.parametrize("name", sorted(OPTIMIZER_ONLY))
+def test_optimizer_only_choice_leaves_the_model_and_transient_alone(name, base_result):
+    conv = Conventions(**OPTIMIZER_ONLY[name])
     res = _result(conv)
-    same_rhs = np.array_equal(_rhs_table(conv), _rhs_table(Conventions()))
-    same_result = res.summary() == base_result.summary() and all(
-        np.array_equal(res.fourier[k].phases, base_result.fourier[k].phases) for k in res.fourier)
-    assert not (same_rhs and same_result), f"{name} changes nothing"
+    assert np.array_equal(_rhs_table(conv), _rhs_table(Conventions()))
+    assert res.summary() == base_result.summary()
 
 
 @pytest.mark.parametrize("name", sorted(Conventions.choices()))

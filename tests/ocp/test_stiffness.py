@@ -198,3 +198,52 @@ def test_time_split_into_optimizing_and_checking(feasible):
     opt.check_result(r)
     assert r.extra["check_s"] > 0 and r.solve_s == pytest.approx(before + r.extra["check_s"])
     assert r.extra["optimize_s"] + r.extra["check_s"] <= r.solve_s * (1 + 1e-12)
+
+
+@pytest.mark.slow
+def test_conventions_amplitude_bound_is_the_optimizers_bound():
+    # Conventions.amplitude_bound (Table III, MODEL.md choice 7) reaches the NLP. Maximizing L
+    # pushes the stroke amplitude up, so a bound below the max-L point's amplitude is active
+    # there and lowers the attainable L (min_lift = 1 is infeasible: the rows report max-L points)
+    from dynamics import Conventions, build_model
+
+    def max_l_point(conv):
+        opt = StiffnessOptimizer("A", model=build_model(conv), options=StiffnessOptions(scan=SCAN), min_lift=1.0)
+        res = opt.optimize(opt.problem(21.0))
+        assert res.status.startswith("infeasible"), res.status
+        return res
+
+    def amplitudes(res):
+        return np.radians([res.stroke_amp_deg, res.rotation_amp_deg, res.deviation_amp_deg])
+
+    free = max_l_point(Conventions())
+    bound = 0.8 * amplitudes(free)[:2].min()  # below both the stroke and rotation amplitudes
+    tight = max_l_point(Conventions(amplitude_bound=bound))
+    amps = amplitudes(tight)
+    assert np.all(amps <= bound * (1 + 1e-3))
+    assert amps.max() == pytest.approx(bound, rel=1e-3)  # the bound is active (on every angle alike)
+    assert tight.extra["max_L"] < 0.95 * free.extra["max_L"]
+
+
+@pytest.mark.slow
+def test_conventions_deviation_phase_reaches_table_iv():
+    # Conventions.deviation_phase (choice 8): delta_theta = gamma_theta_n - gamma_phi ("raw")
+    # or gamma_theta_n - n gamma_phi ("per_harmonic"); the two differ by (n - 1) gamma_phi
+    from dynamics import Conventions, build_model
+    from ocp.collocation import Collocation
+
+    rows = {}
+    for mode in ("raw", "per_harmonic"):
+        opts = StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), scan=SCAN)
+        opt = StiffnessOptimizer("B", model=build_model(Conventions(deviation_phase=mode)), options=opts,
+                                 min_lift=MIN_LIFT)
+        res = opt.optimize(opt.problem(21.0))
+        assert res.status == "ok", res.message
+        rows[mode] = res.extra["fourier"]
+    raw, per = rows["raw"], rows["per_harmonic"]
+    n = raw["theta_base_harmonic"]
+    assert n == 2  # deviation at twice the driving frequency in category B
+    assert raw["gamma_phi_deg"] == pytest.approx(per["gamma_phi_deg"], abs=1e-6)
+    expected = wrap_deg(raw["delta_theta_deg"] - (n - 1) * raw["gamma_phi_deg"])
+    assert per["delta_theta_deg"] == pytest.approx(expected, abs=1e-6)
+    assert abs(wrap_deg(per["delta_theta_deg"] - raw["delta_theta_deg"])) > 1.0
