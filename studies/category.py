@@ -245,7 +245,7 @@ def _load_optima(folder: Path) -> pd.DataFrame | None:
     return pd.read_csv(path) if path.is_file() else None
 
 
-def figure_optima(frames: dict, path: Path):
+def figure_optima(frames: dict, path: Path, min_lift: float = 1.0):
     """Figure 8: k_s, k_r, k_d, PL of the optima against C_in, one line per category and method."""
     fig, axes = plt.subplots(2, 2, figsize=(9, 6.5), sharex=True, constrained_layout=True)
     for ax, q in zip(axes.ravel(), ("k_s", "k_r", "k_d", "PL")):
@@ -268,7 +268,8 @@ def figure_optima(frames: dict, path: Path):
     handles, labels = axes[1, 1].get_legend_handles_labels()
     uniq = dict(zip(labels, handles))
     fig.legend(uniq.values(), uniq.keys(), loc="outside lower center", ncol=3, fontsize=7)
-    fig.suptitle("Figure 8: optimal stiffnesses and power loading vs C_in (x: L >= min_lift infeasible)")
+    fig.suptitle(f"Figure 8: optimal stiffnesses and power loading vs C_in, L >= {min_lift:g}"
+                 f"{' (paper: L >= 1)' if min_lift != 1 else ''}\nx: L >= {min_lift:g} infeasible, max-L point shown")
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
@@ -467,7 +468,7 @@ def main_for(category: str, argv=None) -> int:
     other = _load_optima(sib)
     if other is not None and len(other):
         frames[other_cat] = other
-    figure_optima(frames, out / FIGURES[0])
+    figure_optima(frames, out / FIGURES[0], args.min_lift)
     kin3 = {}
     for cat, folder in ((category, out), (other_cat, sib)):
         k = _load_kinematics(folder, f"{cat}3")
