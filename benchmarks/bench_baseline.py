@@ -74,24 +74,33 @@ def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
     return pairs
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_baseline_arguments(ap: argparse.ArgumentParser) -> None:
+    """The GA + Nelder-Mead budget options shared by the baseline benchmarks."""
     ap.add_argument("--c-in", type=float, default=21.0, help="input torque coefficient (default 21)")
-    ap.add_argument("--min-lift", type=float, default=1.0, help="lower bound on L (paper: 1)")
     ap.add_argument("--categories", nargs="+", default=["A", "B"], choices=["A", "B"])
     ap.add_argument("--population", type=int, default=20)
     ap.add_argument("--generations", type=int, default=5)
     ap.add_argument("--nm-evals", type=int, default=100, help="Nelder-Mead evaluation budget")
     ap.add_argument("--workers", type=int, default=0, help="processes for the GA population (0: every core)")
     ap.add_argument("--seed", type=int, default=0)
+
+
+def baseline_options(args) -> GANelderMeadOptions:
+    """The budget from ``add_baseline_arguments``; ``args.quick``: a smoke-run budget."""
+    if args.quick:
+        return GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=args.workers,
+                                   seed=args.seed, shooting=ShootingOptions(n_wingbeats=6, n_average=2))
+    return GANelderMeadOptions(population=args.population, generations=args.generations,
+                               nm_max_evaluations=args.nm_evals, workers=args.workers, seed=args.seed)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_baseline_arguments(ap)
+    ap.add_argument("--min-lift", type=float, default=1.0, help="lower bound on L (paper: 1)")
     ap.add_argument("--quick", action="store_true", help="6 wingbeats, population 6, 2 generations, 10 NM evaluations")
     args = ap.parse_args(argv)
-    if args.quick:
-        opts = GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=args.workers,
-                                   seed=args.seed, shooting=ShootingOptions(n_wingbeats=6, n_average=2))
-    else:
-        opts = GANelderMeadOptions(population=args.population, generations=args.generations,
-                                   nm_max_evaluations=args.nm_evals, workers=args.workers, seed=args.seed)
+    opts = baseline_options(args)
     problems = [StiffnessProblem(c, args.c_in, min_lift=args.min_lift) for c in args.categories]
     sh = opts.shooting
     print(f"GA + Nelder-Mead baseline: C_in = {args.c_in:g}, L >= {args.min_lift:g}, population {opts.population}, "

@@ -23,40 +23,24 @@ import argparse
 import sys
 import time
 
-from bench_baseline import head_to_head
+from bench_baseline import add_baseline_arguments, baseline_options, head_to_head
 
 from ocp import compare
-from ocp.baseline import GANelderMeadOptions
-from ocp.collocation import Collocation
 from ocp.optimum import StiffnessProblem
-from ocp.shooting import ShootingOptions
-from ocp.stiffness import StiffnessOptimizer, StiffnessOptions
+from ocp.stiffness import StiffnessOptimizer
+from studies.category import stiffness_options
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--c-in", type=float, default=21.0, help="input torque coefficient (default 21)")
+    add_baseline_arguments(ap)
     ap.add_argument("--min-lift", type=float, nargs="+", default=[1.0, 0.08],
                     help="lower bounds on L, one head to head each (default 1 = the paper's, and 0.08)")
-    ap.add_argument("--categories", nargs="+", default=["A", "B"], choices=["A", "B"])
-    ap.add_argument("--population", type=int, default=20)
-    ap.add_argument("--generations", type=int, default=5)
-    ap.add_argument("--nm-evals", type=int, default=100, help="Nelder-Mead evaluation budget")
-    ap.add_argument("--workers", type=int, default=0, help="processes for the GA population (0: every core)")
-    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true",
-                    help="GA 6x2 + 10 NM on 6-wingbeat transients, collocation 10 x 3 mesh (a smoke run)")
+                    help="GA 6x2 + 10 NM on 6-wingbeat transients, collocation on the quick study's mesh (a smoke run)")
     args = ap.parse_args(argv)
-    if args.quick:
-        ga = GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=args.workers,
-                                 seed=args.seed, shooting=ShootingOptions(n_wingbeats=6, n_average=2))
-        so = StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,
-                              scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)}, scan_wingbeats=8,
-                              scan_average=2, transient=ShootingOptions(n_wingbeats=10, n_average=3))
-    else:
-        ga = GANelderMeadOptions(population=args.population, generations=args.generations,
-                                 nm_max_evaluations=args.nm_evals, workers=args.workers, seed=args.seed)
-        so = StiffnessOptions()
+    ga = baseline_options(args)
+    so = stiffness_options(args.quick)
     sh = ga.shooting
     print(f"head to head at C_in = {args.c_in:g}, categories {' '.join(args.categories)}, "
           f"min_lift {' and '.join(f'{m:g}' for m in args.min_lift)}")
@@ -89,8 +73,8 @@ def main(argv=None) -> int:
                   f"{r['optimize_ratio']:.1f}x, checks included {r['wall_ratio']:.1f}x, checks and build "
                   f"included {with_build:.1f}x")
             summary.append((min_lift, coll.case, r, base, coll, with_build))
-    print(f"\nsummary (min_lift, case: ga-nm vs collocation; ratio = ga-nm / collocation wall time, 'opt' = "
-          f"collocation's optimizer alone, 'all' = with its checks, 'build' = with checks and NLP build):")
+    print("\nsummary (min_lift, case: ga-nm vs collocation; ratio = ga-nm / collocation wall time, 'opt' = "
+          "collocation's optimizer alone, 'all' = with its checks, 'build' = with checks and NLP build):")
     for min_lift, case, r, base, coll, with_build in summary:
         note = "" if min_lift == 1 else " [not the paper's L >= 1]"
         print(f"  L >= {min_lift:g}{note} {case}: ga-nm {base.status}, PL {base.PL:.5g}, L {base.L:.4g}, "

@@ -47,7 +47,7 @@ def euler_axes(q, sequence: str = "zxy"):
     w_x = theta' cos psi - phi' cos theta sin psi, w_y = psi' + phi' sin theta,
     w_z = theta' sin psi + phi' cos theta cos psi). Singular only at cos(theta) = 0.
     """
-    phi, theta, psi = q[0], q[1], q[2]
+    theta, psi = q[1], q[2]
     ex, ey, ez = ca.DM([1, 0, 0]), ca.DM([0, 1, 0]), ca.DM([0, 0, 1])
     if sequence == "zxy":
         a_phi = (rot_x(theta) @ rot_y(psi)).T @ ez

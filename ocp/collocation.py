@@ -199,7 +199,7 @@ class Collocation:
         return seg, first
 
     def discretize(self, model, blocks: dict, p) -> Discretized:
-        N, d = self.n_intervals, self.degree
+        N = self.n_intervals
         C, D, B = self.coefficients()
         tau = self.tau
         X, Xc = blocks["X"], blocks["Xc"]

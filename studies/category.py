@@ -367,7 +367,7 @@ def summary_text(s: dict) -> str:
         lines.append(f"  category {cat} ({c['method']}): {c['n_feasible']}/{c['n']} C_in feasible; "
                      f"mean PL of optima = {f(c['mean_PL'])} s/m (paper {paper.MEAN_PL[cat]:.4f})"
                      + ("" if c["n_feasible"] else f"; mean PL of the max-L points = {f(c['mean_PL_all_points'])}"))
-        lines.append(f"    best attainable L per C_in: " + ", ".join(f(v, 3) for v in c["max_L"]))
+        lines.append("    best attainable L per C_in: " + ", ".join(f(v, 3) for v in c["max_L"]))
         lines.append(f"    L = min_lift active at the optimum: {c['lift_active']} (paper: active)")
         fit = c["k_s_fit"] if c["n_feasible"] >= 3 else c["k_s_fit_all_points"]
         which = "optima" if c["n_feasible"] >= 3 else "all reported points"

@@ -6,7 +6,6 @@ import math
 import sys
 from dataclasses import dataclass, field
 
-import numpy as np
 import pytest
 
 pytest.importorskip("pymoo")

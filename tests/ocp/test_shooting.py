@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from dynamics import Conventions, build_model
+from dynamics import build_model
 from dynamics.morphology import G_ACCEL
 from ocp import ShootingOptions, SimulationResult, Simulator, check_params, fit_fourier, simulate
 
