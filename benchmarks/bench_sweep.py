@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 from dynamics import build_model  # noqa: E402
-from dynamics.morphology import G_ACCEL  # noqa: E402
+
 from ocp import ShootingOptions, Simulator  # noqa: E402
 from ocp.sweep import SweepGrid, SweepOptions, SweepSimulator, default_workers, run_sweep  # noqa: E402
 
@@ -55,7 +55,7 @@ def baseline_case(model, key, shooting: ShootingOptions) -> dict:
     i0 = (n - avg) * shooting.samples_per_wingbeat
     lift, power = ((sol.y[k, -1] - sol.y[k, i0]) / avg for k in (6, 7))
     conv, morph = model.conventions, model.morphology
-    return {"L": conv.lift_wings * lift / (morph.m_body * G_ACCEL), "PL": lift / power,
+    return {"L": conv.lift_wings * lift / morph.weight, "PL": lift / power,
             "time": wall, "ok": sol.status == 0, "nfev": sol.nfev}
 
 

@@ -135,6 +135,7 @@ def _loads_blade_elements(omega, morph: Morphology, conv: Conventions, eps):
     C_rot = rotational_coefficient(morph)
     n = conv.n_blade_elements
     zeta = (np.arange(n) + 0.5) / n  # chord points for the damping (fractions of c)
+    damping = 0.5 * rho * morph.C_rd * _soft_abs(w_y, eps) * w_y
     F = ca.DM.zeros(3)
     M = ca.DM.zeros(3)
     for r, dr, c in zip(*blade_element_nodes(morph, n)):
@@ -147,12 +148,13 @@ def _loads_blade_elements(omega, morph: Morphology, conv: Conventions, eps):
         r_rot = r * e_y + _chord_fraction(kin, conv, "rot") * c * chord_dir
         F = F + dF_t + dF_r
         M = M + ca.cross(r_cp, dF_t) + ca.cross(r_rot, dF_r)
-        for z_frac in zeta:
-            z = sigma * z_frac * c
-            dz = c / n
-            dF_d = ca.vertcat(-0.5 * rho * morph.C_rd * _soft_abs(w_y, eps) * w_y * abs(z) * z * dz * dr, 0, 0)
-            F = F + dF_d
-            M = M + ca.cross(r * e_y + z * e_z, dF_d)
+        # damping: dF_x(z) = -d |z| z dz dr at (0, r, z); its chord sums are numbers, so the
+        # moment (0, z dF_x, -r dF_x) summed over the chord points needs no symbolic loop
+        z = sigma * zeta * c
+        dz = c / n
+        s2, s3 = float(np.sum(np.abs(z) * z) * dz), float(np.sum(np.abs(z) * z ** 2) * dz)
+        F = F + ca.vertcat(-damping * s2 * dr, 0, 0)
+        M = M + ca.vertcat(0, -damping * s3 * dr, r * damping * s2 * dr)
     return F, M
 
 

@@ -5,12 +5,12 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from . import frames
 from .conventions import Conventions
 from .equations import PARAM_NAMES, STATE_NAMES, Dynamics
 from .morphology import Morphology
 
 OUTPUT_NAMES = ("lift", "power", "alpha", "aero_power", "energy", "F_body", "M_aero", "omega")
-QUAD_NAMES = ("lift", "power", "aero_power")
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ def build_model(conventions: Conventions | None = None, morphology: Morphology |
     xdot = ca.vertcat(x[3:], ddq)
     quad = ca.vertcat(d.lift, d.power, d.aero_power)
     rhs = ca.Function("rhs", [x, t, p], [xdot], ["x", "t", "p"], ["xdot"])
-    F_body = ca.vertcat(*[ca.dot(row, d.F_aero) for row in _body_rows(d)])
+    F_body = frames.rotation_matrix(x[:3], conv.euler_sequence) @ d.F_aero
     outs = [d.lift, d.power, d.alpha, d.aero_power, d.energy, F_body, d.M_aero, d.omega]
     outputs = ca.Function("outputs", [x, t, p], outs, ["x", "t", "p"], list(OUTPUT_NAMES))
     none = ca.SX(0, 1)
@@ -80,8 +80,3 @@ def build_model(conventions: Conventions | None = None, morphology: Morphology |
                       ca.dyn_in(), ca.dyn_out())
     return Model(rhs=rhs, outputs=outputs, ode=ode, dae=dae, morphology=morph, conventions=conv)
 
-
-def _body_rows(d: Dynamics):
-    from .frames import rotation_matrix
-    R = rotation_matrix(d.x[:3], d.conv.euler_sequence)
-    return [R[i, :].T for i in range(3)]

@@ -54,7 +54,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from .optimum import C_IN_DEFAULT, OptimumResult, StiffnessProblem
+from .optimum import OptimumResult, StiffnessProblem
 from .shooting import ShootingOptions
 
 METHOD = "ga-nm"
@@ -367,14 +367,6 @@ def _status(best: Evaluation | None, problem: StiffnessProblem, amplitude_bound:
             f"> {math.degrees(amplitude_bound):.1f} deg")
 
 
-def default_case(problem: StiffnessProblem) -> str:
-    """Table IV case name (A1..B6) when C_in is one of the paper's, else e.g. ``A@C_in=100``."""
-    for i, c in enumerate(C_IN_DEFAULT, start=1):
-        if math.isclose(problem.C_in, c):
-            return problem.case_name(i)
-    return f"{problem.category}@C_in={problem.C_in:g}"
-
-
 def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | None = None, model=None,
                    progress: Callable[[str], None] | None = None, *,
                    objective: Callable[[dict], Measurement] | None = None,
@@ -395,7 +387,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
     amplitude_bound : float, optional
         Amplitude bound [rad]; default the model's Conventions.amplitude_bound.
     case : str, optional
-        Row name; default :func:`default_case`.
+        Row name; default ``problem.default_case``.
 
     Returns
     -------
@@ -417,7 +409,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
         amplitude_bound = objective.amplitude_bound
     box = UnitBox(problem)
     say = progress or (lambda line: None)
-    case = case or default_case(problem)
+    case = case or problem.default_case
 
     pool = None
     if options.n_workers > 1:

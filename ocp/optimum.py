@@ -67,6 +67,14 @@ class StiffnessProblem:
         """Table IV column name, e.g. ``A3`` for the third C_in."""
         return f"{self.category}{index}"
 
+    @property
+    def default_case(self) -> str:
+        """A1..B6 when C_in is one of the paper's, else e.g. ``B@C_in=40``."""
+        for i, c in enumerate(C_IN_DEFAULT, start=1):
+            if math.isclose(self.C_in, c):
+                return self.case_name(i)
+        return f"{self.category}@C_in={self.C_in:g}"
+
     def full_params(self, values: dict) -> dict:
         """k_s, k_r, k_d, C_in from the free values (k_d fixed in category A)."""
         out = {"k_d": self.k_d_fixed, **{k: float(values[k]) for k in self.free}, "C_in": float(self.C_in)}

@@ -23,12 +23,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from dynamics import Conventions, build_model
-from dynamics.morphology import G_ACCEL, Morphology
+from dynamics.morphology import Morphology
 
 from .collocation import Collocation
 from .optimum import TABLE_III_BOUNDS
@@ -222,7 +222,7 @@ def transient_measures(sim: Simulator, res: SimulationResult, prefix: str) -> di
     dense = sim.dense_outputs(res)
     mask = res.t >= res.t[-1] - 1 + 0.5 / sim.options.samples_per_wingbeat  # one wingbeat, end point once
     conv, morph = sim.model.conventions, sim.model.morphology
-    to_L = conv.lift_wings / (morph.m_body * G_ACCEL)
+    to_L = conv.lift_wings / morph.weight
     hs = half_strokes(res.x[3, mask], to_L * dense["lift"][mask])
     out = {f"{prefix}_{k}": v for k, v in hs.items()}
     out[f"{prefix}_asymmetry"] = asymmetry(hs["mean_1"], hs["mean_2"])
@@ -521,11 +521,6 @@ def optima_measures(category: str, results, conventions: Conventions, n_harmonic
             out[f"{category}_k_s_slope"] = float(b)
             out[f"{category}_k_s_r2"] = 1 - float(np.sum((y - a - b * x) ** 2)) / ss
     return out
-
-
-def with_stiffness(options: MeasureOptions, stiffness) -> MeasureOptions:
-    """A copy of ``options`` with other optimizer settings (None skips the optimizations)."""
-    return replace(options, stiffness=stiffness)
 
 
 def table_ii_shift(row: dict, reference: dict, cases: Sequence[str] = ("R1", "R2", "R3", "R4")) -> float:

@@ -14,7 +14,6 @@ import casadi as ca
 import numpy as np
 
 from dynamics import Model, build_model
-from dynamics.morphology import G_ACCEL
 
 from .fourier import FourierSeries, fit_fourier
 
@@ -225,7 +224,7 @@ class Simulator:
         i0 = (o.n_wingbeats - o.n_average) * spw
         means = (quad[:, -1] - quad[:, i0]) / o.n_average
         res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in means)
-        res.L = conv.lift_wings * res.mean_lift / (morph.m_body * G_ACCEL)
+        res.L = conv.lift_wings * res.mean_lift / morph.weight
         if conv.power_loading == "ratio_of_means":
             res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
         else:

@@ -401,7 +401,7 @@ class StiffnessOptimizer:
             previous = [previous]
         tic = time.perf_counter()
         C = float(problem.C_in)
-        case = case or default_case(problem)
+        case = case or problem.default_case
         prior = list(prior)
         guesses = []
         if fresh:
@@ -654,14 +654,6 @@ class StiffnessOptimizer:
                                hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
 
 
-def default_case(problem: StiffnessProblem) -> str:
-    """A1..B6 when C_in is one of the paper's, else e.g. ``B@C_in=40``."""
-    for i, c in enumerate(C_IN_DEFAULT, start=1):
-        if math.isclose(problem.C_in, c):
-            return problem.case_name(i)
-    return f"{problem.category}@C_in={problem.C_in:g}"
-
-
 def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check: bool = True) -> list[OptimumResult]:
     """Optimize every C_in in order, each continued from the previous one; failures are kept.
 
@@ -675,7 +667,7 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
             res = optimizer.optimize(optimizer.problem(C), previous=prev, check=check)
         except (RuntimeError, ValueError) as err:
             p = optimizer.problem(C)
-            res = OptimumResult(case=default_case(p), category=p.category, C_in=float(C), method=METHOD,
+            res = OptimumResult(case=p.default_case, category=p.category, C_in=float(C), method=METHOD,
                                 status=f"failed: {err}", message=str(err))
         out.append(res)
         say(f"{res.case} C_in = {C:g}: {res.status}; k_s = {res.k_s:.4g}, k_r = {res.k_r:.4g}, "

@@ -25,7 +25,6 @@ import pandas as pd
 
 from dynamics import build_model
 from dynamics.geometry import chord_snapshots, tip_path
-from dynamics.morphology import G_ACCEL
 from ocp import ShootingOptions, SimulationResult, Simulator
 from ocp.shooting import INTEGRATORS
 
@@ -267,7 +266,7 @@ def figure_lift(runs, simulator: Simulator, table: pd.DataFrame, options, path: 
     import matplotlib.pyplot as plt
 
     model = simulator.model
-    scale = model.conventions.lift_wings / (model.morphology.m_body * G_ACCEL)
+    scale = model.conventions.lift_wings / model.morphology.weight
     fig, axes = plt.subplots(1, len(runs), figsize=(3.6 * len(runs), 3.8), squeeze=False,
                              sharey=True, layout="constrained")
     by_case = table.set_index("case")

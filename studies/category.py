@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._common import make_parser, run_main, write_run_record  # sets the headless backend first
+from ._common import make_parser, write_run_record  # sets the headless backend first
 
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
@@ -84,8 +84,7 @@ def ga_nm_options(quick: bool, workers: int = 1):
 
 
 def _unavailable(problem, err) -> OptimumResult:
-    from ocp.stiffness import default_case
-    return OptimumResult(case=default_case(problem), category=problem.category, C_in=float(problem.C_in),
+    return OptimumResult(case=problem.default_case, category=problem.category, C_in=float(problem.C_in),
                          method="ga-nm", status=f"failed: ga-nm not available ({err})", message=str(err))
 
 
@@ -104,8 +103,7 @@ def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say, workers: i
         except ImportError as err:
             res = _unavailable(problem, err)
         except (RuntimeError, ValueError) as err:
-            from ocp.stiffness import default_case
-            res = OptimumResult(case=default_case(problem), category=problem.category, C_in=float(C),
+            res = OptimumResult(case=problem.default_case, category=problem.category, C_in=float(C),
                                 method="ga-nm", status=f"failed: {err}", message=str(err))
         say(f"{res.case} C_in = {C:g} ga-nm: {res.status}; k_s = {res.k_s:.4g}, k_r = {res.k_r:.4g}, "
             f"k_d = {res.k_d:.4g}, PL = {res.PL:.4g}, L = {res.L:.4g}, {res.n_evaluations} evaluations, "
@@ -506,7 +504,3 @@ def main_for(category: str, argv=None) -> int:
                                 per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
                                 ga_nm_workers=args.workers, comparison=comparison))
     return 0
-
-
-def run(category: str, argv=None) -> int:
-    return run_main(lambda a: main_for(category, a), argv)

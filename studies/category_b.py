@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import sys
 
-from .category import main_for, run_main
+from ._common import run_main
+from .category import main_for
 
 CATEGORY = "B"
 

@@ -39,7 +39,8 @@ def find_cycles(cases: pd.DataFrame, mesh: Collocation, model=None, n_wingbeats:
     for case, c in cases.iterrows():
         params = dict(k_s=c.k_s, k_r=c.k_r, k_d=c.k_d, C_in=c.C_in)
         tr = sim.run(**params)
-        res = solver.solve(**params, guess="shooting")
+        # the transient's last wingbeat is the shooting guess (the solver would integrate it again)
+        res = solver.solve(**params, guess=tr.last_cycles(1) if tr.success else "shooting")
         if not res.success:  # a failed solve is reported; the harmonic guess gets its chance
             alt = solver.solve(**params, guess="harmonic")
             res = alt if alt.success else res

@@ -33,11 +33,12 @@ from ocp.reproduction import (SCALE_VARIANTS, MeasureOptions, beside, fit_log_sc
                               map_statistics, one_at_a_time, optima_measures, rms_log_error, run_sensitivity,
                               scaled_table_ii, table_ii_max_change, table_ii_shift)
 from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
-from ocp.stiffness import TABLE_IV_ROWS, StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
+from ocp.stiffness import TABLE_IV_ROWS, StiffnessOptimizer, StiffnessOptions, optimize_category, wrap_deg  # noqa: E402
 from ocp.sweep import SweepGrid, SweepOptions, axis_values, run_sweep  # noqa: E402
 
 from . import claims, paper  # noqa: E402
 from .cases import kinematics_vs_paper, run_cases, shooting_options, table_ii  # noqa: E402
+from .category import stiffness_options  # noqa: E402
 
 STUDY = "reproduce"
 PAPER_GRID = {"k_r": (2, 20, 2), "k_d": (30, 2010, 20)}
@@ -95,15 +96,6 @@ class Plan:
     reductions: tuple = field(default=())
 
 
-def quick_stiffness() -> StiffnessOptions:
-    """A coarse mesh, a small scan and short check transients."""
-    return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,
-                            scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)},
-                            scan_wingbeats=8, scan_average=2,
-                            transient=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50),
-                            threshold_growth=1.6, threshold_rtol=5e-2)
-
-
 def make_plan(mode: str, min_lift: float) -> Plan:
     """The full study, ``quick`` (fewer wingbeats, coarser meshes, fewer C_in) or ``smoke``."""
     if mode == "full":
@@ -116,10 +108,10 @@ def make_plan(mode: str, min_lift: float) -> Plan:
     quick = shooting_options(True)
     if mode == "quick":
         return Plan("quick", quick, Collocation(n_intervals=10, degree=3), QUICK_GRID,
-                    SweepOptions(shooting=ShootingOptions(n_wingbeats=6, n_average=2)), quick_stiffness(),
+                    SweepOptions(shooting=ShootingOptions(n_wingbeats=6, n_average=2)), stiffness_options(quick=True),
                     (17.0, 21.0, 27.0), True,
                     MeasureOptions(shooting=quick, cycle_mesh=Collocation(n_intervals=10, degree=3),
-                                   map_k_r=(2.0, 14.0), map_k_d=(70.0, 1410.0), stiffness=quick_stiffness(),
+                                   map_k_r=(2.0, 14.0), map_k_d=(70.0, 1410.0), stiffness=stiffness_options(quick=True),
                                    c_in_B=(21.0,), c_in_A=(21.0,), min_lift=min_lift),
                     scale_scan=5, scale_maxiter=6,
                     reductions=("transients of 6 wingbeats, the last 2 averaged (paper: 40 and 10)",
@@ -203,7 +195,7 @@ def table_iv_frame(results_l1: dict, results_x: dict) -> pd.DataFrame:
                 o1, ox = float(f1.get(row, math.nan)), float(fx.get(row, math.nan))
                 d1, dx = o1 - p, ox - p
                 if row.startswith(("gamma_", "delta_")):  # phases: the difference wrapped to (-180, 180]
-                    d1, dx = (float(-((-d + 180.0) % 360.0 - 180.0)) if math.isfinite(d) else d for d in (d1, dx))
+                    d1, dx = wrap_deg(d1), wrap_deg(dx)
                 rows.append(dict(row=row, case=r1.case, C_in=r1.C_in, paper=p, ours_L1_max_L_point=o1,
                                  diff_L1=d1, status_L1=r1.status, ours_extra=ox, diff_extra=dx,
                                  status_extra=rx.status))
