@@ -1,9 +1,18 @@
 """One wingbeat by CVODES from a given state: periodicity check, monodromy, Floquet multipliers.
 
-The monodromy matrix ``M = dx(T)/dx(0)`` comes from CVODES forward sensitivities (the
-Jacobian of a one-period integrator with respect to ``x0``). Its eigenvalues are the
-Floquet multipliers of the orbit: it is asymptotically stable iff every ``|mu| < 1``.
-By Liouville's formula ``det M = exp(int_0^T tr(df/dx) dt)``, which the tests use.
+The monodromy matrix ``M = dx(T)/dx(0)`` comes, by default, from the variational equations
+``x' = f(x, t), Phi' = (df/dx) Phi, Phi(0) = I`` integrated by CVODES as one ODE of n + n^2
+states (``monodromy_method="variational"``), or from CVODES forward sensitivities of a
+one-period integrator (``"sensitivity"``, CasADi's ``jacobian(xf, x0)``). Both are exact up
+to the integrator's tolerance and agree to ~1e-7 relative on the wing model; the
+variational form is ~9x faster there (category A's stiff k_d = 5e4: 0.08 s against 0.73 s),
+because the sensitivity integrator also differentiates the quadratures and runs a
+staggered corrector per direction. A central-difference monodromy (:meth:`monodromy_fd`) is
+kept for verification only: its error is ~ tol/step times the flow's amplification, 0.07
+max-abs (|M| up to 141) on that stiff orbit with tol 1e-10 and step 1e-6.
+The eigenvalues of M are the Floquet multipliers of the orbit: it is asymptotically
+stable iff every ``|mu| < 1``. By Liouville's formula ``det M = exp(int_0^T tr(df/dx) dt)``,
+which the tests use.
 """
 from __future__ import annotations
 
@@ -12,6 +21,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+
+MONODROMY_METHODS = ("variational", "sensitivity")
 
 
 @dataclass(frozen=True)
@@ -82,14 +94,20 @@ class OnePeriod:
         T, in the ode's time units (one wingbeat = 1).
     n_grid : int
         Output intervals of the check trajectory.
+    monodromy_method : {"variational", "sensitivity"}
+        How :meth:`monodromy` differentiates the flow (see the module docstring).
     rtol, atol : float
         CVODES tolerances (also for the sensitivities).
     """
 
     def __init__(self, ode: ca.Function, period: float = 1.0, n_grid: int = 100,
-                 rtol: float = 1e-10, atol: float = 1e-10, max_num_steps: int = 100000):
+                 rtol: float = 1e-10, atol: float = 1e-10, max_num_steps: int = 100000,
+                 monodromy_method: str = "variational"):
         if not (period > 0 and math.isfinite(period)):
             raise ValueError(f"period must be positive and finite, got {period!r}")
+        if monodromy_method not in MONODROMY_METHODS:
+            raise ValueError(f"monodromy_method must be one of {MONODROMY_METHODS}, got {monodromy_method!r}")
+        self.monodromy_method = monodromy_method
         self.period = float(period)
         self.t = np.linspace(0.0, self.period, int(n_grid) + 1)
         shifted = shift_time(ode)
@@ -100,6 +118,8 @@ class OnePeriod:
         p = ca.MX.sym("p", self._final.size1_in("p"))
         xf = self._final(x0=x0, p=p)["xf"]
         self._monodromy = ca.Function("monodromy", [x0, p], [ca.jacobian(xf, x0)], ["x0", "p"], ["M"])
+        self._variational = ca.integrator("one_period_variational", "cvodes", variational_ode(shifted),
+                                          0.0, self.period, opts)
 
     @staticmethod
     def _p(p, t0):
@@ -128,9 +148,22 @@ class OnePeriod:
         """State after one period from ``x0`` at ``t0``."""
         return np.array(self._final(x0=np.asarray(x0, float).ravel(), p=self._p(p, t0))["xf"]).ravel()
 
-    def monodromy(self, x0, p, t0: float = 0.0) -> np.ndarray:
-        """``dx(t0 + T)/dx(t0)`` (n x n) by CVODES forward sensitivities."""
-        return np.array(self._monodromy(np.asarray(x0, float).ravel(), self._p(p, t0)))
+    def monodromy(self, x0, p, t0: float = 0.0, method: str | None = None) -> np.ndarray:
+        """``dx(t0 + T)/dx(t0)`` (n x n) by ``method`` (default ``self.monodromy_method``).
+
+        "variational": CVODES on the variational equations; "sensitivity": CVODES forward
+        sensitivities of the one-period integrator.
+        """
+        method = method or self.monodromy_method
+        x0 = np.asarray(x0, float).ravel()
+        if method == "sensitivity":
+            return np.array(self._monodromy(x0, self._p(p, t0)))
+        if method != "variational":
+            raise ValueError(f"method must be one of {MONODROMY_METHODS}, got {method!r}")
+        n = x0.size
+        xf = np.array(self._variational(x0=np.concatenate([x0, np.eye(n).ravel(order="F")]),
+                                        p=self._p(p, t0))["xf"]).ravel()
+        return xf[n:].reshape(n, n, order="F")
 
     def floquet(self, x0, p, t0: float = 0.0) -> FloquetResult:
         """Floquet multipliers of the orbit through ``x0`` at ``t0`` (RuntimeError if CVODES fails)."""
@@ -159,6 +192,32 @@ def shift_time(ode: ca.Function) -> ca.Function:
     out = ode(t=t0 + t, x=x, z=z, p=p, u=u)
     return ca.Function(f"{ode.name()}_shifted", [t, x, z, ca.vertcat(p, t0), u],
                        [out["ode"], out["alg"], out["quad"], out["zero"]], ca.dyn_in(), ca.dyn_out())
+
+
+def variational_ode(ode: ca.Function) -> ca.Function:
+    """The DAE-signature ode of ``(x, vec Phi)`` with ``Phi' = (df/dx) Phi`` (no quadratures).
+
+    ``Phi(T)`` from ``Phi(0) = I`` is the monodromy matrix. ``ode`` must have no algebraic
+    states; its quadratures are dropped.
+    """
+    if ode.size1_in("z"):
+        raise ValueError("variational_ode needs an ode without algebraic states (use the ODE form, Model.ode)")
+    if not ode.is_a("SXFunction"):
+        try:
+            ode = ode.expand()  # SX: the n^2 Jacobian products evaluate several times faster
+        except RuntimeError:
+            pass
+    sym = ca.SX if ode.is_a("SXFunction") else ca.MX
+    n = ode.size1_in("x")
+    t = sym.sym("t")
+    x = sym.sym("x", n)
+    phi = sym.sym("Phi", n, n)
+    p = sym.sym("p", ode.size1_in("p"))
+    none = sym(0, 1)
+    f = ode(t=t, x=x, z=none, p=p, u=sym.sym("u", ode.size1_in("u")))["ode"]
+    rhs = ca.vertcat(f, ca.vec(ca.jacobian(f, x) @ phi))
+    return ca.Function("variational_ode", [t, ca.vertcat(x, ca.vec(phi)), none, p, none],
+                       [rhs, none, none, none], ca.dyn_in(), ca.dyn_out())
 
 
 def liouville_ode(rhs: ca.Function) -> ca.Function:

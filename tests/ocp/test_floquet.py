@@ -21,11 +21,22 @@ def test_linear_damped_oscillator_monodromy_is_expm():
     x0 = periodic_state(*p, model.c, [0.0])[:, 0]
     M = one.monodromy(x0, p)
     np.testing.assert_allclose(M, monodromy(30.0, 12.0, 200.0, model.c), atol=1e-8)
+    M_sens = one.monodromy(x0, p, method="sensitivity")
+    np.testing.assert_allclose(M_sens, monodromy(30.0, 12.0, 200.0, model.c), atol=1e-8)
     fl = one.floquet(x0, p)
     # every oscillator's multipliers have modulus exp(-c/2 T)
     np.testing.assert_allclose(np.abs(fl.multipliers), math.exp(-model.c / 2), rtol=1e-7)
     assert fl.stable and fl.max_modulus < 1
     assert one.check(x0, p).residual < 1e-6  # states ~10: the integrator's own error
+
+
+def test_monodromy_method_is_checked():
+    model = linear_model(c=0.8)
+    with pytest.raises(ValueError, match="monodromy_method"):
+        OnePeriod(model.ode, 1.0, monodromy_method="finite-differences")
+    one = OnePeriod(model.ode, 1.0, n_grid=1)
+    with pytest.raises(ValueError, match="method must be one of"):
+        one.monodromy(np.zeros(6), [30.0, 12.0, 200.0, 20.0], method="fd")
 
 
 def test_verdict_is_strict_unit_circle():
@@ -52,6 +63,9 @@ def test_full_model_sensitivities_match_finite_differences(r3_cycle):
     M = one.monodromy(x0, p, res.t0)
     M_fd = one.monodromy_fd(x0, p, res.t0, step=1e-5)
     np.testing.assert_allclose(M, M_fd, atol=2e-5 * np.abs(M).max())
+    # the two exact forms (variational equations, CVODES sensitivities) agree far closer
+    M_sens = one.monodromy(x0, p, res.t0, method="sensitivity")
+    np.testing.assert_allclose(M, M_sens, atol=1e-8 * np.abs(M).max())
     # the base point does not change the multipliers (t0 = 0 versus the mesh start)
     fl0 = solver.checker.floquet(res.x[:, 0], p, 0.0)
     np.testing.assert_allclose(np.sort(np.abs(fl0.multipliers)), np.sort(np.abs(res.floquet.multipliers)),
