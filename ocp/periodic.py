@@ -87,6 +87,12 @@ class SolverOptions:
         Intervals of the uniform output grid over the wingbeat.
     guess_wingbeats : int
         Wingbeats of the transient from rest used by ``guess="shooting"``.
+    mumps_pivot_order : int
+        Ipopt's ``mumps_pivot_order``, the fill-reducing ordering of the KKT factorization:
+        5 = METIS (default), 0 = AMD, 7 = MUMPS's automatic choice (Ipopt's default). Only the
+        speed changes, not the iterates: on the stiffness NLPs (650 variables) METIS took the
+        same iterations and ~20 % less time than 7 in category A (one optimization at C_in = 17,
+        21, 27: 0.58-0.70 s against 0.78-0.86 s), and the same time in category B.
     ipopt : dict
         Any further Ipopt options (name -> value).
     """
@@ -99,6 +105,7 @@ class SolverOptions:
     check_rtol: float = 1e-10
     n_grid: int = 100
     guess_wingbeats: int = 40
+    mumps_pivot_order: int = 5
     ipopt: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -112,12 +119,14 @@ class SolverOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise ValueError(f"SolverOptions.{name} must be a positive integer, got {v!r}")
+        if self.mumps_pivot_order not in range(8):
+            raise ValueError(f"SolverOptions.mumps_pivot_order must be an integer 0..7, got {self.mumps_pivot_order!r}")
 
     def ipopt_options(self) -> dict:
         opts = {"ipopt.print_level": int(self.print_level), "print_time": False,
                 "ipopt.tol": self.tol, "ipopt.constr_viol_tol": self.tol,
                 "ipopt.max_iter": int(self.max_iter), "ipopt.hessian_approximation": self.hessian,
-                "ipopt.sb": "yes"}
+                "ipopt.sb": "yes", "ipopt.mumps_pivot_order": int(self.mumps_pivot_order)}
         if self.warm_start_multipliers:
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
                          "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})

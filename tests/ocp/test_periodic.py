@@ -174,3 +174,17 @@ def test_bad_inputs_say_what_to_change(model, coarse):
         coarse.solve(**R3, guess=PeriodicResult(status="x", w=np.zeros(3)))
     with pytest.raises(ValueError, match="k_d"):
         coarse.solve(**dict(R3, k_d=-1))
+
+
+def test_kkt_ordering_changes_speed_not_the_orbit(model, coarse):
+    """SolverOptions.mumps_pivot_order (METIS by default) against MUMPS's own choice: same iterates."""
+    with pytest.raises(ValueError, match="mumps_pivot_order"):
+        SolverOptions(mumps_pivot_order=9)
+    assert coarse.problem.options.ipopt_options()["ipopt.mumps_pivot_order"] == 5
+    auto = PeriodicProblem(model, options=SolverOptions(mumps_pivot_order=7)).transcribe(
+        Collocation(n_intervals=20, degree=4))
+    a, b = coarse.solve(**R3, guess="harmonic", check=False), auto.solve(**R3, guess="harmonic", check=False)
+    assert a.success and b.success
+    assert a.iterations == b.iterations
+    assert a.L == pytest.approx(b.L, rel=1e-9) and a.PL == pytest.approx(b.PL, rel=1e-9)
+    np.testing.assert_allclose(a.x, b.x, atol=1e-8)
