@@ -16,7 +16,6 @@ controlled alternative.
 """
 from __future__ import annotations
 
-import contextlib
 import csv
 import functools
 import hashlib
@@ -39,6 +38,7 @@ import numpy as np
 
 from dynamics import Model
 
+from .parallel import default_workers, exit_with_parent, single_threaded_blas_env
 from .shooting import ShootingOptions, SimulationResult, Simulator, check_params
 
 KEY_COLUMNS = ("k_r", "k_d", "k_s", "C_in")
@@ -511,14 +511,6 @@ class SweepReport:
         return asdict(self)
 
 
-def default_workers() -> int:
-    """Cores this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
-
-
 def run_sweep(cases: SweepGrid | Sequence[Sequence[float]], path: Path | str,
               options: SweepOptions | None = None, *, workers: int | None = None,
               executor: str = "local", scheduler=None, max_cases: int | None = None,
@@ -597,43 +589,6 @@ def _chunks(todo: list, slots: int, chunk_size: int | None) -> list[list]:
     return [todo[i:i + size] for i in range(0, len(todo), size)]
 
 
-BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-@contextlib.contextmanager
-def single_threaded_blas_env():
-    """Set the BLAS thread variables to 1 (unless set) while worker processes start.
-
-    Each case's Fourier fit is a small least-squares solve; on a loaded machine a
-    multithreaded BLAS in every worker spins and slows a case ~10x (measured 53 ms vs
-    8 ms). Spawned workers read these variables when they import numpy.
-    """
-    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
-    for v in BLAS_THREAD_VARIABLES:
-        os.environ.setdefault(v, "1")
-    try:
-        yield
-    finally:
-        for v, old in saved.items():
-            if old is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = old
-
-
-def _exit_with_parent(parent: int, every: float = 1.0):
-    """Worker initializer: end this worker when the sweep's process is gone.
-
-    A sweep killed with SIGKILL cannot stop its pool; its workers would idle forever.
-    """
-    def watch():
-        while os.getppid() == parent:
-            time.sleep(every)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
-
-
 def _pool_run(todo, options, workers, store, bar, chunk_size):
     """Local processes, one simulator each; a bounded number of chunks in flight.
 
@@ -643,7 +598,7 @@ def _pool_run(todo, options, workers, store, bar, chunk_size):
     chunks = _chunks(todo, workers, chunk_size)
     with single_threaded_blas_env(), \
             ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
+                                initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
         return _drain(chunks, lambda c: pool.submit(run_chunk, options, c), 4 * workers, store, bar,
                       lambda fs: wait(fs, return_when=FIRST_COMPLETED)[0])
 
