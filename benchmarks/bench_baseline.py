@@ -66,7 +66,7 @@ def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
                   f"{r['n_evaluations']} {r['evaluation_unit']}"
                   + (f" over {r['n_solves']} NLP solves" if r["method"] == compare.COLLOCATION else "")
                   + f", wall {r['wall_s']:.2f} s"
-                  + (f" ({r['nlp_s']:.2f} s in Ipopt)" if r["method"] == compare.COLLOCATION else ""))
+                  + (f" ({r['nlp_s']:.2f} s in Ipopt, summed over the starts)" if r["method"] == compare.COLLOCATION else ""))
             if r["method"] == compare.BASELINE:
                 print(f"  {r['case']}: wall ratio ga-nm/collocation = {r['wall_ratio']:.1f}x, collocation - ga-nm: "
                       f"PL {r['PL_diff_percent']:+.2f} %, L {r['L_diff_percent']:+.2f} %; compared: {r['compared']}; "

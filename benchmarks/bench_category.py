@@ -1,7 +1,7 @@
 """Benchmark: the full six-C_in category B optimization by collocation (issue 4).
 
     python benchmarks/bench_category.py [--category B] [--c-in 17 19 21 23 25 27] [--min-lift 1]
-        [--quick] [--threshold]
+        [--quick] [--threshold] [--workers 1]
 
 Prints the NLP build time, the wall time of every C_in (scan, starts, Floquet and transient
 checks included) and of the whole study, each also as a ratio to a baseline measured in
@@ -30,6 +30,8 @@ def main(argv=None) -> int:
     ap.add_argument("--min-lift", type=float, default=1.0)
     ap.add_argument("--quick", action="store_true", help="the studies' --quick options (coarse mesh)")
     ap.add_argument("--threshold", action="store_true", help="also time the C_in threshold search")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="processes running the starts side by side (StiffnessOptions.workers; 0: every core)")
     args = ap.parse_args(argv)
 
     model = build_model()
@@ -41,8 +43,9 @@ def main(argv=None) -> int:
     print(f"baseline: one 40-wingbeat CVODES transient at R3: {unit:.3f} s")
 
     t_all = time.perf_counter()
-    opt = StiffnessOptimizer(args.category, model, stiffness_options(args.quick), min_lift=args.min_lift)
-    print(f"build (max-PL and max-L NLPs, {opt.options.collocation.describe()}): {opt.build_s:.2f} s "
+    opt = StiffnessOptimizer(args.category, model, stiffness_options(args.quick, args.workers), min_lift=args.min_lift)
+    print(f"build (max-PL and max-L NLPs, {opt.options.collocation.describe()}, {opt.n_workers} worker(s)): "
+          f"{opt.build_s:.2f} s "
           f"= {opt.build_s / unit:.1f} transients")
     results = optimize_category(opt, args.c_in)
     print(f"{'case':>6} {'C_in':>6} {'wall_s':>8} {'/transient':>10}  status")
@@ -54,6 +57,7 @@ def main(argv=None) -> int:
         dt = time.perf_counter() - tic
         print(f"threshold search: {dt:.2f} s = {dt / unit:.1f} transients, {len(thr.path)} max-L solves, "
               f"C_in = {thr.C_in:.4g} ({thr.status})")
+    opt.close()
     total = time.perf_counter() - t_all
     print(f"total category {args.category}, {len(results)} C_in (build included): {total:.2f} s "
           f"= {total / unit:.1f} transients; target < {TARGET_S:g} s: {'met' if total < TARGET_S else 'NOT met'}")

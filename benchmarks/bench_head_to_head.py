@@ -1,7 +1,10 @@
 """Benchmark: collocation vs the paper's GA + Nelder-Mead, head to head on C_in = 21, A and B.
 
     python benchmarks/bench_head_to_head.py [--c-in 21] [--min-lift 1 0.08] [--categories A B]
-        [--population 20] [--generations 5] [--nm-evals 100] [--workers 0] [--seed 0] [--quick]
+        [--population 20] [--generations 5] [--nm-evals 100] [--workers 0] [--seed 0] [--repeat 3] [--quick]
+
+``--workers`` (default 0: every core) applies to both methods: the baseline's population and
+the collocation optimizer's side-by-side starts and checks (``StiffnessOptions.workers``).
 
 One run does both methods on every (min_lift, category) and prints for each: best PL, its L,
 the model evaluations (GA + NM) or NLP iterations (collocation, summed over its starts), the
@@ -36,18 +39,24 @@ def main(argv=None) -> int:
     add_baseline_arguments(ap)
     ap.add_argument("--min-lift", type=float, nargs="+", default=[1.0, 0.08],
                     help="lower bounds on L, one head to head each (default 1 = the paper's, and 0.08)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="collocation runs per problem (deterministic: the same result each time); the run with "
+                         "the median optimizing time is reported, against the baseline's one run (default 3)")
     ap.add_argument("--quick", action="store_true",
                     help="GA 6x2 + 10 NM on 6-wingbeat transients, collocation on the quick study's mesh (a smoke run)")
     args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error("--repeat must be >= 1")
     ga = baseline_options(args)
-    so = stiffness_options(args.quick)
+    so = stiffness_options(args.quick, args.workers)
     sh = ga.shooting
     print(f"head to head at C_in = {args.c_in:g}, categories {' '.join(args.categories)}, "
           f"min_lift {' and '.join(f'{m:g}' for m in args.min_lift)}")
     print(f"  ga-nm: population {ga.population}, {ga.generations} generations, NM <= {ga.nm_max_evaluations} "
           f"evaluations, {ga.n_workers} worker(s), {sh.n_wingbeats}-wingbeat transients (last {sh.n_average} "
           f"averaged), seed {ga.seed}")
-    print(f"  collocation: {so.collocation.describe()}, tol {so.tol:g}, starts R3 + scan ({so.scan_scheme} scheme "
+    print(f"  collocation: {so.collocation.describe()}, tol {so.tol:g}, {ga.n_workers} process(es) (starts side by "
+          f"side), starts R3 + scan ({so.scan_scheme} scheme "
           f"requested) + max-L point; checks (Floquet, {so.transient.n_wingbeats}-wingbeat CVODES transient, Fourier) "
           f"timed apart: ratio 'opt' = optimizer alone, 'all' = checks included")
     tic = time.perf_counter()
@@ -61,17 +70,28 @@ def main(argv=None) -> int:
             optimizers[cat] = StiffnessOptimizer(cat, options=so, min_lift=min_lift)
             build_s[cat] = time.perf_counter() - t0
         problems = [StiffnessProblem(cat, args.c_in, min_lift=min_lift) for cat in args.categories]
-        pairs = head_to_head(problems, ga, collocation=lambda p: optimizers[p.category].optimize(p), progress=None)
+        spread = {}
+
+        def collocation(p):
+            runs = sorted((optimizers[p.category].optimize(p) for _ in range(args.repeat)),
+                          key=lambda r: r.extra["optimize_s"])
+            spread[p.category] = [r.extra["optimize_s"] for r in runs]
+            return runs[len(runs) // 2]
+
+        pairs = head_to_head(problems, ga, collocation=collocation, progress=None)
+        for o in optimizers.values():
+            o.close()
         rows = compare.comparison_rows([c for _, c in pairs], [b for b, _ in pairs])
         for base, coll in pairs:
             b = build_s[coll.category]
             r = next(x for x in rows if x["case"] == coll.case and x["method"] == compare.COLLOCATION)
             with_build = base.solve_s / (coll.solve_s + b)
             print(f"  {coll.case}: collocation scan scheme {coll.extra.get('scan_scheme', '?')}; wall "
-                  f"{coll.solve_s:.2f} s = optimize {r['optimize_s']:.2f} s (of which Ipopt {r['nlp_s']:.2f} s) + "
+                  f"{coll.solve_s:.2f} s = optimize {r['optimize_s']:.2f} s (Ipopt {r['nlp_s']:.2f} s summed over the starts) + "
                   f"checks {r['check_s']:.2f} s; NLP build {b:.2f} s; ratio ga-nm/collocation: optimizer alone "
                   f"{r['optimize_ratio']:.1f}x, checks included {r['wall_ratio']:.1f}x, checks and build "
-                  f"included {with_build:.1f}x")
+                  f"included {with_build:.1f}x; optimizing times of the {args.repeat} runs "
+                  f"{', '.join(f'{t:.2f}' for t in spread[coll.category])} s (median reported)")
             summary.append((min_lift, coll.case, r, base, coll, with_build))
     print("\nsummary (min_lift, case: ga-nm vs collocation; ratio = ga-nm / collocation wall time, 'opt' = "
           "collocation's optimizer alone, 'all' = with its checks, 'build' = with checks and NLP build):")

@@ -38,7 +38,8 @@ METHODS_COLUMNS = ("case", "category", "C_in", "method", "status", "PL", "L", "P
                    "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff", "PL_diff_percent", "L_diff",
                    "L_diff_percent", "compared", "target_met", "target_met_optimize")
 """Columns of ``methods.csv``; wall_ratio = wall_s(ga-nm) / wall_s(collocation), *_diff = collocation - ga-nm;
-nlp_s is the collocation's time inside Ipopt (the rest of wall_s: scan, guesses, checks);
+nlp_s is the collocation's time inside Ipopt summed over its starts (with ``workers > 1`` the
+starts overlap, so it can exceed optimize_s);
 optimize_s / check_s split wall_s into finding the optimum and verifying it (:func:`time_split`);
 optimize_ratio = wall_s(ga-nm) / optimize_s(collocation), the optimizers alone; target_met uses
 wall_ratio (checks included), target_met_optimize the same PL rule with optimize_ratio."""
@@ -56,7 +57,11 @@ def nlp_iterations(res: OptimumResult) -> int:
 
 
 def nlp_seconds(res: OptimumResult) -> float:
-    """Wall time inside Ipopt summed over a collocation result's kept starts [s] (nan for the baseline)."""
+    """Wall time inside Ipopt summed over a collocation result's kept starts [s] (nan for the baseline).
+
+    Starts run side by side (``StiffnessOptions.workers > 1``) overlap: the sum is the work,
+    not the elapsed time.
+    """
     if res.method != COLLOCATION:
         return math.nan
     return float(sum(a.result.solve_s for a in res.extra.get("attempts") or () if math.isfinite(a.result.solve_s)))

@@ -23,7 +23,10 @@ numbers, instead of trusting an Ipopt run to prove infeasibility of a nonconvex 
 Starts: the paper's R3 stiffnesses, the best point of a coarse shooting scan over the free
 stiffnesses (by default by the compiled fixed-step RK4 of ``ocp.sweep``: it only ranks starts,
 see ``StiffnessOptions.scan_scheme``), the previous C_in's optimum (continuation), and for ``max_PL`` the max-L point.
-The best converged start is kept and ``starts`` says how many agree with it.
+The best converged start is kept and ``starts`` says how many agree with it. With
+``StiffnessOptions.workers > 1`` the starts of each phase run side by side in spawned worker
+processes that hold their own copy of the NLPs (``ocp.parallel.SideBySide``), and so do the
+Floquet and transient checks; the result is the same, bit for bit.
 
 Every optimum is then checked: Floquet multipliers of the CVODES orbit through the NLP's
 x(0) (``stable``), and a transient from rest with the optimal stiffnesses whose L and PL are
@@ -49,7 +52,8 @@ from dynamics import Model, build_model
 from .collocation import Collocation
 from .fourier import fit_fourier
 from .optimum import StiffnessProblem, OptimumResult, TABLE_III_BOUNDS, K_D_CATEGORY_A, C_IN_DEFAULT
-from .periodic import PeriodicProblem, PeriodicResult, SolverOptions
+from .parallel import SideBySide, resolve_workers
+from .periodic import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
 from .shooting import ShootingOptions, Simulator
 from .sweep import SweepOptions, SweepSimulator
 
@@ -111,6 +115,14 @@ class StiffnessOptions:
         Relative width of the final C_in bracket of :meth:`lift_threshold`.
     threshold_c_max, threshold_c_min : float
         Largest and smallest C_in tried by :meth:`lift_threshold` [-].
+    workers : int
+        Processes that run the Ipopt starts of a phase side by side, and the two checks of an
+        optimum (Floquet here, the transient in a worker): 1 (default) runs everything in this
+        process, 0 uses every core, n > 1 spawns n - 1 workers, each building its own copy
+        of the NLPs when the optimizer is built (so ``build_s`` includes them). Results do
+        not depend on it: every start is the same deterministic Ipopt run wherever it runs.
+    ipopt : dict
+        Further Ipopt options of both NLPs (name -> value), e.g. ``{"mumps_pivot_order": 7}``.
     mu_init : float
         Ipopt's initial barrier parameter. Default 1e-5, not Ipopt's 0.1: the best category-B
         optima sit on the lower bounds of k_s and k_d (k_s = 20, k_d = 30), and a large initial
@@ -136,6 +148,8 @@ class StiffnessOptions:
     threshold_rtol: float = 2e-3
     threshold_c_max: float = 1000.0
     threshold_c_min: float = 1.0
+    workers: int = 1
+    ipopt: dict = field(default_factory=dict)
     mu_init: float = 1e-5
 
     def __post_init__(self):
@@ -155,6 +169,8 @@ class StiffnessOptions:
         if not (isinstance(v, (int, np.integer)) and v >= 1 and v % SCAN_SAMPLES_PER_WINGBEAT == 0):
             raise ValueError("StiffnessOptions.scan_rk4_steps_per_wingbeat must be a positive multiple of "
                              f"{SCAN_SAMPLES_PER_WINGBEAT}, got {v!r}")
+        if not (isinstance(self.workers, (int, np.integer)) and self.workers >= 0):
+            raise ValueError(f"StiffnessOptions.workers must be an integer >= 0 (0: every core), got {self.workers!r}")
         if self.scan_average > self.scan_wingbeats:
             raise ValueError("StiffnessOptions.scan_average must not exceed scan_wingbeats")
         if not self.threshold_growth > 1:
@@ -265,6 +281,58 @@ def relative_gap(a: float, b: float) -> float:
     return abs(a - b) / max(abs(b), 1e-12)
 
 
+class StartSolvers:
+    """The two NLPs and the check transient of an optimizer: what this process and each worker hold.
+
+    Parameters
+    ----------
+    model : dynamics.Model
+    options : StiffnessOptions
+    template : StiffnessProblem
+        Category, bounds and min_lift (fixed when the NLPs are built).
+    """
+
+    def __init__(self, model: Model, options: StiffnessOptions, template: StiffnessProblem):
+        conv = model.conventions
+        if conv.amplitude_definition != "half_peak_to_peak":
+            raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
+                             "Conventions(amplitude_definition='half_peak_to_peak') or the ga-nm method")
+        o = options
+        amp = {a: conv.amplitude_bound for a in ANGLE_ROWS}
+        free = template.free
+        bnds = {n: template.bounds[n] for n in free}
+        sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
+                             ipopt={"mu_init": o.mu_init, **o.ipopt})
+        common = dict(free=free, bounds=bnds, amplitude_bounds=amp, amplitude_mode="half_peak_to_peak",
+                      options=sopt)
+        self.max_pl = PeriodicProblem(model, objective="max_PL", min_L=float(template.min_lift),
+                                      **common).transcribe(o.collocation)
+        self.max_l = PeriodicProblem(model, objective="max_L", **common).transcribe(o.collocation)
+        self.transient = Simulator(model, o.transient)
+
+    def solver(self, objective: str) -> PeriodicSolver:
+        return self.max_pl if objective == "max_PL" else self.max_l
+
+    def attempt(self, objective: str, params: dict, guess, start: str) -> Attempt:
+        """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised)."""
+        try:
+            res = self.solver(objective).solve(**params, guess=guess, check=False)
+        except (RuntimeError, ValueError) as err:
+            res = PeriodicResult(status=f"failed: {err}", params=params)
+        return Attempt(start, objective, res)
+
+    def run_transient(self, params: dict):
+        """The check transient from rest (a SimulationResult; failures in its status)."""
+        return self.transient.run(**{n: params[n] for n in ("k_s", "k_r", "k_d", "C_in")})
+
+    def floquet(self, objective: str, x_start, pv, t0):
+        """(FloquetResult, "") of the CVODES orbit through ``x_start``, or (None, why) if CVODES failed."""
+        try:
+            return self.solver(objective).checker.floquet(x_start, pv, t0), ""
+        except RuntimeError as err:
+            return None, str(err).strip().splitlines()[-1] if str(err).strip() else "error"
+
+
 class StiffnessOptimizer:
     """Collocation optimizer of one category: NLPs built once, reused for every C_in.
 
@@ -290,24 +358,35 @@ class StiffnessOptimizer:
         self.category = category
         self.model = model or build_model()
         self.options = options or StiffnessOptions()
-        conv = self.model.conventions
-        if conv.amplitude_definition != "half_peak_to_peak":
-            raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
-                             "Conventions(amplitude_definition='half_peak_to_peak') or the ga-nm method")
-        o = self.options
-        amp = {a: conv.amplitude_bound for a in ANGLE_ROWS}
-        free = self.template.free
-        bnds = {n: self.template.bounds[n] for n in free}
-        sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
-                             ipopt={"mu_init": o.mu_init})
-        common = dict(free=free, bounds=bnds, amplitude_bounds=amp, amplitude_mode="half_peak_to_peak",
-                      options=sopt)
-        self.max_pl = PeriodicProblem(self.model, objective="max_PL", min_L=float(min_lift),
-                                      **common).transcribe(o.collocation)
-        self.max_l = PeriodicProblem(self.model, objective="max_L", **common).transcribe(o.collocation)
-        self.scanner, self.scan_scheme = self._build_scanner()
-        self.transient = Simulator(self.model, o.transient)
+        # workers start building their NLPs first, side by side with this process's own
+        self._side = SideBySide(None, StartSolvers, (self.model, self.options, self.template),
+                                resolve_workers(int(self.options.workers)))
+        try:
+            self.solvers = StartSolvers(self.model, self.options, self.template)
+            self.max_pl, self.max_l = self.solvers.max_pl, self.solvers.max_l
+            self.transient = self.solvers.transient
+            self.scanner, self.scan_scheme = self._build_scanner()
+        except BaseException:
+            self._side.close()
+            raise
+        self._side.local = self.solvers
+        self._side.wait_ready()
         self.build_s = time.perf_counter() - tic
+
+    @property
+    def n_workers(self) -> int:
+        """Worker processes running starts beside this one (0: none, or their pool broke)."""
+        return self._side.n_workers
+
+    def close(self):
+        """Stop the worker processes (later calls run in this process)."""
+        self._side.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     def _build_scanner(self):
         """The scan's simulator and the scheme it runs ("rk4", "rk4 (CasADi VM)" or "cvodes")."""
@@ -366,12 +445,9 @@ class StiffnessOptimizer:
     def _guess_from(self, sim_result, solver, params):
         return solver.guess_from_trajectory(*sim_result.last_cycles(1), params)
 
-    def _run(self, solver, params: dict, guess, start: str, objective: str) -> Attempt:
-        try:
-            res = solver.solve(**params, guess=guess, check=False)
-        except (RuntimeError, ValueError) as err:
-            res = PeriodicResult(status=f"failed: {err}", params=params)
-        return Attempt(start, objective, res)
+    def _attempts(self, starts: list[tuple]) -> list[Attempt]:
+        """Run ``(objective, params, guess, start name)`` starts side by side (``options.workers``)."""
+        return self._side.run([("attempt", s) for s in starts])
 
     # --- the optimization ---------------------------------------------------------------
     def optimize(self, problem: StiffnessProblem, previous=None, case: str | None = None, check: bool = True,
@@ -418,13 +494,12 @@ class StiffnessOptimizer:
 
         # phase 1: the best attainable L under the same bounds
         attempts = [a for a in prior if a.objective == "max_L"]
-        for name, params, sim in guesses:
-            attempts.append(self._run(self.max_l, params, self._guess_from(sim, self.max_l, params), name, "max_L"))
+        starts = [("max_L", params, self._guess_from(sim, self.max_l, params), name) for name, params, sim in guesses]
         for prev in previous:
             prev_l = prev.extra.get("max_L_result")
             if isinstance(prev_l, PeriodicResult) and prev_l.success:
-                attempts.append(self._run(self.max_l, {**prev_l.params, "C_in": C}, prev_l,
-                                          f"continuation({prev.C_in:g})", "max_L"))
+                starts.append(("max_L", {**prev_l.params, "C_in": C}, prev_l, f"continuation({prev.C_in:g})"))
+        attempts += self._attempts(starts)
         ok_l = [a for a in attempts if a.success]
         if not ok_l:
             return self._failed(problem, case, "failed: no max-L start converged: "
@@ -443,23 +518,21 @@ class StiffnessOptimizer:
 
         # phase 2: max PL subject to L >= min_lift, from every start and from the max-L point
         pl_attempts = [a for a in prior if a.objective == "max_PL"]
+        starts = []
         if fresh:
             if sim_r3.success:
-                pl_attempts.append(self._run(self.max_pl, r3, self._guess_from(sim_r3, self.max_pl, r3), "R3",
-                                             "max_PL"))
+                starts.append(("max_PL", r3, self._guess_from(sim_r3, self.max_pl, r3), "R3"))
             if best_pl["result"].success:
                 pp = best_pl["params"]
-                pl_attempts.append(self._run(self.max_pl, pp, self._guess_from(best_pl["result"], self.max_pl, pp),
-                                             "scan", "max_PL"))
+                starts.append(("max_PL", pp, self._guess_from(best_pl["result"], self.max_pl, pp), "scan"))
         lr = best_lift.result
         if not any(a is best_lift for a in prior):
-            pl_attempts.append(self._run(self.max_pl, lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point",
-                                         "max_PL"))
+            starts.append(("max_PL", lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point"))
         for prev in previous:
             prev_pl = prev.extra.get("periodic")
             if isinstance(prev_pl, PeriodicResult) and prev_pl.success and prev.status == "ok":
-                pl_attempts.append(self._run(self.max_pl, {**prev_pl.params, "C_in": C}, prev_pl,
-                                             f"continuation({prev.C_in:g})", "max_PL"))
+                starts.append(("max_PL", {**prev_pl.params, "C_in": C}, prev_pl, f"continuation({prev.C_in:g})"))
+        pl_attempts += self._attempts(starts)
         attempts += pl_attempts
         ok = [a for a in pl_attempts if a.success and a.result.L >= self.min_lift - 1e-6]
         if not ok:
@@ -542,16 +615,21 @@ class StiffnessOptimizer:
         pv = np.array([best.params[n] for n in ("k_s", "k_r", "k_d", "C_in")])
         chk = solver.checker.check(x_start, pv, t0)
         res.extra["periodicity_residual"] = chk.residual
-        if chk.status == "ok":
-            try:
-                fl = solver.checker.floquet(x_start, pv, t0)
-                res.stable, res.max_floquet_modulus = fl.stable, fl.max_modulus
-                res.extra["floquet"] = fl
-            except RuntimeError as err:
-                res.message += f"; Floquet failed: {str(err).strip().splitlines()[-1]}"
+        objective = "max_PL" if solver is self.max_pl else "max_L"
+        calls = [("run_transient", (best.params,))]
+        if chk.status == "ok":  # the transient first: it goes to a worker when there is one
+            calls.append(("floquet", (objective, x_start, pv, t0)))
         else:
             res.message += f"; CVODES check {chk.status}"
-        tr = self.transient.run(**{n: best.params[n] for n in ("k_s", "k_r", "k_d", "C_in")})
+        out = self._side.run(calls)
+        tr = out[0]
+        if len(out) > 1:
+            fl, why = out[1]
+            if fl is not None:
+                res.stable, res.max_floquet_modulus = fl.stable, fl.max_modulus
+                res.extra["floquet"] = fl
+            else:
+                res.message += f"; Floquet failed: {why}"
         res.extra["transient"] = tr
         if tr.success:
             res.PL_transient, res.L_transient = tr.PL, tr.L
@@ -585,13 +663,13 @@ class StiffnessOptimizer:
             # continue from every neighbour; max L should not fall as C_in grows, so a drop
             # below a smaller C_in's max L means a lost basin: then also try a cold R3 start
             warms = [w for w in warms if isinstance(w, PeriodicResult) and w.success]
-            tries = [self._run(self.max_l, {**w.params, "C_in": C}, w, "continuation", "max_L").result
-                     for w in warms]
+            tries = [a.result for a in self._attempts([("max_L", {**w.params, "C_in": C}, w, "continuation")
+                                                        for w in warms])]
             ok = [r for r in tries if r.success]
             floor = max((w.L for w in warms if w.params["C_in"] < C), default=-math.inf)
             if not ok or max(r.L for r in ok) < floor:
-                tries.append(self._run(self.max_l, self._start_params(R3_STIFFNESS, C), "shooting", "R3",
-                                       "max_L").result)
+                tries += [a.result for a in self._attempts([("max_L", self._start_params(R3_STIFFNESS, C), "shooting",
+                                                             "R3")])]
                 ok = [r for r in tries if r.success]
             return max(ok, key=lambda r: r.L) if ok else tries[-1]
 

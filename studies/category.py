@@ -21,7 +21,8 @@
   against wall time, the collocation optima as points at their solve time); a one-paragraph
   comparison is printed last.
 
-``--workers N`` sets the baseline's processes (0: every core).
+``--workers N`` sets the processes of both methods (0: every core; default 1): the
+collocation optimizer's side-by-side Ipopt starts and checks, and the baseline's population.
 
 A C_in that fails or is infeasible is reported in its row and the study goes on.
 """
@@ -63,11 +64,14 @@ SNAPSHOT_STEP = 0.025
 CATEGORY_COLOURS = {"A": "tab:blue", "B": "tab:red"}
 
 
-def stiffness_options(quick: bool) -> StiffnessOptions:
-    """Full: 20 x 4 Radau mesh, 40-wingbeat check transient. Quick: coarse mesh, short transients."""
+def stiffness_options(quick: bool, workers: int = 1) -> StiffnessOptions:
+    """Full: 20 x 4 Radau mesh, 40-wingbeat check transient. Quick: coarse mesh, short transients.
+
+    ``workers``: processes running the starts side by side (``StiffnessOptions.workers``).
+    """
     if not quick:
-        return StiffnessOptions()
-    return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,
+        return StiffnessOptions(workers=workers)
+    return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7, workers=workers,
                             scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)},
                             scan_wingbeats=8, scan_average=2,
                             transient=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50),
@@ -401,7 +405,8 @@ def parse(category: str, argv):
                         help="results folder of the other category for Figures 8/9 and the summary "
                              "(default: the sibling category_a / category_b folder)")
     parser.add_argument("--workers", type=int, default=1,
-                        help="processes evaluating the ga-nm population (0: every core; default 1)")
+                        help="processes of each method: collocation starts side by side, the ga-nm "
+                             "population (0: every core; default 1)")
     parser.add_argument("--no-threshold", action="store_true",
                         help="skip the search of the smallest C_in at which L >= min_lift is attainable")
     args = parser.parse_args(argv)
@@ -426,10 +431,11 @@ def main_for(category: str, argv=None) -> int:
         print(line, flush=True)
 
     model = build_model()
-    options = stiffness_options(args.quick)
+    options = stiffness_options(args.quick, args.workers)
     say(f"category {category}: building the collocation NLPs ({options.collocation.describe()}) ...")
     optimizer = StiffnessOptimizer(category, model, options, min_lift=args.min_lift)
-    say(f"built in {optimizer.build_s:.1f} s; C_in = {', '.join(f'{c:g}' for c in c_ins)}, method {args.method}")
+    say(f"built in {optimizer.build_s:.1f} s ({optimizer.n_workers} worker process(es) beside this one); "
+        f"C_in = {', '.join(f'{c:g}' for c in c_ins)}, method {args.method}")
     results, thresholds, coll, base = [], {}, [], []
     if args.method in ("collocation", "both"):
         coll = optimize_category(optimizer, c_ins, progress=say)
@@ -445,6 +451,7 @@ def main_for(category: str, argv=None) -> int:
     if args.method in ("ga-nm", "both"):
         base = run_ga_nm(optimizer, c_ins, args.quick, say, args.workers)
         results += base
+    optimizer.close()
 
     frame = optima_frame(results)
     frame.to_csv(out / "optima.csv", index=False)

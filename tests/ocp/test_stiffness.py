@@ -247,3 +247,26 @@ def test_conventions_deviation_phase_reaches_table_iv():
     expected = wrap_deg(raw["delta_theta_deg"] - (n - 1) * raw["gamma_phi_deg"])
     assert per["delta_theta_deg"] == pytest.approx(expected, abs=1e-6)
     assert abs(wrap_deg(per["delta_theta_deg"] - raw["delta_theta_deg"])) > 1.0
+
+
+def test_workers_option_validates():
+    with pytest.raises(ValueError, match="workers"):
+        StiffnessOptions(workers=-1)
+
+
+@pytest.mark.slow
+def test_starts_side_by_side_give_the_serial_result():
+    """workers=2 runs the starts in a spawned worker too: the same attempts and optimum, bit for bit."""
+    from studies.category import stiffness_options
+    results = {}
+    for workers in (1, 2):
+        with StiffnessOptimizer("B", options=stiffness_options(True, workers), min_lift=MIN_LIFT) as opt:
+            assert opt.n_workers == workers - 1
+            results[workers] = opt.optimize(opt.problem(21.0))
+    serial, side = results[1], results[2]
+    assert serial.status == side.status == "ok"
+    assert [(a.start, a.objective, a.result.status, a.result.iterations) for a in side.extra["attempts"]] == \
+        [(a.start, a.objective, a.result.status, a.result.iterations) for a in serial.extra["attempts"]]
+    for name in ("PL", "L", "k_s", "k_r", "k_d", "PL_transient", "L_transient", "max_floquet_modulus"):
+        assert getattr(side, name) == pytest.approx(getattr(serial, name), rel=1e-12), name
+    assert side.starts == serial.starts
