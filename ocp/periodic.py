@@ -420,6 +420,7 @@ class PeriodicSolver:
             ipopt["ipopt.hessian_approximation"] = transcription.hessian
         self.solver = ca.nlpsol("periodic", "ipopt", nlp, ipopt)
         self._means = ca.Function("means", [w.flat, par.flat], [disc.integrals], ["w", "p"], ["integrals"])
+        self._points = ca.Function("points", [w.flat, par.flat], [disc.points], ["w", "p"], ["points"])
         self._checker = None
         self._simulator = None
         self.build_s = time.perf_counter() - tic
@@ -439,6 +440,33 @@ class PeriodicSolver:
             raise KeyError(f"no constraint {name!r}; constraints: {', '.join(self.constraint_names)}")
         g = np.array(self._g(result.w, self._par_values(result.params))).ravel()
         return g[self._g_slices[name]]
+
+    def point_amplitudes(self, result: PeriodicResult) -> dict:
+        """Half peak-to-peak of each angle over the collocation points of a result [rad].
+
+        These are the points the ``half_peak_to_peak`` amplitude constraints act on (the
+        result's ``amplitudes`` are taken on its uniform output grid instead).
+        """
+        pts = np.array(self._points(result.w, self._par_values(result.params)))
+        return {a: 0.5 * float(np.ptp(pts[i])) for a, i in ANGLES.items()}
+
+    def guess_from_result(self, result: PeriodicResult) -> np.ndarray:
+        """Decision vector of this NLP from a result of this or another NLP of the same transcription.
+
+        Entries are matched by name; the max/min variables of half peak-to-peak amplitude
+        bounds that ``result`` lacks start at its trajectory's extremes.
+        """
+        vals = {}
+        for n in self.w.names:
+            if n in result.variables:
+                vals[n] = result.variables[n]
+            elif n[:4] in ("max_", "min_") and n[4:] in result.extremes:
+                vals[n] = result.extremes[n[4:]][1 if n.startswith("max_") else 0]
+            else:
+                raise ValueError(f"guess is a PeriodicResult of another NLP (it has no {n!r}); pass (guess.t, guess.x)")
+        if any(np.size(vals[n]) != self.w.indices(n).size for n in vals):
+            raise ValueError("guess is a PeriodicResult of another NLP (block sizes differ); pass (guess.t, guess.x)")
+        return self.w.pack(vals)
 
     @property
     def checker(self) -> OnePeriod:
@@ -537,10 +565,9 @@ class PeriodicSolver:
                 raise ValueError(f"guess must be one of {GUESSES}, a PeriodicResult, (t, x) or an array; got {guess!r}")
             source = guess
         elif isinstance(guess, PeriodicResult):
-            if guess.w.size != self.w.size:
-                raise ValueError("guess is a PeriodicResult of another NLP (different size); pass (guess.t, guess.x)")
-            args["x0"] = guess.w.copy()  # free coefficients start at the previous optimum
-            if self.problem.options.warm_start_multipliers and guess.lam_g.size:
+            args["x0"] = self.guess_from_result(guess)  # free coefficients start at the previous optimum
+            if self.problem.options.warm_start_multipliers and guess.lam_g.size == self.n_constraints \
+                    and guess.lam_x.size == self.n_variables:
                 args["lam_g0"], args["lam_x0"] = guess.lam_g, guess.lam_x
             source = "warm"
         elif isinstance(guess, tuple) and len(guess) == 2:

@@ -68,6 +68,7 @@ EXTRA_FOURIER_ROWS = ("phi_base_harmonic", "psi_base_harmonic", "theta_base_harm
                       "gamma_psi_deg", "gamma_theta_deg", "fit_rms_deg")
 """Further rows of our Fourier analysis (base frequency of each angle in drive harmonics)."""
 SCAN_SCHEMES = ("auto", "rk4", "cvodes")
+AMPLITUDE_CONSTRAINTS = ("when_active", "always")
 SCAN_SAMPLES_PER_WINGBEAT = 50
 """Output samples per wingbeat of the scan transients (the NLP guesses are taken from them)."""
 
@@ -115,6 +116,14 @@ class StiffnessOptions:
         Relative width of the final C_in bracket of :meth:`lift_threshold`.
     threshold_c_max, threshold_c_min : float
         Largest and smallest C_in tried by :meth:`lift_threshold` [-].
+    amplitude_constraints : {"when_active", "always"}
+        How the amplitude bounds enter each Ipopt start. "when_active" (default): solve the NLP
+        without them, keep its optimum when it satisfies them at every collocation point, else
+        solve the constrained NLP from the same start (built on first need). "always": the
+        constrained NLP only. Same optima (all 24 Table IV problems, L >= 1 and >= 0.08, agree
+        to 7 digits), because the bound (pi/2) is far from active at these C_in; but the 600
+        inactive inequalities (each angle at each point against its lifted max/min) cost
+        Ipopt 2-3x the iterations and 1.5x the time per iteration.
     workers : int
         Processes that run the Ipopt starts of a phase side by side, and the two checks of an
         optimum (Floquet here, the transient in a worker): 1 (default) runs everything in this
@@ -148,6 +157,7 @@ class StiffnessOptions:
     threshold_rtol: float = 2e-3
     threshold_c_max: float = 1000.0
     threshold_c_min: float = 1.0
+    amplitude_constraints: str = "when_active"
     workers: int = 1
     ipopt: dict = field(default_factory=dict)
     mu_init: float = 1e-5
@@ -169,6 +179,9 @@ class StiffnessOptions:
         if not (isinstance(v, (int, np.integer)) and v >= 1 and v % SCAN_SAMPLES_PER_WINGBEAT == 0):
             raise ValueError("StiffnessOptions.scan_rk4_steps_per_wingbeat must be a positive multiple of "
                              f"{SCAN_SAMPLES_PER_WINGBEAT}, got {v!r}")
+        if self.amplitude_constraints not in AMPLITUDE_CONSTRAINTS:
+            raise ValueError(f"StiffnessOptions.amplitude_constraints must be one of {AMPLITUDE_CONSTRAINTS}, "
+                             f"got {self.amplitude_constraints!r}")
         if not (isinstance(self.workers, (int, np.integer)) and self.workers >= 0):
             raise ValueError(f"StiffnessOptions.workers must be an integer >= 0 (0: every core), got {self.workers!r}")
         if self.scan_average > self.scan_wingbeats:
@@ -184,11 +197,16 @@ class StiffnessOptions:
 
 @dataclass
 class Attempt:
-    """One start of one NLP: where it came from and what Ipopt returned."""
+    """One start of one NLP: where it came from and what Ipopt returned.
+
+    ``amplitude_constraints``: "inactive" (the optimum of the NLP without them satisfies
+    them) or "enforced" (solved with them; why, in parentheses, when the other NLP was tried first).
+    """
 
     start: str
     objective: str
     result: PeriodicResult
+    amplitude_constraints: str = "enforced"
 
     @property
     def success(self) -> bool:
@@ -298,28 +316,62 @@ class StartSolvers:
             raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
                              "Conventions(amplitude_definition='half_peak_to_peak') or the ga-nm method")
         o = options
-        amp = {a: conv.amplitude_bound for a in ANGLE_ROWS}
+        self.model, self.options, self.template = model, options, template
+        self.amplitude_bounds = {a: conv.amplitude_bound for a in ANGLE_ROWS}
         free = template.free
-        bnds = {n: template.bounds[n] for n in free}
         sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
                              ipopt={"mu_init": o.mu_init, **o.ipopt})
-        common = dict(free=free, bounds=bnds, amplitude_bounds=amp, amplitude_mode="half_peak_to_peak",
-                      options=sopt)
-        self.max_pl = PeriodicProblem(model, objective="max_PL", min_L=float(template.min_lift),
-                                      **common).transcribe(o.collocation)
-        self.max_l = PeriodicProblem(model, objective="max_L", **common).transcribe(o.collocation)
+        self._common = dict(free=free, bounds={n: template.bounds[n] for n in free}, options=sopt)
+        self._nlps: dict = {}
+        first = (True,) if o.amplitude_constraints == "always" else (False,)
+        for objective in ("max_L", "max_PL"):
+            self.nlp(objective, *first)
         self.transient = Simulator(model, o.transient)
 
+    def nlp(self, objective: str, amplitude_bounds: bool) -> PeriodicSolver:
+        """The ``objective`` NLP with or without the amplitude constraints (built on first use)."""
+        key = (objective, amplitude_bounds)
+        if key not in self._nlps:
+            amp = dict(amplitude_bounds=self.amplitude_bounds, amplitude_mode="half_peak_to_peak") \
+                if amplitude_bounds else {}
+            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
+            self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **amp,
+                                              **self._common).transcribe(self.options.collocation)
+        return self._nlps[key]
+
     def solver(self, objective: str) -> PeriodicSolver:
-        return self.max_pl if objective == "max_PL" else self.max_l
+        """An NLP of ``objective`` that is already built (for the checks: both share one transcription)."""
+        return self._nlps.get((objective, False)) or self.nlp(objective, True)
+
+    def within_bounds(self, solver: PeriodicSolver, res: PeriodicResult) -> bool:
+        """Whether every angle's half peak-to-peak over the collocation points is within its bound."""
+        amp = solver.point_amplitudes(res)
+        return all(amp[a] <= b for a, b in self.amplitude_bounds.items())
 
     def attempt(self, objective: str, params: dict, guess, start: str) -> Attempt:
-        """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised)."""
+        """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised).
+
+        With ``amplitude_constraints="when_active"`` the NLP without the amplitude constraints
+        is solved first; its optimum is kept when it satisfies them at every collocation point
+        (it is then a KKT point of the constrained NLP too, the constraints inactive with zero
+        multipliers); otherwise, or if it failed, the constrained NLP is solved from the same guess.
+        """
+        tried = ""
+        if self.options.amplitude_constraints == "when_active":
+            relaxed = self.nlp(objective, False)
+            res = self._solve(relaxed, params, guess)
+            if res.success and self.within_bounds(relaxed, res):
+                return Attempt(start, objective, res, "inactive")
+            tried = "violated" if res.success else f"relaxed NLP {res.status}"
+        res = self._solve(self.nlp(objective, True), params, guess)
+        return Attempt(start, objective, res, "enforced" + (f" ({tried})" if tried else ""))
+
+    @staticmethod
+    def _solve(solver: PeriodicSolver, params: dict, guess) -> PeriodicResult:
         try:
-            res = self.solver(objective).solve(**params, guess=guess, check=False)
+            return solver.solve(**params, guess=guess, check=False)
         except (RuntimeError, ValueError) as err:
-            res = PeriodicResult(status=f"failed: {err}", params=params)
-        return Attempt(start, objective, res)
+            return PeriodicResult(status=f"failed: {err}", params=params)
 
     def run_transient(self, params: dict):
         """The check transient from rest (a SimulationResult; failures in its status)."""
@@ -363,7 +415,6 @@ class StiffnessOptimizer:
                                 resolve_workers(int(self.options.workers)))
         try:
             self.solvers = StartSolvers(self.model, self.options, self.template)
-            self.max_pl, self.max_l = self.solvers.max_pl, self.solvers.max_l
             self.transient = self.solvers.transient
             self.scanner, self.scan_scheme = self._build_scanner()
         except BaseException:
@@ -442,9 +493,6 @@ class StiffnessOptimizer:
         p["C_in"] = float(C_in)
         return p
 
-    def _guess_from(self, sim_result, solver, params):
-        return solver.guess_from_trajectory(*sim_result.last_cycles(1), params)
-
     def _attempts(self, starts: list[tuple]) -> list[Attempt]:
         """Run ``(objective, params, guess, start name)`` starts side by side (``options.workers``)."""
         return self._side.run([("attempt", s) for s in starts])
@@ -494,7 +542,7 @@ class StiffnessOptimizer:
 
         # phase 1: the best attainable L under the same bounds
         attempts = [a for a in prior if a.objective == "max_L"]
-        starts = [("max_L", params, self._guess_from(sim, self.max_l, params), name) for name, params, sim in guesses]
+        starts = [("max_L", params, sim.last_cycles(1), name) for name, params, sim in guesses]
         for prev in previous:
             prev_l = prev.extra.get("max_L_result")
             if isinstance(prev_l, PeriodicResult) and prev_l.success:
@@ -521,10 +569,10 @@ class StiffnessOptimizer:
         starts = []
         if fresh:
             if sim_r3.success:
-                starts.append(("max_PL", r3, self._guess_from(sim_r3, self.max_pl, r3), "R3"))
+                starts.append(("max_PL", r3, sim_r3.last_cycles(1), "R3"))
             if best_pl["result"].success:
                 pp = best_pl["params"]
-                starts.append(("max_PL", pp, self._guess_from(best_pl["result"], self.max_pl, pp), "scan"))
+                starts.append(("max_PL", pp, best_pl["result"].last_cycles(1), "scan"))
         lr = best_lift.result
         if not any(a is best_lift for a in prior):
             starts.append(("max_PL", lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point"))
@@ -579,19 +627,21 @@ class StiffnessOptimizer:
                             starts=self._agreement(best, attempts, objective), n_evaluations=len(attempts),
                             history=[(a.start, a.objective, a.result.status, a.result.L, a.result.PL)
                                      for a in attempts])
-        solver = self.max_pl if objective == "max_PL" else self.max_l
         lift_active = objective == "max_PL" and best.L - self.min_lift <= self.options.lift_active_tol
         res.extra = dict(periodic=best, attempts=attempts, objective=objective, lift_active=lift_active,
                          ipopt_status=best.status, iterations=best.iterations)
-        won = next((a.start for a in attempts if a.result is best), "?")
+        winner = next((a for a in attempts if a.result is best), None)
+        won = winner.start if winner is not None else "?"
         res.extra["best_start"] = won
-        res.message = f"{objective}: best from start '{won}', Ipopt {best.status} in {best.iterations} iterations"
+        res.extra["amplitude_constraints"] = winner.amplitude_constraints if winner is not None else "?"
+        res.message = (f"{objective}: best from start '{won}', Ipopt {best.status} in {best.iterations} iterations; "
+                       f"amplitude constraints {res.extra['amplitude_constraints']}")
         res.extra["scan_scheme"] = self.scan_scheme
         t_check = time.perf_counter()
         res.extra["optimize_s"] = t_check - tic
         res.extra["check_s"] = 0.0
         if check:
-            self._check(res, solver, best)
+            self._check(res, objective, best)
             res.extra["check_s"] = time.perf_counter() - t_check
         res.solve_s = time.perf_counter() - tic
         return res
@@ -601,21 +651,21 @@ class StiffnessOptimizer:
         best = res.extra.get("periodic")
         if best is not None:
             tic = time.perf_counter()
-            self._check(res, self.max_pl if res.extra.get("objective") == "max_PL" else self.max_l, best)
+            self._check(res, res.extra.get("objective"), best)
             dt = time.perf_counter() - tic
             res.solve_s += dt
             res.extra["check_s"] = res.extra.get("check_s", 0.0) + dt
         return res
 
-    def _check(self, res: OptimumResult, solver, best: PeriodicResult):
+    def _check(self, res: OptimumResult, objective: str, best: PeriodicResult):
         """Floquet stability, transient from rest and Fourier analysis of an optimum, into ``res``."""
+        solver = self.solvers.solver(objective)
         vals = best.variables
         t0 = solver.disc.start(vals)
         x_start = solver.disc.trajectory(vals, [t0])[:, 0]
         pv = np.array([best.params[n] for n in ("k_s", "k_r", "k_d", "C_in")])
         chk = solver.checker.check(x_start, pv, t0)
         res.extra["periodicity_residual"] = chk.residual
-        objective = "max_PL" if solver is self.max_pl else "max_L"
         calls = [("run_transient", (best.params,))]
         if chk.status == "ok":  # the transient first: it goes to a worker when there is one
             calls.append(("floquet", (objective, x_start, pv, t0)))

@@ -188,3 +188,24 @@ def test_kkt_ordering_changes_speed_not_the_orbit(model, coarse):
     assert a.iterations == b.iterations
     assert a.L == pytest.approx(b.L, rel=1e-9) and a.PL == pytest.approx(b.PL, rel=1e-9)
     np.testing.assert_allclose(a.x, b.x, atol=1e-8)
+
+
+def test_guess_from_a_result_of_another_nlp_is_matched_by_name(model, coarse):
+    """A result of the NLP without amplitude bounds warm-starts the one with them, and back."""
+    bounded = PeriodicProblem(model, amplitude_bounds={"phi": 1.0, "psi": 1.0, "theta": 1.0},
+                              amplitude_mode="half_peak_to_peak").transcribe(Collocation(n_intervals=20, degree=4))
+    assert bounded.n_variables == coarse.n_variables + 6  # a lifted max and min per angle
+    a = coarse.solve(**R3, guess="harmonic", check=False)
+    b = bounded.solve(**R3, guess=a, check=False)
+    c = coarse.solve(**R3, guess=b, check=False)
+    assert a.success and b.success and c.success and b.guess == "warm"
+    assert b.L == pytest.approx(a.L, rel=1e-8) and c.PL == pytest.approx(a.PL, rel=1e-8)
+    # the amplitudes the constraints act on: over the collocation points, close to the output grid's
+    amp = bounded.point_amplitudes(b)
+    for ang in ("phi", "psi", "theta"):
+        # the lifted max/min bracket the points (they are free to be loose while the bound is inactive)
+        assert amp[ang] <= (b.variables[f"max_{ang}"] - b.variables[f"min_{ang}"]) / 2 + 1e-8 <= 1.0 + 2e-8
+        assert amp[ang] == pytest.approx(b.amplitudes[ang], rel=1e-2, abs=1e-4)
+    other = PeriodicProblem(model).transcribe(Collocation(n_intervals=10, degree=3))
+    with pytest.raises(ValueError, match="another NLP"):
+        other.solve(**R3, guess=a, check=False)

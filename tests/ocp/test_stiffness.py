@@ -181,7 +181,8 @@ def test_scan_schemes_rank_alike_and_give_the_same_optimum(feasible):
         assert a["L"] == pytest.approx(b["L"], rel=1e-3) and a["PL"] == pytest.approx(b["PL"], rel=1e-3)
     res_alt = alt.optimize(alt.problem(21.0), check=False)
     assert res_alt.status == res.status == "ok"
-    assert res_alt.extra["best_start"] == res.extra["best_start"]
+    # the same starts, agreeing alike (which of the agreeing starts ranks first is a 1e-9 tie)
+    assert res_alt.starts == res.starts
     for k in ("k_s", "k_r", "PL", "L"):
         assert relative_gap(getattr(res_alt, k), getattr(res, k)) < 1e-5, k
 
@@ -219,6 +220,9 @@ def test_conventions_amplitude_bound_is_the_optimizers_bound():
     free = max_l_point(Conventions())
     bound = 0.8 * amplitudes(free)[:2].min()  # below both the stroke and rotation amplitudes
     tight = max_l_point(Conventions(amplitude_bound=bound))
+    # the NLP without the amplitude constraints answered the free case; the tight one needed them
+    assert free.extra["amplitude_constraints"] == "inactive"
+    assert tight.extra["amplitude_constraints"].startswith("enforced")
     amps = amplitudes(tight)
     assert np.all(amps <= bound * (1 + 1e-3))
     assert amps.max() == pytest.approx(bound, rel=1e-3)  # the bound is active (on every angle alike)
@@ -252,6 +256,26 @@ def test_conventions_deviation_phase_reaches_table_iv():
 def test_workers_option_validates():
     with pytest.raises(ValueError, match="workers"):
         StiffnessOptions(workers=-1)
+    with pytest.raises(ValueError, match="amplitude_constraints"):
+        StiffnessOptions(amplitude_constraints="never")
+
+
+@pytest.mark.slow
+def test_amplitude_constraints_when_active_finds_the_always_optimum():
+    """Solving without the (inactive) amplitude constraints first gives the constrained NLP's optimum."""
+    from dataclasses import replace
+    from studies.category import stiffness_options
+    out = {}
+    for mode in ("when_active", "always"):
+        opt = StiffnessOptimizer("B", options=replace(stiffness_options(True), amplitude_constraints=mode),
+                                 min_lift=MIN_LIFT)
+        out[mode] = opt.optimize(opt.problem(21.0), check=False)
+    lazy, always = out["when_active"], out["always"]
+    assert lazy.status == always.status == "ok"
+    assert {a.amplitude_constraints for a in lazy.extra["attempts"]} == {"inactive"}
+    assert {a.amplitude_constraints for a in always.extra["attempts"]} == {"enforced"}
+    for k in ("PL", "L", "k_s", "k_r", "k_d"):
+        assert relative_gap(getattr(lazy, k), getattr(always, k)) < 1e-6, k
 
 
 @pytest.mark.slow
