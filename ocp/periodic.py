@@ -450,6 +450,11 @@ class PeriodicSolver:
         pts = np.array(self._points(result.w, self._par_values(result.params)))
         return {a: 0.5 * float(np.ptp(pts[i])) for a, i in ANGLES.items()}
 
+    def point_peaks(self, result: PeriodicResult) -> dict:
+        """max |angle| over the collocation points of a result [rad] (what ``pointwise`` bounds act on)."""
+        pts = np.array(self._points(result.w, self._par_values(result.params)))
+        return {a: float(np.max(np.abs(pts[i]))) for a, i in ANGLES.items()}
+
     def guess_from_result(self, result: PeriodicResult) -> np.ndarray:
         """Decision vector of this NLP from a result of this or another NLP of the same transcription.
 

@@ -117,13 +117,17 @@ class StiffnessOptions:
     threshold_c_max, threshold_c_min : float
         Largest and smallest C_in tried by :meth:`lift_threshold` [-].
     amplitude_constraints : {"when_active", "always"}
-        How the amplitude bounds enter each Ipopt start. "when_active" (default): solve the NLP
-        without them, keep its optimum when it satisfies them at every collocation point, else
-        solve the constrained NLP from the same start (built on first need). "always": the
-        constrained NLP only. Same optima (all 24 Table IV problems, L >= 1 and >= 0.08, agree
-        to 7 digits), because the bound (pi/2) is far from active at these C_in; but the 600
-        inactive inequalities (each angle at each point against its lifted max/min) cost
-        Ipopt 2-3x the iterations and 1.5x the time per iteration.
+        How the amplitude bounds enter each Ipopt start. "when_active" (default): first solve
+        the NLP without them, its angles only boxed by |angle| <= 2 x bound (simple variable
+        bounds, so the iterates cannot wander off; a half peak-to-peak within the bound needs no
+        more than that box only when centred, hence the check below); keep its optimum when every
+        half peak-to-peak over the collocation points is within the bound and the box is
+        inactive (it is then a KKT point of the constrained NLP, the amplitude constraints
+        inactive with zero multipliers); otherwise solve the constrained NLP from the same start
+        (built on first need). "always": the constrained NLP only. Same optima on all 24 Table IV
+        problems (L >= 1 and >= 0.08, to 5e-8), since the bound (pi/2) is far from active at
+        these C_in; but its 600 inactive inequalities (each angle at each point against a lifted
+        max/min) cost Ipopt 2-3x the iterations and 1.5x the time per iteration.
     workers : int
         Processes that run the Ipopt starts of a phase side by side, and the two checks of an
         optimum (Floquet here, the transient in a worker): 1 (default) runs everything in this
@@ -318,6 +322,7 @@ class StartSolvers:
         o = options
         self.model, self.options, self.template = model, options, template
         self.amplitude_bounds = {a: conv.amplitude_bound for a in ANGLE_ROWS}
+        self.box = {a: 2.0 * b for a, b in self.amplitude_bounds.items()}
         free = template.free
         sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
                              ipopt={"mu_init": o.mu_init, **o.ipopt})
@@ -332,8 +337,10 @@ class StartSolvers:
         """The ``objective`` NLP with or without the amplitude constraints (built on first use)."""
         key = (objective, amplitude_bounds)
         if key not in self._nlps:
-            amp = dict(amplitude_bounds=self.amplitude_bounds, amplitude_mode="half_peak_to_peak") \
-                if amplitude_bounds else {}
+            if amplitude_bounds:
+                amp = dict(amplitude_bounds=self.amplitude_bounds, amplitude_mode="half_peak_to_peak")
+            else:  # only a box |angle| <= 2 x bound on the states (simple bounds: cheap for Ipopt)
+                amp = dict(amplitude_bounds=self.box, amplitude_mode="pointwise")
             min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
             self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **amp,
                                               **self._common).transcribe(self.options.collocation)
@@ -344,17 +351,21 @@ class StartSolvers:
         return self._nlps.get((objective, False)) or self.nlp(objective, True)
 
     def within_bounds(self, solver: PeriodicSolver, res: PeriodicResult) -> bool:
-        """Whether every angle's half peak-to-peak over the collocation points is within its bound."""
+        """Whether every angle's half peak-to-peak over the collocation points is within its bound,
+        and the box of the NLP without them is inactive (so its optimum is one of the constrained NLP)."""
         amp = solver.point_amplitudes(res)
-        return all(amp[a] <= b for a, b in self.amplitude_bounds.items())
+        peak = solver.point_peaks(res)
+        return all(amp[a] <= b for a, b in self.amplitude_bounds.items()) and \
+            all(peak[a] < (1.0 - 1e-6) * b for a, b in self.box.items())
 
     def attempt(self, objective: str, params: dict, guess, start: str) -> Attempt:
         """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised).
 
         With ``amplitude_constraints="when_active"`` the NLP without the amplitude constraints
-        is solved first; its optimum is kept when it satisfies them at every collocation point
-        (it is then a KKT point of the constrained NLP too, the constraints inactive with zero
-        multipliers); otherwise, or if it failed, the constrained NLP is solved from the same guess.
+        (angles boxed by 2 x bound) is solved first; its optimum is kept when it satisfies them at
+        every collocation point with the box inactive (it is then a KKT point of the constrained
+        NLP too, the constraints inactive with zero multipliers); otherwise, or if it failed,
+        the constrained NLP is solved from the same guess.
         """
         tried = ""
         if self.options.amplitude_constraints == "when_active":
