@@ -119,10 +119,10 @@ class StiffnessOptions:
     amplitude_constraints : {"when_active", "always"}
         How the amplitude bounds enter each Ipopt start. "when_active" (default): first solve
         the NLP without them, its angles only boxed by |angle| <= 2 x bound (simple variable
-        bounds, so the iterates cannot wander off; a half peak-to-peak within the bound needs no
-        more than that box only when centred, hence the check below); keep its optimum when every
-        half peak-to-peak over the collocation points is within the bound and the box is
-        inactive (it is then a KKT point of the constrained NLP, the amplitude constraints
+        bounds that keep the iterates from wandering off; the amplitude bound allows any offset,
+        so it does not imply the box); keep its optimum when every half peak-to-peak over the
+        collocation points is within the bound and the box is inactive (it is then a KKT
+        point of the constrained NLP, the amplitude constraints
         inactive with zero multipliers); otherwise solve the constrained NLP from the same start
         (built on first need). "always": the constrained NLP only. Same optima on all 24 Table IV
         problems (L >= 1 and >= 0.08, to 5e-8), since the bound (pi/2) is far from active at
@@ -304,7 +304,10 @@ def relative_gap(a: float, b: float) -> float:
 
 
 class StartSolvers:
-    """The two NLPs and the check transient of an optimizer: what this process and each worker hold.
+    """The NLPs and the check transient of an optimizer: what this process and each worker hold.
+
+    Per objective ("max_L", "max_PL") one NLP without the amplitude constraints (angles boxed)
+    and one with them, each built on first use (see ``StiffnessOptions.amplitude_constraints``).
 
     Parameters
     ----------
