@@ -20,6 +20,7 @@ import multiprocessing
 import os
 import threading
 import time
+import warnings
 import weakref
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -139,6 +140,8 @@ class SideBySide:
 
     def _lose_pool(self, why: str):
         self.broken = why
+        warnings.warn(f"worker processes lost ({why}); the remaining calls run in this process", RuntimeWarning,
+                      stacklevel=3)
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None

@@ -21,3 +21,7 @@ class Doubler:
         if os.getpid() != self.parent:
             os._exit(3)
         return 2 * x, os.getpid()
+
+
+def failing_factory():
+    raise RuntimeError("this worker cannot build its object")

@@ -5,7 +5,7 @@ import pytest
 
 from ocp.parallel import SideBySide, resolve_workers
 
-from _parallel_helper import Doubler
+from _parallel_helper import Doubler, failing_factory
 
 
 def test_resolve_workers():
@@ -46,9 +46,19 @@ def test_calls_are_shared_with_a_worker_and_come_back_in_order():
 def test_a_dead_worker_loses_time_not_results():
     side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), 2)
     try:
-        out = side.run([("die_in_worker", (i,)) for i in range(4)])
+        with pytest.warns(RuntimeWarning, match="worker processes lost"):
+            out = side.run([("die_in_worker", (i,)) for i in range(4)])
         assert [v for v, _ in out] == [0, 2, 4, 6]
         assert {pid for _, pid in out} == {os.getpid()}
         assert side.n_workers == 0 and "died" in side.broken
     finally:
         side.close()
+
+
+@pytest.mark.slow
+def test_workers_that_cannot_start_leave_the_calls_here():
+    with pytest.warns(RuntimeWarning, match="failed to start"):
+        side = SideBySide(Doubler(os.getpid()), failing_factory, (), 2)
+        side.wait_ready()
+    assert side.n_workers == 0 and "failed to start" in side.broken
+    assert side.run([("double", (5,))]) == [(10, os.getpid())]
