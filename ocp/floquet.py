@@ -5,9 +5,9 @@ The monodromy matrix ``M = dx(T)/dx(0)`` comes, by default, from the variational
 states (``monodromy_method="variational"``), or from CVODES forward sensitivities of a
 one-period integrator (``"sensitivity"``, CasADi's ``jacobian(xf, x0)``). Both are exact up
 to the integrator's tolerance and agree to ~1e-7 relative on the wing model; the
-variational form is ~9x faster there (category A's stiff k_d = 5e4: 0.08 s against 0.73 s),
-because the sensitivity integrator also differentiates the quadratures and runs a
-staggered corrector per direction. A central-difference monodromy (:meth:`monodromy_fd`) is
+variational form is ~9x faster there (category A's stiff k_d = 5e4: 0.08 s against 0.73 s;
+the sensitivity integrator also carries the quadratures' sensitivities, beyond that it was
+not profiled). A central-difference monodromy (:meth:`monodromy_fd`) is
 kept for verification only: its error is ~ tol/step times the flow's amplification, 0.07
 max-abs (|M| up to 141) on that stiff orbit with tol 1e-10 and step 1e-6.
 The eigenvalues of M are the Floquet multipliers of the orbit: it is asymptotically

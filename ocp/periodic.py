@@ -465,6 +465,8 @@ class PeriodicSolver:
         for n in self.w.names:
             if n in result.variables:
                 vals[n] = result.variables[n]
+            elif n in result.params:  # a coefficient free here, fixed there
+                vals[n] = result.params[n]
             elif n[:4] in ("max_", "min_") and n[4:] in result.extremes:
                 vals[n] = result.extremes[n[4:]][1 if n.startswith("max_") else 0]
             else:
