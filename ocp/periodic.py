@@ -441,19 +441,20 @@ class PeriodicSolver:
         g = np.array(self._g(result.w, self._par_values(result.params))).ravel()
         return g[self._g_slices[name]]
 
-    def point_amplitudes(self, result: PeriodicResult) -> dict:
-        """Half peak-to-peak of each angle over the collocation points of a result [rad].
+    def point_extremes(self, result: PeriodicResult) -> dict:
+        """(min, max) of each angle over the collocation points of a result [rad].
 
-        These are the points the ``half_peak_to_peak`` amplitude constraints act on (the
-        result's ``amplitudes`` are taken on its uniform output grid instead).
+        These are the points the amplitude constraints and bounds act on (the result's
+        ``extremes`` and ``amplitudes`` are taken on its uniform output grid instead).
         """
         pts = np.array(self._points(result.w, self._par_values(result.params)))
-        return {a: 0.5 * float(np.ptp(pts[i])) for a, i in ANGLES.items()}
+        return {a: (float(pts[i].min()), float(pts[i].max())) for a, i in ANGLES.items()}
 
-    def point_peaks(self, result: PeriodicResult) -> dict:
-        """max |angle| over the collocation points of a result [rad] (what ``pointwise`` bounds act on)."""
-        pts = np.array(self._points(result.w, self._par_values(result.params)))
-        return {a: float(np.max(np.abs(pts[i]))) for a, i in ANGLES.items()}
+    def start_state(self, result: PeriodicResult) -> np.ndarray:
+        """The state at the result's mesh start ``result.t0`` (a node: where CVODES checks start)."""
+        # shooting transcriptions integrate from their nodes, with the coefficients as "_p"
+        vals = dict(result.variables, _p=np.array([result.params[n] for n in PARAM_NAMES]))
+        return self.disc.trajectory(vals, [result.t0])[:, 0]
 
     def guess_from_result(self, result: PeriodicResult) -> np.ndarray:
         """Decision vector of this NLP from a result of this or another NLP of the same transcription.
@@ -631,7 +632,7 @@ class PeriodicSolver:
             res.amplitudes[a] = 0.5 * (hi - lo)
         res.success = res.ipopt_success and bool(np.all(np.isfinite(res.x)))
         if check:
-            x_start = self.disc.trajectory(vals, [res.t0])[:, 0]  # a node of the mesh
+            x_start = self.start_state(res)
             chk = self.checker.check(x_start, pv, res.t0)
             if chk.status != "ok":
                 res.status = f"{res.status}; check {chk.status}"

@@ -331,9 +331,8 @@ class StartSolvers:
                              ipopt={"mu_init": o.mu_init, **o.ipopt})
         self._common = dict(free=free, bounds={n: template.bounds[n] for n in free}, options=sopt)
         self._nlps: dict = {}
-        first = (True,) if o.amplitude_constraints == "always" else (False,)
         for objective in ("max_L", "max_PL"):
-            self.nlp(objective, *first)
+            self.nlp(objective, o.amplitude_constraints == "always")
         self.transient = Simulator(model, o.transient)
 
     def nlp(self, objective: str, amplitude_bounds: bool) -> PeriodicSolver:
@@ -356,10 +355,9 @@ class StartSolvers:
     def within_bounds(self, solver: PeriodicSolver, res: PeriodicResult) -> bool:
         """Whether every angle's half peak-to-peak over the collocation points is within its bound,
         and the box of the NLP without them is inactive (so its optimum is one of the constrained NLP)."""
-        amp = solver.point_amplitudes(res)
-        peak = solver.point_peaks(res)
-        return all(amp[a] <= b for a, b in self.amplitude_bounds.items()) and \
-            all(peak[a] < (1.0 - 1e-6) * b for a, b in self.box.items())
+        ext = solver.point_extremes(res)
+        return all(0.5 * (ext[a][1] - ext[a][0]) <= b for a, b in self.amplitude_bounds.items()) and \
+            all(max(-ext[a][0], ext[a][1]) < (1.0 - 1e-6) * b for a, b in self.box.items())
 
     def attempt(self, objective: str, params: dict, guess, start: str) -> Attempt:
         """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised).
@@ -675,8 +673,8 @@ class StiffnessOptimizer:
         """Floquet stability, transient from rest and Fourier analysis of an optimum, into ``res``."""
         solver = self.solvers.solver(objective)
         vals = best.variables
-        t0 = solver.disc.start(vals)
-        x_start = solver.disc.trajectory(vals, [t0])[:, 0]
+        t0 = best.t0
+        x_start = solver.start_state(best)
         pv = np.array([best.params[n] for n in ("k_s", "k_r", "k_d", "C_in")])
         chk = solver.checker.check(x_start, pv, t0)
         res.extra["periodicity_residual"] = chk.residual

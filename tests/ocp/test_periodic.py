@@ -201,7 +201,8 @@ def test_guess_from_a_result_of_another_nlp_is_matched_by_name(model, coarse):
     assert a.success and b.success and c.success and b.guess == "warm"
     assert b.L == pytest.approx(a.L, rel=1e-8) and c.PL == pytest.approx(a.PL, rel=1e-8)
     # the amplitudes the constraints act on: over the collocation points, close to the output grid's
-    amp = bounded.point_amplitudes(b)
+    ext = bounded.point_extremes(b)
+    amp = {a: 0.5 * (hi - lo) for a, (lo, hi) in ext.items()}
     for ang in ("phi", "psi", "theta"):
         # the lifted max/min bracket the points (they are free to be loose while the bound is inactive)
         assert amp[ang] <= (b.variables[f"max_{ang}"] - b.variables[f"min_{ang}"]) / 2 + 1e-8 <= 1.0 + 2e-8
