@@ -54,8 +54,7 @@ def baseline_case(model, key, shooting: ShootingOptions) -> dict:
     wall = time.perf_counter() - tic
     i0 = (n - avg) * shooting.samples_per_wingbeat
     lift, power = ((sol.y[k, -1] - sol.y[k, i0]) / avg for k in (6, 7))
-    conv, morph = model.conventions, model.morphology
-    return {"L": conv.lift_wings * lift / morph.weight, "PL": lift / power,
+    return {"L": shooting.analysis.lift_wings * lift / model.morphology.weight, "PL": lift / power,
             "time": wall, "ok": sol.status == 0, "nfev": sol.nfev}
 
 
@@ -80,9 +79,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     n_sub = args.subset or (4 if args.quick else 20)
     model = build_model()
-    if model.conventions.power_loading != "ratio_of_means":
-        raise SystemExit("the baseline computes PL as a ratio of means; run with the default conventions")
     shooting = ShootingOptions()  # 40 wingbeats, last 10 averaged, 100 samples per wingbeat
+    if shooting.analysis.power_loading != "ratio_of_means":
+        raise SystemExit("the baseline computes PL as a ratio of means; run with the default analysis")
     grid = SweepGrid.paper()
     cases = grid.cases()
     subset = [cases[i] for i in np.linspace(0, len(cases) - 1, n_sub).round().astype(int)]

@@ -4,6 +4,11 @@ The paper's equations were lost in extraction (see MODEL.md in the paper folder)
 of :class:`Conventions` is one of those open choices (or a numerical device whose limit is
 the exact model). Its docstring gives the default and the reason for it; flip one with
 ``Conventions().with_(name=value)`` and rebuild the model to see what it changes.
+
+Only choices of the physics are here: what changes the trajectory. How its numbers are
+read off (L's wing count, PL's mean, amplitude, Table IV's Fourier basis and phase
+reference) is ``ocp.analysis.Analysis``; the Table III amplitude bound is a constraint of the
+optimization problem, ``ocp.stiffness.StiffnessOptions.amplitude_bound``.
 """
 from __future__ import annotations
 
@@ -17,11 +22,6 @@ _CHOICES = {
     "aoa_range": ("paper", "folded"),
     "rotational_force_point": ("centre_of_pressure", "mid_chord"),
     "joint_torques": ("generalized", "vector_sum"),
-    "lift_wings": (2, 1),
-    "power_loading": ("ratio_of_means", "mean_of_ratios"),
-    "amplitude_definition": ("half_peak_to_peak", "first_harmonic"),
-    "fourier_basis": ("sin", "cos"),
-    "deviation_phase": ("raw", "per_harmonic"),
     "span_integration": ("exact", "blade_element"),
     "added_mass": ("none", "flat_plate"),
 }
@@ -29,9 +29,10 @@ _CHOICES = {
 
 READINGS = {
     "paper-implied": {},
-    "literal": {"drive_reference": "f_squared", "fourier_basis": "sin"},
+    "literal": {"drive_reference": "f_squared"},
 }
-"""Named readings of the paper: the Conventions fields each one changes from the defaults."""
+"""Named readings of the paper: the Conventions fields each one changes from the defaults (the
+analysis fields they change are ``ocp.analysis.READINGS``)."""
 
 
 @dataclass(frozen=True)
@@ -84,35 +85,6 @@ class Conventions:
         vectors along the Euler axes, projected by the equations of motion (not conservative
         when the axes are not orthogonal, i.e. when theta != 0). Default ``"generalized"``:
         physics wins.
-    lift_wings : {2, 1}
-        (6) L = lift_wings * mean lift of the simulated wing / weight. Default 2: the insect
-        has two mirrored wings.
-    power_loading : {"ratio_of_means", "mean_of_ratios"}
-        (6) PL = mean lift / mean input power (default: the instantaneous ratio is singular
-        where the power crosses zero), or the cycle mean of the instantaneous ratio, sampled.
-    amplitude_bound : float
-        (7) Table III bound on the stroke, rotation and deviation amplitudes [rad]; the glyph
-        was lost, pi/2 is the reading.
-    amplitude_definition : {"half_peak_to_peak", "first_harmonic"}
-        (7) What "amplitude" means: half the peak-to-peak excursion (default, the bound then
-        keeps the angle itself within +-bound for a centred motion), or the first Fourier
-        amplitude.
-    fourier_basis : {"sin", "cos"}
-        (8) Table IV basis: ``A_n cos(n w t + gamma_n)`` (``"cos"``, default, paper-implied) or
-        ``A_n sin(n w t + gamma_n)`` as printed (``"sin"``, the literal reading). Only the
-        phases gamma_n differ (by 90 deg; the offsets delta_psi, delta_theta do not). Why the
-        default is not as printed: an energy balance on the paper's own numbers
-        (``ocp.audit.phase_audit``). The stroke's first harmonic alone carries the input
-        power, ``P = -tau_0 w A_1 cos(gamma_phi) / 2`` in the cosine basis and ``-tau_0 w A_1
-        sin(gamma_phi) / 2`` in the sine basis; with Table IV's A_phi1, gamma_phi and the
-        paper-implied drive, the paper's power lift / PL (category means) is 0.96-1.03 times
-        the cosine-basis value for all twelve optima A1-B6, and 0.70-3.49 times the
-        sine-basis one.
-    deviation_phase : {"raw", "per_harmonic"}
-        (8) delta_theta = gamma_theta - gamma_phi with gamma_theta the phase of the
-        deviation's base harmonic as fitted (``"raw"``, default, literal), or referred to the
-        same harmonic of the stroke (gamma_theta_n - n gamma_phi_1), which does not depend on
-        the time origin.
     span_integration : {"exact", "blade_element"}
         Span integrals by the closed-form chord moments (default: exact, because the angle
         of attack does not depend on span) or by explicit blade-element quadrature.
@@ -143,12 +115,6 @@ class Conventions:
     aoa_range: str = "paper"
     rotational_force_point: str = "centre_of_pressure"
     joint_torques: str = "generalized"
-    lift_wings: int = 2
-    power_loading: str = "ratio_of_means"
-    amplitude_bound: float = math.pi / 2
-    amplitude_definition: str = "half_peak_to_peak"
-    fourier_basis: str = "cos"
-    deviation_phase: str = "raw"
     span_integration: str = "exact"
     n_blade_elements: int = 200
     smoothing: float = 1e-3
@@ -165,21 +131,18 @@ class Conventions:
             raise ValueError(f"Conventions.n_blade_elements must be a positive integer, got {self.n_blade_elements!r}")
         if not (math.isfinite(self.smoothing) and self.smoothing >= 0):
             raise ValueError(f"Conventions.smoothing must be >= 0 and finite, got {self.smoothing!r}")
-        if not (0 < self.amplitude_bound <= math.pi):
-            raise ValueError(f"Conventions.amplitude_bound must lie in (0, pi], got {self.amplitude_bound!r}")
 
     @classmethod
     def reading(cls, name: str) -> "Conventions":
-        """The conventions of a named reading of the paper.
+        """The physics of a named reading of the paper.
 
         ``"paper-implied"`` (the default ``Conventions()``): ``tau_0 = C_in I_xx f omega``,
         the drive scale the paper's own lift and power loading require by an energy balance
-        (see ``drive_reference``), and Table IV's phases in the cosine basis, the one in
-        which the same balance holds case by case (see ``fourier_basis``); every other
-        choice at its default.
-        ``"literal"``: ``tau_0 = C_in I_xx f^2`` as MODEL.md reads the lost equation, and
-        Table IV's sine basis as printed; the drive is then 2 pi weaker, and L >= 1 is out of
-        reach at the paper's C_in = 17-27.
+        (see ``drive_reference``); every other choice at its default.
+        ``"literal"``: ``tau_0 = C_in I_xx f^2`` as MODEL.md reads the lost equation; the
+        drive is then 2 pi weaker, and L >= 1 is out of reach at the paper's C_in = 17-27.
+        A reading also fixes how Table IV is measured (its Fourier basis): those choices are
+        ``ocp.analysis.Analysis``, and ``ocp.analysis.reading(name)`` gives both.
         """
         try:
             changes = READINGS[name]

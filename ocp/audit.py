@@ -34,7 +34,7 @@ calls it impossible only when no stroke within half a turn each way could have i
 The paper's power
 -----------------
 ``L = lift_wings * mean lift per wing / (m_body g)`` and ``PL = mean lift / mean input power``
-(per wing; ``Conventions.power_loading = "ratio_of_means"``, the reading the package uses), so
+(per wing; ``Analysis.power_loading = "ratio_of_means"``, the reading the package uses), so
 each wing must draw ``P_paper = (L m_body g / lift_wings) / PL`` [W]. Table II gives L and PL of
 R1-R4. Table IV gives no L or PL per case: Section IV says the lift constraint is active
 (L = 1) and gives only the category means PL = 0.3306 s/m (A) and 0.3541 s/m (B); the per-case
@@ -53,7 +53,7 @@ The phases (:func:`phase_audit`)
 --------------------------------
 Table IV also gives the stroke phase ``gamma_phi``, so for A1-B6 the mean input power is not
 only bounded but known: ``-tau_0 w A_1 sin(gamma_phi) / 2`` if the phases belong to the sine
-basis ``A sin(n w t + gamma)`` (``Conventions.fourier_basis = "sin"``, as printed) and
+basis ``A sin(n w t + gamma)`` (``Analysis.fourier_basis = "sin"``, as printed) and
 ``-tau_0 w A_1 cos(gamma_phi) / 2`` for the cosine basis, both relative to the drive
 ``sin(w t)``. Only the combination that gives P_paper / P_delivered close to 1 in every case is
 consistent with the paper's own power loading.
@@ -228,7 +228,7 @@ def power_audit(cases: Iterable | None = None, morphology: Morphology | None = N
     morphology : Morphology, optional
         Default ``Morphology.fruit_fly()`` (Table I: 2 mg, 240 Hz, I_xx = 6.77e-6 g mm^2).
     lift_wings : int
-        Wings sharing the lift (``Conventions.lift_wings``, 2).
+        Wings sharing the lift (``Analysis.lift_wings``, 2).
     readings : sequence of reading names or Conventions
         Default ``("literal", "paper-implied")``.
 

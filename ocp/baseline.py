@@ -26,8 +26,8 @@ Search space
 Constraints (each evaluation is reduced to a total violation ``V >= 0``)
     ``V = max(0, (min_lift - L) / min_lift) + sum_a max(0, (amp_a - bound) / bound)`` over the
     stroke, rotation and deviation amplitudes of the averaged wingbeats
-    (Conventions.amplitude_definition, bound = Conventions.amplitude_bound). A failed
-    integration, or a non-finite PL or L, is infeasible with ``V = FAILED_VIOLATION``.
+    (``shooting.analysis.amplitude_definition``, bound = ``GANelderMeadOptions.amplitude_bound``).
+    A failed integration, or a non-finite PL or L, is infeasible with ``V = FAILED_VIOLATION``.
 
     * GA: the four normalized violations are pymoo's inequality constraints (feasibility rule
       above).
@@ -49,7 +49,7 @@ The reported optimum's periodic orbit (one solve per optimum, not per evaluation
     with status ``"failed: optimum's orbit ..."`` and why. A custom ``objective`` hook has no
     model to find the orbit with: its result stays unassessed (``stable`` None).
 
-The objective is PL of the transient (Conventions.power_loading). ``history`` is the
+The objective is PL of the transient (``shooting.analysis.power_loading``). ``history`` is the
 best-so-far curve: one ``(wall_s, n_evaluations, PL, L, feasible)`` tuple each time the
 incumbent (by the feasibility rule) changes.
 """
@@ -133,6 +133,9 @@ class GANelderMeadOptions:
     transient_rtol : float
         Largest relative difference of the transient's L and PL from the orbit's [-] (default
         ``StiffnessOptions.transient_rtol``).
+    amplitude_bound : float
+        Table III bound on the amplitudes [rad] (default ``StiffnessOptions.amplitude_bound``,
+        pi/2, the collocation optimizer's).
     """
 
     population: int = 20
@@ -151,8 +154,12 @@ class GANelderMeadOptions:
     orbit_check: bool = True
     stability_margin: float = StiffnessOptions.stability_margin
     transient_rtol: float = StiffnessOptions.transient_rtol
+    amplitude_bound: float = StiffnessOptions.amplitude_bound
 
     def __post_init__(self):
+        if not (0 < self.amplitude_bound <= math.pi):
+            raise ValueError(f"GANelderMeadOptions.amplitude_bound must lie in (0, pi] [rad], "
+                             f"got {self.amplitude_bound!r}")
         for name, lo in (("population", 2), ("generations", 1), ("nm_max_evaluations", 0), ("workers", 0)):
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= lo):
@@ -309,11 +316,6 @@ class TransientObjective:
             self._simulator = Simulator(model, self.shooting)
         return self._simulator
 
-    @property
-    def amplitude_bound(self) -> float:
-        """Conventions.amplitude_bound [rad] of the model."""
-        return float(self.simulator.model.conventions.amplitude_bound)
-
     def __call__(self, params: dict) -> Measurement:
         """Run the transient for ``params`` = k_s, k_r, k_d, C_in."""
         return self.simulator.run(params["k_s"], params["k_r"], params["k_d"], params["C_in"])
@@ -416,7 +418,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
         Hook replacing the transient: ``objective(params) -> Measurement`` with params the
         dict k_s, k_r, k_d, C_in. It must be picklable for ``workers > 1``.
     amplitude_bound : float, optional
-        Amplitude bound [rad]; default the model's Conventions.amplitude_bound.
+        Amplitude bound [rad]; default ``options.amplitude_bound``.
     case : str, optional
         Row name; default ``problem.default_case``.
 
@@ -438,9 +440,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
     tic = time.perf_counter()
     objective = objective or TransientObjective(options.shooting, model)
     if amplitude_bound is None:
-        if not isinstance(objective, TransientObjective):
-            raise ValueError("pass amplitude_bound [rad] when a custom objective is given")
-        amplitude_bound = objective.amplitude_bound
+        amplitude_bound = options.amplitude_bound
     box = UnitBox(problem)
     say = progress or (lambda line: None)
     case = case or problem.default_case
@@ -536,7 +536,7 @@ def check_orbit(params: dict, simulator, stability_margin: float = StiffnessOpti
     if not tr.success:
         out.update(verdict=f"not found: the transient from rest {tr.status}", check_s=time.perf_counter() - tic)
         return out
-    solver = solver or shooting_solver(simulator.model)
+    solver = solver or shooting_solver(simulator.model, analysis=simulator.options.analysis)
     try:
         orbit = solver.solve(**{n: params[n] for n in PARAM_NAMES}, guess=tr.last_cycles(1))
     except (RuntimeError, ValueError) as err:

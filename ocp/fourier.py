@@ -51,7 +51,7 @@ def fit_fourier(t, y, n_harmonics: int = 5, basis: str = "sin") -> FourierSeries
     y : array (N,)
     n_harmonics : int
     basis : {"sin", "cos"}
-        Table IV's ``A sin(n w t + gamma)`` (Conventions.fourier_basis) or cosine.
+        Table IV's ``A sin(n w t + gamma)`` (Analysis.fourier_basis) or cosine.
     """
     if basis not in ("sin", "cos"):
         raise ValueError(f"basis must be 'sin' or 'cos', got {basis!r}")
@@ -98,9 +98,9 @@ def fourier_table(t, x, basis: str = "sin", deviation_phase: str = "raw", n_harm
     x : array (>=3, N)
         phi, theta, psi [rad] on ``t`` (rates ignored).
     basis : {"sin", "cos"}
-        Conventions.fourier_basis.
+        Analysis.fourier_basis.
     deviation_phase : {"raw", "per_harmonic"}
-        Conventions.deviation_phase: gamma_theta of the deviation's base harmonic as fitted,
+        Analysis.deviation_phase: gamma_theta of the deviation's base harmonic as fitted,
         or minus n times gamma_phi1 (n its harmonic number) instead of gamma_phi1.
     n_harmonics : int
 

@@ -38,8 +38,8 @@ Features (:data:`FEATURES`), computed inside the NLP from the collocation points
   squares objective would lift it above the orbit's real maximum to meet a larger target.
 - ``A_phi1_deg``, ``A_psi1_deg``: first-harmonic amplitudes; ``gamma_phi_deg`` (stroke phase),
   ``delta_psi_deg`` (rotation minus stroke), ``delta_theta_deg`` (deviation's second harmonic,
-  the figure-of-eight's base one, minus the stroke's, ``Conventions.deviation_phase``): in
-  ``Conventions.fourier_basis``, as :func:`ocp.fourier.fourier_table`, by the collocation
+  the figure-of-eight's base one, minus the stroke's, ``Analysis.deviation_phase``): in
+  ``Analysis.fourier_basis``, as :func:`ocp.fourier.fourier_table`, by the collocation
   quadrature of the Fourier integrals. A phase residual is the wrapped angle between the
   model's phasor and the target's, so it has no jump at +-180 deg.
 
@@ -71,6 +71,7 @@ from scipy.sparse import linalg as splinalg
 from dynamics import Conventions, Model, Morphology, build_model
 from dynamics.equations import PARAM_NAMES
 
+from .analysis import Analysis
 from .collocation import Collocation
 from .fourier import fourier_table, wrap_deg
 from .packing import NamedVector
@@ -79,7 +80,7 @@ from .shooting import ShootingOptions, Simulator
 from .verification import judge
 
 FEATURES = {
-    "L": ("-", "lift-to-weight ratio (Conventions.lift_wings wings)"),
+    "L": ("-", "lift-to-weight ratio (Analysis.lift_wings wings)"),
     "PL": ("s/m", "power loading, mean lift / mean input power"),
     "stroke_amp_deg": ("deg", "stroke amplitude, half peak-to-peak of phi"),
     "rotation_amp_deg": ("deg", "rotation amplitude, half peak-to-peak of psi"),
@@ -88,9 +89,9 @@ FEATURES = {
     "deviation_min_deg": ("deg", "smallest deviation theta"),
     "A_phi1_deg": ("deg", "first-harmonic amplitude of the stroke"),
     "A_psi1_deg": ("deg", "first-harmonic amplitude of the rotation"),
-    "gamma_phi_deg": ("deg", "first-harmonic phase of the stroke (Conventions.fourier_basis)"),
+    "gamma_phi_deg": ("deg", "first-harmonic phase of the stroke (Analysis.fourier_basis)"),
     "delta_psi_deg": ("deg", "rotation minus stroke first-harmonic phase"),
-    "delta_theta_deg": ("deg", "deviation (2nd harmonic) minus stroke phase (Conventions.deviation_phase)"),
+    "delta_theta_deg": ("deg", "deviation (2nd harmonic) minus stroke phase (Analysis.deviation_phase)"),
 }
 """Feature name -> (unit, meaning)."""
 PHASE_FEATURES = ("gamma_phi_deg", "delta_psi_deg", "delta_theta_deg")
@@ -233,6 +234,9 @@ class IdentifyOptions:
         Folder of built solvers (``ocp.cache.NLPCache``; "" the default folder, None: build).
     print_level : int
         Ipopt print level.
+    analysis : ocp.analysis.Analysis
+        How the features are measured (L's wings, the Fourier basis and phase reference);
+        the check transient (``transient``) is given the same.
     """
 
     collocation: Collocation = Collocation(n_intervals=16, degree=4)
@@ -247,8 +251,16 @@ class IdentifyOptions:
     corrections: int = 2
     nlp_cache: str | None = None
     print_level: int = 0
+    analysis: Analysis = field(default_factory=Analysis)
 
     def __post_init__(self):
+        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
+            object.__setattr__(self, "analysis", Analysis(**self.analysis))
+        if not isinstance(self.analysis, Analysis):
+            raise TypeError(f"IdentifyOptions.analysis must be an ocp.analysis.Analysis, "
+                            f"got {type(self.analysis).__name__}")
+        # the check transient measures what the fit measures
+        object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
         if self.collocation.scheme != "radau" or not self.collocation.events:
             raise ValueError("IdentifyOptions.collocation must be an event-aligned Radau collocation "
                              "(the feature quadratures use its end-point nodes)")
@@ -546,7 +558,7 @@ class Identifier:
     # --- the NLP --------------------------------------------------------------------------
     def _build(self):
         coll = self.options.collocation
-        conv, morph = self.conventions, self.morphology
+        morph, an = self.morphology, self.options.analysis
         N, d = coll.n_intervals, coll.degree
         C, D, B = coll.coefficients()
         tau = coll.tau
@@ -615,13 +627,13 @@ class Identifier:
                 a = 2 * ca.sum1(wq * y * ca.sin(2 * math.pi * n * times))
                 b = 2 * ca.sum1(wq * y * ca.cos(2 * math.pi * n * times))
                 # A cos(x + g): b = A cos g, a = -A sin g;  A sin(x + g): a = A cos g, b = A sin g
-                return (b, -a) if conv.fourier_basis == "cos" else (a, b)
+                return (b, -a) if an.fourier_basis == "cos" else (a, b)
 
             def mul_conj(u, v):  # u * conj(v)
                 return (u[0] * v[0] + u[1] * v[1], u[1] * v[0] - u[0] * v[1])
 
             P_phi, P_psi, P_th2 = phasor(0, 1), phasor(2, 1), phasor(1, 2)
-            ref = P_phi if conv.deviation_phase == "raw" else (P_phi[0] ** 2 - P_phi[1] ** 2, 2 * P_phi[0] * P_phi[1])
+            ref = P_phi if an.deviation_phase == "raw" else (P_phi[0] ** 2 - P_phi[1] ** 2, 2 * P_phi[0] * P_phi[1])
             phasors = {"gamma_phi_deg": P_phi, "delta_psi_deg": mul_conj(P_psi, P_phi),
                        "delta_theta_deg": mul_conj(P_th2, ref)}
             ext = {}
@@ -633,7 +645,7 @@ class Identifier:
             deg = 180.0 / math.pi
             weight_factor = self.morphology.m_body / phys["m_body"] if "m_body" in phys else 1.0
             F = {
-                "L": conv.lift_wings * W["mean_lift"] * weight_factor,
+                "L": an.lift_wings * W["mean_lift"] * weight_factor,
                 "PL": W["mean_lift"] / W["mean_power"],
                 "stroke_amp_deg": 0.5 * deg * (ext[("phi", "max")] - ext[("phi", "min")]),
                 "rotation_amp_deg": 0.5 * deg * (ext[("psi", "max")] - ext[("psi", "min")]),
@@ -1029,9 +1041,9 @@ class Identifier:
         if key not in self._helpers:
             from .floquet import OnePeriod
             self._helpers[key] = dict(
-                model=model, shooter=shooting_solver(model),
+                model=model, shooter=shooting_solver(model, analysis=self.options.analysis),
                 transient=Simulator(model, self.options.transient),
-                guess=Simulator(model, ShootingOptions(n_wingbeats=40, n_average=1)),
+                guess=Simulator(model, ShootingOptions(n_wingbeats=40, n_average=1, analysis=self.options.analysis)),
                 one=OnePeriod(model.ode, 1.0, n_grid=DENSE_GRID, rtol=1e-10, atol=1e-10))
         return self._helpers[key]
 
@@ -1061,7 +1073,7 @@ class Identifier:
             note = (f"kept the collocation orbit: single shooting {shot.status}" if not shot.success else
                     f"kept the collocation orbit: single shooting moved L or PL by {100 * change:.2g} % > 2 %")
         chk = h["one"].check(x0, pv, t0)
-        feats = measured_features(chk.t, chk.x, self.conventions)
+        feats = measured_features(chk.t, chk.x, self.options.analysis)
         feats.update(L=L, PL=PL)
         light = OrbitCheck(target=target.name, coefficients=coef, verdict="not checked", stable=None,
                            max_floquet_modulus=math.nan, periodicity_residual=float(chk.residual), refine_note=note,
@@ -1272,7 +1284,7 @@ def dense_orbit(model: Model, result: PeriodicResult, coefficients: dict, n: int
     return chk.t, chk.x
 
 
-def measured_features(t, x, conventions: Conventions) -> dict:
+def measured_features(t, x, analysis: Analysis | None = None) -> dict:
     """Every feature of :data:`FEATURES` but L and PL, measured on one sampled wingbeat.
 
     Parameters
@@ -1281,6 +1293,8 @@ def measured_features(t, x, conventions: Conventions) -> dict:
         Uniform grid over one wingbeat, end point included [wingbeats].
     x : array (>=3, N+1)
         phi, theta, psi [rad] on it.
+    analysis : ocp.analysis.Analysis, optional
+        Fourier basis and phase reference (default ``Analysis()``).
 
     Returns
     -------
@@ -1289,14 +1303,15 @@ def measured_features(t, x, conventions: Conventions) -> dict:
         and phases by :func:`ocp.fourier.fourier_table` (its delta_theta with the
         deviation's 2nd harmonic, as in the NLP).
     """
+    an = analysis or Analysis()
     t, x = np.asarray(t, float), np.asarray(x, float)
     deg = np.degrees(x[:3, :-1])
-    ft = fourier_table(t[:-1], x[:, :-1], conventions.fourier_basis, conventions.deviation_phase)
+    ft = fourier_table(t[:-1], x[:, :-1], an.fourier_basis, an.deviation_phase)
     from .fourier import fit_fourier
-    fits = {a: fit_fourier(t[:-1], deg[i], 5, conventions.fourier_basis) for a, i in _ANGLE_ROW.items()}
+    fits = {a: fit_fourier(t[:-1], deg[i], 5, an.fourier_basis) for a, i in _ANGLE_ROW.items()}
     g_phi = math.degrees(fits["phi"].phases[0])
     g_th2 = math.degrees(fits["theta"].phases[1])
-    ref = g_phi if conventions.deviation_phase == "raw" else 2 * g_phi
+    ref = g_phi if an.deviation_phase == "raw" else 2 * g_phi
     return {
         "stroke_amp_deg": 0.5 * float(np.ptp(deg[0])), "rotation_amp_deg": 0.5 * float(np.ptp(deg[2])),
         "deviation_amp_deg": 0.5 * float(np.ptp(deg[1])), "deviation_max_deg": float(deg[1].max()),
@@ -1307,7 +1322,8 @@ def measured_features(t, x, conventions: Conventions) -> dict:
 
 
 def synthesize(coefficients: dict, conventions: Conventions | None = None, morphology: Morphology | None = None,
-               collocation: Collocation | None = None) -> tuple[dict, PeriodicResult]:
+               collocation: Collocation | None = None, analysis: Analysis | None = None
+               ) -> tuple[dict, PeriodicResult]:
     """Every feature of the periodic orbit at known coefficients, measured independently of the fit.
 
     The orbit is found by collocation from the transient from rest (:class:`ocp.periodic.PeriodicProblem`,
@@ -1324,14 +1340,14 @@ def synthesize(coefficients: dict, conventions: Conventions | None = None, morph
 
     conv = conventions or Conventions()
     model = build_model(conv, morphology)
-    solver = PeriodicProblem(model, options=SolverOptions(n_grid=400)).transcribe(
+    solver = PeriodicProblem(model, options=SolverOptions(n_grid=400), analysis=analysis).transcribe(
         collocation or Collocation(n_intervals=40, degree=4))
     col = solver.solve(**{c: float(coefficients[c]) for c in PARAM_NAMES})
     if not col.success:
         raise ValueError(f"no periodic orbit at {coefficients}: {col.status}")
-    ref, note = refine_by_shooting(model, col)
+    ref, note = refine_by_shooting(model, col, solver=shooting_solver(model, analysis=analysis))
     if ref is col:
         raise ValueError(f"the orbit at {coefficients} could not be refined by shooting: {note}")
-    feats = measured_features(*dense_orbit(model, ref, coefficients), conv)
+    feats = measured_features(*dense_orbit(model, ref, coefficients), analysis)
     feats.update(L=ref.L, PL=ref.PL)
     return feats, ref

@@ -1,8 +1,8 @@
 """The stiffness-optimization problem of Section IV, shared by every method that solves it.
 
 Maximize mean power loading PL over the spring stiffnesses, subject to L >= 1, the Table III
-bounds on the coefficients and the amplitude bounds (Conventions.amplitude_bound,
-Conventions.amplitude_definition). Category A frees (k_s, k_r) with k_d = 50000 (no
+bounds on the coefficients and the amplitude bounds (``StiffnessOptions.amplitude_bound``,
+``Analysis.amplitude_definition``). Category A frees (k_s, k_r) with k_d = 50000 (no
 deviation); category B frees (k_s, k_r, k_d). C_in is a parameter (17, 19, ..., 27).
 
 The collocation optimizer (issue 4) and the GA + Nelder-Mead baseline (issue 5) both take a

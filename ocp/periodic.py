@@ -55,6 +55,7 @@ import numpy as np
 from dynamics import Model, build_model
 from dynamics.equations import PARAM_NAMES, STATE_NAMES
 
+from .analysis import Analysis
 from .floquet import FloquetResult, OnePeriod
 from .packing import NamedVector
 from .shooting import ShootingOptions, Simulator, check_params
@@ -193,7 +194,7 @@ class PeriodicResult:
     guess : str
         "shooting", "harmonic", "warm" (a previous result) or "given".
     L, PL : float
-        Lift-to-weight ratio (Conventions.lift_wings wings) and mean lift / mean input power [s/m].
+        Lift-to-weight ratio (Analysis.lift_wings wings) and mean lift / mean input power [s/m].
     mean_lift, mean_power, mean_aero_power : float
         Cycle means [N, W, W] by the transcription's quadrature.
     t : ndarray (N,)
@@ -303,12 +304,16 @@ class PeriodicProblem:
     constraints : sequence of callables
         ``c(sym) -> (expr, lb, ub)``, extra constraints on the symbols.
     options : SolverOptions, optional
+    analysis : ocp.analysis.Analysis, optional
+        Its ``lift_wings`` counts the wings in L (default ``Analysis()``, two). PL is always
+        the ratio of the cycle means here (the NLP's objective).
     """
 
     def __init__(self, model: Model | None = None, *, free=(), bounds=None, objective="feasibility",
                  min_L=None, amplitude_bounds=None, amplitude_mode="pointwise", constraints=(),
-                 options: SolverOptions | None = None):
+                 options: SolverOptions | None = None, analysis: Analysis | None = None):
         self.model = model or build_model()
+        self.analysis = analysis or Analysis()
         free = tuple(free)
         bad = [n for n in free if n not in PARAM_NAMES[:3]]
         if bad:
@@ -340,10 +345,10 @@ class PeriodicProblem:
         self.amplitude_mode = amplitude_mode
         self.constraints = tuple(constraints)
         self.options = options or SolverOptions()
-        morph, conv = self.model.morphology, self.model.conventions
+        morph = self.model.morphology
         self.lift_scale = morph.weight  # N
         self.power_scale = morph.weight * POWER_VELOCITY  # W
-        self.lift_wings = conv.lift_wings
+        self.lift_wings = self.analysis.lift_wings
 
     def transcribe(self, transcription) -> "PeriodicSolver":
         """Build the NLP solver once for this transcription."""
@@ -537,7 +542,8 @@ class PeriodicSolver:
         if self._simulator is None:
             o = self.problem.options
             self._simulator = Simulator(self.problem.model, ShootingOptions(
-                n_wingbeats=o.guess_wingbeats, n_average=1, samples_per_wingbeat=max(50, o.n_grid)))
+                n_wingbeats=o.guess_wingbeats, n_average=1, samples_per_wingbeat=max(50, o.n_grid),
+                analysis=self.problem.analysis))
         return self._simulator
 
     def _par_values(self, params: dict) -> np.ndarray:
@@ -776,7 +782,8 @@ def describe_transcription(transcription: dict) -> str:
     return ""
 
 
-def shooting_solver(model: Model, *, rtol: float = 1e-10, tol: float = 1e-8, max_iter: int = 100) -> "PeriodicSolver":
+def shooting_solver(model: Model, *, rtol: float = 1e-10, tol: float = 1e-8, max_iter: int = 100,
+                    analysis: Analysis | None = None) -> "PeriodicSolver":
     """Single-shooting NLP of the periodic wingbeat at fixed coefficients (feasibility objective).
 
     What :func:`refine_by_shooting` re-solves a cycle with; build it once and pass it as
@@ -795,6 +802,8 @@ def shooting_solver(model: Model, *, rtol: float = 1e-10, tol: float = 1e-8, max
         result is checked with.
     max_iter : int
         Ipopt iterations (warm-started from a collocation cycle of R1-R4: 1-8).
+    analysis : ocp.analysis.Analysis, optional
+        How L is measured (default ``Analysis()``).
 
     Returns
     -------
@@ -803,7 +812,8 @@ def shooting_solver(model: Model, *, rtol: float = 1e-10, tol: float = 1e-8, max
     from .multiple_shooting import MultipleShooting
 
     options = SolverOptions(hessian="limited-memory", tol=tol, max_iter=max_iter, check_rtol=rtol)
-    return PeriodicProblem(model, options=options).transcribe(MultipleShooting(n_intervals=1, rtol=rtol, atol=rtol))
+    return PeriodicProblem(model, options=options, analysis=analysis).transcribe(
+        MultipleShooting(n_intervals=1, rtol=rtol, atol=rtol))
 
 
 def refine_by_shooting(model: Model, result: PeriodicResult, tol: float = REFINE_TOL, *,

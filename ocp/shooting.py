@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -16,6 +16,7 @@ import numpy as np
 from dynamics import Model, build_model
 from dynamics.equations import PARAM_NAMES
 
+from .analysis import Analysis
 from .fourier import FourierSeries, fit_fourier
 
 INTEGRATORS = ("cvodes", "idas")
@@ -54,6 +55,8 @@ class ShootingOptions:
         about 6 per wingbeat, which 5 harmonics leave as a 13 % residual).
     max_num_steps : int
         Integrator step limit per output interval.
+    analysis : ocp.analysis.Analysis
+        How L, PL, the amplitudes and the Fourier fits are measured (default ``Analysis()``).
     """
 
     integrator: str = "cvodes"
@@ -64,8 +67,13 @@ class ShootingOptions:
     atol: float = 1e-8
     n_harmonics: int = 10
     max_num_steps: int = 100000
+    analysis: Analysis = field(default_factory=Analysis)
 
     def __post_init__(self):
+        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
+            object.__setattr__(self, "analysis", Analysis(**self.analysis))
+        if not isinstance(self.analysis, Analysis):
+            raise TypeError(f"ShootingOptions.analysis must be an ocp.analysis.Analysis, got {type(self.analysis).__name__}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         for name in ("n_wingbeats", "n_average", "samples_per_wingbeat", "n_harmonics", "max_num_steps"):
@@ -116,13 +124,13 @@ class SimulationResult:
     x : ndarray (6, N)
         States on the grid (phi, theta, psi [rad], rates [rad per wingbeat]).
     L : float
-        Lift-to-weight ratio of the averaged wingbeats (Conventions.lift_wings wings).
+        Lift-to-weight ratio of the averaged wingbeats (Analysis.lift_wings wings).
     PL : float
-        Power loading [s/m] (Conventions.power_loading).
+        Power loading [s/m] (Analysis.power_loading).
     mean_lift, mean_power, mean_aero_power : float
         Cycle means of the simulated wing's lift [N], input power [W], aerodynamic power [W].
     stroke_amp, rotation_amp, deviation_amp : float
-        Amplitudes [rad] by Conventions.amplitude_definition.
+        Amplitudes [rad] by Analysis.amplitude_definition.
     deviation_min, deviation_max : float
         Extremes of theta over the averaged wingbeats [rad].
     fourier : dict of FourierSeries
@@ -236,13 +244,14 @@ class Simulator:
         return res
 
     def _analyse(self, res: SimulationResult, p, quad):
-        o, conv, morph = self.options, self.model.conventions, self.model.morphology
+        o, morph = self.options, self.model.morphology
+        an = o.analysis
         spw = o.samples_per_wingbeat
         i0 = (o.n_wingbeats - o.n_average) * spw
         means = (quad[:, -1] - quad[:, i0]) / o.n_average
         res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in means)
-        res.L = conv.lift_wings * res.mean_lift / morph.weight
-        if conv.power_loading == "ratio_of_means":
+        res.L = an.lift_wings * res.mean_lift / morph.weight
+        if an.power_loading == "ratio_of_means":
             res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
         else:
             out = self._outputs_map(res.x, self.t, p)
@@ -250,11 +259,11 @@ class Simulator:
             with np.errstate(divide="ignore", invalid="ignore"):
                 res.PL = float(np.mean(lift / power))
         tt, xx = self.t[i0:-1], res.x[:, i0:-1]  # whole wingbeats, end point excluded
-        res.fourier = {name: fit_fourier(tt, xx[i], o.n_harmonics, conv.fourier_basis)
+        res.fourier = {name: fit_fourier(tt, xx[i], o.n_harmonics, an.fourier_basis)
                        for name, i in (("phi", 0), ("psi", 2), ("theta", 1))}
         res.deviation_min, res.deviation_max = float(xx[1].min()), float(xx[1].max())
         for attr, name, i in (("stroke_amp", "phi", 0), ("rotation_amp", "psi", 2), ("deviation_amp", "theta", 1)):
-            setattr(res, attr, amplitude(xx[i], res.fourier[name], conv.amplitude_definition))
+            setattr(res, attr, amplitude(xx[i], res.fourier[name], an.amplitude_definition))
 
     def dense_outputs(self, res: SimulationResult) -> dict:
         """Lift [N], power [W], alpha [rad] and the other model outputs on the result's grid."""
@@ -316,5 +325,5 @@ def simulate(k_s, k_r, k_d, C_in, *, x0=None, model: Model | None = None,
         unknown = set(option_fields) - set(ShootingOptions.__dataclass_fields__)
         if unknown:
             raise TypeError(f"unknown simulate option(s) {sorted(unknown)}; see ShootingOptions")
-        opts = ShootingOptions(**{**opts.as_dict(), **option_fields})
+        opts = replace(opts, **option_fields)
     return Simulator(model, opts).run(k_s, k_r, k_d, C_in, x0=x0)

@@ -14,7 +14,7 @@ API in a few lines::
 The NLP (:class:`ocp.periodic.PeriodicProblem`) has the collocation states of one periodic
 wingbeat and the free stiffnesses as decision variables, the cycle means of lift and power as
 lifted variables tied to their quadratures (so ``PL = mean_lift / mean_power`` stays sparse),
-L >= min_lift, the Table III bounds, and ``(max - min)/2 <= Conventions.amplitude_bound`` of
+L >= min_lift, the Table III bounds, and ``(max - min)/2 <= StiffnessOptions.amplitude_bound`` of
 every angle over every collocation point. Two solvers share that layout: ``max_PL`` (with
 the lift constraint) and ``max_L`` (without it). ``max_L`` runs first: if the best attainable L
 over the starts is below ``min_lift`` the problem is reported infeasible with the max-L point's
@@ -51,13 +51,14 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
 from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 
+from .analysis import Analysis
 from .collocation import Collocation
 from .fourier import ANGLE_ROWS, fourier_table
 from .multiple_shooting import MultipleShooting
@@ -199,6 +200,12 @@ class StiffnessOptions:
         wander far (k_s to 199.8 at quick category B, CVODES failing on the way) before it
         returns. A shooting optimum with a stiffness on a trust-region edge (not a Table III
         bound) is reported as such: it is the best within that region, not a KKT point.
+    amplitude_bound : float
+        (MODEL.md 7) Table III bound on the stroke, rotation and deviation amplitudes [rad],
+        ``(max - min)/2 <= amplitude_bound``; the glyph was lost, pi/2 is the reading.
+    analysis : ocp.analysis.Analysis
+        How the optima are measured (L's wings, Table IV's Fourier basis and phase
+        reference); the check transient (``transient``) is given the same.
     """
 
     collocation: Collocation = Collocation(n_intervals=20, degree=4)
@@ -233,8 +240,19 @@ class StiffnessOptions:
     refine_trust: tuple = (0.05, 0.005, 0.002, 0.0005, 0.0)
     nlp_cache: str | None = None
     jit: bool = False
+    amplitude_bound: float = math.pi / 2
+    analysis: Analysis = field(default_factory=Analysis)
 
     def __post_init__(self):
+        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
+            object.__setattr__(self, "analysis", Analysis(**self.analysis))
+        if not isinstance(self.analysis, Analysis):
+            raise TypeError(f"StiffnessOptions.analysis must be an ocp.analysis.Analysis, "
+                            f"got {type(self.analysis).__name__}")
+        if not (0 < self.amplitude_bound <= math.pi):
+            raise ValueError(f"StiffnessOptions.amplitude_bound must lie in (0, pi] [rad], got {self.amplitude_bound!r}")
+        # the check transient measures what the optimizer measures
+        object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
         if not isinstance(self.collocation, Collocation):
             raise ValueError("StiffnessOptions.collocation must be an ocp.collocation.Collocation")
         for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol", "mu_init"):
@@ -356,18 +374,18 @@ class StartSolvers:
     """
 
     def __init__(self, model: Model, options: StiffnessOptions, template: StiffnessProblem):
-        conv = model.conventions
-        if conv.amplitude_definition != "half_peak_to_peak":
-            raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
-                             "Conventions(amplitude_definition='half_peak_to_peak') or the ga-nm method")
         o = options
+        if o.analysis.amplitude_definition != "half_peak_to_peak":
+            raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
+                             "Analysis(amplitude_definition='half_peak_to_peak') or the ga-nm method")
         self.model, self.options, self.template = model, options, template
-        self.amplitude_bounds = {a: conv.amplitude_bound for a in ANGLE_ROWS}
+        self.amplitude_bounds = {a: o.amplitude_bound for a in ANGLE_ROWS}
         self.box = {a: 2.0 * b for a, b in self.amplitude_bounds.items()}
         free = template.free
         sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
                              ipopt={"mu_init": o.mu_init, **o.ipopt}, cache_dir=o.nlp_cache, jit=o.jit)
-        self._common = dict(free=free, bounds={n: template.bounds[n] for n in free}, options=sopt)
+        self._common = dict(free=free, bounds={n: template.bounds[n] for n in free}, options=sopt,
+                            analysis=o.analysis)
         self._nlps: dict = {}
         for objective in ("max_L", "max_PL"):
             self.nlp(objective, o.amplitude_constraints == "always")
@@ -473,7 +491,7 @@ class StartSolvers:
             min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
             common = dict(self._common, options=sopt)
             if objective == "feasibility":  # the exact orbit at fixed coefficients: nothing free
-                common = dict(options=sopt)
+                common = dict(options=sopt, analysis=o.analysis)
             self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **common).transcribe(
                 MultipleShooting(n_intervals=o.refine_intervals))
         return self._nlps[key]
@@ -608,7 +626,7 @@ class StiffnessOptimizer:
         """The scan's simulator and the scheme it runs ("rk4", "rk4 (CasADi VM)" or "cvodes")."""
         o = self.options
         sh = ShootingOptions(n_wingbeats=o.scan_wingbeats, n_average=o.scan_average,
-                             samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT)
+                             samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT, analysis=o.analysis)
         if o.scan_scheme in ("auto", "rk4"):
             steps = o.scan_rk4_steps_per_wingbeat // SCAN_SAMPLES_PER_WINGBEAT
             try:
@@ -650,7 +668,7 @@ class StiffnessOptimizer:
             rows.append(dict(params=params, result=res, L=res.L if res.success else -math.inf,
                              PL=res.PL if res.success else -math.inf,
                              amp_ok=res.success and max(res.stroke_amp, res.rotation_amp, res.deviation_amp)
-                             <= self.model.conventions.amplitude_bound))
+                             <= self.options.amplitude_bound))
         return rows
 
     def scan_run(self, params: dict):
@@ -662,7 +680,8 @@ class StiffnessOptimizer:
         if self._scan_fallback is None:
             o = self.options
             self._scan_fallback = Simulator(self.model, ShootingOptions(
-                n_wingbeats=o.scan_wingbeats, n_average=o.scan_average, samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT))
+                n_wingbeats=o.scan_wingbeats, n_average=o.scan_average, samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT,
+                analysis=o.analysis))
         return self._scan_fallback.run(**params)
 
     def _start_params(self, values: dict, C_in: float) -> dict:
@@ -962,12 +981,11 @@ class StiffnessOptimizer:
             res.PL_transient, res.L_transient = tr.PL, tr.L
         elif tr is not None:
             res.message += f"; transient {tr.status}"
-        conv = self.model.conventions
         o = self.options
         t = np.arange(o.n_fourier_samples) / o.n_fourier_samples
         solver = self.solvers.solver(objective)
-        res.extra["fourier"] = fourier_table(t, solver.disc.trajectory(best.variables, t), conv.fourier_basis,
-                                             conv.deviation_phase, o.n_harmonics)
+        res.extra["fourier"] = fourier_table(t, solver.disc.trajectory(best.variables, t), o.analysis.fourier_basis,
+                                             o.analysis.deviation_phase, o.n_harmonics)
 
     # --- accuracy: the reported orbit re-solved by shooting ---------------------------
     def refine(self, results) -> list[OptimumResult]:
@@ -1019,9 +1037,8 @@ class StiffnessOptimizer:
                              and pr.L - self.min_lift <= o.lift_active_tol)
             if res.extra.get("objective") == "max_L" and "max_L" in res.extra:
                 res.extra["max_L"] = pr.L
-            conv = self.model.conventions
-            res.extra["fourier"] = fourier_table(pr.t[:-1], pr.x[:, :-1], conv.fourier_basis, conv.deviation_phase,
-                                                 o.n_harmonics)
+            res.extra["fourier"] = fourier_table(pr.t[:-1], pr.x[:, :-1], o.analysis.fourier_basis,
+                                                 o.analysis.deviation_phase, o.n_harmonics)
             gap = relative_gap(pr.PL, res.extra["collocation"]["PL"])
             res.extra["refine_trust"] = pr.message
             res.message += (f"; refined by shooting ({pr.message}, {pr.iterations} iterations): PL changed by "

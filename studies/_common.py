@@ -26,9 +26,10 @@ matplotlib.use("Agg")  # headless: studies only write files
 
 from dynamics import Conventions, ModelSpec, Morphology, insects  # noqa: E402
 from dynamics.conventions import READINGS  # noqa: E402
+from ocp.analysis import Analysis, reading_name  # noqa: E402
 
 DEFAULT_READING = "paper-implied"
-"""The reading a study runs when ``--reading`` is not given (``Conventions()``)."""
+"""The reading a study runs when ``--reading`` is not given (``Conventions()``, ``Analysis()``)."""
 _TRUE, _FALSE = ("true", "1"), ("false", "0")
 FINGERPRINT = "fingerprint.json"
 """The file in every output folder that records what made it (:func:`fingerprint`)."""
@@ -69,11 +70,12 @@ def default_out(study: str, quick: bool) -> Path:
 def make_parser(study: str, description: str, insect_help: str | None = None) -> StudyParser:
     """Parser with the options every study has.
 
-    ``--out DIR``, ``--quick``, ``--force`` (see :func:`prepare_out`), and the model: ``--reading NAME`` (a named reading of the
-    paper, ``dynamics.conventions.READINGS``), ``--set NAME=VALUE`` (repeatable: any
-    ``dynamics.Conventions`` field, applied after the reading) and ``--insect NAME`` (a
-    registered morphology, ``dynamics.insects``). A study turns the three into its
-    ``dynamics.ModelSpec`` with :func:`spec_from_args` right after parsing. ``insect_help``
+    ``--out DIR``, ``--quick``, ``--force`` (see :func:`prepare_out`), and the model: ``--reading
+    NAME`` (a named reading of the paper, ``ocp.analysis.reading``), ``--set NAME=VALUE``
+    (repeatable: any ``dynamics.Conventions`` or ``ocp.analysis.Analysis`` field, applied after
+    the reading) and ``--insect NAME`` (a registered morphology, ``dynamics.insects``). A study
+    turns them into its ``dynamics.ModelSpec`` with :func:`spec_from_args` and its
+    ``Analysis`` with :func:`analysis_from_args` right after parsing. ``insect_help``
     replaces the help text of ``--insect`` (for a study that accepts only some insects).
     """
     parser = StudyParser(prog=f"python -m studies.{study}", description=description)
@@ -87,8 +89,9 @@ def make_parser(study: str, description: str, insect_help: str | None = None) ->
                         help=f"named reading of the paper the model follows (default {DEFAULT_READING}; "
                              "literal: tau_0 = C_in I_xx f^2)")
     parser.add_argument("--set", dest="set", action="append", default=[], metavar="NAME=VALUE",
-                        help="change one dynamics.Conventions field after the reading, e.g. "
-                             "drive_reference=f_squared (repeatable; the last of a name wins)")
+                        help="change one dynamics.Conventions or ocp.analysis.Analysis field after the "
+                             "reading, e.g. drive_reference=f_squared or lift_wings=1 (repeatable; the last "
+                             "of a name wins)")
     parser.add_argument("--insect", choices=insects.names(), default=insects.DEFAULT,
                         help=insect_help or f"the registered morphology of the wing and body (default "
                                             f"{insects.DEFAULT}, Table I; dynamics/data/insects.csv cites each "
@@ -110,8 +113,34 @@ def _field_value(name: str, text: str, kind: type):
         raise ValueError(f"{name} must be {what}, got {text!r}") from None
 
 
+def _set_changes(parser: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[dict, dict]:
+    """The ``--set`` items as ``(Conventions changes, Analysis changes)``, each value parsed."""
+    conv_kinds = {f.name: type(f.default) for f in fields(Conventions)}
+    analysis_kinds = {f.name: type(f.default) for f in fields(Analysis)}
+    changes = ({}, {})
+    for item in args.set:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            parser.error(f"--set expects NAME=VALUE (e.g. --set drive_reference=f_squared), got {item!r}")
+        side = 0 if name in conv_kinds else 1 if name in analysis_kinds else None
+        if side is None:
+            parser.error(f"--set {item}: unknown field {name!r}; choose a Conventions field "
+                         f"({', '.join(conv_kinds)}) or an Analysis field ({', '.join(analysis_kinds)})")
+        try:
+            changes[side][name] = _field_value(name, text, (conv_kinds, analysis_kinds)[side][name])
+        except ValueError as err:
+            parser.error(f"--set {item}: {err}")
+    try:  # both halves are validated whichever one the caller asked for
+        Conventions.reading(args.reading).with_(**changes[0])
+        Analysis.reading(args.reading).with_(**changes[1])
+    except (TypeError, ValueError) as err:
+        parser.error(f"--set: {err}")
+    return changes
+
+
 def conventions_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Conventions:
-    """The conventions of ``--reading`` with the ``--set`` changes applied, in order.
+    """The conventions of ``--reading`` with the ``--set`` changes of Conventions fields applied.
 
     A malformed item, an unknown field or a value the field refuses is reported by
     ``parser.error`` (for a :class:`StudyParser`: one line and exit status 2), so a study
@@ -122,23 +151,17 @@ def conventions_from_args(parser: argparse.ArgumentParser, args: argparse.Namesp
     Conventions
         Validated by its constructor.
     """
-    kinds = {f.name: type(f.default) for f in fields(Conventions)}
-    changes = {}
-    for item in args.set:
-        name, sep, text = item.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            parser.error(f"--set expects NAME=VALUE (e.g. --set drive_reference=f_squared), got {item!r}")
-        if name not in kinds:
-            parser.error(f"--set {item}: unknown Conventions field {name!r}; choose one of {', '.join(kinds)}")
-        try:
-            changes[name] = _field_value(name, text, kinds[name])
-        except ValueError as err:
-            parser.error(f"--set {item}: {err}")
-    try:
-        return Conventions.reading(args.reading).with_(**changes)
-    except (TypeError, ValueError) as err:
-        parser.error(f"--set: {err}")
+    changes, _ = _set_changes(parser, args)
+    return Conventions.reading(args.reading).with_(**changes)
+
+
+def analysis_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Analysis:
+    """The analysis choices of ``--reading`` with the ``--set`` changes of Analysis fields applied.
+
+    Errors as :func:`conventions_from_args`.
+    """
+    _, changes = _set_changes(parser, args)
+    return Analysis.reading(args.reading).with_(**changes)
 
 
 def spec_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> ModelSpec:
@@ -250,7 +273,7 @@ def check_out(parser: argparse.ArgumentParser, out: Path) -> None:
         parser.error(f"cannot write results in --out {out} ({err.strerror or err}); give a folder you can write")
 
 
-def fingerprint(study: str, quick: bool, model, options: dict) -> dict:
+def fingerprint(study: str, quick: bool, model, options: dict, analysis: Analysis | None = None) -> dict:
     """What makes a study's numbers, as JSON data: the content of ``fingerprint.json``.
 
     Parameters
@@ -264,8 +287,11 @@ def fingerprint(study: str, quick: bool, model, options: dict) -> dict:
     options : dict
         The study's options that change its numbers (C_in, lift bound, meshes, shooting
         options, ...), not those that only change how fast (workers, executor).
+    analysis : ocp.analysis.Analysis, optional
+        How the study measures (recorded as its dict; None when not given).
     """
     record = {"study": study, "quick": bool(quick), **model_fields(model),
+              "analysis": analysis.as_dict() if analysis is not None else None,
               "options": options, "package_version": package_version()}
     return json.loads(strict_json(record))
 
@@ -291,7 +317,7 @@ def fingerprint_differences(stored: dict, current: dict) -> list[str]:
     Most telling first: study and quick, then the options, the conventions, the version; a
     section one side lacks is one difference, not one per field.
     """
-    order = ["study", "quick", "options", "insect", "morphology", "conventions", "package_version"]
+    order = ["study", "quick", "options", "insect", "morphology", "conventions", "analysis", "package_version"]
     keys = order + sorted((set(stored) | set(current)) - set(order))
     out = []
     for key in keys:
@@ -306,7 +332,7 @@ def fingerprint_differences(stored: dict, current: dict) -> list[str]:
 
 
 def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study: str,
-                model, options: dict) -> Path:
+                model, options: dict, analysis: Analysis | None = None) -> Path:
     """Check ``args.out`` and claim it for this run, before any computing.
 
     Refused through ``parser.error`` (one line, exit 2): an ``--out`` :func:`check_out`
@@ -314,7 +340,8 @@ def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study
     them); a folder holding results (:data:`RESULT_MARKERS`) but no fingerprint. ``--force``
     lets the last two through. Then this run's :func:`fingerprint` is written into it.
     ``model`` is the run's ``dynamics.ModelSpec`` (or its Conventions, meaning the fruit fly;
-    a fingerprint written before ``--insect`` existed is read as the fruit fly's).
+    a fingerprint written before ``--insect`` existed is read as the fruit fly's); ``analysis``
+    its ``ocp.analysis.Analysis``.
 
     Sets ``args.replaced``: True when ``--force`` let a run with other (or unknown)
     settings through, so that a study which resumes (the sweep) starts afresh instead.
@@ -325,7 +352,7 @@ def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study
         ``args.out``, existing and writable.
     """
     out = args.out
-    current = fingerprint(study, args.quick, model, options)
+    current = fingerprint(study, args.quick, model, options, analysis)
     path = out / FINGERPRINT
     args.replaced = False
     if out.is_dir():
@@ -422,14 +449,15 @@ def package_version() -> str:
 
 
 def write_run_record(out: Path, study: str, *, spec: ModelSpec | None = None, conventions=None,
-                     solver_options=None, started: float, extra: dict | None = None) -> Path:
+                     analysis: Analysis | None = None, solver_options=None, started: float,
+                     extra: dict | None = None) -> Path:
     """Write ``out/run.json``: version, model, solver options, command line, wall time.
 
     The model is ``spec`` (a ``dynamics.ModelSpec``; or ``conventions`` alone, meaning the
-    fruit fly under them): its conventions as their full dict with the reading's name
-    (``Conventions.reading_name()``: "paper-implied", "literal" or "custom"), the insect's
-    name (``"custom"`` for an unregistered morphology), the morphology with its source, and
-    the spec's ``digest()``.
+    fruit fly under them): its conventions as their full dict, the insect's name (``"custom"``
+    for an unregistered morphology), the morphology with its source, and the spec's
+    ``digest()``; ``analysis`` (default ``Analysis()``) as its dict; and the reading's name
+    (``ocp.analysis.reading_name``: "paper-implied", "literal" or "custom").
     """
     if spec is not None and conventions is not None and spec.conventions != conventions:
         raise ValueError("write_run_record: give the spec or its conventions, not two different models")
@@ -442,7 +470,8 @@ def write_run_record(out: Path, study: str, *, spec: ModelSpec | None = None, co
         "argv": sys.argv[1:],
         "wall_time_s": round(time.perf_counter() - started, 3),
         "conventions": conventions.as_dict() if conventions is not None else None,
-        "reading": conventions.reading_name() if conventions is not None else None,
+        "analysis": (analysis or Analysis()).as_dict(),
+        "reading": reading_name(conventions, analysis or Analysis()) if conventions is not None else None,
         "insect": spec.insect if spec is not None else None,
         "morphology": asdict(spec.morphology) if spec is not None else None,
         "model_digest": spec.digest() if spec is not None else None,

@@ -29,10 +29,11 @@ from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 from dynamics.geometry import chord_snapshots, tip_path
 from ocp import ShootingOptions, SimulationResult, Simulator
+from ocp.analysis import Analysis
 from ocp.shooting import INTEGRATORS
 
 from . import paper
-from ._common import (make_parser, prepare_out, run_main, save_figure, write_csv,
+from ._common import (analysis_from_args, make_parser, prepare_out, run_main, save_figure, write_csv,
                       spec_from_args, write_run_record)
 
 STUDY = "cases"
@@ -47,11 +48,14 @@ DOWN, UP = "tab:blue", "tab:red"
 CASE_COLOURS = {"R1": "tab:orange", "R2": "tab:green", "R3": "tab:blue", "R4": "tab:purple"}
 
 
-def shooting_options(quick: bool, integrator: str = "cvodes") -> ShootingOptions:
+def shooting_options(quick: bool, integrator: str = "cvodes", analysis: Analysis | None = None) -> ShootingOptions:
     """The paper's 40 wingbeats, last 10 averaged; ``quick``: 6 wingbeats, last 2 averaged."""
+    analysis = analysis or Analysis()
     if quick:
-        return ShootingOptions(integrator=integrator, n_wingbeats=6, n_average=2, samples_per_wingbeat=40)
-    return ShootingOptions(integrator=integrator, n_wingbeats=40, n_average=10, samples_per_wingbeat=200)
+        return ShootingOptions(integrator=integrator, n_wingbeats=6, n_average=2, samples_per_wingbeat=40,
+                               analysis=analysis)
+    return ShootingOptions(integrator=integrator, n_wingbeats=40, n_average=10, samples_per_wingbeat=200,
+                           analysis=analysis)
 
 
 @dataclass
@@ -269,8 +273,8 @@ def figure_lift(runs, simulator: Simulator, table: pd.DataFrame, options, path: 
     """Lift of both wings over weight through the last wingbeat, with our and the paper's mean."""
     import matplotlib.pyplot as plt
 
-    model = simulator.model
-    scale = model.conventions.lift_wings / model.morphology.weight
+    model, wings = simulator.model, simulator.options.analysis.lift_wings
+    scale = wings / model.morphology.weight
     fig, axes = plt.subplots(1, len(runs), figsize=(3.6 * len(runs), 3.8), squeeze=False,
                              sharey=True, layout="constrained")
     by_case = table.set_index("case")
@@ -293,7 +297,7 @@ def figure_lift(runs, simulator: Simulator, table: pd.DataFrame, options, path: 
         ax.grid(alpha=0.3)
         _stroke_halves(ax)
     _figure_legend(fig, axes[0])
-    axes[0, 0].set_ylabel(f"{model.conventions.lift_wings} x lift / weight [-]")
+    axes[0, 0].set_ylabel(f"{wings} x lift / weight [-]")
     save_figure(fig, path, dpi=130)
     plt.close(fig)
 
@@ -323,7 +327,7 @@ def run_study(out: Path, options: ShootingOptions, cases: pd.DataFrame | None = 
     figure_chords(runs, model, options, out / FIGURES[1], r_hat)
     figure_tip_paths(runs, model, options, out / FIGURES[2])
     figure_lift(runs, simulator, table, options, out / FIGURES[3])
-    write_run_record(out, STUDY, spec=ModelSpec.of(model), solver_options=options.as_dict(),
+    write_run_record(out, STUDY, spec=ModelSpec.of(model), analysis=options.analysis, solver_options=options.as_dict(),
                      started=started, extra=dict(
                          paper_source=paper.SOURCE,
                          cases={r.name: dict(**r.params, status=r.status) for r in runs},
@@ -350,8 +354,9 @@ def main(argv=None) -> int:
                         help="SUNDIALS integrator (default cvodes; idas integrates the DAE form)")
     args = parser.parse_args(argv)
     spec = spec_from_args(parser, args)
-    options = shooting_options(args.quick, args.integrator)
-    prepare_out(parser, args, STUDY, spec, {"shooting": options.as_dict()})
+    analysis = analysis_from_args(parser, args)
+    options = shooting_options(args.quick, args.integrator, analysis)
+    prepare_out(parser, args, STUDY, spec, {"shooting": options.as_dict()}, analysis)
     table = run_study(args.out, options, started=started, model=spec.build())
     _print_tables(table, kinematics_vs_paper(table))
     print(f"\nwrote {args.out}/table_ii.csv, kinematics_vs_paper.csv, {', '.join(FIGURES)}, run.json")

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._common import (atomic_write_text, check_c_in, check_positive, make_parser,  # noqa: I001
+from ._common import (analysis_from_args, atomic_write_text, check_c_in, check_positive, make_parser,  # noqa: I001
                       prepare_out, same_model, save_figure, spec_from_args, strict_json, write_csv,
                       write_run_record)  # headless backend first
 
@@ -45,6 +45,7 @@ from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from dynamics.geometry import chord_snapshots, tip_path  # noqa: E402
 from ocp import compare  # noqa: E402
+from ocp.analysis import Analysis, reading_name  # noqa: E402
 from ocp.collocation import Collocation  # noqa: E402
 from ocp.optimum import C_IN_DEFAULT, OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumResult  # noqa: E402
 from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
@@ -67,29 +68,39 @@ SNAPSHOT_STEP = 0.025
 CATEGORY_COLOURS = {"A": "tab:blue", "B": "tab:red"}
 
 
-def stiffness_options(quick: bool, workers: int = 1, nlp_cache: str | None = None) -> StiffnessOptions:
+def stiffness_options(quick: bool, workers: int = 1, nlp_cache: str | None = None,
+                      analysis: Analysis | None = None,
+                      amplitude_bound: float = StiffnessOptions.amplitude_bound) -> StiffnessOptions:
     """Full: 20 x 4 Radau mesh, 40-wingbeat check transient. Quick: coarse mesh, short transients.
 
     ``workers``: processes running the starts side by side (``StiffnessOptions.workers``);
-    ``nlp_cache``: folder of built solvers (``StiffnessOptions.nlp_cache``; "" the default one).
+    ``nlp_cache``: folder of built solvers (``StiffnessOptions.nlp_cache``; "" the default one);
+    ``analysis`` (default ``Analysis()``) and ``amplitude_bound`` [rad] as in StiffnessOptions.
     """
+    common = dict(workers=workers, nlp_cache=nlp_cache, analysis=analysis or Analysis(),
+                  amplitude_bound=amplitude_bound)
     if not quick:
-        return StiffnessOptions(workers=workers, nlp_cache=nlp_cache)
-    return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7, workers=workers,
-                            nlp_cache=nlp_cache,
+        return StiffnessOptions(**common)
+    return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7, **common,
                             scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)},
                             scan_wingbeats=8, scan_average=2,
                             transient=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50),
                             threshold_growth=1.6, threshold_rtol=5e-2)
 
 
-def ga_nm_options(quick: bool, workers: int = 1):
-    """The baseline's budget (imported lazily: ocp.baseline needs pymoo); ``workers`` processes."""
+def ga_nm_options(quick: bool, workers: int = 1, analysis: Analysis | None = None,
+                  amplitude_bound: float = StiffnessOptions.amplitude_bound):
+    """The baseline's budget (imported lazily: ocp.baseline needs pymoo); ``workers`` processes;
+    ``analysis`` of its transients and ``amplitude_bound`` [rad] as the collocation optimizer's."""
     from ocp.baseline import GANelderMeadOptions
+    analysis = analysis or Analysis()
     if quick:
         return GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=workers,
-                                   shooting=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50))
-    return GANelderMeadOptions(workers=workers)
+                                   shooting=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50,
+                                                            analysis=analysis),
+                                   amplitude_bound=amplitude_bound)
+    return GANelderMeadOptions(workers=workers, shooting=ShootingOptions(analysis=analysis),
+                               amplitude_bound=amplitude_bound)
 
 
 def _unavailable(problem, err) -> OptimumResult:
@@ -101,7 +112,7 @@ def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say, workers: i
     """The GA + Nelder-Mead baseline at every C_in (a clear failed row if it is not installed)."""
     try:
         from ocp.baseline import optimize_ga_nm
-        options = ga_nm_options(quick, workers)
+        options = ga_nm_options(quick, workers, optimizer.options.analysis, optimizer.options.amplitude_bound)
     except ImportError as err:
         return [_unavailable(optimizer.problem(C), err) for C in c_ins]
     out = []
@@ -162,7 +173,7 @@ KINEMATICS_COLUMNS = ("case", "method", "status", "t") + KINEMATICS_ANGLES
 """Columns of kinematics.csv; ``t`` in wingbeats."""
 
 
-def fourier_columns(results, simulator, conventions, n_harmonics) -> tuple[pd.DataFrame, list]:
+def fourier_columns(results, simulator, analysis: Analysis, n_harmonics) -> tuple[pd.DataFrame, list]:
     """Table IV (rows) x cases (columns), and the kinematics rows for kinematics.csv."""
     cols, kin = {}, []
     for r in results:
@@ -170,7 +181,7 @@ def fourier_columns(results, simulator, conventions, n_harmonics) -> tuple[pd.Da
         if tx is None:
             continue
         t, x = tx
-        f = r.extra.get("fourier") or fourier_table(t, x, conventions.fourier_basis, conventions.deviation_phase,
+        f = r.extra.get("fourier") or fourier_table(t, x, analysis.fourier_basis, analysis.deviation_phase,
                                                     n_harmonics)
         cols[r.case] = {**f, "L": r.L, "PL": r.PL}
         kin += [dict(case=r.case, method=r.method, status=r.status, t=ti, **dict(zip(KINEMATICS_ANGLES, xi[:3])))
@@ -838,6 +849,9 @@ def parse(category: str, argv):
     parser.add_argument("--method", choices=METHODS, default="collocation",
                         help="collocation (ocp.stiffness), ga-nm (ocp.baseline) or both")
     parser.add_argument("--min-lift", type=float, default=1.0, help="lower bound on L (paper: 1)")
+    parser.add_argument("--amplitude-bound", type=float, default=math.degrees(StiffnessOptions.amplitude_bound),
+                        metavar="DEG", help="Table III bound on the stroke, rotation and deviation amplitudes "
+                                            "[deg] (default 90: the lost glyph read as pi/2)")
     parser.add_argument("--other", type=Path, default=None,
                         help="results folder of the other category for Figures 8/9 and the summary "
                              "(default: the sibling category_a / category_b folder)")
@@ -855,20 +869,25 @@ def parse(category: str, argv):
     check_positive(parser, args.min_lift, "--min-lift")
     if args.workers < 0:
         parser.error(f"--workers must be >= 0 (0: every core), got {args.workers}")
+    if not (math.isfinite(args.amplitude_bound) and 0 < args.amplitude_bound <= 180):
+        parser.error(f"--amplitude-bound must lie in (0, 180] deg, got {args.amplitude_bound:g}")
     args.spec = spec_from_args(parser, args)  # Table III's bounds and C_in are the fruit fly's, whatever the insect
     args.conventions = args.spec.conventions
+    args.analysis = analysis_from_args(parser, args)
+    args.amplitude_bound_rad = math.radians(args.amplitude_bound)
     args.c_ins = tuple(args.c_in) if args.c_in else (QUICK_C_IN if args.quick else C_IN_DEFAULT)
-    stiffness = stiffness_options(args.quick).as_dict()
+    stiffness = stiffness_options(args.quick, analysis=args.analysis, amplitude_bound=args.amplitude_bound_rad).as_dict()
     stiffness.pop("workers", None)  # how fast, not what comes out
     stiffness.pop("nlp_cache", None)
     numbers = dict(c_in=list(args.c_ins), method=args.method, min_lift=args.min_lift,
                    threshold=not args.no_threshold, stiffness=stiffness)
     if args.method != "collocation":
         try:
-            numbers["ga_nm"] = {k: v for k, v in ga_nm_options(args.quick).as_dict().items() if k != "workers"}
+            numbers["ga_nm"] = {k: v for k, v in ga_nm_options(args.quick, 1, args.analysis, args.amplitude_bound_rad)
+                                .as_dict().items() if k != "workers"}
         except ImportError:
             numbers["ga_nm"] = None  # its rows will say so
-    prepare_out(parser, args, study, args.spec, numbers)
+    prepare_out(parser, args, study, args.spec, numbers, args.analysis)
     return study, args
 
 
@@ -886,8 +905,9 @@ def main_for(category: str, argv=None) -> int:
         print(line, flush=True)
 
     model = args.spec.build()
-    options = stiffness_options(args.quick, args.workers, None if args.no_nlp_cache else "")
-    say(f"category {category}, reading {model.conventions.reading_name()}: building the collocation NLPs "
+    options = stiffness_options(args.quick, args.workers, None if args.no_nlp_cache else "", args.analysis,
+                                args.amplitude_bound_rad)
+    say(f"category {category}, reading {reading_name(model.conventions, args.analysis)}: building the collocation NLPs "
         f"({options.collocation.describe()}) ...")
     optimizer = StiffnessOptimizer(category, model, options, min_lift=args.min_lift)
     say(f"built in {optimizer.build_s:.1f} s ({optimizer.n_workers} worker process(es) beside this one); "
@@ -912,14 +932,13 @@ def main_for(category: str, argv=None) -> int:
     frame = optima_frame(results, options.refine_tol)
     write_csv(frame, out / "optima.csv", index=False)
     primary = [r for r in results if r.method == ("collocation" if args.method != "ga-nm" else "ga-nm")]
-    conv = model.conventions
-    table, kin = fourier_columns(primary, optimizer.transient, conv, options.n_harmonics)
+    table, kin = fourier_columns(primary, optimizer.transient, options.analysis, options.n_harmonics)
     write_csv(table, out / "table_iv.csv")
     write_csv(pd.DataFrame(kin, columns=list(KINEMATICS_COLUMNS)),
               out / "kinematics.csv", index=False)
     if args.method == "both":
-        gtab, _ = fourier_columns([r for r in results if r.method == "ga-nm"], optimizer.transient, conv,
-                                  options.n_harmonics)
+        gtab, _ = fourier_columns([r for r in results if r.method == "ga-nm"], optimizer.transient,
+                                  options.analysis, options.n_harmonics)
         write_csv(gtab, out / "table_iv_ga_nm.csv")
     atomic_write_text(out / "table_iv_paper_vs_ours.md", paper_vs_ours(table, primary, category))
 
@@ -975,7 +994,8 @@ def main_for(category: str, argv=None) -> int:
         comparison += (f" The collocation NLPs were built once in {optimizer.build_s:.1f} s, not included in the "
                        f"per-C_in wall times.")
         say("\n" + comparison)
-    write_run_record(out, study, spec=args.spec, solver_options=options.as_dict(), started=started,
+    write_run_record(out, study, spec=args.spec, analysis=options.analysis, solver_options=options.as_dict(),
+                     started=started,
                      extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
                                 build_s=optimizer.build_s, summary=summ,
                                 per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},

@@ -22,13 +22,14 @@ import numpy as np
 import pandas as pd
 
 # studies._common first: it sets the Agg backend before pyplot is imported
-from studies._common import (make_parser, prepare_out, run_main, save_figure, spec_from_args,  # noqa: I001
-                             write_csv, write_run_record)
+from studies._common import (analysis_from_args, make_parser, prepare_out, run_main, save_figure,  # noqa: I001
+                             spec_from_args, write_csv, write_run_record)
 
 import matplotlib.pyplot as plt  # noqa: E402
 
 from dynamics import build_model  # noqa: E402
 from dynamics.equations import PARAM_NAMES  # noqa: E402
+from ocp.analysis import Analysis  # noqa: E402
 from ocp.collocation import Collocation  # noqa: E402
 from ocp.periodic import (REFINE_TOL, PeriodicProblem, SolverOptions, describe_transcription,  # noqa: E402
                           mesh_refinement, refine_by_shooting, shooting_solver)
@@ -49,7 +50,7 @@ def trajectory(solver, res, t) -> np.ndarray:
 
 
 def find_cycles(cases: pd.DataFrame, mesh: Collocation, model=None, n_wingbeats: int = 40,
-                refine_tol: float | None = None):
+                refine_tol: float | None = None, analysis: Analysis | None = None):
     """Cycle and transient from rest for every case; returns (rows, curves, collocation solver).
 
     Parameters
@@ -64,11 +65,14 @@ def find_cycles(cases: pd.DataFrame, mesh: Collocation, model=None, n_wingbeats:
         CVODES periodicity residual [rad, rad/wb] above which a cycle is re-solved by single
         shooting (:func:`ocp.periodic.refine_by_shooting`); None (default) reports the
         collocation cycles as solved. The study passes ``REFINE_TOL``.
+    analysis : ocp.analysis.Analysis, optional
+        How L and PL are measured (default ``Analysis()``).
     """
     model = model or build_model()
-    solver = PeriodicProblem(model, options=SolverOptions()).transcribe(mesh)
-    shooter = shooting_solver(model) if refine_tol is not None else None
-    sim = Simulator(model, ShootingOptions(n_wingbeats=n_wingbeats, n_average=1))
+    analysis = analysis or Analysis()
+    solver = PeriodicProblem(model, options=SolverOptions(), analysis=analysis).transcribe(mesh)
+    shooter = shooting_solver(model, analysis=analysis) if refine_tol is not None else None
+    sim = Simulator(model, ShootingOptions(n_wingbeats=n_wingbeats, n_average=1, analysis=analysis))
     rows, curves = [], {}
     for case, c in cases.iterrows():
         params = dict(k_s=c.k_s, k_r=c.k_r, k_d=c.k_d, C_in=c.C_in)
@@ -164,12 +168,13 @@ def main(argv=None) -> int:
     parser = make_parser(STUDY, __doc__.splitlines()[0])
     args = parser.parse_args(argv)
     spec = spec_from_args(parser, args)
+    analysis = analysis_from_args(parser, args)
     mesh = Collocation(n_intervals=20, degree=4) if args.quick else Collocation(n_intervals=40, degree=4)
     out = prepare_out(parser, args, STUDY, spec, {"mesh": mesh.describe(), "refine_tol": REFINE_TOL,
-                                                   "mesh_refinement": not args.quick})
+                                                   "mesh_refinement": not args.quick}, analysis)
     model = spec.build()
     cases = paper.table_ii()
-    rows, curves, solver = find_cycles(cases, mesh, model, refine_tol=REFINE_TOL)
+    rows, curves, solver = find_cycles(cases, mesh, model, refine_tol=REFINE_TOL, analysis=analysis)
     df = pd.DataFrame(rows)
     cols = list(COLUMNS) + [c for c in df.columns if c not in COLUMNS]
     write_csv(df[cols], out / "limit_cycles.csv", index=False)
@@ -190,7 +195,7 @@ def main(argv=None) -> int:
         print("mesh refinement (R3, Radau degree 4, intervals doubling): observed orders " + ", ".join(orders))
         for r in ref:
             print(f"  N={r['n_intervals']:3d} d={r['degree']}: L {r['L']:.8f} PL {r['PL']:.8f} rel. error {r['error']:.1e}")
-    write_run_record(out, STUDY, spec=spec, solver_options=solver.problem.options.as_dict(),
+    write_run_record(out, STUDY, spec=spec, analysis=analysis, solver_options=solver.problem.options.as_dict(),
                      started=started, extra=extra)
     print("\n".join(summary_lines(df)))
     print(f"wrote {out / 'limit_cycles.csv'}, {out / 'limit_cycles.png'}")

@@ -17,9 +17,9 @@ is refused: the report compares with the paper's fruit fly):
 - ``sweep_<reading>.csv``: the Figure 4 map of each further reading.
 
 The model is the reading that ``--reading``/``--set`` choose, by default the paper-implied
-reading ``dynamics.Conventions()`` (tau_0 = C_in I_xx f omega, Table IV's phases in the
-cosine basis; the power audit of ``ocp.audit`` says why). That *primary* model carries every
-section as before; the other named reading(s) of ``dynamics.conventions.READINGS`` (for the
+reading ``dynamics.Conventions()`` with ``ocp.analysis.Analysis()`` (tau_0 = C_in I_xx f omega,
+Table IV's phases in the cosine basis; the power audit of ``ocp.audit`` says why). That *primary*
+model carries every section as before; the other named reading(s) of ``ocp.analysis.READINGS`` (for the
 default: the literal one, tau_0 = C_in I_xx f^2 and the sine basis as printed) are measured
 the same way, with the same plan, and shown beside it in the side-by-side section (Table II,
 the Section IV summary, the claims). The sensitivity study and the scale diagnosis are of the
@@ -35,10 +35,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._common import (atomic_write_text, check_positive, conventions_from_args, make_parser,  # noqa: I001
-                      prepare_out, run_main, write_csv, write_run_record)  # sets the headless backend first
+from ._common import (analysis_from_args, atomic_write_text, check_positive, conventions_from_args,  # noqa: I001
+                      make_parser, prepare_out, run_main, write_csv, write_run_record)  # sets the headless backend first
 
 from dynamics import Conventions, build_model, insects  # noqa: E402
+from ocp.analysis import Analysis, with_analysis  # noqa: E402
 from ocp.collocation import Collocation  # noqa: E402
 from ocp.optimum import C_IN_DEFAULT  # noqa: E402
 from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
@@ -208,6 +209,7 @@ class ReadingRun:
     label : str
         The reading's name ("paper-implied", "literal"; "custom" for other conventions).
     conventions : Conventions
+    analysis : ocp.analysis.Analysis
     model : dynamics.Model
     table_ii : DataFrame
         ``studies.cases.table_ii`` from rest, with the periodic cycle's columns when solved.
@@ -229,6 +231,7 @@ class ReadingRun:
 
     label: str
     conventions: Conventions
+    analysis: Analysis
     model: object
     table_ii: pd.DataFrame
     kinematics: pd.DataFrame
@@ -246,10 +249,11 @@ class ReadingRun:
         return bool(self.results_relaxed)
 
 
-def measure_reading(label: str, conventions: Conventions, plan: Plan, out: Path, say, min_lift_extra: float,
-                    sweep_csv: Path | None = None, workers: int = 1, map_stem: str = "sweep") -> ReadingRun:
+def measure_reading(label: str, conventions: Conventions, analysis: Analysis, plan: Plan, out: Path, say,
+                    min_lift_extra: float, sweep_csv: Path | None = None, workers: int = 1,
+                    map_stem: str = "sweep") -> ReadingRun:
     """Table II from rest (and its cycles), the Figure 4 map, Section IV and the claims'
-    measurements of one model, all at ``plan``.
+    measurements of one model, all at ``plan`` measured with ``analysis``.
 
     The relaxed optimizations (``min_lift_extra``) run only when the paper's L >= 1 leaves a
     category without a verified optimum; Section IV's claims are then decided on them, capped.
@@ -257,6 +261,7 @@ def measure_reading(label: str, conventions: Conventions, plan: Plan, out: Path,
     def tell(line):
         say(f"[{label}] {line}")
 
+    plan = with_analysis(plan, analysis)
     model = build_model(conventions)
     ref = paper.table_ii()
     sim = Simulator(model, plan.shooting)
@@ -269,7 +274,8 @@ def measure_reading(label: str, conventions: Conventions, plan: Plan, out: Path,
     cycles, cyc = {}, None
     if plan.cycle_mesh is not None:
         from .limit_cycles import find_cycles
-        rows, _, _ = find_cycles(ref, plan.cycle_mesh, model, n_wingbeats=plan.shooting.n_wingbeats)
+        rows, _, _ = find_cycles(ref, plan.cycle_mesh, model, n_wingbeats=plan.shooting.n_wingbeats,
+                                 analysis=analysis)
         cyc = pd.DataFrame(rows).set_index("case")
         t2["L_cycle"] = t2["case"].map(cyc["L"])
         t2["PL_cycle"] = t2["case"].map(cyc["PL"])
@@ -294,12 +300,12 @@ def measure_reading(label: str, conventions: Conventions, plan: Plan, out: Path,
             tell(f"L >= 1 leaves a category without a verified optimum: the relaxed min_lift = {min_lift_extra:g}")
             for cat in ("A", "B"):
                 res_x[cat], _ = run_category(cat, model, plan, min_lift_extra, False, tell)
-        s4 = section_iv_measures(res_l1, res_x, model.conventions, plan.stiffness.n_harmonics, min_lift_extra,
+        s4 = section_iv_measures(res_l1, res_x, analysis, plan.stiffness.n_harmonics, min_lift_extra,
                                  thresholds.get("B"), plan.threshold)
     m = Measurements(table_ii=table, transients=transients, cycles=cycles, map=stats, categories=s4.categories,
                      resonant_k_s=model.morphology.resonant_k_s, min_lift=s4.min_lift,
                      B_threshold_C_in=s4.B_threshold_C_in, B_threshold_status=s4.B_threshold_status)
-    return ReadingRun(label, model.conventions, model, t2, kinematics_vs_paper(t2), cyc, map_source, stats,
+    return ReadingRun(label, model.conventions, analysis, model, t2, kinematics_vs_paper(t2), cyc, map_source, stats,
                       res_l1, res_x, thresholds, m)
 
 
@@ -466,9 +472,10 @@ def default_reading_section(primary: str) -> list[str]:
     r3 = df.set_index("case").loc["R3"]
     iv = df[df["amplitude"] == "first_harmonic"]
     ph = audit.phase_frame()
-    text = ("The default model, `dynamics.Conventions()`, is the **paper-implied** reading "
-            "(`Conventions.reading(\"paper-implied\")`): the drive tau_0 = C_in I_xx f w with w = 2 pi f, and Table "
-            "IV's phases in the cosine basis. The **literal** reading (`Conventions.reading(\"literal\")`: tau_0 = "
+    text = ("The default model, `dynamics.Conventions()` measured with `ocp.analysis.Analysis()`, is the "
+            "**paper-implied** reading (`ocp.analysis.reading(\"paper-implied\")`): the drive tau_0 = C_in I_xx f w "
+            "with w = 2 pi f, and Table IV's phases in the cosine basis. The **literal** reading "
+            "(`ocp.analysis.reading(\"literal\")`: tau_0 = "
             "C_in I_xx f^2 as the lost equation reads, Table IV's sine basis as printed) is kept and measured beside "
             "it. Why the default is not the literal one: the paper's own numbers rule the literal drive out before "
             "any model runs (section \"Power audit\" below). A sinusoidal torque of amplitude tau_0 delivers at most "
@@ -682,6 +689,7 @@ def parse(argv=None):
         parser.error(f"--insect {args.insect}: the reproduction compares with the paper's fruit fly (Table I); "
                      "run studies.sweep, cases, limit_cycles, category_a or category_b for another insect")
     args.conventions = conventions_from_args(parser, args)
+    args.analysis = analysis_from_args(parser, args)
     stored = recorded_model(args.sweep_csv) if args.sweep_csv is not None else None
     if stored is not None and not same_model(stored, model_record(args.conventions)):
         parser.error(f"--sweep-csv {args.sweep_csv} was computed with another model (see its .model.json); "
@@ -704,7 +712,7 @@ def parse(argv=None):
     args.plan_label = "smoke" if args.smoke else "quick" if args.quick else "full"
     prepare_out(parser, args, STUDY, args.conventions, dict(
         plan=args.plan_label, min_lift_extra=args.min_lift_extra,
-        sweep_csv=str(args.sweep_csv.resolve()) if args.sweep_csv is not None else None))
+        sweep_csv=str(args.sweep_csv.resolve()) if args.sweep_csv is not None else None), args.analysis)
     return args
 
 
@@ -727,9 +735,9 @@ def main(argv=None) -> int:
 
     # every reading measured the same way; the primary (the chosen one) alone may reuse a map
     runs, tic = [], {}
-    for i, (label, conv) in enumerate(readings_beside(args.conventions)):
+    for i, (label, conv, analysis) in enumerate(readings_beside(args.conventions, args.analysis)):
         t0 = time.perf_counter()
-        runs.append(measure_reading(label, conv, plan, out, say, args.min_lift_extra,
+        runs.append(measure_reading(label, conv, analysis, plan, out, say, args.min_lift_extra,
                                     sweep_csv=args.sweep_csv if i == 0 else None, workers=args.workers,
                                     map_stem="sweep" if i == 0 else f"sweep_{label}"))
         tic[label] = time.perf_counter() - t0
@@ -757,15 +765,16 @@ def main(argv=None) -> int:
     claims_df = pd.DataFrame(claims.decide(claims.CLAIMS, primary.measurements))
 
     # sensitivity of the primary model: rebuilt once per choice
-    choices = one_at_a_time(model.conventions.with_(n_blade_elements=BLADE_ELEMENTS))
-    sens_rows = run_sensitivity(choices, lambda conv: measure_conventions(conv, cases, measure_plan(plan, conv)), say)
+    choices = one_at_a_time(model.conventions.with_(n_blade_elements=BLADE_ELEMENTS), analysis=primary.analysis)
+    sens_rows = run_sensitivity(choices, lambda conv, analysis: measure_conventions(
+        conv, cases, measure_plan(plan, conv), analysis=analysis), say)
     sens = sensitivity_frame(sens_rows)
     per_choice = {r.choice.label: replace(r.measured or Measurements(), min_lift=args.min_lift_extra) for r in sens_rows}
     qual = [c for c in claims.CLAIMS if c.qualitative]
     surv = pd.DataFrame(claims.survival(qual, per_choice))
 
     # the diagnosis
-    fits, scale_table = scale_diagnosis(plan, cases, say, model)
+    fits, scale_table = scale_diagnosis(with_analysis(plan, primary.analysis), cases, say, model)
 
     # everything the paper publishes, beside ours (primary)
     rows = []
@@ -830,12 +839,13 @@ def main(argv=None) -> int:
                                        readings_table_ii=t2_side, readings_section_iv=iv_side,
                                        readings_claims=claims_side))
     labels = [r.label for r in runs]
-    write_run_record(out, STUDY, conventions=model.conventions, solver_options=dict(
+    write_run_record(out, STUDY, conventions=model.conventions, analysis=primary.analysis, solver_options=dict(
         plan=plan.label, shooting=plan.shooting.as_dict(), stiffness=plan.stiffness.as_dict() if plan.stiffness else None,
         cycle_mesh=plan.cycle_mesh.describe() if plan.cycle_mesh else None, c_in=list(plan.c_in)),
         started=started, extra=dict(paper_source=paper.SOURCE, map_source=primary.map_source,
                                     min_lift_extra=args.min_lift_extra, reductions=list(plan.reductions), files=files,
-                                    readings={r.label: r.conventions.as_dict() for r in runs},
+                                    readings={r.label: dict(conventions=r.conventions.as_dict(),
+                                                            analysis=r.analysis.as_dict()) for r in runs},
                                     reading_wall_s=tic,
                                     claims={r["id"]: r["verdict"] for r in claims_df.to_dict("records")},
                                     claims_by_reading={lab: {r["id"]: r[f"verdict {lab}"]

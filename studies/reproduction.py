@@ -4,8 +4,9 @@ Measurements of one model are typed (``studies.measurements``: :class:`Measureme
 parts), read by the claims of ``studies.claims``; the sensitivity table is their
 :func:`studies.measurements.flatten`. Pieces, each usable alone:
 
-- :func:`one_at_a_time`: the default :class:`dynamics.Conventions` and every open choice
-  flipped alone from it (each discrete field to each alternative value, plus smoothing 0);
+- :func:`one_at_a_time`: the default :class:`dynamics.Conventions` and
+  :class:`ocp.analysis.Analysis`, and every open choice of either flipped alone from them
+  (each discrete field to each alternative value, plus smoothing 0);
   :func:`run_sensitivity` rebuilds the model once per choice and measures it with
   :func:`measure_conventions` (Table II from rest, R3's periodic cycle, a coarse k_r x k_d map,
   the category optima at a few C_in) into one :class:`SensitivityRow` each.
@@ -41,6 +42,7 @@ from dynamics import Conventions, build_model
 from dynamics.morphology import Morphology
 
 from ocp.collocation import Collocation
+from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import fourier_table, wrap_deg
 from ocp.optimum import TABLE_III_BOUNDS
 from ocp.shooting import ShootingOptions, SimulationResult, Simulator
@@ -67,50 +69,61 @@ LATE_FRACTION = 0.25
 
 @dataclass(frozen=True)
 class Choice:
-    """One set of conventions of a sensitivity study: the default or one field flipped.
+    """One model and analysis of a sensitivity study: the default or one field flipped.
 
     Attributes
     ----------
     name : str
-        The flipped field ("default" for none).
+        The flipped field of ``conventions`` or ``analysis`` ("default" for none).
     value : object
-        Its value in ``conventions`` (None for the default).
+        Its value (None for the default).
     conventions : Conventions
+    analysis : ocp.analysis.Analysis
     """
 
     name: str
     value: object
     conventions: Conventions
+    analysis: Analysis = field(default_factory=Analysis)
 
     @property
     def label(self) -> str:
         return "default" if self.name == "default" else f"{self.name}={self.value}"
 
 
-def one_at_a_time(base: Conventions | None = None, extra: Sequence = EXTRA_FLIPS) -> list[Choice]:
-    """The base conventions, then every discrete choice flipped alone to each other allowed value.
+def one_at_a_time(base: Conventions | None = None, extra: Sequence = EXTRA_FLIPS,
+                  analysis: Analysis | None = None) -> list[Choice]:
+    """The base, then every discrete choice of the physics and of the analysis flipped alone to
+    each other allowed value.
 
     Parameters
     ----------
     base : Conventions, optional
         Default ``Conventions()``.
     extra : sequence of (field, value)
-        Further single-field flips (default: smoothing 0); one equal to the base is skipped.
+        Further single-field flips of Conventions (default: smoothing 0); one equal to the base is skipped.
+    analysis : ocp.analysis.Analysis, optional
+        The base analysis (default ``Analysis()``).
 
     Returns
     -------
     list of Choice
-        ``[default, flip 1, ...]``; each flip differs from ``base`` in exactly one field.
+        ``[default, Conventions flips ..., Analysis flips ..., extra flips ...]``; each flip
+        differs from the base in exactly one field.
     """
-    base = base or Conventions()
-    out = [Choice("default", None, base)]
+    base, analysis = base or Conventions(), analysis or Analysis()
+    out = [Choice("default", None, base, analysis)]
     for name, allowed in Conventions.choices().items():
         for value in allowed:
             if value != getattr(base, name):
-                out.append(Choice(name, value, base.with_(**{name: value})))
+                out.append(Choice(name, value, base.with_(**{name: value}), analysis))
+    for name, allowed in Analysis.choices().items():
+        for value in allowed:
+            if value != getattr(analysis, name):
+                out.append(Choice(name, value, base, analysis.with_(**{name: value})))
     for name, value in extra:
         if getattr(base, name) != value:
-            out.append(Choice(name, value, base.with_(**{name: value})))
+            out.append(Choice(name, value, base.with_(**{name: value}), analysis))
     return out
 
 
@@ -142,9 +155,9 @@ class SensitivityRow:
                 "wall_s": self.wall_s}
 
 
-def run_sensitivity(choices: Sequence[Choice], measure: Callable[[Conventions], Measurements],
+def run_sensitivity(choices: Sequence[Choice], measure: Callable[[Conventions, Analysis], Measurements],
                     progress: Callable[[str], None] | None = None) -> list[SensitivityRow]:
-    """One :class:`SensitivityRow` per choice, of what ``measure(conventions)`` returns.
+    """One :class:`SensitivityRow` per choice, of what ``measure(conventions, analysis)`` returns.
 
     A choice that ``measure`` refuses (ValueError, RuntimeError) gets ``status = "refused: ..."``
     and no measurements; the others go on.
@@ -154,7 +167,7 @@ def run_sensitivity(choices: Sequence[Choice], measure: Callable[[Conventions], 
     for ch in choices:
         tic = time.perf_counter()
         try:
-            measured, status = measure(ch.conventions), "ok"
+            measured, status = measure(ch.conventions, ch.analysis), "ok"
         except (ValueError, RuntimeError) as err:
             measured, status = None, f"refused: {str(err).strip().splitlines()[0]}"
         wall = time.perf_counter() - tic
@@ -270,8 +283,7 @@ def transient_measures(sim: Simulator, res: SimulationResult) -> TransientMeasur
         return TransientMeasures(status=res.status)
     dense = sim.dense_outputs(res)
     mask = res.t >= res.t[-1] - 1 + 0.5 / sim.options.samples_per_wingbeat  # one wingbeat, end point once
-    conv, morph = sim.model.conventions, sim.model.morphology
-    to_L = conv.lift_wings / morph.weight
+    to_L = sim.options.analysis.lift_wings / sim.model.morphology.weight
     hs = half_strokes(res.x[3, mask], to_L * dense["lift"][mask])
     return TransientMeasures(**hs, asymmetry=asymmetry(hs["mean_1"], hs["mean_2"]),
                              effectiveness=force_effectiveness(dense["F_body"][:, mask]), L=res.L, PL=res.PL,
@@ -446,10 +458,12 @@ class MeasureOptions:
 
 
 def measure_conventions(conventions: Conventions, cases: dict, options: MeasureOptions,
-                        progress: Callable[[str], None] | None = None) -> Measurements:
+                        progress: Callable[[str], None] | None = None,
+                        analysis: Analysis | None = None) -> Measurements:
     """Every quantity the sensitivity table and the claim checks need, for one model.
 
-    Builds the model once. ``cases`` maps R1..R4 to their k_s, k_r, k_d, C_in.
+    Builds the model once. ``cases`` maps R1..R4 to their k_s, k_r, k_d, C_in. ``analysis``
+    (default ``Analysis()``) replaces the one of every option in ``options``.
 
     Returns
     -------
@@ -462,6 +476,8 @@ def measure_conventions(conventions: Conventions, cases: dict, options: MeasureO
         optimizations here are a sensitivity probe, not Section IV's problem.
     """
     say = progress or (lambda line: None)
+    analysis = analysis or Analysis()
+    options = with_analysis(options, analysis)
     model = build_model(conventions)
     sim = Simulator(model, options.shooting)
     table, transients, cycles, stats, categories, opt_status = {}, {}, {}, None, {}, None
@@ -471,7 +487,7 @@ def measure_conventions(conventions: Conventions, cases: dict, options: MeasureO
         if name in ("R1", "R2", "R3"):
             transients[name] = transient_measures(sim, r)
     if options.cycle_mesh is not None and "R3" in cases:
-        cycles["R3"] = _r3_cycle(model, cases["R3"], options.cycle_mesh)
+        cycles["R3"] = _r3_cycle(model, cases["R3"], options.cycle_mesh, analysis)
     if options.map_k_r and options.map_k_d:
         r3 = cases.get("R3", {"k_s": 33.92, "C_in": 21.0})
         rows = []
@@ -486,18 +502,18 @@ def measure_conventions(conventions: Conventions, cases: dict, options: MeasureO
         stats = map_statistics(rows)
     if options.stiffness is not None:
         try:
-            categories, opt_status = category_measures(model, options), "ok"
+            categories, opt_status = category_measures(model, options), "ok"  # options carry the analysis
         except (ValueError, RuntimeError) as err:
             opt_status = f"refused: {str(err).strip().splitlines()[0]}"
-    say(f"measured {conventions}")
+    say(f"measured {conventions}, {analysis}")
     return Measurements(table_ii=table, transients=transients, cycles=cycles, map=stats, categories=categories,
                         opt_status=opt_status)
 
 
-def _r3_cycle(model, p: dict, mesh: Collocation) -> CycleMeasures:
+def _r3_cycle(model, p: dict, mesh: Collocation, analysis: Analysis) -> CycleMeasures:
     from ocp.periodic import PeriodicProblem
 
-    solver = PeriodicProblem(model).transcribe(mesh)
+    solver = PeriodicProblem(model, analysis=analysis).transcribe(mesh)
     params = {k: float(p[k]) for k in PARAMS}
     res = solver.solve(**params, guess="shooting")
     if not res.success:
@@ -523,12 +539,12 @@ def category_measures(model, options: MeasureOptions) -> dict:
             continue
         opt = StiffnessOptimizer(cat, model, options.stiffness, min_lift=options.min_lift,
                                  bounds=dict(TABLE_III_BOUNDS))
-        out[cat] = optima_measures(optimize_category(opt, c_ins, check=False), model.conventions,
+        out[cat] = optima_measures(optimize_category(opt, c_ins, check=False), opt.options.analysis,
                                    opt.options.n_harmonics)
     return out
 
 
-def optima_measures(results, conventions: Conventions, n_harmonics: int = 5,
+def optima_measures(results, analysis: Analysis, n_harmonics: int = 5,
                     mean_PL_L1: float | None = None) -> CategoryMeasures:
     """Measurements of one category's optima (``ocp.optimum.OptimumResult`` list).
 
@@ -547,8 +563,8 @@ def optima_measures(results, conventions: Conventions, n_harmonics: int = 5,
         per = res.extra.get("refined_periodic") or res.extra.get("periodic")
         if res.success and per is not None and per.success:
             # the optimizer's own Table IV column (of the refined orbit when it was refined)
-            ft = res.extra.get("fourier") or fourier_table(per.t[:-1], per.x[:, :-1], conventions.fourier_basis,
-                                                           conventions.deviation_phase, n_harmonics)
+            ft = res.extra.get("fourier") or fourier_table(per.t[:-1], per.x[:, :-1], analysis.fourier_basis,
+                                                           analysis.deviation_phase, n_harmonics)
             o.update(fourier=dict(ft), deviation_amp_deg=res.deviation_amp_deg)
             gamma[float(res.C_in)] = ft["gamma_phi_deg"]
         optima[float(res.C_in)] = OptimumMeasures(**o)
@@ -600,14 +616,15 @@ def table_ii_max_change(m: Measurements | None, reference: Measurements | None,
 
 # ----------------------------------------------------------- readings side by side
 
-def readings_beside(primary: Conventions) -> list[tuple[str, Conventions]]:
-    """``primary`` first, then every named reading of the paper (``dynamics.conventions.READINGS``)
-    that differs from it, each as (label, conventions); the label is the reading's name
-    (``Conventions.reading_name``: "custom" for conventions that are no named reading)."""
-    from dynamics.conventions import READINGS
+def readings_beside(primary: Conventions, analysis: Analysis | None = None) -> list[tuple[str, Conventions, Analysis]]:
+    """``(primary, analysis)`` first, then every named reading of the paper (``ocp.analysis.reading``)
+    that differs from it, each as (label, conventions, analysis); the label is the reading's
+    name (``ocp.analysis.reading_name``: "custom" for a pair that is no named reading)."""
+    from ocp.analysis import READINGS, reading, reading_name
 
-    out = [(primary.reading_name(), primary)]
-    out += [(name, conv) for name in READINGS if (conv := Conventions.reading(name)) != primary]
+    analysis = analysis or Analysis()
+    out = [(reading_name(primary, analysis), primary, analysis)]
+    out += [(name, *pair) for name in READINGS if (pair := reading(name)) != (primary, analysis)]
     return out
 
 
@@ -837,7 +854,7 @@ def lift_one_decides(results_l1: dict) -> bool:
     return bool(results_l1) and all(any(is_verified(r) for r in res) for res in results_l1.values())
 
 
-def section_iv_measures(results_l1: dict, results_relaxed: dict, conventions: Conventions, n_harmonics: int,
+def section_iv_measures(results_l1: dict, results_relaxed: dict, analysis: Analysis, n_harmonics: int,
                         relaxed_min_lift: float, threshold_B=None, searched_threshold: bool = False) -> Measurements:
     """The Section IV part of one model's :class:`Measurements` for ``studies.claims`` (empty: not optimized).
 
@@ -848,8 +865,8 @@ def section_iv_measures(results_l1: dict, results_relaxed: dict, conventions: Co
     results_relaxed : dict
         Category -> OptimumResult list under ``relaxed_min_lift`` (may be empty when
         :func:`lift_one_decides`).
-    conventions : Conventions
-        Of the model (its Fourier basis names the phases when an orbit has no Table IV column).
+    analysis : ocp.analysis.Analysis
+        Of the optima (its Fourier basis names the phases when an orbit has no Table IV column).
     n_harmonics : int
     relaxed_min_lift : float
     threshold_B : ThresholdResult, optional
@@ -872,7 +889,7 @@ def section_iv_measures(results_l1: dict, results_relaxed: dict, conventions: Co
     for cat, res in results_l1.items():
         ok = [r.PL for r in res if is_verified(r)]
         mean_l1[cat] = float(np.mean(ok)) if ok else math.nan
-    categories = {cat: optima_measures(res, conventions, n_harmonics, mean_l1.get(cat))
+    categories = {cat: optima_measures(res, analysis, n_harmonics, mean_l1.get(cat))
                   for cat, res in deciding.items()}
     categories.update({cat: CategoryMeasures(mean_PL_L1=v) for cat, v in mean_l1.items() if cat not in categories})
     threshold = {}

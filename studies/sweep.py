@@ -26,13 +26,14 @@ import numpy as np
 import pandas as pd
 
 from dynamics import Model
+from ocp.analysis import Analysis, reading_name
 from ocp.shooting import ShootingOptions
 from ocp.sweep import (COLUMNS, REGION_RULE, SCHEMES, SweepGrid, SweepOptions, SweepSimulator, axis_values,
                        default_workers, finish_regions, model_record_path, region_shares, run_sweep)
 
 from . import paper
-from ._common import (check_c_in, make_parser, prepare_out, run_main, spec_from_args, save_figure,
-                      write_csv, write_run_record)
+from ._common import (analysis_from_args, check_c_in, make_parser, prepare_out, run_main, spec_from_args,
+                      save_figure, write_csv, write_run_record)
 
 STUDY = "sweep"
 PAPER_GRID = {"k_r": (2, 20, 2), "k_d": (30, 2010, 20)}
@@ -70,6 +71,7 @@ def parse(argv=None):
     args = parser.parse_args(argv)
     args.spec = spec_from_args(parser, args)
     args.conventions = args.spec.conventions
+    args.analysis = analysis_from_args(parser, args)
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     if args.max_cases is not None and args.max_cases < 0:
@@ -87,14 +89,15 @@ def parse(argv=None):
         k_d = axis_values(*(args.k_d or base["k_d"]), name="--k-d")
     except ValueError as err:
         parser.error(str(err))
-    args.options = sweep_options(args.quick, args.scheme)
-    prepare_out(parser, args, STUDY, args.spec, fingerprint_options(args.options))
+    args.options = sweep_options(args.quick, args.scheme, args.analysis)
+    prepare_out(parser, args, STUDY, args.spec, fingerprint_options(args.options), args.analysis)
     return args, SweepGrid(k_r, k_d, (args.k_s,), (args.c_in,))
 
 
-def sweep_options(quick: bool, scheme: str) -> SweepOptions:
+def sweep_options(quick: bool, scheme: str, analysis: Analysis | None = None) -> SweepOptions:
     """The integration of every case: the paper's 40 wingbeats, or ``QUICK_SHOOTING``."""
-    shooting = ShootingOptions(**QUICK_SHOOTING) if quick else ShootingOptions()
+    analysis = analysis or Analysis()
+    shooting = ShootingOptions(**QUICK_SHOOTING, analysis=analysis) if quick else ShootingOptions(analysis=analysis)
     return SweepOptions(scheme=scheme, shooting=shooting)
 
 
@@ -230,7 +233,7 @@ def main(argv=None) -> int:
     print(f"sweep: {len(grid)} cases ({grid.shape[0]} k_r x {grid.shape[1]} k_d), k_s = {args.k_s:g}, "
           f"C_in = {args.c_in:g}, {shooting.n_wingbeats} wingbeats from rest, last {shooting.n_average} "
           f"averaged, scheme {options.scheme}, executor {args.executor}, reading "
-          f"{model.conventions.reading_name()}, insect {args.spec.insect}", file=sys.stderr)
+          f"{reading_name(model.conventions, args.analysis)}, insect {args.spec.insect}", file=sys.stderr)
     report = run_sweep(grid, out / "sweep.csv", options, workers=workers, executor=args.executor,
                        scheduler=args.scheduler, max_cases=args.max_cases, model=model, spec=args.spec,
                        progress=args.progress)
@@ -274,7 +277,7 @@ def main(argv=None) -> int:
                          for s in ("", "_paper")]
     print("angles [deg], ours vs Section III (R1: rotation beyond 120 deg, deviation 17.3 to 49 deg):")
     print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-    write_run_record(out, STUDY, spec=args.spec, solver_options=options.as_dict(),
+    write_run_record(out, STUDY, spec=args.spec, analysis=options.shooting.analysis, solver_options=options.as_dict(),
                      started=started, extra={
                          "grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},
                          "sweep": report.as_dict(), "region_rule": REGION_RULE,

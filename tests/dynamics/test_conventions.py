@@ -5,11 +5,9 @@ import numpy as np
 import pytest
 
 from dynamics import Conventions, build_model
-from ocp import ShootingOptions, Simulator
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 P_R3 = list(R3.values())
-SHORT = ShootingOptions(n_wingbeats=6, n_average=2, rtol=1e-9, atol=1e-9)
 
 # states where every term is active: translation and pitch, leading and trailing edge first,
 # theta != 0 (non-orthogonal Euler axes), plus one near rest (where the smoothing acts)
@@ -32,24 +30,10 @@ RHS_FLIPS = {
     "include_gravity": (Conventions(), dict(include_gravity=False)),
     "added_mass": (Conventions(), dict(added_mass="flat_plate")),
 }
-RESULT_FLIPS = {
-    "lift_wings": dict(lift_wings=1),
-    "power_loading": dict(power_loading="mean_of_ratios"),
-    "amplitude_definition": dict(amplitude_definition="first_harmonic"),
-    "fourier_basis": dict(fourier_basis="sin"),
-}
-OPTIMIZER_ONLY = {
-    # read by the stiffness optimizer, not by the model or a transient: the Table III amplitude
-    # bound and the Table IV deviation phase. Their effect is tested where they act, in
-    # tests/ocp/test_stiffness.py (test_conventions_amplitude_bound_is_the_optimizers_bound,
-    # test_conventions_deviation_phase_reaches_table_iv).
-    "amplitude_bound": dict(amplitude_bound=1.0),
-    "deviation_phase": dict(deviation_phase="per_harmonic"),
-}
-
-
 def test_every_field_is_covered():
-    assert set(RHS_FLIPS) | set(RESULT_FLIPS) | set(OPTIMIZER_ONLY) == set(Conventions.field_names())
+    # every field is physics: it changes the rhs (how the numbers are read off is ocp.analysis.Analysis,
+    # tested in tests/ocp/test_analysis.py)
+    assert set(RHS_FLIPS) == set(Conventions.field_names())
 
 
 def _rhs_table(conv):
@@ -71,57 +55,6 @@ def test_choice_changes_the_rhs(name):
     assert rel > 1e-5, f"{name}: rhs unchanged (max relative difference {rel:.1e})"
 
 
-def _result(conv):
-    res = Simulator(build_model(conv), SHORT).run(**R3)
-    assert res.success, res.status
-    return res
-
-
-@pytest.fixture(scope="module")
-def base_result():
-    return _result(Conventions())
-
-
-def test_lift_wings_scales_L(base_result):
-    one = _result(Conventions(**RESULT_FLIPS["lift_wings"]))
-    assert one.mean_lift == base_result.mean_lift
-    assert base_result.L == pytest.approx(2 * one.L, rel=1e-15)
-
-
-def test_power_loading_definition_changes_PL(base_result):
-    res = _result(Conventions(**RESULT_FLIPS["power_loading"]))
-    assert base_result.PL == pytest.approx(base_result.mean_lift / base_result.mean_power, rel=1e-15)
-    assert res.mean_lift == base_result.mean_lift and res.mean_power == base_result.mean_power
-    assert abs(res.PL - base_result.PL) > 1e-3 * abs(base_result.PL)
-
-
-def test_amplitude_definition_changes_amplitudes(base_result):
-    res = _result(Conventions(**RESULT_FLIPS["amplitude_definition"]))
-    for attr, name, i in (("stroke_amp", "phi", 0), ("rotation_amp", "psi", 2), ("deviation_amp", "theta", 1)):
-        _, x = base_result.last_cycles(SHORT.n_average)
-        assert getattr(base_result, attr) == pytest.approx(0.5 * (x[i].max() - x[i].min()), rel=1e-12)
-        assert getattr(res, attr) == pytest.approx(res.fourier[name].amplitudes[0], rel=1e-15)
-    assert abs(res.rotation_amp - base_result.rotation_amp) > 1e-4 * base_result.rotation_amp
-
-
-def test_fourier_basis_shifts_phases_by_a_quarter_turn(base_result):
-    res = _result(Conventions(**RESULT_FLIPS["fourier_basis"]))
-    for name in ("phi", "psi", "theta"):
-        s, c = res.fourier[name], base_result.fourier[name]  # the default basis is cos
-        np.testing.assert_allclose(c.amplitudes, s.amplitudes, rtol=1e-12)
-        # A sin(x + g) = A cos(x + g - pi/2)
-        np.testing.assert_allclose(np.cos(c.phases - (s.phases - math.pi / 2)), 1.0, atol=1e-12)
-        assert np.abs(c.phases - s.phases).max() > 1.0
-
-
-@pytest.mark.parametrize("name", sorted(OPTIMIZER_ONLY))
-def test_optimizer_only_choice_leaves_the_model_and_transient_alone(name, base_result):
-    conv = Conventions(**OPTIMIZER_ONLY[name])
-    res = _result(conv)
-    assert np.array_equal(_rhs_table(conv), _rhs_table(Conventions()))
-    assert res.summary() == base_result.summary()
-
-
 @pytest.mark.parametrize("name", sorted(Conventions.choices()))
 def test_unknown_choice_value_raises_naming_the_field(name):
     with pytest.raises(ValueError, match=rf"Conventions\.{name}\b"):
@@ -133,8 +66,6 @@ def test_unknown_choice_value_raises_naming_the_field(name):
     (dict(n_blade_elements=2.5), "n_blade_elements"),
     (dict(smoothing=-1e-3), "smoothing"),
     (dict(smoothing=float("nan")), "smoothing"),
-    (dict(amplitude_bound=0.0), "amplitude_bound"),
-    (dict(amplitude_bound=4.0), "amplitude_bound"),
 ])
 def test_bad_numeric_option_raises_naming_the_field(changes, name):
     with pytest.raises(ValueError, match=rf"Conventions\.{name}\b"):
@@ -174,14 +105,14 @@ def test_unknown_reading_raises_naming_the_choices():
         Conventions.reading("no-such-reading")
 
 
-def test_the_two_readings_differ_only_in_drive_reference_and_fourier_basis():
+def test_the_two_readings_differ_only_in_drive_reference():
+    # (their analysis halves differ in the Fourier basis: tests/ocp/test_analysis.py)
     implied, literal = Conventions.reading("paper-implied"), Conventions.reading("literal")
     assert implied == Conventions()
     a, b = implied.as_dict(), literal.as_dict()
-    assert {k for k in a if a[k] != b[k]} == {"drive_reference", "fourier_basis"}
+    assert {k for k in a if a[k] != b[k]} == {"drive_reference"}
     assert (a["drive_reference"], b["drive_reference"]) == ("f_omega", "f_squared")
-    assert (a["fourier_basis"], b["fourier_basis"]) == ("cos", "sin")  # sin: Table IV as printed
-    assert literal == implied.with_(drive_reference="f_squared", fourier_basis="sin")
+    assert literal == implied.with_(drive_reference="f_squared")
 
 
 def test_reading_name_round_trips():

@@ -35,8 +35,7 @@ def linear_model(c: float = 0.8):
                           ["x", "t", "p"], ["lift", "power", "alpha", "aero_power", "energy", "F_body",
                                             "M_aero", "omega"])
     return SimpleNamespace(rhs=rhs, ode=ode, outputs=outputs, c=c,
-                           morphology=SimpleNamespace(weight=1.0, f=1.0),
-                           conventions=SimpleNamespace(lift_wings=2))
+                           morphology=SimpleNamespace(weight=1.0, f=1.0))
 
 
 def response(k, c, force, phase_cos=False):

@@ -127,7 +127,7 @@ def test_options_are_validated():
     with pytest.raises(ValueError, match="nm_initial_step"):
         GANelderMeadOptions(nm_initial_step=0.0)
     with pytest.raises(ValueError, match="amplitude_bound"):
-        optimize_ga_nm(StiffnessProblem("A", 21.0), objective=Quadratic({"k_s": 40.0}))
+        GANelderMeadOptions(amplitude_bound=0.0)
 
 
 def test_missing_pymoo_names_the_extra(monkeypatch):

@@ -71,7 +71,7 @@ def test_synthetic_recovery_default_reading(recovery):
 def test_nlp_features_are_those_measured_on_the_same_orbit(recovery):
     _, _, ident, fit = recovery
     t, x = ident.orbit(fit, 0, n=2000)
-    measured = measured_features(t, x, ident.conventions)
+    measured = measured_features(t, x, ident.options.analysis)
     nlp = fit.nlp_features["S"]
     for f in FEATURES:
         if f in ("L", "PL"):

@@ -15,6 +15,7 @@ from dynamics import Conventions, build_model
 from ocp.fourier import wrap_deg
 from ocp.optimum import OPTIMA_COLUMNS, StiffnessProblem
 from ocp.shooting import ShootingOptions, Simulator
+from ocp.analysis import Analysis
 from ocp.stiffness import StiffnessOptimizer, StiffnessOptions
 from ocp.verification import relative_gap
 
@@ -183,14 +184,16 @@ def test_time_split_into_optimizing_and_checking(feasible):
 
 
 @pytest.mark.slow
-def test_conventions_amplitude_bound_is_the_optimizers_bound():
-    # Conventions.amplitude_bound (Table III, MODEL.md choice 7) reaches the NLP. Maximizing L
+def test_amplitude_bound_is_the_optimizers_bound():
+    # StiffnessOptions.amplitude_bound (Table III, MODEL.md choice 7) reaches the NLP. Maximizing L
     # pushes the stroke amplitude up, so a bound below the max-L point's amplitude is active
     # there and lowers the attainable L (min_lift = 1 is infeasible: the rows report max-L points)
-    def max_l_point(conv):
+    model = build_model(Conventions.reading("literal"))
+
+    def max_l_point(bound=StiffnessOptions.amplitude_bound):
         # refine="none": the NLP's bound is under test, not the shooting refinement
-        opt = StiffnessOptimizer("A", model=build_model(conv), options=StiffnessOptions(scan=SCAN, refine="none"),
-                                 min_lift=1.0)
+        opt = StiffnessOptimizer("A", model=model, min_lift=1.0,
+                                 options=StiffnessOptions(scan=SCAN, refine="none", amplitude_bound=bound))
         res = opt.optimize(opt.problem(21.0))
         assert res.status.startswith("infeasible"), res.status
         return res
@@ -198,10 +201,9 @@ def test_conventions_amplitude_bound_is_the_optimizers_bound():
     def amplitudes(res):
         return np.radians([res.stroke_amp_deg, res.rotation_amp_deg, res.deviation_amp_deg])
 
-    literal = Conventions.reading("literal")
-    free = max_l_point(literal)
+    free = max_l_point()
     bound = 0.8 * amplitudes(free)[:2].min()  # below both the stroke and rotation amplitudes
-    tight = max_l_point(literal.with_(amplitude_bound=bound))
+    tight = max_l_point(bound)
     # the NLP without the amplitude constraints answered the free case; the tight one needed them
     assert free.extra["amplitude_constraints"] == "inactive"
     assert tight.extra["amplitude_constraints"].startswith("enforced")
@@ -212,16 +214,17 @@ def test_conventions_amplitude_bound_is_the_optimizers_bound():
 
 
 @pytest.mark.slow
-def test_conventions_deviation_phase_reaches_table_iv():
-    # Conventions.deviation_phase (choice 8): delta_theta = gamma_theta_n - gamma_phi ("raw")
+def test_analysis_deviation_phase_reaches_table_iv():
+    # Analysis.deviation_phase (choice 8): delta_theta = gamma_theta_n - gamma_phi ("raw")
     # or gamma_theta_n - n gamma_phi ("per_harmonic"); the two differ by (n - 1) gamma_phi
     from ocp.collocation import Collocation
 
     rows = {}
     for mode in ("raw", "per_harmonic"):
-        opts = StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), scan=SCAN)
-        opt = StiffnessOptimizer("B", model=build_model(Conventions.reading("literal").with_(deviation_phase=mode)),
-                                 options=opts, min_lift=MIN_LIFT)
+        opts = StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), scan=SCAN,
+                                analysis=Analysis.reading("literal").with_(deviation_phase=mode))
+        opt = StiffnessOptimizer("B", model=build_model(Conventions.reading("literal")), options=opts,
+                                 min_lift=MIN_LIFT)
         res = opt.optimize(opt.problem(21.0))
         assert res.status == "ok", res.message
         rows[mode] = res.extra["fourier"]

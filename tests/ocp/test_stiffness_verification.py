@@ -108,4 +108,4 @@ def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation
     assert res.extra["mesh"].startswith("single_shooting")
     # the Fourier column is that of the refined orbit
     pr = res.extra["refined_periodic"]
-    assert res.extra["fourier"] == fourier_table(pr.t[:-1], pr.x[:, :-1], opt.model.conventions.fourier_basis)
+    assert res.extra["fourier"] == fourier_table(pr.t[:-1], pr.x[:, :-1], opt.options.analysis.fourier_basis)

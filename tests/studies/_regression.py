@@ -26,6 +26,15 @@ SKIP_FILES = {"methods.csv"}
 """Files made only of the timing comparison."""
 
 
+CHOICE_LISTS = ("broken_by", "not_measured")
+"""Columns of survival.csv that list choice labels."""
+
+
+def _as_set(cell) -> str:
+    """A comma-separated list of choices as its sorted items (the order follows the choices')."""
+    return "" if not isinstance(cell, str) else ", ".join(sorted(x.strip() for x in cell.split(",")))
+
+
 def _frame(path: Path) -> pd.DataFrame:
     df = pd.read_csv(path, keep_default_na=False, na_values=[""])
     return df[[c for c in df.columns if c not in TIMING and not c.startswith("wall_") and not SECONDS.search(c)]]
@@ -49,6 +58,11 @@ def check(folder, name: str) -> None:
         assert list(ours.columns) == list(ref.columns), f"{name}/{p.name}: columns differ"
         if p.name.startswith("sweep"):  # rows land in the order parallel workers finish them
             ours, ref = (f.sort_values(list(f.columns[:4]), ignore_index=True) for f in (ours, ref))
+        elif p.name == "sensitivity.csv":  # one row per choice: keyed by it (physics flips come before analysis
+            # flips since Conventions and Analysis were split, issue 14)
+            ours, ref = (f.sort_values("choice", ignore_index=True) for f in (ours, ref))
+        elif p.name == "survival.csv":  # lists of choices, in the order of the choices: compared as sets
+            ours, ref = (f.assign(**{c: f[c].map(_as_set) for c in CHOICE_LISTS if c in f}) for f in (ours, ref))
         assert ours.shape == ref.shape, f"{name}/{p.name}: shape {ours.shape} vs {ref.shape}"
         for c in ours.columns:
             a, b = ours[c], ref[c]

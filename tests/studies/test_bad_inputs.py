@@ -70,7 +70,7 @@ def _cases(tmp_path: Path, results: Path):
 
 WORDS = ["existing file", "existing file", "cannot write", "under the file", "cannot write", "other settings",
          "other settings", "no fingerprint.json", "--c-in must be", "--c-in must be", "--c-in must be",
-         "--workers must be", "--min-lift must be", "--reading", "unknown Conventions field", "smoothing must be",
+         "--workers must be", "--min-lift must be", "--reading", "unknown field 'no_such_field'", "smoothing must be",
          "expects NAME=VALUE", "--sweep-csv", "lacks the column", "--min-lift-extra must be", "--workers must be",
          "STOP"]
 

@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import pytest
 
-from dynamics import Conventions
+from ocp.analysis import Analysis
 from studies import claims, paper
 from studies.claims import NOT, NOT_MEASURED, PARTLY, REPRODUCED
 from studies.measurements import (CategoryMeasures, Measurements, OptimumMeasures, TableIIMeasures,
@@ -143,7 +143,7 @@ def _optima():
                              extra={"max_L": 1.5, "lift_active": True, "fourier": {**fourier, "gamma_phi_deg": -160 + c},
                                     "periodic": _Periodic()})
                for i, c in enumerate((17.0, 21.0, 25.0), start=1)]
-    return optima_measures(results, Conventions(), mean_PL_L1=0.35)
+    return optima_measures(results, Analysis(), mean_PL_L1=0.35)
 
 
 class _Periodic:

@@ -1,4 +1,4 @@
-"""studies._common: --reading and --set turned into Conventions, and their one-line errors."""
+"""studies._common: --reading and --set turned into Conventions and Analysis, and their one-line errors."""
 import json
 import math
 import subprocess
@@ -8,6 +8,7 @@ import pytest
 
 from dynamics import Conventions
 from dynamics.conventions import READINGS
+from ocp.analysis import Analysis, reading
 from studies import _common, cases, category_a, category_b, limit_cycles, reproduce, sweep
 
 
@@ -16,32 +17,42 @@ def _conventions(*argv):
     return _common.conventions_from_args(parser, parser.parse_args(list(argv)))
 
 
+def _both(*argv):
+    parser = _common.make_parser("x", "test")
+    args = parser.parse_args(list(argv))
+    return _common.conventions_from_args(parser, args), _common.analysis_from_args(parser, args)
+
+
 def test_default_is_the_paper_implied_reading():
     assert _conventions() == Conventions() == Conventions.reading("paper-implied")
+    assert _both() == reading("paper-implied") == (Conventions(), Analysis())
     parser = _common.make_parser("x", "test")
     assert set(parser._option_string_actions["--reading"].choices) == set(READINGS)
 
 
 def test_reading_then_set_in_order_with_each_fields_type():
-    assert _conventions("--reading", "literal") == Conventions.reading("literal")
-    assert _conventions("--set", "drive_reference=f_squared", "--set", "fourier_basis=sin") == \
-        Conventions.reading("literal")
+    assert _both("--reading", "literal") == reading("literal")
+    # --set routes each name to its dataclass
+    assert _both("--set", "drive_reference=f_squared", "--set", "fourier_basis=sin") == reading("literal")
     # --set applies after the reading, and the last of a name wins
-    assert _conventions("--reading", "literal", "--set", "drive_reference=f_omega",
-                        "--set", "fourier_basis=sin", "--set", "fourier_basis=cos") == Conventions()
-    conv = _conventions("--set", "chord_side=1", "--set", "lift_wings=1", "--set", "smoothing=0",
-                        "--set", "amplitude_bound=1.2", "--set", "include_gravity=false",
-                        "--set", "include_aerodynamics=1", "--set", "n_blade_elements=40",
-                        "--set", "n_blade_elements=50", "--set", "euler_sequence=zyx")
-    assert conv == Conventions(chord_side=1, lift_wings=1, smoothing=0.0, amplitude_bound=1.2, include_gravity=False,
+    assert _both("--reading", "literal", "--set", "drive_reference=f_omega",
+                 "--set", "fourier_basis=sin", "--set", "fourier_basis=cos") == (Conventions(), Analysis())
+    conv, an = _both("--set", "chord_side=1", "--set", "lift_wings=1", "--set", "smoothing=0",
+                     "--set", "include_gravity=false",
+                     "--set", "include_aerodynamics=1", "--set", "n_blade_elements=40",
+                     "--set", "n_blade_elements=50", "--set", "euler_sequence=zyx")
+    assert conv == Conventions(chord_side=1, smoothing=0.0, include_gravity=False,
                                include_aerodynamics=True, n_blade_elements=50, euler_sequence="zyx")
+    assert an == Analysis(lift_wings=1) and type(an.lift_wings) is int
     assert type(conv.chord_side) is int and type(conv.smoothing) is float and conv.include_gravity is False
     assert conv.reading_name() == "custom"
     assert _conventions("--set", "include_gravity=TRUE").include_gravity is True
 
 
 @pytest.mark.parametrize("item, words", [
-    ("drive_referense=f_squared", "unknown Conventions field 'drive_referense'"),
+    ("drive_referense=f_squared", "unknown field 'drive_referense'"),
+    ("amplitude_bound=1.2", "unknown field 'amplitude_bound'"),  # a problem option: --amplitude-bound
+    ("lift_wings=3", "lift_wings must be one of"),
     ("drive_reference=f_cubed", "drive_reference must be one of"),
     ("drive_reference", "expects NAME=VALUE"),
     ("=f_squared", "expects NAME=VALUE"),
@@ -60,7 +71,7 @@ def test_bad_set_is_a_one_line_parser_error(capsys, item, words):
 
 
 @pytest.mark.parametrize("item, words", [
-    ("no_such_field=1", "unknown Conventions field 'no_such_field'"),
+    ("no_such_field=1", "unknown field 'no_such_field'"),
     ("drive_reference=f_cubed", "drive_reference must be one of ('f_omega', 'f_squared')"),
     ("drive_reference", "expects NAME=VALUE"),
 ])
@@ -89,14 +100,16 @@ def test_every_study_takes_the_model_options(tmp_path, capsys, main, args):
     assert not out.exists()  # refused before anything was computed or written
 
 
-def test_run_record_has_the_conventions_and_their_reading(tmp_path):
-    for conv, name in ((Conventions(), "paper-implied"), (Conventions.reading("literal"), "literal"),
-                       (Conventions(lift_wings=1), "custom")):
-        _common.write_run_record(tmp_path, "x", conventions=conv, started=0.0)
+def test_run_record_has_the_conventions_the_analysis_and_their_reading(tmp_path):
+    for (conv, an), name in ((reading("paper-implied"), "paper-implied"), (reading("literal"), "literal"),
+                             ((Conventions(), Analysis(lift_wings=1)), "custom"),
+                             ((Conventions.reading("literal"), Analysis()), "custom")):
+        _common.write_run_record(tmp_path, "x", conventions=conv, analysis=an, started=0.0)
         record = json.loads((tmp_path / "run.json").read_text())
         assert record["reading"] == name
         assert record["conventions"] == json.loads(json.dumps(conv.as_dict()))
-        assert math.isclose(record["conventions"]["amplitude_bound"], conv.amplitude_bound)
+        assert record["analysis"] == an.as_dict()
+        assert math.isclose(record["conventions"]["smoothing"], conv.smoothing)
 
 
 # --- output folders ---------------------------------------------------------------------

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dynamics import Conventions
+from ocp.analysis import Analysis
 from ocp.optimum import OptimumResult
 from studies.measurements import (REGIONS, CategoryMeasures, CycleMeasures, MapStatistics, Measurements,
                                   OptimumMeasures, TableIIMeasures, TransientMeasures, UnknownMeasurement, flatten)
@@ -47,8 +47,8 @@ def _measurements() -> Measurements:
                                             status="ok")},
         cycles={"R3": CycleMeasures(status="ok", success=True, L=1.1, PL=0.3, stable=None,
                                     max_floquet=0.4, residual=1e-9)},
-        map=_map(), categories={"B": optima_measures(results, Conventions(), mean_PL_L1=0.35),
-                                "A": optima_measures(results[:2], Conventions())},
+        map=_map(), categories={"B": optima_measures(results, Analysis(), mean_PL_L1=0.35),
+                                "A": optima_measures(results[:2], Analysis())},
         resonant_k_s=33.92, min_lift=1.0, B_threshold_C_in=16.9, B_threshold_status="ok", opt_status="ok")
 
 
@@ -152,7 +152,7 @@ def test_flatten_round_trip():
 
 def test_section_iv_measurements_flatten_and_come_back():
     f = [_result(21.0, 43.0)]
-    m = section_iv_measures({"A": f, "B": f}, {}, Conventions(), 5, 0.08)
+    m = section_iv_measures({"A": f, "B": f}, {}, Analysis(), 5, 0.08)
     back = Measurements.from_flat(flatten(m))
     assert back.min_lift == 1.0 and back.A.mean_PL_L1 == 0.35 and back.optimum("B", 21).PL == 0.35
     _same(flatten(back), flatten(m))

@@ -63,7 +63,9 @@ def test_smoke_run_of_the_literal_reading_uses_it_throughout(tmp_path):
     assert recorded_model(tmp_path / "sweep.csv") == model_record(literal)
     from studies.reproduction import one_at_a_time
     sens = pd.read_csv(tmp_path / "sensitivity.csv").set_index("choice")
-    assert list(sens.index) == [c.label for c in one_at_a_time(literal)]
+    from ocp.analysis import Analysis
+    assert list(sens.index) == [c.label for c in one_at_a_time(literal, analysis=Analysis.reading("literal"))]
+    assert "fourier_basis=cos" in sens.index  # the literal reading's own basis is sin
     assert "drive_reference=f_omega" in sens.index
     assert sens.loc["default", "L_R3"] == pytest.approx(t2.loc["R3", "L"], rel=1e-9)
     # the scale fit starts from this model: its unscaled misfit is the literal Table II's

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from dynamics import Conventions
+from ocp.analysis import Analysis, reading
 from ocp.optimum import OptimumResult
 from studies.measurements import REGIONS, Measurements, TableIIMeasures
 from studies.reproduction import (SCALE_VARIANTS, asymmetry, beside, fit_log_scale, force_effectiveness, half_strokes,
@@ -12,25 +13,28 @@ from studies.reproduction import (SCALE_VARIANTS, asymmetry, beside, fit_log_sca
                                   scaled_params, table_ii_max_change, table_ii_shift)
 
 
-def _differing(a: Conventions, b: Conventions) -> list[str]:
-    return [n for n in Conventions.field_names() if getattr(a, n) != getattr(b, n)]
+def _differing(a, b) -> list[str]:
+    return [n for n in a.field_names() if getattr(a, n) != getattr(b, n)]
 
 
 def test_one_at_a_time_flips_exactly_one_field_and_covers_every_alternative():
-    base = Conventions()
-    choices = one_at_a_time(base)
-    assert choices[0].label == "default" and choices[0].conventions == base
-    expected = sum(len(v) - 1 for v in Conventions.choices().values()) + 1  # + smoothing 0
-    assert len(choices) == 1 + expected
+    base, an = Conventions(), Analysis(fourier_basis="sin")
+    choices = one_at_a_time(base, analysis=an)
+    assert choices[0].label == "default" and (choices[0].conventions, choices[0].analysis) == (base, an)
+    expected = sum(len(v) - 1 for v in [*Conventions.choices().values(), *Analysis.choices().values()]) + 1
+    assert len(choices) == 1 + expected  # + smoothing 0
     seen = set()
     for ch in choices[1:]:
-        assert _differing(ch.conventions, base) == [ch.name]
-        assert getattr(ch.conventions, ch.name) == ch.value != getattr(base, ch.name)
+        assert _differing(ch.conventions, base) + _differing(ch.analysis, an) == [ch.name]
+        flipped = ch.conventions if ch.name in Conventions.field_names() else ch.analysis
+        original = base if ch.name in Conventions.field_names() else an
+        assert getattr(flipped, ch.name) == ch.value != getattr(original, ch.name)
         seen.add((ch.name, ch.value))
-    for name, allowed in Conventions.choices().items():
-        for v in allowed:
-            if v != getattr(base, name):
-                assert (name, v) in seen
+    for cls, ref in ((Conventions, base), (Analysis, an)):
+        for name, allowed in cls.choices().items():
+            for v in allowed:
+                if v != getattr(ref, name):
+                    assert (name, v) in seen
     assert ("smoothing", 0.0) in seen
     assert len({c.label for c in choices}) == len(choices)
 
@@ -43,10 +47,10 @@ def test_one_at_a_time_skips_an_extra_flip_equal_to_the_base():
 def test_run_sensitivity_returns_a_row_per_choice_and_keeps_refusals():
     choices = one_at_a_time()
 
-    def measure(conv):
-        if conv.amplitude_definition == "first_harmonic":
+    def measure(conv, analysis):
+        if analysis.amplitude_definition == "first_harmonic":
             raise ValueError("the optimizer bounds half peak-to-peak amplitudes only")
-        return Measurements(table_ii={"R3": TableIIMeasures(L=conv.lift_wings)})
+        return Measurements(table_ii={"R3": TableIIMeasures(L=analysis.lift_wings)})
 
     rows = run_sensitivity(choices, measure)
     assert [r.choice for r in rows] == choices
@@ -206,13 +210,13 @@ def test_optima_measures_fits_k_s_and_means_only_feasible_optima():
                for i, c in enumerate((17.0, 21.0, 25.0))]
     results.append(OptimumResult(case="B4", category="B", C_in=27.0, method="collocation",
                                  status="infeasible: max L = 0.2 < 1", k_s=500.0, PL=9.0, extra={"max_L": 0.2}))
-    m = optima_measures(results, Conventions())
+    m = optima_measures(results, Analysis())
     assert m.k_s_slope == pytest.approx(2.0) and m.k_s_r2 == pytest.approx(1.0)
     assert m.mean_PL == pytest.approx(0.41)
     assert math.isnan(m.at(27).PL) and m.at(27).max_L == 0.2 and m.at(21).max_L == pytest.approx(2.1)
     assert m.at(27).status.startswith("infeasible") and m.at(27).lift_active is None
     assert m.at(19).status == "not optimized" and m.mean_PL_L1 is None
-    assert optima_measures(results[:2], Conventions()).k_s_slope is None  # no line through 2 points
+    assert optima_measures(results[:2], Analysis()).k_s_slope is None  # no line through 2 points
 
 
 def test_table_ii_max_change_handles_sign_flips():
@@ -228,12 +232,13 @@ def test_table_ii_max_change_handles_sign_flips():
 
 def test_readings_beside_puts_the_primary_first_then_the_other_named_readings():
     from studies.reproduction import readings_beside
-    assert [lab for lab, _ in readings_beside(Conventions())] == ["paper-implied", "literal"]
-    lit = readings_beside(Conventions.reading("literal"))
-    assert [lab for lab, _ in lit] == ["literal", "paper-implied"] and lit[1][1] == Conventions()
-    custom = readings_beside(Conventions(lift_wings=1))
-    assert [lab for lab, _ in custom] == ["custom", "paper-implied", "literal"]
-    assert custom[0][1] == Conventions(lift_wings=1)
+    assert [lab for lab, *_ in readings_beside(Conventions())] == ["paper-implied", "literal"]
+    lit = readings_beside(*reading("literal"))
+    assert [lab for lab, *_ in lit] == ["literal", "paper-implied"] and lit[1][1:] == reading("paper-implied")
+    assert lit[0][2] == Analysis(fourier_basis="sin")  # each reading measured in its own basis
+    custom = readings_beside(Conventions(), Analysis(lift_wings=1))
+    assert [lab for lab, *_ in custom] == ["custom", "paper-implied", "literal"]
+    assert custom[0][1:] == (Conventions(), Analysis(lift_wings=1))
 
 
 def _t2(L_R3, stroke):
@@ -327,15 +332,15 @@ def test_section_iv_measures_decide_on_lift_one_when_both_categories_have_an_opt
     l1 = {"A": [_opt("A3", 21.0, 0.31, 60.0, f)], "B": [_opt("B3", 21.0, 0.33, 70.0, f)]}
     relaxed = {"A": [_opt("A3", 21.0, 0.5, 20.0, f)], "B": [_opt("B3", 21.0, 0.6, 20.0, f)]}
     assert lift_one_decides(l1)
-    m = section_iv_measures(l1, {}, Conventions(), 5, 0.08)
+    m = section_iv_measures(l1, {}, Analysis(), 5, 0.08)
     assert m.min_lift == 1.0 and m.optimum("B", 21).PL == 0.33 and m.A.mean_PL_L1 == 0.31
     assert m.B_threshold_status == "not searched" and math.isnan(m.B_threshold_C_in)
     l1["A"] = [_opt("A3", 21.0, math.nan, 60.0, f, status="infeasible: max L = 0.1 < 1", stable=None)]
     assert not lift_one_decides(l1)
-    m = section_iv_measures(l1, relaxed, Conventions(), 5, 0.08, searched_threshold=True)
+    m = section_iv_measures(l1, relaxed, Analysis(), 5, 0.08, searched_threshold=True)
     assert m.min_lift == 0.08 and m.optimum("B", 21).PL == 0.6 and math.isnan(m.A.mean_PL_L1)
     assert m.B_threshold_status == "searched: failed"
-    empty = section_iv_measures({}, {}, Conventions(), 5, 0.08)
+    empty = section_iv_measures({}, {}, Analysis(), 5, 0.08)
     assert empty.categories == {} and math.isnan(empty.min_lift)
 
 
@@ -344,7 +349,7 @@ def test_optima_measures_take_the_optimizers_own_fourier_column():
         success = True
     res = _opt("B3", 21.0, 0.33, 70.0, {"A_phi1_deg": 56.5, "phi_0_deg": 0.0, "gamma_phi_deg": -137.0})
     res.extra["periodic"] = Orbit()  # would fail if it were re-analysed
-    m = optima_measures([res], Conventions())
+    m = optima_measures([res], Analysis())
     assert m.at(21).row("A_phi1_deg") == 56.5 and m.gamma_phi_by_C_in == {21.0: -137.0}
 
 
