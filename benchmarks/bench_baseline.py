@@ -16,10 +16,10 @@ import sys
 import time
 from typing import Callable
 
-from ocp import compare
-from ocp.baseline import GANelderMeadOptions, optimize_ga_nm
-from ocp.optimum import OptimumResult, StiffnessProblem
-from ocp.shooting import ShootingOptions
+from ocp.optimize import compare
+from ocp.optimize.baseline import GANelderMeadOptions, optimize_ga_nm
+from ocp.optimize.problem import OptimumResult, StiffnessProblem
+from ocp.simulate.shooting import ShootingOptions
 
 COLUMNS = ("case", "method", "status", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg",
            "n_evaluations", "solve_s")
@@ -46,7 +46,7 @@ def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
 
     ``collocation(problem) -> OptimumResult`` is the issue-4 optimizer (``benchmarks/
     bench_head_to_head.py`` plugs it in). Prints both results and, per problem, the rows of
-    :func:`ocp.compare.comparison_rows`: the work (model evaluations / NLP iterations), wall
+    :func:`ocp.optimize.compare.comparison_rows`: the work (model evaluations / NLP iterations), wall
     times, their ratio baseline / collocation and the PL (or, both infeasible, best-L)
     difference; the issue's target is collocation PL >= baseline PL (to 0.5 %) at least 50
     times faster.

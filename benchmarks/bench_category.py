@@ -19,9 +19,9 @@ import sys
 import time
 
 from dynamics import build_model
-from ocp.optimum import C_IN_DEFAULT
-from ocp.shooting import ShootingOptions, Simulator
-from ocp.stiffness import R3_STIFFNESS, StiffnessOptimizer, optimize_category
+from ocp.optimize.problem import C_IN_DEFAULT
+from ocp.simulate.shooting import ShootingOptions, Simulator
+from ocp.optimize.stiffness import R3_STIFFNESS, StiffnessOptimizer, optimize_category
 from studies.category import stiffness_options
 
 TARGET_S = 30.0

@@ -13,9 +13,9 @@ import statistics
 import time
 
 from dynamics import build_model
-from ocp.collocation import Collocation
-from ocp.periodic import PeriodicProblem
-from ocp.shooting import ShootingOptions, Simulator
+from ocp.periodic.collocation import Collocation
+from ocp.periodic.problem import PeriodicProblem
+from ocp.simulate.shooting import ShootingOptions, Simulator
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 

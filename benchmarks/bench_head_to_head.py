@@ -28,9 +28,9 @@ import time
 
 from bench_baseline import add_baseline_arguments, baseline_options, head_to_head
 
-from ocp import compare
-from ocp.optimum import StiffnessProblem
-from ocp.stiffness import StiffnessOptimizer
+from ocp.optimize import compare
+from ocp.optimize.problem import StiffnessProblem
+from ocp.optimize.stiffness import StiffnessOptimizer
 from studies.category import stiffness_options
 
 

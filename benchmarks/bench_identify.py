@@ -24,8 +24,8 @@ from pathlib import Path
 import pandas as pd
 
 from dynamics import build_model
-from ocp.shooting import ShootingOptions, Simulator
-from ocp.stiffness import R3_STIFFNESS
+from ocp.simulate.shooting import ShootingOptions, Simulator
+from ocp.optimize.stiffness import R3_STIFFNESS
 from studies.identify import read_targets, target_path
 
 TARGET_S = 10.0

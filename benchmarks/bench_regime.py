@@ -26,7 +26,7 @@ import pandas as pd
 
 from dynamics import Conventions, build_model
 from dynamics.conventions import READINGS
-from ocp.stiffness import StiffnessOptimizer, optimize_category
+from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
 from studies.category import stiffness_options
 
 C_IN_REGIME = tuple(float(c) for c in range(13, 36, 2))

@@ -8,7 +8,7 @@ the exact model). Its docstring gives the default and the reason for it; flip on
 Only choices of the physics are here: what changes the trajectory. How its numbers are
 read off (L's wing count, PL's mean, amplitude, Table IV's Fourier basis and phase
 reference) is ``ocp.analysis.Analysis``; the Table III amplitude bound is a constraint of the
-optimization problem, ``ocp.stiffness.StiffnessOptions.amplitude_bound``.
+optimization problem, ``ocp.optimize.stiffness.StiffnessOptions.amplitude_bound``.
 """
 from __future__ import annotations
 
@@ -52,7 +52,7 @@ class Conventions:
         amplitude); with the literal tau_0 at R3's C_in = 21 and Phi = 72.2 deg that is
         7.8e-6 W per wing, while the paper's own R3 lift and PL (L = 1.56, PL = 0.3141 s/m)
         need lift / PL = 4.9e-5 W, 6.3 times more (close to 2 pi). No aerodynamics can make
-        the literal drive deliver the paper's R3 (``ocp.audit.power_audit`` repeats this for
+        the literal drive deliver the paper's R3 (``studies.audit.power_audit`` repeats this for
         every case). See :meth:`Conventions.reading`.
     euler_sequence : {"zxy", "zyx"}
         (1) ``"zxy"``: R = Rz(phi) Rx(theta) Ry(psi), stroke about body Z, deviation about

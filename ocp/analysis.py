@@ -56,7 +56,7 @@ class Analysis:
         ``A_n sin(n w t + gamma_n)`` as printed (``"sin"``, the literal reading). Only the
         phases gamma_n differ (by 90 deg; the offsets delta_psi, delta_theta do not). Why the
         default is not as printed: an energy balance on the paper's own numbers
-        (``ocp.audit.phase_audit``). The stroke's first harmonic alone carries the input
+        (``studies.audit.phase_audit``). The stroke's first harmonic alone carries the input
         power, ``P = -tau_0 w A_1 cos(gamma_phi) / 2`` in the cosine basis and ``-tau_0 w A_1
         sin(gamma_phi) / 2`` in the sine basis; with Table IV's A_phi1, gamma_phi and the
         paper-implied drive, the paper's power lift / PL (category means) is 0.96-1.03 times

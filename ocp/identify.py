@@ -29,7 +29,7 @@ model (``dynamics.build_model(symbolic=...)``); ``drive_scale`` and ``m_body`` a
 
 Features (:data:`FEATURES`), computed inside the NLP from the collocation points:
 
-- ``L``, ``PL``: from the lifted cycle means, as :mod:`ocp.periodic`.
+- ``L``, ``PL``: from the lifted cycle means, as :mod:`ocp.periodic.problem`.
 - ``stroke_amp_deg``, ``rotation_amp_deg``, ``deviation_amp_deg``: half peak-to-peak;
   ``deviation_max_deg``, ``deviation_min_deg``: extremes of theta. Each extreme is the vertex
   of the parabola through the extreme collocation point and its two neighbours; which point is
@@ -71,13 +71,13 @@ from scipy.sparse import linalg as splinalg
 from dynamics import Conventions, Model, Morphology, build_model
 from dynamics.equations import PARAM_NAMES
 
-from .analysis import Analysis
-from .collocation import Collocation
-from .fourier import fourier_table, wrap_deg
-from .packing import NamedVector
-from .periodic import POWER_VELOCITY, PeriodicResult, refine_by_shooting, shooting_solver
-from .shooting import ShootingOptions, Simulator
-from .verification import judge
+from ocp.analysis import Analysis
+from ocp.periodic.collocation import Collocation
+from ocp.fourier import fourier_table, wrap_deg
+from ocp.packing import NamedVector
+from ocp.periodic.problem import POWER_VELOCITY, PeriodicResult, refine_by_shooting, shooting_solver
+from ocp.simulate.shooting import ShootingOptions, Simulator
+from ocp.verification import judge
 
 FEATURES = {
     "L": ("-", "lift-to-weight ratio (Analysis.lift_wings wings)"),
@@ -699,7 +699,7 @@ class Identifier:
                 self.lbx[off + wj.indices(name).ravel(order="F")] = v
             for name, v in disc.ubx.items():
                 self.ubx[off + wj.indices(name).ravel(order="F")] = v
-            for blk in ("X", "Xc"):  # the model's range (ocp.shooting.MOTION_RANGE)
+            for blk in ("X", "Xc"):  # the model's range (ocp.simulate.shooting.MOTION_RANGE)
                 idx = wj.indices(blk)
                 for row, b in ((0, math.pi), (1, math.pi / 2), (2, math.pi)):
                     self.lbx[off + idx[row, :]], self.ubx[off + idx[row, :]] = -b, b
@@ -714,7 +714,7 @@ class Identifier:
             self.solver = ca.nlpsol("identify", "ipopt", nlp, ipopt)
             self.cache_hit = None
         else:
-            from .cache import NLPCache
+            from ocp.cache import NLPCache
             cache = NLPCache(o.nlp_cache or None)
             self.solver = cache.nlpsol("identify", nlp, ipopt)
             self.cache_hit = cache.hits == 1
@@ -1039,7 +1039,7 @@ class Identifier:
         model = self.physical_model(values)
         key = id(model)
         if key not in self._helpers:
-            from .floquet import OnePeriod
+            from ocp.periodic.floquet import OnePeriod
             self._helpers[key] = dict(
                 model=model, shooter=shooting_solver(model, analysis=self.options.analysis),
                 transient=Simulator(model, self.options.transient),
@@ -1277,7 +1277,7 @@ def dense_orbit(model: Model, result: PeriodicResult, coefficients: dict, n: int
 
     ``t = result.t0 + linspace(0, 1, n + 1)`` (absolute time: the phases refer to the drive).
     """
-    from .floquet import OnePeriod
+    from ocp.periodic.floquet import OnePeriod
 
     one = OnePeriod(model.ode, 1.0, n_grid=n, rtol=1e-10, atol=1e-10)
     chk = one.check(result.x_check[:, 0], np.array([float(coefficients[c]) for c in PARAM_NAMES]), result.t0)
@@ -1307,7 +1307,7 @@ def measured_features(t, x, analysis: Analysis | None = None) -> dict:
     t, x = np.asarray(t, float), np.asarray(x, float)
     deg = np.degrees(x[:3, :-1])
     ft = fourier_table(t[:-1], x[:, :-1], an.fourier_basis, an.deviation_phase)
-    from .fourier import fit_fourier
+    from ocp.fourier import fit_fourier
     fits = {a: fit_fourier(t[:-1], deg[i], 5, an.fourier_basis) for a, i in _ANGLE_ROW.items()}
     g_phi = math.degrees(fits["phi"].phases[0])
     g_th2 = math.degrees(fits["theta"].phases[1])
@@ -1326,7 +1326,7 @@ def synthesize(coefficients: dict, conventions: Conventions | None = None, morph
                ) -> tuple[dict, PeriodicResult]:
     """Every feature of the periodic orbit at known coefficients, measured independently of the fit.
 
-    The orbit is found by collocation from the transient from rest (:class:`ocp.periodic.PeriodicProblem`,
+    The orbit is found by collocation from the transient from rest (:class:`ocp.periodic.problem.PeriodicProblem`,
     default 40 x 4), re-solved by CVODES single shooting (residual 1e-6), and its features are
     measured on a uniform grid (:func:`measured_features`) and by the shooting quadratures (L, PL):
     the synthetic targets of a recovery test.
@@ -1336,7 +1336,7 @@ def synthesize(coefficients: dict, conventions: Conventions | None = None, morph
     (dict, PeriodicResult)
         Feature name -> value (:data:`FEATURES` units), and the orbit.
     """
-    from .periodic import PeriodicProblem, SolverOptions
+    from ocp.periodic.problem import PeriodicProblem, SolverOptions
 
     conv = conventions or Conventions()
     model = build_model(conv, morphology)

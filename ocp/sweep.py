@@ -46,8 +46,8 @@ from tqdm import tqdm
 
 from dynamics import Conventions, Model, ModelSpec, Morphology
 
-from .parallel import default_workers, exit_with_parent, single_threaded_blas_env
-from .shooting import ShootingOptions, SimulationResult, Simulator, check_params
+from ocp.parallel.workers import default_workers, exit_with_parent, single_threaded_blas_env
+from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator, check_params
 
 KEY_COLUMNS = ("k_r", "k_d", "k_s", "C_in")
 """The parameter tuple keying a row, in CSV order."""
@@ -139,7 +139,7 @@ class SweepOptions:
     scheme : {"rk4", "cvodes", "idas"}
         "rk4": fixed-step classical Runge-Kutta, ``steps_per_sample`` steps per output
         sample, no error control (checked against CVODES by the benchmark and tests).
-        "cvodes"/"idas": the error-controlled SUNDIALS integrators of ocp.shooting.
+        "cvodes"/"idas": the error-controlled SUNDIALS integrators of ocp.simulate.shooting.
     steps_per_sample : int
         RK4 steps per output sample (step = 1 / (samples_per_wingbeat * steps_per_sample)
         wingbeats).

@@ -3,7 +3,7 @@
 The paper's results are transients from rest, so an orbit counts only when its Floquet
 multipliers are within ``1 - stability_margin`` and a transient from rest at the same
 coefficients lands on it (L and PL within a relative tolerance). The stiffness optimizer
-(:mod:`ocp.stiffness`), the GA + Nelder-Mead baseline (:mod:`ocp.baseline`) and the
+(:mod:`ocp.optimize.stiffness`), the GA + Nelder-Mead baseline (:mod:`ocp.optimize.baseline`) and the
 identification (:mod:`ocp.identify`) judge their orbits with :func:`judge`.
 """
 from __future__ import annotations

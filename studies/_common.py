@@ -39,7 +39,7 @@ fingerprint (made before fingerprints existed) is not written into without ``--f
 C_IN_MAX = 1000.0
 """Largest input torque coefficient a study accepts on its command line [-]. The paper's
 cases use 17 to 27; at C_in = 1e6 the stroke passes +-180 deg (the wing spins, outside the
-model's range, ``ocp.shooting.MOTION_RANGE``), so a value above ~40 times the paper's is
+model's range, ``ocp.simulate.shooting.MOTION_RANGE``), so a value above ~40 times the paper's is
 taken for a typo rather than computed for hours."""
 
 

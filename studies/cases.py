@@ -30,7 +30,7 @@ from dynamics.equations import PARAM_NAMES
 from dynamics.geometry import chord_snapshots, tip_path
 from ocp import ShootingOptions, SimulationResult, Simulator
 from ocp.analysis import Analysis
-from ocp.shooting import INTEGRATORS
+from ocp.simulate.shooting import INTEGRATORS
 
 from . import paper
 from ._common import (analysis_from_args, make_parser, prepare_out, run_main, save_figure, write_csv,

@@ -2,10 +2,10 @@
 
 ``python -m studies.category_a`` / ``python -m studies.category_b`` with
 ``[--out DIR] [--c-in 17 19 ...] [--quick] [--method {collocation,ga-nm,both}] [--min-lift V]
-[--other DIR] [--no-threshold] [--workers N] [--insect NAME]`` optimize every C_in (collocation: ``ocp.stiffness``; ga-nm:
-``ocp.baseline``) and write into DIR:
+[--other DIR] [--no-threshold] [--workers N] [--insect NAME]`` optimize every C_in (collocation: ``ocp.optimize.stiffness``; ga-nm:
+``ocp.optimize.baseline``) and write into DIR:
 
-- ``optima.csv``: ``ocp.optimum.OPTIMA_COLUMNS`` then method, Floquet modulus, message,
+- ``optima.csv``: ``ocp.optimize.problem.OPTIMA_COLUMNS`` then method, Floquet modulus, message,
   lift_active, max_L, L_diff, PL_diff (transient minus NLP), periodicity_residual;
 - ``table_iv.csv``: the paper's Table IV rows (and our extra Fourier rows), one column per
   case; ``table_iv_paper_vs_ours.md``: paper beside ours with the difference;
@@ -15,7 +15,7 @@
 - ``fig9_wing.png``: wing-tip path and chord snapshots of A3 and B3 (whichever are present);
 - ``summary.json`` and ``run.json``; the summary is also printed;
 - with ``--method both``: ``table_iv_ga_nm.csv`` (the baseline's kinematics), ``methods.csv``
-  (``ocp.compare.METHODS_COLUMNS``: per C_in both methods' PL, L, status, NLP iterations or
+  (``ocp.optimize.compare.METHODS_COLUMNS``: per C_in both methods' PL, L, status, NLP iterations or
   model evaluations, wall time, the wall-time ratio ga-nm / collocation and the differences
   collocation - ga-nm) and ``pl_vs_wall_time.png`` (the baseline's best-so-far PL and L
   against wall time, the collocation optima as points at their solve time); a one-paragraph
@@ -44,13 +44,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from dynamics.geometry import chord_snapshots, tip_path  # noqa: E402
-from ocp import compare  # noqa: E402
+from ocp.optimize import compare  # noqa: E402
 from ocp.analysis import Analysis, reading_name  # noqa: E402
-from ocp.collocation import Collocation  # noqa: E402
-from ocp.optimum import C_IN_DEFAULT, OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumResult  # noqa: E402
-from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
+from ocp.periodic.collocation import Collocation  # noqa: E402
+from ocp.optimize.problem import C_IN_DEFAULT, OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumResult  # noqa: E402
+from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.fourier import EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, fourier_table  # noqa: E402
-from ocp.stiffness import StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
+from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
 
 from . import paper  # noqa: E402
 from .reproduction import line_fit  # noqa: E402
@@ -90,9 +90,9 @@ def stiffness_options(quick: bool, workers: int = 1, nlp_cache: str | None = Non
 
 def ga_nm_options(quick: bool, workers: int = 1, analysis: Analysis | None = None,
                   amplitude_bound: float = StiffnessOptions.amplitude_bound):
-    """The baseline's budget (imported lazily: ocp.baseline needs pymoo); ``workers`` processes;
+    """The baseline's budget (imported lazily: ocp.optimize.baseline needs pymoo); ``workers`` processes;
     ``analysis`` of its transients and ``amplitude_bound`` [rad] as the collocation optimizer's."""
-    from ocp.baseline import GANelderMeadOptions
+    from ocp.optimize.baseline import GANelderMeadOptions
     analysis = analysis or Analysis()
     if quick:
         return GANelderMeadOptions(population=6, generations=2, nm_max_evaluations=10, workers=workers,
@@ -111,7 +111,7 @@ def _unavailable(problem, err) -> OptimumResult:
 def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say, workers: int = 1) -> list[OptimumResult]:
     """The GA + Nelder-Mead baseline at every C_in (a clear failed row if it is not installed)."""
     try:
-        from ocp.baseline import optimize_ga_nm
+        from ocp.optimize.baseline import optimize_ga_nm
         options = ga_nm_options(quick, workers, optimizer.options.analysis, optimizer.options.amplitude_bound)
     except ImportError as err:
         return [_unavailable(optimizer.problem(C), err) for C in c_ins]
@@ -458,7 +458,7 @@ def _methods(df: pd.DataFrame):
 def figure_optima(frames: dict, path: Path, min_lift: float = 1.0):
     """Figure 8: k_s, k_r, k_d, PL of the optima against C_in, one series per category and method.
 
-    The k panels carry the Table III bounds (``ocp.optimum.TABLE_III_BOUNDS``); category A's
+    The k panels carry the Table III bounds (``ocp.optimize.problem.TABLE_III_BOUNDS``); category A's
     fixed k_d (50000, outside Table III) is stated on the k_d panel instead of plotted. The PL
     panel has the paper's mean PL of each category (``studies.paper.MEAN_PL``). Rows with no
     number (failed) are listed in the title. Every legend entry is a plotted series.
@@ -477,7 +477,7 @@ def figure_optima(frames: dict, path: Path, min_lift: float = 1.0):
     matplotlib.figure.Figure
         The saved (and closed) figure.
     """
-    from ocp.optimum import K_D_CATEGORY_A
+    from ocp.optimize.problem import K_D_CATEGORY_A
 
     frames = {c: df for c, df in sorted(frames.items()) if df is not None and len(df)}
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.2), sharex=True, constrained_layout=True)
@@ -847,7 +847,7 @@ def parse(category: str, argv):
                         help=f"input torque coefficients (default {' '.join(f'{c:g}' for c in C_IN_DEFAULT)}; "
                              f"quick: {' '.join(f'{c:g}' for c in QUICK_C_IN)})")
     parser.add_argument("--method", choices=METHODS, default="collocation",
-                        help="collocation (ocp.stiffness), ga-nm (ocp.baseline) or both")
+                        help="collocation (ocp.optimize.stiffness), ga-nm (ocp.optimize.baseline) or both")
     parser.add_argument("--min-lift", type=float, default=1.0, help="lower bound on L (paper: 1)")
     parser.add_argument("--amplitude-bound", type=float, default=math.degrees(StiffnessOptions.amplitude_bound),
                         metavar="DEG", help="Table III bound on the stroke, rotation and deviation amplitudes "

@@ -31,7 +31,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from dynamics import ModelSpec  # noqa: E402
 from dynamics.equations import PARAM_NAMES  # noqa: E402
-from ocp.collocation import Collocation  # noqa: E402
+from ocp.periodic.collocation import Collocation  # noqa: E402
 from ocp.identify import (FEATURES, SHARED_QUANTITIES, Feature, Identifier, IdentifyOptions,  # noqa: E402
                           Target, quantity_unit)
 

@@ -7,7 +7,7 @@
 
 Every reported cycle is meant to be periodic to ``REFINE_TOL`` (CVODES residual 1e-6): a collocation
 cycle above it is re-solved at the same coefficients by CVODES single shooting warm-started from it
-(:func:`ocp.periodic.refine_by_shooting`; collocation converges at first order on the paper-implied
+(:func:`ocp.periodic.problem.refine_by_shooting`; collocation converges at first order on the paper-implied
 strokes). The shooting cycle is kept when it succeeded, meets the target and is the same orbit (L,
 PL within 1 %); its Floquet multipliers are then its own. Otherwise the collocation cycle is kept
 and ``refine_note`` says why; ``residual_ok`` says whether the reported cycle meets the target,
@@ -30,10 +30,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 from dynamics import build_model  # noqa: E402
 from dynamics.equations import PARAM_NAMES  # noqa: E402
 from ocp.analysis import Analysis  # noqa: E402
-from ocp.collocation import Collocation  # noqa: E402
-from ocp.periodic import (REFINE_TOL, PeriodicProblem, SolverOptions, describe_transcription,  # noqa: E402
+from ocp.periodic.collocation import Collocation  # noqa: E402
+from ocp.periodic.problem import (REFINE_TOL, PeriodicProblem, SolverOptions, describe_transcription,  # noqa: E402
                           mesh_refinement, refine_by_shooting, shooting_solver)
-from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
+from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from studies import paper  # noqa: E402
 
 STUDY = "limit_cycles"
@@ -63,7 +63,7 @@ def find_cycles(cases: pd.DataFrame, mesh: Collocation, model=None, n_wingbeats:
         Wingbeats of the transient from rest; its last one is the collocation guess.
     refine_tol : float, optional
         CVODES periodicity residual [rad, rad/wb] above which a cycle is re-solved by single
-        shooting (:func:`ocp.periodic.refine_by_shooting`); None (default) reports the
+        shooting (:func:`ocp.periodic.problem.refine_by_shooting`); None (default) reports the
         collocation cycles as solved. The study passes ``REFINE_TOL``.
     analysis : ocp.analysis.Analysis, optional
         How L and PL are measured (default ``Analysis()``).

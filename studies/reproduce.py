@@ -18,7 +18,7 @@ is refused: the report compares with the paper's fruit fly):
 
 The model is the reading that ``--reading``/``--set`` choose, by default the paper-implied
 reading ``dynamics.Conventions()`` with ``ocp.analysis.Analysis()`` (tau_0 = C_in I_xx f omega,
-Table IV's phases in the cosine basis; the power audit of ``ocp.audit`` says why). That *primary*
+Table IV's phases in the cosine basis; the power audit of ``studies.audit`` says why). That *primary*
 model carries every section as before; the other named reading(s) of ``ocp.analysis.READINGS`` (for the
 default: the literal one, tau_0 = C_in I_xx f^2 and the sine basis as printed) are measured
 the same way, with the same plan, and shown beside it in the side-by-side section (Table II,
@@ -40,12 +40,12 @@ from ._common import (analysis_from_args, atomic_write_text, check_positive, con
 
 from dynamics import Conventions, build_model, insects  # noqa: E402
 from ocp.analysis import Analysis, with_analysis  # noqa: E402
-from ocp.collocation import Collocation  # noqa: E402
-from ocp.optimum import C_IN_DEFAULT  # noqa: E402
-from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
+from ocp.periodic.collocation import Collocation  # noqa: E402
+from ocp.optimize.problem import C_IN_DEFAULT  # noqa: E402
+from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.fourier import TABLE_IV_ROWS, wrap_deg  # noqa: E402
-from ocp.audit import format_cell, markdown_table  # noqa: E402
-from ocp.stiffness import StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
+from studies.audit import format_cell, markdown_table  # noqa: E402
+from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
 from ocp.sweep import KEY_COLUMNS, RESULT_COLUMNS  # noqa: E402
 from ocp.sweep import (SweepGrid, SweepOptions, axis_values, model_record, recorded_model, run_sweep,  # noqa: E402
                        same_model)
@@ -424,11 +424,11 @@ def sensitivity_frame(rows: list[SensitivityRow]) -> pd.DataFrame:
 
 
 def power_audit_section() -> list[str]:
-    """Markdown lines of the "Power audit" section (``ocp.audit``: the paper's numbers and Table I only).
+    """Markdown lines of the "Power audit" section (``studies.audit``: the paper's numbers and Table I only).
 
     Independent of the run and of its conventions: both readings of the drive are audited.
     """
-    from ocp import audit
+    from studies import audit
 
     df = audit.audit_frame()
     r3 = df.set_index("case").loc["R3"]
@@ -439,7 +439,7 @@ def power_audit_section() -> list[str]:
              "whose first harmonic has amplitude A_1 (the higher harmonics of the stroke velocity do not correlate "
              "with sin(w t)), so at most P_max = tau_0 Phi w / 2, whatever the aerodynamics, springs or waveform. "
              "The paper's L and PL imply a mean input power per wing P_paper = (L m_body g / 2) / PL. "
-             "`ocp.audit` compares the two with no model run, under both readings of the drive: literal "
+             "`studies.audit` compares the two with no model run, under both readings of the drive: literal "
              "tau_0 = C_in I_xx f^2 and paper-implied tau_0 = C_in I_xx f w (2 pi stronger; "
              "`Conventions.drive_reference`). Phi is Table IV's first-harmonic A_phi1 (exact) and, for R3, the "
              "72.2 deg stroke amplitude of Section III read as half the peak-to-peak (a proxy); R1, R2 and R4 "
@@ -466,7 +466,7 @@ def power_audit_section() -> list[str]:
 
 def default_reading_section(primary: str) -> list[str]:
     """Markdown lines of "Which reading is the default, and why" (the power audit's numbers)."""
-    from ocp import audit
+    from studies import audit
 
     df = audit.audit_frame()
     r3 = df.set_index("case").loc["R3"]

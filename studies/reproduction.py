@@ -41,11 +41,11 @@ import numpy as np
 from dynamics import Conventions, build_model
 from dynamics.morphology import Morphology
 
-from ocp.collocation import Collocation
+from ocp.periodic.collocation import Collocation
 from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import fourier_table, wrap_deg
-from ocp.optimum import TABLE_III_BOUNDS
-from ocp.shooting import ShootingOptions, SimulationResult, Simulator
+from ocp.optimize.problem import TABLE_III_BOUNDS
+from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
 from ocp.sweep import classify_regions, region_shares
 
 from .measurements import (CategoryMeasures, CycleMeasures, MapStatistics, Measurements, OptimumMeasures,
@@ -511,7 +511,7 @@ def measure_conventions(conventions: Conventions, cases: dict, options: MeasureO
 
 
 def _r3_cycle(model, p: dict, mesh: Collocation, analysis: Analysis) -> CycleMeasures:
-    from ocp.periodic import PeriodicProblem
+    from ocp.periodic.problem import PeriodicProblem
 
     solver = PeriodicProblem(model, analysis=analysis).transcribe(mesh)
     params = {k: float(p[k]) for k in PARAMS}
@@ -531,7 +531,7 @@ def category_measures(model, options: MeasureOptions) -> dict:
     amplitudes). Without checks (no Floquet or transient): the Fourier rows come from the
     NLP's own orbit.
     """
-    from ocp.stiffness import StiffnessOptimizer, optimize_category
+    from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
 
     out = {}
     for cat, c_ins in (("B", options.c_in_B), ("A", options.c_in_A)):
@@ -546,7 +546,7 @@ def category_measures(model, options: MeasureOptions) -> dict:
 
 def optima_measures(results, analysis: Analysis, n_harmonics: int = 5,
                     mean_PL_L1: float | None = None) -> CategoryMeasures:
-    """Measurements of one category's optima (``ocp.optimum.OptimumResult`` list).
+    """Measurements of one category's optima (``ocp.optimize.problem.OptimumResult`` list).
 
     Per C_in an :class:`OptimumMeasures`: status, max_L (phase 1: the best attainable L), PL,
     L, k_s, k_r, k_d, lift_active and, for a feasible optimum with an orbit, the Table IV
@@ -783,7 +783,7 @@ def section_iv_rows(results: dict, thresholds: dict, paper_iv, paper_mean_pl: di
     Parameters
     ----------
     results : dict
-        Category -> list of OptimumResult under L >= 1 (``ocp.stiffness.optimize_category``).
+        Category -> list of OptimumResult under L >= 1 (``ocp.optimize.stiffness.optimize_category``).
     thresholds : dict
         Category -> ThresholdResult or None (not searched).
     paper_iv : DataFrame

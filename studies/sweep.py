@@ -27,7 +27,7 @@ import pandas as pd
 
 from dynamics import Model
 from ocp.analysis import Analysis, reading_name
-from ocp.shooting import ShootingOptions
+from ocp.simulate.shooting import ShootingOptions
 from ocp.sweep import (COLUMNS, REGION_RULE, SCHEMES, SweepGrid, SweepOptions, SweepSimulator, axis_values,
                        default_workers, finish_regions, model_record_path, region_shares, run_sweep)
 

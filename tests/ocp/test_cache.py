@@ -5,8 +5,8 @@ import pytest
 
 from dynamics import Conventions, build_model
 from ocp.cache import NLPCache, solver_key
-from ocp.collocation import Collocation
-from ocp.periodic import PeriodicProblem, SolverOptions
+from ocp.periodic.collocation import Collocation
+from ocp.periodic.problem import PeriodicProblem, SolverOptions
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 

@@ -33,7 +33,7 @@ def test_table_columns_statuses_and_paper_values(table):
     assert list(table.columns[:len(REQUIRED)]) == REQUIRED
     assert list(table["case"]) == ["R1", "R2", "R3", "R4"]
     # under the default reading R1 spins past the stroke range in the quick run: a failed row
-    # that says so, never "ok" with meaningless numbers (ocp.shooting.MOTION_RANGE)
+    # that says so, never "ok" with meaningless numbers (ocp.simulate.shooting.MOTION_RANGE)
     ok = table["status"] == "ok"
     assert ok[table["case"] == "R3"].all()
     assert table.loc[~ok, "status"].str.startswith("failed: left the model's range").all()

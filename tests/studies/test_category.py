@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from dynamics import Conventions, build_model
-from ocp.optimum import OPTIMA_COLUMNS
-from ocp.shooting import Simulator
+from ocp.optimize.problem import OPTIMA_COLUMNS
+from ocp.simulate.shooting import Simulator
 from ocp.fourier import TABLE_IV_ROWS, fourier_table
 from studies import category, category_a, category_b, paper
 
@@ -103,13 +103,13 @@ def test_the_other_category_of_another_model_is_left_out(runs, tmp_path, capsys)
     literal = pd.read_csv(b / "optima.csv").set_index("case").loc["B3"]
     assert literal["status"] == "ok"
     assert ours["status"] != "ok" or abs(ours["L_transient"] - literal["L_transient"]) > 0.1 * literal["L_transient"]
-    from _regression import check
+    from tests.studies._regression import check
     check(out, "category_b_default")
 
 
 @pytest.mark.slow
 def test_side_by_side_workers_hold_the_given_model():
-    from ocp.stiffness import StiffnessOptimizer
+    from ocp.optimize.stiffness import StiffnessOptimizer
     options = category.stiffness_options(True, workers=2)
     optimizer = StiffnessOptimizer("B", build_model(LITERAL), options)
     try:
@@ -129,7 +129,7 @@ def test_side_by_side_workers_hold_the_given_model():
 @pytest.mark.slow
 def test_ga_nm_population_workers_run_the_given_model():
     pytest.importorskip("pymoo")
-    from ocp.stiffness import StiffnessOptimizer
+    from ocp.optimize.stiffness import StiffnessOptimizer
 
     def optimum(model, workers):
         optimizer = StiffnessOptimizer("B", model, category.stiffness_options(True), min_lift=0.05)
@@ -208,7 +208,7 @@ def both_run(tmp_path_factory):
 
 @pytest.mark.slow
 def test_method_both_writes_the_comparison(both_run):
-    from ocp import compare
+    from ocp.optimize import compare
     assert (both_run / "pl_vs_wall_time.png").read_bytes()[:8] == PNG_MAGIC
     m = pd.read_csv(both_run / "methods.csv")
     assert list(m.columns) == list(compare.METHODS_COLUMNS)
@@ -236,14 +236,14 @@ def test_method_both_writes_the_comparison(both_run):
 
 @pytest.mark.slow
 def test_every_written_column_is_in_the_data_dictionary(runs, both_run):
-    from _columns import check_folder
+    from tests.studies._columns import check_folder
     for folder in (*runs, both_run):
         check_folder(None, "category", folder)
 
 
 @pytest.mark.slow
 def test_numbers_are_those_recorded_before_the_refactor(runs, both_run):
-    from _regression import check
+    from tests.studies._regression import check
     a, b = runs
     check(a, "category_a_literal")
     check(b, "category_b_literal")

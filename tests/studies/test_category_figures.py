@@ -11,7 +11,7 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from dynamics import Conventions, Morphology  # noqa: E402
-from ocp.optimum import OPTIMA_COLUMNS, TABLE_III_BOUNDS  # noqa: E402
+from ocp.optimize.problem import OPTIMA_COLUMNS, TABLE_III_BOUNDS  # noqa: E402
 from studies import category, paper  # noqa: E402
 
 C_IN = (17.0, 19.0, 21.0, 23.0, 25.0, 27.0)

@@ -134,7 +134,7 @@ def test_the_optimum_claims_read_the_optima_by_name():
 
 
 def _optima():
-    from ocp.optimum import OptimumResult
+    from ocp.optimize.problem import OptimumResult
     from studies.reproduction import optima_measures
     fourier = {"phi_0_deg": 0.001, "psi_0_deg": -0.002, "A_phi1_deg": 56.0, "phi_base_harmonic": 1,
                "psi_base_harmonic": 1, "theta_base_harmonic": 2, "gamma_phi_deg": -140.0}

@@ -9,8 +9,8 @@ folders their fixtures already wrote. A dictionary entry may be an fnmatch patte
 import fnmatch
 
 import pytest
-import _regression as regression
-from _columns import check_folder, dictionary, entries
+from tests.studies import _regression as regression
+from tests.studies._columns import check_folder, dictionary, entries
 
 from studies import cases, category, limit_cycles, sweep
 

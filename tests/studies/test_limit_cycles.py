@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from dynamics import Conventions, build_model
-from ocp.shooting import ShootingOptions, Simulator
+from ocp.simulate.shooting import ShootingOptions, Simulator
 from studies import limit_cycles, paper
 
 

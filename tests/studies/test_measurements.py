@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from ocp.analysis import Analysis
-from ocp.optimum import OptimumResult
+from ocp.optimize.problem import OptimumResult
 from studies.measurements import (REGIONS, CategoryMeasures, CycleMeasures, MapStatistics, Measurements,
                                   OptimumMeasures, TableIIMeasures, TransientMeasures, UnknownMeasurement, flatten)
 from studies.reproduction import map_statistics, optima_measures, section_iv_measures

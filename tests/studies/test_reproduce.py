@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from dynamics import Conventions, build_model
-from ocp.shooting import Simulator
+from ocp.simulate.shooting import Simulator
 from ocp.sweep import model_record, model_record_path, recorded_model
 from studies import claims, paper
 from studies.reproduce import figure4_map, make_plan, main, parse
@@ -127,8 +127,8 @@ def test_smoke_run_writes_the_report_with_the_paper_beside_ours(smoke):
 
 
 def test_power_audit_section_states_both_readings():
-    """The report's power audit (ocp.audit, no model run): R3 impossible literally, every case listed."""
-    from ocp.audit import power_audit
+    """The report's power audit (studies.audit, no model run): R3 impossible literally, every case listed."""
+    from studies.audit import power_audit
     from studies.reproduce import power_audit_section
     lines = power_audit_section()
     text = "\n".join(lines)
@@ -201,7 +201,7 @@ def test_the_report_says_the_default_is_the_paper_implied_reading(smoke):
 
 def test_the_module_and_the_default_paragraph_name_the_paper_implied_default():
     import studies.reproduce as reproduce
-    from ocp.audit import power_audit
+    from studies.audit import power_audit
     from studies.reproduce import default_reading_section
     doc = " ".join(reproduce.__doc__.split())
     assert "by default the paper-implied reading ``dynamics.Conventions()``" in doc
@@ -214,11 +214,11 @@ def test_the_module_and_the_default_paragraph_name_the_paper_implied_default():
 
 @pytest.mark.slow
 def test_every_written_column_is_in_the_data_dictionary(smoke):
-    from _columns import check_folder
+    from tests.studies._columns import check_folder
     check_folder(None, "reproduce", smoke)
 
 
 @pytest.mark.slow
 def test_numbers_are_those_recorded_before_the_refactor(smoke):
-    from _regression import check
+    from tests.studies._regression import check
     check(smoke, "reproduce_smoke")

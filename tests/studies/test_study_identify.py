@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
-from _columns import check_folder
+from tests.studies._columns import check_folder
 
 from studies import identify
 

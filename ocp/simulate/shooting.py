@@ -16,8 +16,8 @@ import numpy as np
 from dynamics import Model, build_model
 from dynamics.equations import PARAM_NAMES
 
-from .analysis import Analysis
-from .fourier import FourierSeries, fit_fourier
+from ocp.analysis import Analysis
+from ocp.fourier import FourierSeries, fit_fourier
 
 INTEGRATORS = ("cvodes", "idas")
 MOTION_RANGE = {"stroke": (0, math.pi), "deviation": (1, math.pi / 2), "rotation": (2, math.pi)}
@@ -301,7 +301,7 @@ def outside_range(t, x, start: int = 0) -> tuple[str, str] | None:
             deg = math.degrees(float(x[row, i]))
             return (f"{name} {deg:.0f} deg",
                     f"{name} reaches {deg:.1f} deg at wingbeat {t[i]:.4g}, beyond +-{math.degrees(limit):.0f} deg "
-                    "(ocp.shooting.MOTION_RANGE): the Euler angles no longer describe a flapping wing")
+                    "(ocp.simulate.shooting.MOTION_RANGE): the Euler angles no longer describe a flapping wing")
     return None
 
 

@@ -1,11 +1,11 @@
-"""ocp.parallel.SideBySide: calls run here and in spawned workers, results in call order."""
+"""ocp.parallel.workers.SideBySide: calls run here and in spawned workers, results in call order."""
 import os
 
 import pytest
 
-from ocp.parallel import SideBySide, resolve_workers
+from ocp.parallel.workers import SideBySide, resolve_workers
 
-from _parallel_helper import Doubler, failing_factory
+from tests.ocp.parallel._parallel_helper import Doubler, failing_factory
 
 
 def test_resolve_workers():

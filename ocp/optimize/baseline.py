@@ -3,8 +3,8 @@
 Section IV optimizes the stiffnesses with a genetic algorithm run for a few generations and
 then Nelder-Mead from its best individual; every evaluation is a 40-wingbeat transient from
 rest whose last 10 wingbeats are averaged. :func:`optimize_ga_nm` keeps that method, on the
-same :class:`~ocp.optimum.StiffnessProblem` as the collocation optimizer, and returns the same
-:class:`~ocp.optimum.OptimumResult` with ``method="ga-nm"``.
+same :class:`~ocp.optimize.problem.StiffnessProblem` as the collocation optimizer, and returns the same
+:class:`~ocp.optimize.problem.OptimumResult` with ``method="ga-nm"``.
 
 Why pymoo
     pymoo (optional extra ``baseline``) is a maintained, documented optimization library with
@@ -42,7 +42,7 @@ The reported optimum's periodic orbit (one solve per optimum, not per evaluation
     The evaluations only see transients from rest, which cannot tell a stable wingbeat from one
     the transient has not yet left. :func:`check_orbit` therefore takes the final transient's
     last wingbeat as the guess, finds the periodic orbit at the optimum's coefficients by CVODES
-    single shooting (:func:`ocp.periodic.shooting_solver`, fixed coefficients, exact to ~1e-8),
+    single shooting (:func:`ocp.periodic.problem.shooting_solver`, fixed coefficients, exact to ~1e-8),
     computes its Floquet multipliers and judges it as the collocation optimizer does
     (:func:`ocp.verification.judge`): max |mu| <= 1 - ``stability_margin`` and the transient's L
     and PL within ``transient_rtol`` of the orbit's. A feasible optimum that fails is reported
@@ -67,11 +67,11 @@ import numpy as np
 
 from dynamics.equations import PARAM_NAMES
 
-from .optimum import OptimumResult, StiffnessProblem
-from .periodic import describe_transcription, shooting_solver
-from .shooting import ShootingOptions
-from .stiffness import StiffnessOptions
-from .verification import judge
+from ocp.optimize.problem import OptimumResult, StiffnessProblem
+from ocp.periodic.problem import describe_transcription, shooting_solver
+from ocp.simulate.shooting import ShootingOptions
+from ocp.optimize.stiffness import StiffnessOptions
+from ocp.verification import judge
 
 METHOD = "ga-nm"
 FAILED_VIOLATION = 1.0e6
@@ -281,7 +281,7 @@ def evaluate_constraints(measurement: Measurement, problem: StiffnessProblem, am
 class TransientObjective:
     """The paper's evaluation: a transient from rest, PL and L of the averaged wingbeats.
 
-    The :class:`~ocp.shooting.Simulator` is built on first use, once per process, and reused.
+    The :class:`~ocp.simulate.shooting.Simulator` is built on first use, once per process, and reused.
     Pickling sends only the model's ``dynamics.ModelSpec`` and the options, so each worker
     process builds its own model and integrator.
 
@@ -311,7 +311,7 @@ class TransientObjective:
     @property
     def simulator(self):
         if self._simulator is None:
-            from .shooting import Simulator
+            from ocp.simulate.shooting import Simulator
             model = self._model or self.spec.build()
             self._simulator = Simulator(model, self.shooting)
         return self._simulator
@@ -496,7 +496,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
     optimize_s = time.perf_counter() - tic
     _judge_orbit(res, full, objective, options)
     res.solve_s = time.perf_counter() - tic
-    # the split ocp.compare makes for the collocation optimizer: finding the optimum, verifying it
+    # the split ocp.optimize.compare makes for the collocation optimizer: finding the optimum, verifying it
     res.extra.update(optimize_s=optimize_s, check_s=res.solve_s - optimize_s)
     return res
 
@@ -509,7 +509,7 @@ def check_orbit(params: dict, simulator, stability_margin: float = StiffnessOpti
     ----------
     params : dict
         k_s, k_r, k_d, C_in [-] (fixed: the orbit is found, not optimized).
-    simulator : ocp.shooting.Simulator
+    simulator : ocp.simulate.shooting.Simulator
         The evaluations' transient from rest (its model is the orbit's); run once here.
     stability_margin : float
         Accepted only when max |mu| <= 1 - stability_margin [-].
@@ -517,7 +517,7 @@ def check_orbit(params: dict, simulator, stability_margin: float = StiffnessOpti
         Accepted only when the transient's L and PL are within this relative distance of the
         orbit's [-].
     solver : PeriodicSolver, optional
-        A fixed-coefficient shooting NLP (default ``ocp.periodic.shooting_solver(model)``).
+        A fixed-coefficient shooting NLP (default ``ocp.periodic.problem.shooting_solver(model)``).
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""ocp.audit: the energy bound in closed form, the paper's cases under both readings, units, tables."""
+"""studies.audit: the energy bound in closed form, the paper's cases under both readings, units, tables."""
 import math
 
 import numpy as np
@@ -8,8 +8,8 @@ from scipy import integrate
 
 from dynamics import Conventions, Morphology
 from dynamics.morphology import G_ACCEL
-from ocp import audit
-from ocp.audit import (AuditCase, as_case, audit_frame, audit_markdown, drive_torque, harmonic_mean_power,
+from studies import audit
+from studies.audit import (AuditCase, as_case, audit_frame, audit_markdown, drive_torque, harmonic_mean_power,
                        max_mean_power, paper_cases, paper_power, phase_audit, power_audit)
 
 MORPH = Morphology.fruit_fly()

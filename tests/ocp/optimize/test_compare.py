@@ -1,13 +1,13 @@
-"""ocp.compare: comparison rows of two methods' OptimumResults (synthetic results, known answers)."""
+"""ocp.optimize.compare: comparison rows of two methods' OptimumResults (synthetic results, known answers)."""
 import math
 
 import numpy as np
 import pytest
 
-from ocp import compare
-from ocp.optimum import OptimumResult
-from ocp.periodic import PeriodicResult
-from ocp.stiffness import Attempt
+from ocp.optimize import compare
+from ocp.optimize.problem import OptimumResult
+from ocp.periodic.problem import PeriodicResult
+from ocp.optimize.stiffness import Attempt
 
 
 def coll(C_in, PL, L, solve_s, iterations=(10, 20), status="ok", category="A", **extra):

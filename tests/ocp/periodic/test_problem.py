@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from dynamics import Conventions, build_model
-from ocp.collocation import Collocation
-from ocp.multiple_shooting import MultipleShooting
-from ocp.periodic import (PeriodicProblem, PeriodicResult, SolverOptions, describe_transcription,
+from ocp.periodic.collocation import Collocation
+from ocp.periodic.multiple_shooting import MultipleShooting
+from ocp.periodic.problem import (PeriodicProblem, PeriodicResult, SolverOptions, describe_transcription,
                           refine_by_shooting, shooting_solver)
-from ocp.shooting import ShootingOptions, Simulator
+from ocp.simulate.shooting import ShootingOptions, Simulator
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 # Where the R3 orbit's accuracy is pinned (meshes, residuals, agreement with CVODES), the numbers

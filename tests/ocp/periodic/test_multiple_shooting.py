@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from dynamics import Conventions, build_model
-from ocp.multiple_shooting import DERIVATIVES, MultipleShooting
-from ocp.shooting import Simulator
+from ocp.periodic.multiple_shooting import DERIVATIVES, MultipleShooting
+from ocp.simulate.shooting import Simulator
 
 R3 = (33.92, 8.0, 1410.0, 21.0)
 

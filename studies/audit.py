@@ -188,12 +188,12 @@ def paper_cases() -> list[AuditCase]:
     The paper's numbers are the package data of ``studies.paper`` (imported here, not at module
     import, so that ``ocp`` does not need ``studies``): Table II's C_in, L, PL; R3's stroke
     amplitude 72.2 deg (Section III; R1, R2, R4 have none); Table IV's ``A_phi1_deg`` and
-    ``gamma_phi_deg`` at C_in = 17..27 (``ocp.optimum.C_IN_DEFAULT``), with L = 1 and the
+    ``gamma_phi_deg`` at C_in = 17..27 (``ocp.optimize.problem.C_IN_DEFAULT``), with L = 1 and the
     category mean PL 0.3306 / 0.3541 s/m of Section IV.
     """
     from studies import paper
 
-    from .optimum import C_IN_DEFAULT
+    from ocp.optimize.problem import C_IN_DEFAULT
 
     cases = []
     for name, r in paper.table_ii().iterrows():

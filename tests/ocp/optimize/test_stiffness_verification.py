@@ -9,11 +9,11 @@ A optima, checked against the collocation orbit and the periodicity target.
 import pytest
 
 from dynamics import Conventions, build_model
-from ocp.collocation import Collocation
+from ocp.periodic.collocation import Collocation
 from ocp.fourier import fourier_table
-from ocp.periodic import PeriodicResult
-from ocp.shooting import ShootingOptions
-from ocp.stiffness import Attempt, StiffnessOptimizer, StiffnessOptions
+from ocp.periodic.problem import PeriodicResult
+from ocp.simulate.shooting import ShootingOptions
+from ocp.optimize.stiffness import Attempt, StiffnessOptimizer, StiffnessOptions
 from ocp.verification import Verification
 
 QUICK = dict(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,

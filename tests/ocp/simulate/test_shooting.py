@@ -243,7 +243,7 @@ def test_r3_stays_inside_the_range_under_both_readings(reading):
 
 
 def test_outside_range_names_the_angle_and_its_extreme():
-    from ocp.shooting import MOTION_RANGE, outside_range
+    from ocp.simulate.shooting import MOTION_RANGE, outside_range
     assert set(MOTION_RANGE) == {"stroke", "deviation", "rotation"}
     t = np.linspace(0, 2, 5)
     x = np.zeros((6, 5))

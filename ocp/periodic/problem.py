@@ -2,8 +2,8 @@
 
 API in five lines::
 
-    from ocp.periodic import PeriodicProblem
-    from ocp.collocation import Collocation
+    from ocp.periodic.problem import PeriodicProblem
+    from ocp.periodic.collocation import Collocation
     solver = PeriodicProblem(model).transcribe(Collocation(n_intervals=40, degree=4))  # built once
     res = solver.solve(k_s=33.92, k_r=8, k_d=1410, C_in=21)          # guess="shooting" by default
     res2 = solver.solve(k_s=33.92, k_r=8.2, k_d=1410, C_in=21, guess=res)   # warm start
@@ -15,10 +15,10 @@ from it, to a residual <= 1e-6 and says in a note whether it kept the shooting c
 
 The drive fixes the period (one wingbeat), so no phase condition is needed. By default the
 collocation mesh starts at a stroke reversal (``res.t0``, a mesh node; see
-:mod:`ocp.collocation`), the trajectory ``res.x`` is reported on a uniform grid over [0, 1],
+:mod:`ocp.periodic.collocation`), the trajectory ``res.x`` is reported on a uniform grid over [0, 1],
 and every check (periodicity residual, Floquet) integrates from that node with CVODES. The problem
 (:class:`PeriodicProblem`) says what is free, constrained and optimized; the transcription
-(:class:`ocp.collocation.Collocation`, :class:`ocp.multiple_shooting.MultipleShooting`) says
+(:class:`ocp.periodic.collocation.Collocation`, :class:`ocp.periodic.multiple_shooting.MultipleShooting`) says
 how the ODE is discretized, like rockit's ``ocp.method(...)``. ``transcribe`` builds the NLP
 solver ONCE: every coefficient that is not ``free`` is an NLP parameter, so sweeps and
 warm starts reuse it.
@@ -55,10 +55,10 @@ import numpy as np
 from dynamics import Model, build_model
 from dynamics.equations import PARAM_NAMES, STATE_NAMES
 
-from .analysis import Analysis
-from .floquet import FloquetResult, OnePeriod
-from .packing import NamedVector
-from .shooting import ShootingOptions, Simulator, check_params
+from ocp.analysis import Analysis
+from ocp.periodic.floquet import FloquetResult, OnePeriod
+from ocp.packing import NamedVector
+from ocp.simulate.shooting import ShootingOptions, Simulator, check_params
 
 ANGLES = {"phi": 0, "theta": 1, "psi": 2}
 """Angle name -> state row."""
@@ -466,7 +466,7 @@ class PeriodicSolver:
             self.solver = ca.nlpsol("periodic", "ipopt", nlp, ipopt)
             self.cache_hit = None
         else:
-            from .cache import NLPCache
+            from ocp.cache import NLPCache
             cache = NLPCache(cache_dir or None)
             self.solver = cache.nlpsol("periodic", nlp, ipopt)
             self.cache_hit = cache.hits == 1
@@ -734,7 +734,7 @@ def mesh_refinement(model: Model, params: dict, meshes, reference: PeriodicResul
         order (log2 of the error ratio to the previous row with the same degree when the
         intervals doubled, or NaN), status.
     """
-    from .multiple_shooting import MultipleShooting
+    from ocp.periodic.multiple_shooting import MultipleShooting
 
     if reference is None:
         reference = PeriodicProblem(model).transcribe(MultipleShooting(n_intervals=1)).solve(**params, guess=guess)
@@ -809,7 +809,7 @@ def shooting_solver(model: Model, *, rtol: float = 1e-10, tol: float = 1e-8, max
     -------
     PeriodicSolver
     """
-    from .multiple_shooting import MultipleShooting
+    from ocp.periodic.multiple_shooting import MultipleShooting
 
     options = SolverOptions(hessian="limited-memory", tol=tol, max_iter=max_iter, check_rtol=rtol)
     return PeriodicProblem(model, options=options, analysis=analysis).transcribe(

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .packing import NamedVector
+from ocp.packing import NamedVector
 
 SCHEMES = ("radau", "legendre")
 EVENT_COMPONENTS = {"omega_x": 0, "omega_y": 1, "omega_z": 2}

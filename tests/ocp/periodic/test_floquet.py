@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from dynamics import build_model
-from ocp.floquet import FloquetResult, OnePeriod, liouville_ode
-from ocp.periodic import PeriodicProblem
-from ocp.multiple_shooting import MultipleShooting
+from ocp.periodic.floquet import FloquetResult, OnePeriod, liouville_ode
+from ocp.periodic.problem import PeriodicProblem
+from ocp.periodic.multiple_shooting import MultipleShooting
 
-from _oscillator import linear_model, monodromy, periodic_state
+from tests.ocp._oscillator import linear_model, monodromy, periodic_state
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 

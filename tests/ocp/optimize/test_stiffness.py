@@ -1,4 +1,4 @@
-"""Tests of ocp.stiffness: Fourier rows in closed form, and optima checked by shooting.
+"""Tests of ocp.optimize.stiffness: Fourier rows in closed form, and optima checked by shooting.
 
 Under the literal reading of the drive (tau_0 = C_in I_xx f^2, ``Conventions.reading("literal")``)
 the model's lift is ~0.1 of the weight at the paper's C_in, so the feasible problems here use a
@@ -13,10 +13,10 @@ from scipy.optimize import brentq
 
 from dynamics import Conventions, build_model
 from ocp.fourier import wrap_deg
-from ocp.optimum import OPTIMA_COLUMNS, StiffnessProblem
-from ocp.shooting import ShootingOptions, Simulator
+from ocp.optimize.problem import OPTIMA_COLUMNS, StiffnessProblem
+from ocp.simulate.shooting import ShootingOptions, Simulator
 from ocp.analysis import Analysis
-from ocp.stiffness import StiffnessOptimizer, StiffnessOptions
+from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions
 from ocp.verification import relative_gap
 
 LITERAL = build_model(Conventions.reading("literal"))
@@ -217,7 +217,7 @@ def test_amplitude_bound_is_the_optimizers_bound():
 def test_analysis_deviation_phase_reaches_table_iv():
     # Analysis.deviation_phase (choice 8): delta_theta = gamma_theta_n - gamma_phi ("raw")
     # or gamma_theta_n - n gamma_phi ("per_harmonic"); the two differ by (n - 1) gamma_phi
-    from ocp.collocation import Collocation
+    from ocp.periodic.collocation import Collocation
 
     rows = {}
     for mode in ("raw", "per_harmonic"):

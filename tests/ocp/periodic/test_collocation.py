@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from ocp.collocation import Collocation
-from ocp.periodic import PeriodicProblem, SolverOptions
+from ocp.periodic.collocation import Collocation
+from ocp.periodic.problem import PeriodicProblem, SolverOptions
 
-from _oscillator import linear_model, means, periodic_state
+from tests.ocp._oscillator import linear_model, means, periodic_state
 
 P = dict(k_s=30.0, k_r=12.0, k_d=200.0, C_in=20.0)
 

@@ -11,11 +11,11 @@ import pytest
 pytest.importorskip("pymoo")
 
 from dynamics import Conventions, build_model  # noqa: E402
-from ocp.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measured, evaluate_constraints,  # noqa: E402
+from ocp.optimize.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measured, evaluate_constraints,  # noqa: E402
                           optimize_ga_nm)
-from ocp.optimum import TABLE_III_BOUNDS, StiffnessProblem  # noqa: E402
-from ocp.shooting import ShootingOptions, Simulator  # noqa: E402
-from ocp.stiffness import StiffnessOptions  # noqa: E402
+from ocp.optimize.problem import TABLE_III_BOUNDS, StiffnessProblem  # noqa: E402
+from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
+from ocp.optimize.stiffness import StiffnessOptions  # noqa: E402
 
 BOUND = math.pi / 2
 TINY = ShootingOptions(n_wingbeats=6, n_average=2)

@@ -2,8 +2,8 @@
 
 API in a few lines::
 
-    from ocp.optimum import StiffnessProblem
-    from ocp.stiffness import StiffnessOptimizer, StiffnessOptions
+    from ocp.optimize.problem import StiffnessProblem
+    from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions
     opt = StiffnessOptimizer("B", min_lift=1.0)             # two NLPs built ONCE (C_in a parameter)
     res = opt.optimize(StiffnessProblem("B", 21.0))         # OptimumResult, method "collocation"
     res2 = opt.optimize(StiffnessProblem("B", 23.0), previous=res)   # continuation start
@@ -11,7 +11,7 @@ API in a few lines::
     res.extra["fourier"]  # Table IV column of the optimal kinematics
     thr = opt.lift_threshold(21.0)                          # smallest C_in with max L >= min_lift
 
-The NLP (:class:`ocp.periodic.PeriodicProblem`) has the collocation states of one periodic
+The NLP (:class:`ocp.periodic.problem.PeriodicProblem`) has the collocation states of one periodic
 wingbeat and the free stiffnesses as decision variables, the cycle means of lift and power as
 lifted variables tied to their quadratures (so ``PL = mean_lift / mean_power`` stays sparse),
 L >= min_lift, the Table III bounds, and ``(max - min)/2 <= StiffnessOptions.amplitude_bound`` of
@@ -25,7 +25,7 @@ stiffnesses (by default by the compiled fixed-step RK4 of ``ocp.sweep``: it only
 see ``StiffnessOptions.scan_scheme``), the previous C_in's optimum (continuation), and for ``max_PL`` the max-L point.
 The best converged start is kept and ``starts`` says how many agree with it. With
 ``StiffnessOptions.workers > 1`` the starts of each phase run side by side in spawned worker
-processes that hold their own copy of the NLPs (``ocp.parallel.SideBySide``; the model reaches
+processes that hold their own copy of the NLPs (``ocp.parallel.workers.SideBySide``; the model reaches
 them as its ``dynamics.ModelSpec`` and is rebuilt there), and so do the Floquet and transient
 checks; the result is the same, bit for bit.
 
@@ -58,16 +58,16 @@ import numpy as np
 from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 
-from .analysis import Analysis
-from .collocation import Collocation
-from .fourier import ANGLE_ROWS, fourier_table
-from .multiple_shooting import MultipleShooting
-from .optimum import StiffnessProblem, OptimumResult, TABLE_III_BOUNDS, K_D_CATEGORY_A, C_IN_DEFAULT
-from .parallel import SideBySide, resolve_workers
-from .periodic import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions, describe_transcription
-from .shooting import ShootingOptions, Simulator
-from .sweep import SweepOptions, SweepSimulator
-from .verification import Verification, judge, relative_gap
+from ocp.analysis import Analysis
+from ocp.periodic.collocation import Collocation
+from ocp.fourier import ANGLE_ROWS, fourier_table
+from ocp.periodic.multiple_shooting import MultipleShooting
+from ocp.optimize.problem import StiffnessProblem, OptimumResult, TABLE_III_BOUNDS, K_D_CATEGORY_A, C_IN_DEFAULT
+from ocp.parallel.workers import SideBySide, resolve_workers
+from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions, describe_transcription
+from ocp.simulate.shooting import ShootingOptions, Simulator
+from ocp.sweep import SweepOptions, SweepSimulator
+from ocp.verification import Verification, judge, relative_gap
 
 METHOD = "collocation"
 R3_STIFFNESS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0}
@@ -98,7 +98,7 @@ class StiffnessOptions:
     scan_scheme : {"auto", "rk4", "cvodes"}
         Integrator of the scan transients (and of the R3 start's guess). "rk4": the fixed-step
         RK4 of :class:`ocp.sweep.SweepSimulator` (~20x faster than CVODES; compiled C when a
-        compiler is found, else CasADi's VM); "cvodes": ``ocp.shooting.Simulator`` at its
+        compiler is found, else CasADi's VM); "cvodes": ``ocp.simulate.shooting.Simulator`` at its
         tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
         ranks starting points and seeds Ipopt's guess, so it needs no error control; the
         checks of the optimum (Floquet, the ``transient``) always use CVODES.
@@ -165,7 +165,7 @@ class StiffnessOptions:
     refine : {"shooting", "none"}
         Accuracy of the reported orbit. "shooting" (default): the accepted collocation optimum
         is re-solved (same objective, constraints and free stiffnesses) by CVODES shooting
-        (``ocp.multiple_shooting.MultipleShooting``, rtol 1e-10), warm-started from it, so the
+        (``ocp.periodic.multiple_shooting.MultipleShooting``, rtol 1e-10), warm-started from it, so the
         reported cycle is periodic to the integrator's tolerance; it is kept only if it passes
         the same stability and transient tests, else the collocation optimum is reported
         with its residual and the reason. Why not a finer collocation mesh: the quasi-steady
@@ -254,7 +254,7 @@ class StiffnessOptions:
         # the check transient measures what the optimizer measures
         object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
         if not isinstance(self.collocation, Collocation):
-            raise ValueError("StiffnessOptions.collocation must be an ocp.collocation.Collocation")
+            raise ValueError("StiffnessOptions.collocation must be an ocp.periodic.collocation.Collocation")
         for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol", "mu_init"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):

@@ -1,10 +1,10 @@
-"""The Section IV problem and its result (ocp.optimum): validation, the optima.csv row and the
+"""The Section IV problem and its result (ocp.optimize.problem): validation, the optima.csv row and the
 typed details every method fills."""
 import math
 
 import pytest
 
-from ocp.optimum import (OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumDetails, OptimumResult, StiffnessProblem,
+from ocp.optimize.problem import (OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumDetails, OptimumResult, StiffnessProblem,
                          as_details)
 
 

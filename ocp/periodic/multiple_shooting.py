@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .collocation import Discretized
-from .floquet import shift_time
-from .packing import NamedVector
+from ocp.periodic.collocation import Discretized
+from ocp.periodic.floquet import shift_time
+from ocp.packing import NamedVector
 
 
 DERIVATIVES = {"adjoint": 1.0, "forward": 0.0, "auto": None}

@@ -1,6 +1,6 @@
 """Head to head of two stiffness optimizers on the same problems: collocation vs GA + Nelder-Mead.
 
-:func:`comparison_rows` pairs the :class:`~ocp.optimum.OptimumResult` lists of the two methods
+:func:`comparison_rows` pairs the :class:`~ocp.optimize.problem.OptimumResult` lists of the two methods
 by category and C_in and gives one row per method and C_in (``methods.csv``): PL, L, status, the
 work done (:func:`work`), the wall time, and, repeated on both rows of a pair, the ratio of wall
 times (baseline / collocation) and the differences collocation - baseline.
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from .optimum import OptimumResult
+from ocp.optimize.problem import OptimumResult
 
 COLLOCATION, BASELINE = "collocation", "ga-nm"
 PL_RTOL = 0.005
@@ -50,7 +50,7 @@ def nlp_iterations(res: OptimumResult) -> int:
     """Ipopt iterations summed over every start of a collocation result (0 when it has none).
 
     Counts the attempts kept in ``extra["attempts"]`` and the backward-continuation attempts
-    that did not improve it (``extra["backward_iterations"]``, see ``ocp.stiffness``).
+    that did not improve it (``extra["backward_iterations"]``, see ``ocp.optimize.stiffness``).
     """
     attempts = res.extra.get("attempts") or ()
     return int(sum(a.result.iterations for a in attempts) + res.extra.get("backward_iterations", 0))
@@ -71,7 +71,7 @@ def time_split(res: OptimumResult) -> tuple[float, float]:
     """(optimize_s, check_s) [s]: the wall time spent finding the optimum and verifying it.
 
     Collocation: ``extra["optimize_s"]`` (scan, start guesses, Ipopt) and ``extra["check_s"]``
-    (Floquet, transient, Fourier analysis), see ``ocp.stiffness``; nan when the result does
+    (Floquet, transient, Fourier analysis), see ``ocp.optimize.stiffness``; nan when the result does
     not carry them. Baseline: its whole ``solve_s`` is optimizing (it runs no verification of
     its optimum), check_s = 0.
     """
@@ -138,7 +138,7 @@ def comparison_rows(collocation: list[OptimumResult], baseline: list[OptimumResu
     Parameters
     ----------
     collocation, baseline : list of OptimumResult
-        Results of ``ocp.stiffness`` (method "collocation") and ``ocp.baseline`` ("ga-nm").
+        Results of ``ocp.optimize.stiffness`` (method "collocation") and ``ocp.optimize.baseline`` ("ga-nm").
     pl_rtol : float
         Relative PL (or best-L) shortfall of collocation still meeting the target [-].
     min_speedup : float

@@ -95,7 +95,7 @@ class OptimumDetails:
     raises KeyError everywhere (``get`` and ``in`` included), so a misspelt key fails where it
     is written instead of reading as "not there". Times in s.
 
-    Attributes (collocation: :mod:`ocp.stiffness`)
+    Attributes (collocation: :mod:`ocp.optimize.stiffness`)
     ----------------------------------------------
     periodic : PeriodicResult
         The collocation orbit of the winning start.
@@ -137,7 +137,7 @@ class OptimumDetails:
     backward_iterations : int
         Ipopt iterations of the backward continuation pass that replaced this result.
 
-    Attributes (GA + Nelder-Mead: :mod:`ocp.baseline`)
+    Attributes (GA + Nelder-Mead: :mod:`ocp.optimize.baseline`)
     ---------------------------------------------------
     ga_best, best : dict
         The GA's best and the final point (stiffnesses, L, PL).
