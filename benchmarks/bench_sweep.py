@@ -34,7 +34,10 @@ from scipy.integrate import solve_ivp  # noqa: E402
 from dynamics import build_model  # noqa: E402
 
 from ocp import ShootingOptions, Simulator  # noqa: E402
-from ocp.sweep import SweepGrid, SweepOptions, SweepSimulator, default_workers, run_sweep  # noqa: E402
+from ocp.parallel.grid import SweepGrid  # noqa: E402
+from ocp.parallel.sweep import run_sweep  # noqa: E402
+from ocp.parallel.workers import default_workers  # noqa: E402
+from ocp.simulate.rk4 import SweepOptions, SweepSimulator  # noqa: E402
 
 
 def baseline_case(model, key, shooting: ShootingOptions) -> dict:

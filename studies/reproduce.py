@@ -46,9 +46,11 @@ from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.fourier import TABLE_IV_ROWS, wrap_deg  # noqa: E402
 from studies.audit import format_cell, markdown_table  # noqa: E402
 from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
-from ocp.sweep import KEY_COLUMNS, RESULT_COLUMNS  # noqa: E402
-from ocp.sweep import (SweepGrid, SweepOptions, axis_values, model_record, recorded_model, run_sweep,  # noqa: E402
-                       same_model)
+from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS  # noqa: E402
+from ocp.parallel.grid import axis_values, SweepGrid  # noqa: E402
+from ocp.parallel.store import model_record, recorded_model, same_model  # noqa: E402
+from ocp.parallel.sweep import run_sweep  # noqa: E402
+from ocp.simulate.rk4 import SweepOptions  # noqa: E402
 
 from . import claims, paper  # noqa: E402
 from .cases import kinematics_vs_paper, run_cases, shooting_options, table_ii  # noqa: E402
@@ -559,7 +561,7 @@ def write_report(out: Path, plan: Plan, runs: list, parts: dict) -> Path:
     fig4, stats = p["figure4"], primary.map_stats
     L += [f"## Figure 4: region shares ({primary.label})", "",
           "The paper gives no shares, only that region 3 (best lift and PL, insect-like) is the largest. "
-          "Regions by `ocp.sweep.classify_regions` (scored against the map's own range).", "",
+          "Regions by `studies.regions.classify_regions` (scored against the map's own range).", "",
           markdown_table(fig4), "",
           f"Largest region: {_region(stats)}; Pearson corr(L, PL) over the map "
           f"{format_cell(stats.L_PL_corr, 3)}; L max at (k_r, k_d) = ({format_cell(stats.L_max_k_r)}, "

@@ -46,7 +46,7 @@ from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import fourier_table, wrap_deg
 from ocp.optimize.problem import TABLE_III_BOUNDS
 from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
-from ocp.sweep import classify_regions, region_shares
+from studies.regions import classify_regions, region_shares
 
 from .measurements import (CategoryMeasures, CycleMeasures, MapStatistics, Measurements, OptimumMeasures,
                            TableIIMeasures, TransientMeasures, flatten)
@@ -245,12 +245,12 @@ def force_effectiveness(F_body) -> float:
 
 
 def map_statistics(rows: Sequence[dict]) -> MapStatistics:
-    """Correlation of L and PL over a map's ok cases and its region shares (ocp.sweep rule).
+    """Correlation of L and PL over a map's ok cases and its region shares (studies.regions rule).
 
     Parameters
     ----------
     rows : sequence of dict
-        The map's cases: k_r, k_d, L, PL, status and the columns ``ocp.sweep.classify_regions`` reads.
+        The map's cases: k_r, k_d, L, PL, status and the columns ``studies.regions.classify_regions`` reads.
 
     Returns
     -------

@@ -7,7 +7,7 @@
 Writes ``DIR/sweep.csv`` (one row per case, appended as cases finish: a killed run
 restarted with the same arguments computes only the missing cases; a row that is not a
 finished case, e.g. cut by a kill, is computed again), ``regions.csv``
-(share of the map in each region, ocp.sweep.REGION_RULE), ``representative.csv`` (R1-R4,
+(share of the map in each region, studies.regions.REGION_RULE), ``representative.csv`` (R1-R4,
 ours beside Table II), ``figure4.png`` and ``run.json``. Every case, in every worker, runs the
 model of ``--reading``/``--set``/``--insect`` (default the paper-implied reading and the fruit
 fly); a ``sweep.csv`` computed with another model is not resumed (use another ``--out``). The
@@ -28,8 +28,12 @@ import pandas as pd
 from dynamics import Model
 from ocp.analysis import Analysis, reading_name
 from ocp.simulate.shooting import ShootingOptions
-from ocp.sweep import (COLUMNS, REGION_RULE, SCHEMES, SweepGrid, SweepOptions, SweepSimulator, axis_values,
-                       default_workers, finish_regions, model_record_path, region_shares, run_sweep)
+from ocp.parallel.grid import axis_values, COLUMNS, SweepGrid
+from ocp.parallel.store import model_record_path
+from ocp.parallel.sweep import case_row, run_sweep
+from ocp.parallel.workers import default_workers
+from ocp.simulate.rk4 import SCHEMES, SweepOptions, SweepSimulator
+from studies.regions import finish_regions, REGION_RULE, region_shares
 
 from . import paper
 from ._common import (analysis_from_args, check_c_in, make_parser, prepare_out, run_main, spec_from_args,
@@ -143,7 +147,7 @@ def representative(options: SweepOptions, rows: list[dict], k_s: float, C_in: fl
     out = []
     for case, ref in paper.table_ii().iterrows():
         k_r, k_d = float(ref["k_r"]), float(ref["k_d"])
-        row = by_key.get((k_r, k_d)) or sim.run_case((k_r, k_d, k_s, C_in))
+        row = by_key.get((k_r, k_d)) or case_row(sim, (k_r, k_d, k_s, C_in))
         on_grid = (k_r, k_d) in by_key
         region, source = (row["region"], "its own row") if on_grid else ("", "")
         if not on_grid and len(pts):
@@ -209,7 +213,7 @@ def figure(df: pd.DataFrame, reps: pd.DataFrame, shares: pd.DataFrame, path):
         ax.set_title(title)
     axes[0].set_ylabel("rotation stiffness k_r")
     axes[1].legend(loc="upper right", fontsize=8, framealpha=0.8)
-    fig.suptitle("Figure 4 (ours): k_s = {:g}, C_in = {:g}; regions by ocp.sweep.REGION_RULE".format(
+    fig.suptitle("Figure 4 (ours): k_s = {:g}, C_in = {:g}; regions by studies.regions.REGION_RULE".format(
         df.k_s.iloc[0], df.C_in.iloc[0]), fontsize=10)
     fig.tight_layout()
     save_figure(fig, path, dpi=120)

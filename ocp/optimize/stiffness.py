@@ -21,7 +21,7 @@ over the starts is below ``min_lift`` the problem is reported infeasible with th
 numbers, instead of trusting an Ipopt run to prove infeasibility of a nonconvex problem.
 
 Starts: the paper's R3 stiffnesses, the best point of a coarse shooting scan over the free
-stiffnesses (by default by the compiled fixed-step RK4 of ``ocp.sweep``: it only ranks starts,
+stiffnesses (by default by the compiled fixed-step RK4 of ``ocp.simulate.rk4``: it only ranks starts,
 see ``StiffnessOptions.scan_scheme``), the previous C_in's optimum (continuation), and for ``max_PL`` the max-L point.
 The best converged start is kept and ``starts`` says how many agree with it. With
 ``StiffnessOptions.workers > 1`` the starts of each phase run side by side in spawned worker
@@ -66,7 +66,7 @@ from ocp.optimize.problem import StiffnessProblem, OptimumResult, TABLE_III_BOUN
 from ocp.parallel.workers import SideBySide, resolve_workers
 from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions, describe_transcription
 from ocp.simulate.shooting import ShootingOptions, Simulator
-from ocp.sweep import SweepOptions, SweepSimulator
+from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from ocp.verification import Verification, judge, relative_gap
 
 METHOD = "collocation"
@@ -97,14 +97,14 @@ class StiffnessOptions:
         Wingbeats of each scan transient from rest, and how many are averaged.
     scan_scheme : {"auto", "rk4", "cvodes"}
         Integrator of the scan transients (and of the R3 start's guess). "rk4": the fixed-step
-        RK4 of :class:`ocp.sweep.SweepSimulator` (~20x faster than CVODES; compiled C when a
+        RK4 of :class:`ocp.simulate.rk4.SweepSimulator` (~20x faster than CVODES; compiled C when a
         compiler is found, else CasADi's VM); "cvodes": ``ocp.simulate.shooting.Simulator`` at its
         tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
         ranks starting points and seeds Ipopt's guess, so it needs no error control; the
         checks of the optimum (Floquet, the ``transient``) always use CVODES.
     scan_rk4_steps_per_wingbeat : int
         RK4 steps per wingbeat of the scan (a multiple of its 50 output samples per wingbeat;
-        default 100, the step ``ocp.sweep`` is checked against CVODES with).
+        default 100, the step ``ocp.simulate.rk4`` is checked against CVODES with).
     agree_tol : float
         Relative difference of PL and of every free stiffness under which a start agrees
         with the best one.

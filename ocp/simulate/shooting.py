@@ -200,7 +200,7 @@ class Simulator:
     def _build_integrator(self, **extra_options) -> ca.Function:
         """The transient ``(x0, p[, z0]) -> (xf, qf)`` on ``self.t[1:]``, built once.
 
-        Subclasses with another scheme (e.g. :class:`ocp.sweep.SweepSimulator`) override it;
+        Subclasses with another scheme (e.g. :class:`ocp.simulate.rk4.SweepSimulator`) override it;
         ``extra_options`` go to ``casadi.integrator`` (e.g. ``linear_multistep_method``).
         """
         o = self.options

@@ -10,7 +10,7 @@ from dynamics.conventions import READINGS as PHYSICS_READINGS
 from ocp import ShootingOptions, Simulator
 from ocp.analysis import READINGS, Analysis, reading, reading_name, with_analysis
 from ocp.optimize.stiffness import StiffnessOptions
-from ocp.sweep import SweepOptions
+from ocp.simulate.rk4 import SweepOptions
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 SHORT = ShootingOptions(n_wingbeats=6, n_average=2, rtol=1e-9, atol=1e-9)

@@ -9,7 +9,7 @@ import pytest
 
 from dynamics import Conventions, build_model
 from ocp.simulate.shooting import Simulator
-from ocp.sweep import model_record, model_record_path, recorded_model
+from ocp.parallel.store import model_record, model_record_path, recorded_model
 from studies import claims, paper
 from studies.reproduce import figure4_map, make_plan, main, parse
 
@@ -31,7 +31,7 @@ def test_cli_errors_are_one_line(tmp_path):
 
 def test_a_sweep_csv_of_another_model_is_refused(tmp_path, capsys):
     path = tmp_path / "sweep.csv"
-    from ocp.sweep import KEY_COLUMNS, RESULT_COLUMNS
+    from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS
     row = {**{c: 0.1 for c in RESULT_COLUMNS}, **dict(k_r=2.0, k_d=30.0, k_s=33.92, C_in=21.0), "status": "ok"}
     assert set(KEY_COLUMNS) <= set(row)
     pd.DataFrame([row]).to_csv(path, index=False)

@@ -9,7 +9,11 @@ import pytest
 
 from dynamics import Conventions, build_model
 from ocp import ShootingOptions
-from ocp.sweep import COLUMNS, SweepOptions, SweepSimulator, classify_regions, recorded_model
+from ocp.parallel.grid import COLUMNS
+from ocp.parallel.store import recorded_model
+from ocp.parallel.sweep import case_row
+from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+from studies.regions import classify_regions
 from studies import paper
 from studies.sweep import QUICK_SHOOTING, main
 
@@ -209,7 +213,7 @@ def test_quick_map_of_every_insect_runs_its_model_and_records_it(tmp_path, name)
     rows = pd.read_csv(out / "sweep.csv")
     assert len(rows) == 2
     for _, row in rows.iterrows():
-        expected = sim.run_case((row.k_r, row.k_d, row.k_s, row.C_in))
+        expected = case_row(sim, (row.k_r, row.k_d, row.k_s, row.C_in))
         assert row.status == expected["status"]
         if row.status == "ok":
             assert row.L == pytest.approx(expected["L"], rel=1e-12)

@@ -258,8 +258,10 @@ def test_outside_range_names_the_angle_and_its_extreme():
 
 
 def test_a_case_outside_the_range_is_a_failed_sweep_row():
-    from ocp.sweep import SweepOptions, SweepSimulator, classify_regions
+    from ocp.parallel.sweep import case_row
+    from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+    from studies.regions import classify_regions
     sim = SweepSimulator(options=SweepOptions(scheme="cvodes", shooting=ShootingOptions(**QUICK)))
-    row = sim.run_case((8.0, 1410.0, 33.92, 1e6))
+    row = case_row(sim, (8.0, 1410.0, 33.92, 1e6))
     assert row["status"].startswith("failed: left the model's range") and math.isnan(row["L"])
     assert classify_regions([row]) == [""]

@@ -1,0 +1,197 @@
+"""Fast transients for maps: a fixed-step classical Runge-Kutta (RK4) of the model's ODE and
+quadratures, one step per output sample, evaluated as one CasADi ``mapaccum`` over the whole
+transient and compiled to C when a C compiler is found (:class:`SweepSimulator`).
+
+It has no error control: its accuracy is checked against CVODES at tight tolerance by the
+tests and by ``benchmarks/bench_sweep.py``. ``SweepOptions(scheme="cvodes")`` (with BDF or
+Adams) is the error-controlled alternative through the same interface.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from dynamics import Model
+from ocp.simulate.shooting import ShootingOptions, Simulator
+
+SCHEMES = ("rk4", "cvodes", "idas")
+COMPILE = ("auto", "always", "never")
+
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How each case of a sweep is integrated.
+
+    Attributes
+    ----------
+    scheme : {"rk4", "cvodes", "idas"}
+        "rk4": fixed-step classical Runge-Kutta, ``steps_per_sample`` steps per output
+        sample, no error control (checked against CVODES by the benchmark and tests).
+        "cvodes"/"idas": the error-controlled SUNDIALS integrators of ocp.simulate.shooting.
+    steps_per_sample : int
+        RK4 steps per output sample (step = 1 / (samples_per_wingbeat * steps_per_sample)
+        wingbeats).
+    compile : {"auto", "always", "never"}
+        RK4 only: generate C and compile it with ``cc`` ("auto": when a compiler is found,
+        else CasADi's virtual machine; "always": fail without one).
+    linear_multistep_method : {"bdf", "adams"}
+        CVODES only. Adams suits this non-stiff system better than BDF.
+    nonlinear_solver_iteration : {"newton", "functional"}
+        CVODES only. "functional" (fixed point) needs no Jacobian.
+    shooting : ShootingOptions
+        Wingbeats, averaging, output samples, tolerances (rtol/atol: CVODES/IDAS only).
+        Its ``integrator`` field is ignored: ``scheme`` decides.
+    cache_dir : str, optional
+        Where compiled RK4 libraries are kept, keyed by a hash of their C source (default
+        ``<tempdir>/wingbeat-sweep-<uid>``), so workers and later runs compile once.
+    """
+
+    scheme: str = "rk4"
+    steps_per_sample: int = 1
+    compile: str = "auto"
+    linear_multistep_method: str = "bdf"
+    nonlinear_solver_iteration: str = "newton"
+    shooting: ShootingOptions = field(default_factory=ShootingOptions)
+    cache_dir: str | None = None
+
+    def __post_init__(self):
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
+        if self.compile not in COMPILE:
+            raise ValueError(f"compile must be one of {COMPILE}, got {self.compile!r}")
+        if self.linear_multistep_method not in ("bdf", "adams"):
+            raise ValueError(f"linear_multistep_method must be 'bdf' or 'adams', got {self.linear_multistep_method!r}")
+        if self.nonlinear_solver_iteration not in ("newton", "functional"):
+            raise ValueError("nonlinear_solver_iteration must be 'newton' or 'functional', "
+                             f"got {self.nonlinear_solver_iteration!r}")
+        if self.scheme == "idas" and (self.linear_multistep_method, self.nonlinear_solver_iteration) != ("bdf", "newton"):
+            raise ValueError("IDAS is BDF with Newton only; use scheme='cvodes' for Adams or functional iteration")
+        v = self.steps_per_sample
+        if not (isinstance(v, (int, np.integer)) and v >= 1):
+            raise ValueError(f"steps_per_sample must be a positive integer, got {v!r}")
+        if not isinstance(self.shooting, ShootingOptions):
+            raise TypeError(f"shooting must be a ShootingOptions, got {type(self.shooting).__name__}")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def step(self) -> float:
+        """RK4 step [wingbeats]."""
+        return 1.0 / (self.shooting.samples_per_wingbeat * self.steps_per_sample)
+
+
+class SweepSimulator(Simulator):
+    """A :class:`ocp.Simulator` whose integrator follows :class:`SweepOptions`.
+
+    Same ``run(k_s, k_r, k_d, C_in)`` and :class:`SimulationResult` as the parent (the
+    analysis of cycle means, amplitudes and Fourier fits is the parent's); only the
+    transient's integrator differs. Built once, reused for every case.
+
+    Attributes
+    ----------
+    compiled : bool
+        Whether the RK4 scheme runs as compiled C.
+    """
+
+    def __init__(self, model: Model | None = None, options: SweepOptions | None = None):
+        self.sweep_options = o = options or SweepOptions()
+        self.compiled = False
+        integrator = "idas" if o.scheme == "idas" else "cvodes"
+        super().__init__(model, replace(o.shooting, integrator=integrator))
+
+    def _build_integrator(self) -> ca.Function:
+        o = self.sweep_options
+        if o.scheme == "rk4":
+            function, self.compiled = _rk4_transient(self.model, o)
+            return function
+        if o.scheme == "cvodes":
+            return super()._build_integrator(linear_multistep_method=o.linear_multistep_method,
+                                             nonlinear_solver_iteration=o.nonlinear_solver_iteration)
+        return super()._build_integrator()
+
+
+def _rk4_transient(model: Model, o: SweepOptions):
+    """``Function (x0[6], p[4]) -> (xf[6, N], qf[3, N])`` on the Simulator's output grid.
+
+    Same interface as the CasADi integrator it replaces (states and accumulated
+    quadratures at t = 1/spw, 2/spw, ..., n_wingbeats). Returns ``(function, compiled)``.
+    """
+    s = o.shooting
+    n_out = s.n_wingbeats * s.samples_per_wingbeat
+    h = o.step
+    xs, ps, ts = ca.SX.sym("x", 6), ca.SX.sym("p", 4), ca.SX.sym("t")
+    none = ca.SX(0, 1)
+
+    def f(x, t):
+        out = model.ode(t, x, none, ps, none)
+        return out[0], out[2]
+
+    k1, l1 = f(xs, ts)
+    k2, l2 = f(xs + h / 2 * k1, ts + h / 2)
+    k3, l3 = f(xs + h / 2 * k2, ts + h / 2)
+    k4, l4 = f(xs + h * k3, ts + h)
+    step = ca.Function("wb_rk4_step", [xs, ts, ps],
+                       [xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), h / 6 * (l1 + 2 * l2 + 2 * l3 + l4)])
+    # one output interval = steps_per_sample steps; t0 is its start time
+    x, q, t0, p = ca.MX.sym("x", 6), ca.MX.sym("q", 3), ca.MX.sym("t0"), ca.MX.sym("p", 4)
+    xi, qi = x, q
+    for i in range(o.steps_per_sample):
+        xi, dq = step(xi, t0 + i * h, p)
+        qi = qi + dq
+    interval = ca.Function("wb_rk4_interval", [x, q, t0, p], [xi, qi])
+    acc = interval.mapaccum("wb_rk4_acc", n_out, [0, 1], [0, 1])
+    x0, p0 = ca.MX.sym("x0", 6), ca.MX.sym("p", 4)
+    t_starts = ca.DM(np.arange(n_out) / s.samples_per_wingbeat).T
+    xf, qf = acc(x0, ca.DM.zeros(3), t_starts, p0)
+    name = "wb_rk4_transient"
+    fun = ca.Function(name, [x0, p0], [xf, qf], ["x0", "p"], ["xf", "qf"])
+    if o.compile == "never":
+        return fun, False
+    try:
+        return _compiled(fun, name, o.cache_dir), True
+    except (OSError, RuntimeError, subprocess.SubprocessError) as err:
+        if o.compile == "always":
+            raise RuntimeError(f"compiling the RK4 scheme failed ({err}); install a C compiler "
+                               "(cc) or use compile='auto'/'never'") from err
+        return fun, False
+
+
+def _compiled(fun: ca.Function, name: str, cache_dir: str | None) -> ca.Function:
+    """Generate C for ``fun``, compile it once per source hash, and load it."""
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise OSError("no C compiler (cc/gcc) on PATH")
+    cg = ca.CodeGenerator(f"{name}.c", dict(with_header=False))
+    cg.add(fun)
+    source = cg.dump()
+    flags = ["-O2", "-fPIC", "-shared"]
+    digest = hashlib.sha256((source + " ".join(flags) + cc).encode()).hexdigest()[:16]
+    folder = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / f"wingbeat-sweep-{os.getuid()}"
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{name}_{digest}.so"
+    if not lib.exists():
+        # unique scratch names, then an atomic rename: workers may compile at once
+        tag = f"{os.getpid()}_{threading.get_ident()}"
+        src, tmp = folder / f"{name}_{digest}_{tag}.c", folder / f"{name}_{digest}_{tag}.so"
+        src.write_text(source)
+        try:
+            subprocess.run([cc, *flags, str(src), "-o", str(tmp), "-lm"], check=True,
+                           capture_output=True, text=True, timeout=300)
+            os.replace(tmp, lib)
+        except subprocess.CalledProcessError as err:
+            raise RuntimeError(f"{cc} failed: {err.stderr.strip()[:500]}") from None
+        finally:
+            src.unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
+    return ca.external(name, str(lib))

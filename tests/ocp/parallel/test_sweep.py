@@ -1,0 +1,110 @@
+"""ocp.parallel.sweep: failed cases, process pools, dask and the model each worker is sent."""
+import csv
+
+import pytest
+
+from dynamics import build_model
+from ocp import ShootingOptions
+from ocp.parallel.grid import axis_values, SweepGrid
+from ocp.parallel.sweep import case_row, run_sweep
+from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+from studies.regions import finish_regions
+
+SHORT = ShootingOptions(n_wingbeats=4, n_average=2, samples_per_wingbeat=100)
+FAST = SweepOptions(shooting=SHORT)
+GRID = SweepGrid(axis_values(4, 12, 8), axis_values(70, 1410, 670))  # 2 x 3 cases
+
+
+def read_rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_failed_case_is_a_row_and_the_sweep_goes_on(tmp_path):
+    # k_d = 1e9: the deviation mode is far beyond the RK4 step's stability limit
+    cases = [(8.0, 1410.0, 33.92, 21.0), (8.0, 1e9, 33.92, 21.0), (14.0, 740.0, 33.92, 21.0)]
+    rep = run_sweep(cases, tmp_path / "sweep.csv", FAST, workers=1, progress=False)
+    assert rep.complete and rep.n_failed == 1
+    rows = {float(r["k_d"]): r for r in read_rows(tmp_path / "sweep.csv")}
+    assert rows[1e9]["status"].startswith("failed")
+    assert rows[1e9]["L"] == "" and rows[1e9]["region"] == ""
+    assert rows[1410.0]["status"] == rows[740.0]["status"] == "ok"
+    assert 0 < float(rows[1410.0]["L"]) < 10
+    out = finish_regions(tmp_path / "sweep.csv", cases)
+    assert out[1]["region"] == "" and out[0]["region"] in (1, 2, 3, 4)
+    # a failed row is finished: not recomputed on resume
+    again = run_sweep(cases, tmp_path / "sweep.csv", FAST, workers=1, progress=False)
+    assert again.n_computed == 0
+
+
+def test_process_pool_matches_in_process(tmp_path):
+    serial = run_sweep(GRID, tmp_path / "a.csv", FAST, workers=1, progress=False)
+    pooled = run_sweep(GRID, tmp_path / "b.csv", FAST, workers=2, chunk_size=2, progress=False)
+    assert serial.complete and pooled.complete and pooled.workers == 2
+    a = {(r["k_r"], r["k_d"]): r for r in read_rows(tmp_path / "a.csv")}
+    b = {(r["k_r"], r["k_d"]): r for r in read_rows(tmp_path / "b.csv")}
+    assert a == b
+
+
+def test_run_sweep_refuses_bad_arguments(tmp_path):
+    with pytest.raises(ValueError, match="executor"):
+        run_sweep(GRID, tmp_path / "s.csv", FAST, executor="mpi")
+    with pytest.raises(ValueError, match="scheduler"):
+        run_sweep(GRID, tmp_path / "s.csv", FAST, executor="dask")
+    with pytest.raises(ValueError, match="k_r, k_d, k_s, C_in"):
+        run_sweep([(1.0, 2.0)], tmp_path / "s.csv", FAST)
+    with pytest.raises(ValueError, match="k_d"):
+        run_sweep([(1.0, -2.0, 3.0, 4.0)], tmp_path / "s.csv", FAST)
+    with pytest.raises(ValueError, match="workers"):
+        run_sweep(GRID, tmp_path / "s.csv", FAST, workers=0)
+
+
+# ------------------------------------------------------------------ dask
+
+def test_dask_executor_matches_local(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    local = run_sweep(GRID, tmp_path / "local.csv", FAST, workers=1, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        part = run_sweep(GRID, tmp_path / "dask.csv", FAST, executor="dask", scheduler=client,
+                         max_cases=3, chunk_size=1, progress=False)
+        rest = run_sweep(GRID, tmp_path / "dask.csv", FAST, executor="dask", scheduler=cluster.scheduler_address,
+                         chunk_size=2, progress=False)
+    assert local.complete and (part.n_computed, rest.n_resumed, rest.complete) == (3, 3, True)
+    a = {(r["k_r"], r["k_d"]): r for r in read_rows(tmp_path / "local.csv")}
+    b = read_rows(tmp_path / "dask.csv")
+    assert len(b) == len(GRID)
+    assert {(r["k_r"], r["k_d"]): r for r in b} == a
+
+
+# ---------------------------------------------------------------- model spec
+
+def test_pool_workers_compute_the_spec_they_are_sent(tmp_path):
+    """Spawned workers rebuild the model from the ModelSpec shipped with every chunk.
+
+    Two one-case chunks on two workers: every row is computed in a spawned process. Each row
+    must be the hawkmoth's, as computed here, and not the default fruit fly's.
+    """
+    from dynamics import ModelSpec
+    from ocp.parallel.store import model_record, recorded_model
+
+    spec = ModelSpec.for_insect("hawkmoth")
+    cases = [(8.0, 1410.0, 33.92, 21.0), (14.0, 740.0, 33.92, 21.0)]
+    rep = run_sweep(cases, tmp_path / "s.csv", FAST, workers=2, chunk_size=1, progress=False, spec=spec)
+    assert rep.complete and rep.workers == 2
+    rows = {(float(r["k_r"]), float(r["k_d"])): r for r in read_rows(tmp_path / "s.csv")}
+    here, default = SweepSimulator(spec.build(), FAST), SweepSimulator(options=FAST)
+    for key in cases:
+        row, mine, fly = rows[key[:2]], case_row(here, key), case_row(default, key)
+        assert row["status"] == mine["status"] == "ok"
+        assert float(row["L"]) == pytest.approx(mine["L"], rel=1e-12)
+        assert float(row["stroke_amp_deg"]) == pytest.approx(mine["stroke_amp_deg"], rel=1e-12)
+        assert fly["status"] != "ok" or abs(fly["L"] - mine["L"]) > 0.05 * abs(mine["L"])
+    assert recorded_model(tmp_path / "s.csv") == model_record(spec) and model_record(spec)["insect"] == "hawkmoth"
+
+
+def test_run_sweep_refuses_two_different_models(tmp_path):
+    from dynamics import ModelSpec
+
+    with pytest.raises(ValueError, match="not two different models"):
+        run_sweep(GRID, tmp_path / "s.csv", FAST, model=build_model(), spec=ModelSpec.for_insect("robobee"))

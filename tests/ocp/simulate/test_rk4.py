@@ -1,0 +1,76 @@
+"""ocp.simulate.rk4: the fixed-step RK4 scheme against CVODES, compiled and in the VM."""
+import numpy as np
+import pytest
+
+from dynamics import Conventions, build_model
+from ocp import ShootingOptions, Simulator
+from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+
+SHORT = ShootingOptions(n_wingbeats=4, n_average=2, samples_per_wingbeat=100)
+FAST = SweepOptions(shooting=SHORT)
+
+
+@pytest.fixture(scope="module")
+def literal_model():
+    return build_model(Conventions.reading("literal"))
+
+
+def _rk4_against_cvodes(model, k_r, k_d, steps_per_sample=1):
+    ref = Simulator(model, ShootingOptions(**{**SHORT.as_dict(), "rtol": 1e-10, "atol": 1e-10}))
+    rk4 = SweepSimulator(model, SweepOptions(shooting=SHORT, steps_per_sample=steps_per_sample))
+    return rk4.run(33.92, k_r, k_d, 21), ref.run(33.92, k_r, k_d, 21)
+
+
+def test_rk4_matches_cvodes_at_tight_tolerance(literal_model):
+    """Fixed-step RK4 (1 step per sample) against CVODES at rtol = atol = 1e-10.
+
+    The 1e-3 tolerances were set under the literal drive (tau_0 = C_in I_xx f^2), where these
+    cases stroke 20-30 deg; the paper-implied drive is the next test.
+    """
+    for k_r, k_d in ((2, 70), (8, 1410), (20, 2010)):
+        a, b = _rk4_against_cvodes(literal_model, k_r, k_d)
+        assert a.success and b.success
+        assert a.L == pytest.approx(b.L, rel=1e-3)
+        assert a.PL == pytest.approx(b.PL, rel=1e-3)
+        assert np.max(np.abs(a.x[:3] - b.x[:3])) < 1e-3  # rad
+        # and it converges: halving the step cuts the error (measured ~4x, not RK4's 16x:
+        # the smoothed |.| and sign of the aerodynamics are kinks on the step's scale)
+        fine, _ = _rk4_against_cvodes(literal_model, k_r, k_d, steps_per_sample=2)
+        e1, e2 = np.max(np.abs(a.x[:3] - b.x[:3])), np.max(np.abs(fine.x[:3] - b.x[:3]))
+        assert e2 < e1 / 2
+
+
+def test_rk4_converges_to_cvodes_under_the_paper_implied_drive():
+    """The default drive, 2 pi stronger, strokes the same cases 109-247 deg (over the top at
+    k_r = 2, k_d = 70, where L is near 0): there RK4 at 1 step per sample is off CVODES by up to
+    5e-2 rad, so only what holds for any drive is asserted: halving the step cuts the error."""
+    model = build_model()
+    # (2, 70) spins over the top: both schemes must call it a motion out of the model's range
+    for r in _rk4_against_cvodes(model, 2, 70):
+        assert r.status.startswith("failed: left the model's range"), r.status
+    for k_r, k_d in ((8, 1410), (20, 2010)):
+        a, b = _rk4_against_cvodes(model, k_r, k_d)
+        fine, _ = _rk4_against_cvodes(model, k_r, k_d, steps_per_sample=2)
+        assert a.success and b.success and fine.success
+        e1, e2 = np.max(np.abs(a.x[:3] - b.x[:3])), np.max(np.abs(fine.x[:3] - b.x[:3]))
+        assert e2 < e1 / 2, (k_r, k_d, e1, e2)
+
+
+def test_compiled_and_virtual_machine_agree():
+    vm = SweepSimulator(options=SweepOptions(shooting=SHORT, compile="never"))
+    cc = SweepSimulator(options=FAST)
+    assert not vm.compiled
+    a, b = vm.run(33.92, 8, 1410, 21), cc.run(33.92, 8, 1410, 21)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-9, atol=1e-12)
+    assert a.L == pytest.approx(b.L, rel=1e-9)
+
+
+def test_cvodes_adams_matches_bdf():
+    base = ShootingOptions(**{**SHORT.as_dict(), "rtol": 1e-8, "atol": 1e-8})
+    bdf = SweepSimulator(options=SweepOptions(scheme="cvodes", shooting=base)).run(33.92, 8, 1410, 21)
+    adams = SweepSimulator(options=SweepOptions(scheme="cvodes", linear_multistep_method="adams",
+                                                nonlinear_solver_iteration="functional",
+                                                shooting=base)).run(33.92, 8, 1410, 21)
+    assert bdf.success and adams.success
+    assert adams.L == pytest.approx(bdf.L, rel=1e-5)
+    assert adams.PL == pytest.approx(bdf.PL, rel=1e-5)
