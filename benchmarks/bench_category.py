@@ -21,7 +21,8 @@ import time
 from dynamics import build_model
 from ocp.optimize.problem import C_IN_DEFAULT
 from ocp.simulate.shooting import ShootingOptions, Simulator
-from ocp.optimize.stiffness import R3_STIFFNESS, StiffnessOptimizer, optimize_category
+from ocp.optimize.starts import R3_STIFFNESS
+from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
 from studies.category import stiffness_options
 
 TARGET_S = 30.0

@@ -25,7 +25,7 @@ import pandas as pd
 
 from dynamics import build_model
 from ocp.simulate.shooting import ShootingOptions, Simulator
-from ocp.optimize.stiffness import R3_STIFFNESS
+from ocp.optimize.starts import R3_STIFFNESS
 from studies.identify import read_targets, target_path
 
 TARGET_S = 10.0

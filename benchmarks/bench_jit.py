@@ -18,7 +18,8 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from ocp.optimize.compare import nlp_seconds, work  # noqa: E402
-from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions  # noqa: E402
+from ocp.optimize.options import StiffnessOptions  # noqa: E402
+from ocp.optimize.stiffness import StiffnessOptimizer  # noqa: E402
 
 
 def run(jit: bool, category: str, c_in: float) -> dict:

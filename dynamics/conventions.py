@@ -8,7 +8,7 @@ the exact model). Its docstring gives the default and the reason for it; flip on
 Only choices of the physics are here: what changes the trajectory. How its numbers are
 read off (L's wing count, PL's mean, amplitude, Table IV's Fourier basis and phase
 reference) is ``ocp.analysis.Analysis``; the Table III amplitude bound is a constraint of the
-optimization problem, ``ocp.optimize.stiffness.StiffnessOptions.amplitude_bound``.
+optimization problem, ``ocp.optimize.options.StiffnessOptions.amplitude_bound``.
 """
 from __future__ import annotations
 

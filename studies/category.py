@@ -50,7 +50,8 @@ from ocp.periodic.collocation import Collocation  # noqa: E402
 from ocp.optimize.problem import C_IN_DEFAULT, OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumResult  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.fourier import EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, fourier_table  # noqa: E402
-from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
+from ocp.optimize.options import StiffnessOptions  # noqa: E402
+from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category  # noqa: E402
 
 from . import paper  # noqa: E402
 from .reproduction import line_fit  # noqa: E402

@@ -45,7 +45,8 @@ from ocp.optimize.problem import C_IN_DEFAULT  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.fourier import TABLE_IV_ROWS, wrap_deg  # noqa: E402
 from studies.audit import format_cell, markdown_table  # noqa: E402
-from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions, optimize_category  # noqa: E402
+from ocp.optimize.options import StiffnessOptions  # noqa: E402
+from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category  # noqa: E402
 from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS  # noqa: E402
 from ocp.parallel.grid import axis_values, SweepGrid  # noqa: E402
 from ocp.parallel.store import model_record, recorded_model, same_model  # noqa: E402

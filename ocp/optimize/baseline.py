@@ -70,7 +70,7 @@ from dynamics.equations import PARAM_NAMES
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.periodic.problem import describe_transcription, shooting_solver
 from ocp.simulate.shooting import ShootingOptions
-from ocp.optimize.stiffness import StiffnessOptions
+from ocp.optimize.options import StiffnessOptions
 from ocp.verification import judge
 
 METHOD = "ga-nm"

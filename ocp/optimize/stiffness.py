@@ -3,7 +3,8 @@
 API in a few lines::
 
     from ocp.optimize.problem import StiffnessProblem
-    from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions
+    from ocp.optimize.options import StiffnessOptions
+    from ocp.optimize.stiffness import StiffnessOptimizer
     opt = StiffnessOptimizer("B", min_lift=1.0)             # two NLPs built ONCE (C_in a parameter)
     res = opt.optimize(StiffnessProblem("B", 21.0))         # OptimumResult, method "collocation"
     res2 = opt.optimize(StiffnessProblem("B", 23.0), previous=res)   # continuation start
@@ -48,285 +49,24 @@ transient), analysing the winner (Fourier) and refining it by shooting (``refine
 """
 from __future__ import annotations
 
-import itertools
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
-
-from ocp.analysis import Analysis
-from ocp.periodic.collocation import Collocation
-from ocp.fourier import ANGLE_ROWS, fourier_table
-from ocp.periodic.multiple_shooting import MultipleShooting
-from ocp.optimize.problem import StiffnessProblem, OptimumResult, TABLE_III_BOUNDS, K_D_CATEGORY_A, C_IN_DEFAULT
+from ocp.fourier import fourier_table
+from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.problem import C_IN_DEFAULT, K_D_CATEGORY_A, TABLE_III_BOUNDS, OptimumResult, StiffnessProblem
+from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
+from ocp.optimize.starts import R3_STIFFNESS, Starts
 from ocp.parallel.workers import SideBySide, resolve_workers
-from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions, describe_transcription
-from ocp.simulate.shooting import ShootingOptions, Simulator
-from ocp.simulate.rk4 import SweepOptions, SweepSimulator
-from ocp.verification import Verification, judge, relative_gap
+from ocp.periodic.problem import PeriodicResult, describe_transcription
+from ocp.verification import relative_gap
 
 METHOD = "collocation"
-R3_STIFFNESS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0}
-"""Case R3 of Table II (Section III's insect-like motion): the first start [-]."""
-SCAN_SCHEMES = ("auto", "rk4", "cvodes")
-AMPLITUDE_CONSTRAINTS = ("when_active", "always")
-REFINE_METHODS = ("shooting", "none")
-SCAN_SAMPLES_PER_WINGBEAT = 50
-"""Output samples per wingbeat of the scan transients (the NLP guesses are taken from them)."""
-
-
-@dataclass(frozen=True)
-class StiffnessOptions:
-    """Settings of the collocation stiffness optimizer.
-
-    Attributes
-    ----------
-    collocation : Collocation
-        Transcription of the wingbeat (intervals, degree, event alignment).
-    tol : float
-        Ipopt tolerance (collocation defects in rad per wingbeat).
-    max_iter : int
-        Ipopt iterations per start.
-    scan : dict
-        Coarse shooting scan: stiffness name -> values [-]; only free ones are used.
-    scan_wingbeats, scan_average : int
-        Wingbeats of each scan transient from rest, and how many are averaged.
-    scan_scheme : {"auto", "rk4", "cvodes"}
-        Integrator of the scan transients (and of the R3 start's guess). "rk4": the fixed-step
-        RK4 of :class:`ocp.simulate.rk4.SweepSimulator` (~20x faster than CVODES; compiled C when a
-        compiler is found, else CasADi's VM); "cvodes": ``ocp.simulate.shooting.Simulator`` at its
-        tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
-        ranks starting points and seeds Ipopt's guess, so it needs no error control; the
-        checks of the optimum (Floquet, the ``transient``) always use CVODES.
-    scan_rk4_steps_per_wingbeat : int
-        RK4 steps per wingbeat of the scan (a multiple of its 50 output samples per wingbeat;
-        default 100, the step ``ocp.simulate.rk4`` is checked against CVODES with).
-    agree_tol : float
-        Relative difference of PL and of every free stiffness under which a start agrees
-        with the best one.
-    lift_active_tol : float
-        ``L - min_lift`` below which the lift constraint counts as active [-].
-    transient : ShootingOptions
-        The check transient from rest (paper: 40 wingbeats, the last 10 averaged).
-    n_harmonics : int
-        Harmonics of the Fourier analysis of the optimal kinematics.
-    n_fourier_samples : int
-        Uniform samples of the optimal wingbeat fitted by the Fourier analysis.
-    threshold_growth : float
-        Factor between C_in steps of the max-L continuation of :meth:`lift_threshold`.
-    threshold_rtol : float
-        Relative width of the final C_in bracket of :meth:`lift_threshold`.
-    threshold_c_max, threshold_c_min : float
-        Largest and smallest C_in tried by :meth:`lift_threshold` [-].
-    amplitude_constraints : {"when_active", "always"}
-        How the amplitude bounds enter each Ipopt start. "when_active" (default): first solve
-        the NLP without them, its angles only boxed by |angle| <= 2 x bound (simple variable
-        bounds that keep the iterates from wandering off; the amplitude bound allows any offset,
-        so it does not imply the box); keep its optimum when every half peak-to-peak over the
-        collocation points is within the bound and the box is inactive (it is then a KKT
-        point of the constrained NLP, the amplitude constraints
-        inactive with zero multipliers); otherwise solve the constrained NLP from the same start
-        (built on first need). "always": the constrained NLP only. Same optima on all 24 Table IV
-        problems (L >= 1 and >= 0.08, to 5e-8), since the bound (pi/2) is far from active at
-        these C_in; but its 600 inactive inequalities (each angle at each point against a lifted
-        max/min) cost Ipopt 2-3x the iterations and 1.5x the time per iteration.
-    workers : int
-        Processes that run the Ipopt starts of a phase side by side, and the two checks of an
-        optimum (Floquet here, the transient in a worker): 1 (default) runs everything in this
-        process, 0 uses every core, n > 1 spawns n - 1 workers, each building its own copy
-        of the NLPs when the optimizer is built (so ``build_s`` includes them). Results do
-        not depend on it: every start is the same deterministic Ipopt run wherever it runs.
-    ipopt : dict
-        Further Ipopt options of both NLPs (name -> value), e.g. ``{"mumps_pivot_order": 7}``.
-    mu_init : float
-        Ipopt's initial barrier parameter. Default 1e-5, not Ipopt's 0.1: the best category-B
-        optima sit on the lower bounds of k_s and k_d (k_s = 20, k_d = 30), and a large initial
-        barrier pushes every start off those bounds into a worse basin (at C_in = 21,
-        min_lift = 0.08: PL 0.4927 with 0.1, against 0.5039 with 1e-5, confirmed by transients).
-    stability_margin : float
-        A candidate counts only when every Floquet multiplier of its CVODES orbit has
-        ``|mu| <= 1 - stability_margin``. Default 0.02: a multiplier of 0.98 still halves a
-        perturbation in ~34 wingbeats, about the 30 wingbeats the paper's transient runs before
-        it averages; closer to 1 the wing would not settle on the orbit within the transient
-        (the transient test below then rejects it anyway).
-    transient_rtol : float
-        A candidate counts only when the check ``transient`` from rest gives L and PL within
-        this relative difference of the orbit's (default 1 %): the paper's results are
-        transients from rest, so an orbit the wing does not reach from rest is no answer.
-    recovery_starts : int
-        When no converged start of a phase passes both tests, up to this many new starts are
-        made from the stable orbit the transient from rest reached at each rejected candidate's
-        stiffnesses (it lies on the stable branch), plus, in category B, a deviation-suppressed
-        start (R3's k_s, k_r with k_d at its upper bound).
-    refine : {"shooting", "none"}
-        Accuracy of the reported orbit. "shooting" (default): the accepted collocation optimum
-        is re-solved (same objective, constraints and free stiffnesses) by CVODES shooting
-        (``ocp.periodic.multiple_shooting.MultipleShooting``, rtol 1e-10), warm-started from it, so the
-        reported cycle is periodic to the integrator's tolerance; it is kept only if it passes
-        the same stability and transient tests, else the collocation optimum is reported
-        with its residual and the reason. Why not a finer collocation mesh: the quasi-steady
-        lift jumps at every sign change of the chord-normal velocity and the rotational
-        damping has a kink at every pitch-rate reversal; on the paper-implied orbits there are
-        up to four of the first, of which only two carry mesh nodes, and collocation then
-        converges at first order (20x4 -> 80x4 Radau: periodicity residual 1.8e-2 -> 5.6e-3
-        on R3; Gauss-Legendre 1.7e-3 -> 7.9e-5), far from 1e-6. "none": report the
-        collocation optimum.
-    refine_tol : float
-        The CVODES-re-integrated periodicity residual [rad, rad per wingbeat] a reported orbit
-        must meet; a row whose residual is larger says so in its message.
-    refine_intervals, refine_max_iter : int
-        Shooting intervals and Ipopt iterations of the refinement (limited-memory Hessian).
-    nlp_cache : str, optional
-        Folder of built collocation solvers (``ocp.cache.NLPCache``, ``SolverOptions.cache_dir``):
-        ``""`` the default folder, None (default) builds every time. A 20 x 4 NLP builds in
-        ~3-5 s and loads in ~1 s; each takes ~50 MB on disk. The studies turn it on.
-    jit : bool
-        Compile the collocation NLPs' functions to C (``SolverOptions.jit``) instead of
-        CasADi's virtual machine; needs ``nlp_cache=None``. Default False: the same optima,
-        no faster in Ipopt (0.78x) and minutes of compiling (``benchmarks/bench_jit.py``).
-    refine_trust : tuple of float
-        Relative trust regions of the free stiffnesses tried in turn by the refinement (see
-        ``StartSolvers.refine``): default +-5 %, +-0.5 %, +-0.2 %, +-0.05 %, then fixed
-        stiffnesses (the exact orbit at the collocation optimum); ``inf`` means the full
-        bounds. The small regions matter near a fold: at paper-implied B3 (C_in = 21) the
-        +-0.5 % optimum has L = 1 and max |mu| = 1.01 (rejected), the +-0.2 % one L = 1.0004
-        and 0.979 (accepted, on the stability margin), the fixed one L = 1.0019 and 0.968.
-        Why not the full bounds first: the collocation optimum is within 0.4 % in PL of the shooting one on
-        every Table IV problem measured, while an unrestricted limited-memory re-solve can
-        wander far (k_s to 199.8 at quick category B, CVODES failing on the way) before it
-        returns. A shooting optimum with a stiffness on a trust-region edge (not a Table III
-        bound) is reported as such: it is the best within that region, not a KKT point.
-    amplitude_bound : float
-        (MODEL.md 7) Table III bound on the stroke, rotation and deviation amplitudes [rad],
-        ``(max - min)/2 <= amplitude_bound``; the glyph was lost, pi/2 is the reading.
-    analysis : ocp.analysis.Analysis
-        How the optima are measured (L's wings, Table IV's Fourier basis and phase
-        reference); the check transient (``transient``) is given the same.
-    """
-
-    collocation: Collocation = Collocation(n_intervals=20, degree=4)
-    tol: float = 1e-8
-    max_iter: int = 500
-    scan: dict = field(default_factory=lambda: {"k_s": (25.0, 50.0, 100.0), "k_r": (4.0, 12.0),
-                                                "k_d": (50.0, 300.0, 3000.0)})
-    scan_wingbeats: int = 15
-    scan_average: int = 3
-    scan_scheme: str = "auto"
-    scan_rk4_steps_per_wingbeat: int = 100
-    agree_tol: float = 1e-3
-    lift_active_tol: float = 1e-5
-    transient: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
-    n_harmonics: int = 5
-    n_fourier_samples: int = 200
-    threshold_growth: float = 1.15
-    threshold_rtol: float = 2e-3
-    threshold_c_max: float = 1000.0
-    threshold_c_min: float = 1.0
-    amplitude_constraints: str = "when_active"
-    workers: int = 1
-    ipopt: dict = field(default_factory=dict)
-    mu_init: float = 1e-5
-    stability_margin: float = 0.02
-    transient_rtol: float = 0.01
-    recovery_starts: int = 4
-    refine: str = "shooting"
-    refine_tol: float = 1e-6
-    refine_intervals: int = 1
-    refine_max_iter: int = 50
-    refine_trust: tuple = (0.05, 0.005, 0.002, 0.0005, 0.0)
-    nlp_cache: str | None = None
-    jit: bool = False
-    amplitude_bound: float = math.pi / 2
-    analysis: Analysis = field(default_factory=Analysis)
-
-    def __post_init__(self):
-        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
-            object.__setattr__(self, "analysis", Analysis(**self.analysis))
-        if not isinstance(self.analysis, Analysis):
-            raise TypeError(f"StiffnessOptions.analysis must be an ocp.analysis.Analysis, "
-                            f"got {type(self.analysis).__name__}")
-        if not (0 < self.amplitude_bound <= math.pi):
-            raise ValueError(f"StiffnessOptions.amplitude_bound must lie in (0, pi] [rad], got {self.amplitude_bound!r}")
-        # the check transient measures what the optimizer measures
-        object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
-        if not isinstance(self.collocation, Collocation):
-            raise ValueError("StiffnessOptions.collocation must be an ocp.periodic.collocation.Collocation")
-        for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol", "mu_init"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
-        for name in ("max_iter", "scan_wingbeats", "scan_average", "n_harmonics", "n_fourier_samples"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, np.integer)) and v >= 1):
-                raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
-        if self.scan_scheme not in SCAN_SCHEMES:
-            raise ValueError(f"StiffnessOptions.scan_scheme must be one of {SCAN_SCHEMES}, got {self.scan_scheme!r}")
-        v = self.scan_rk4_steps_per_wingbeat
-        if not (isinstance(v, (int, np.integer)) and v >= 1 and v % SCAN_SAMPLES_PER_WINGBEAT == 0):
-            raise ValueError("StiffnessOptions.scan_rk4_steps_per_wingbeat must be a positive multiple of "
-                             f"{SCAN_SAMPLES_PER_WINGBEAT}, got {v!r}")
-        if self.amplitude_constraints not in AMPLITUDE_CONSTRAINTS:
-            raise ValueError(f"StiffnessOptions.amplitude_constraints must be one of {AMPLITUDE_CONSTRAINTS}, "
-                             f"got {self.amplitude_constraints!r}")
-        if not (isinstance(self.workers, (int, np.integer)) and self.workers >= 0):
-            raise ValueError(f"StiffnessOptions.workers must be an integer >= 0 (0: every core), got {self.workers!r}")
-        if self.scan_average > self.scan_wingbeats:
-            raise ValueError("StiffnessOptions.scan_average must not exceed scan_wingbeats")
-        if not (0 <= self.stability_margin < 1):
-            raise ValueError(f"StiffnessOptions.stability_margin must lie in [0, 1), got {self.stability_margin!r}")
-        for name in ("transient_rtol", "refine_tol"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
-        if self.refine not in REFINE_METHODS:
-            raise ValueError(f"StiffnessOptions.refine must be one of {REFINE_METHODS}, got {self.refine!r}")
-        for name in ("refine_intervals", "refine_max_iter"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, np.integer)) and v >= 1):
-                raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
-        if not (len(self.refine_trust) >= 1 and all(v >= 0 for v in self.refine_trust)):
-            raise ValueError(f"StiffnessOptions.refine_trust must be a non-empty tuple of numbers >= 0, "
-                             f"got {self.refine_trust!r}")
-        if not (isinstance(self.recovery_starts, (int, np.integer)) and self.recovery_starts >= 0):
-            raise ValueError(f"StiffnessOptions.recovery_starts must be an integer >= 0, got {self.recovery_starts!r}")
-        if not self.threshold_growth > 1:
-            raise ValueError(f"StiffnessOptions.threshold_growth must be > 1, got {self.threshold_growth!r}")
-        if self.jit and self.nlp_cache is not None:
-            raise ValueError("StiffnessOptions: jit=True compiles the NLPs at every build and cannot be kept by "
-                             "nlp_cache; set nlp_cache=None (or jit=False)")
-
-    def as_dict(self) -> dict:
-        d = asdict(self)
-        d["collocation"] = self.collocation.describe()
-        return d
-
-
-@dataclass
-class Attempt:
-    """One start of one NLP: where it came from and what Ipopt returned.
-
-    ``amplitude_constraints``: "inactive" (the optimum of the NLP without them satisfies
-    them) or "enforced" (solved with them; why, in parentheses, when the other NLP was tried first).
-    """
-
-    start: str
-    objective: str
-    result: PeriodicResult
-    amplitude_constraints: str = "enforced"
-    verification: "Verification | None" = None
-
-    @property
-    def success(self) -> bool:
-        return self.result.success
-
-    @property
-    def verdict(self) -> str:
-        """"accepted", "rejected: why", or "" when it was not verified."""
-        return "" if self.verification is None else self.verification.verdict
 
 
 @dataclass(frozen=True)
@@ -357,211 +97,6 @@ class ThresholdResult:
     k_s: float = math.nan
     k_r: float = math.nan
     k_d: float = math.nan
-
-
-class StartSolvers:
-    """The NLPs and the check transient of an optimizer: what this process and each worker hold.
-
-    Per objective ("max_L", "max_PL") one NLP without the amplitude constraints (angles boxed)
-    and one with them, each built on first use (see ``StiffnessOptions.amplitude_constraints``).
-
-    Parameters
-    ----------
-    model : dynamics.Model
-    options : StiffnessOptions
-    template : StiffnessProblem
-        Category, bounds and min_lift (fixed when the NLPs are built).
-    """
-
-    def __init__(self, model: Model, options: StiffnessOptions, template: StiffnessProblem):
-        o = options
-        if o.analysis.amplitude_definition != "half_peak_to_peak":
-            raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
-                             "Analysis(amplitude_definition='half_peak_to_peak') or the ga-nm method")
-        self.model, self.options, self.template = model, options, template
-        self.amplitude_bounds = {a: o.amplitude_bound for a in ANGLE_ROWS}
-        self.box = {a: 2.0 * b for a, b in self.amplitude_bounds.items()}
-        free = template.free
-        sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
-                             ipopt={"mu_init": o.mu_init, **o.ipopt}, cache_dir=o.nlp_cache, jit=o.jit)
-        self._common = dict(free=free, bounds={n: template.bounds[n] for n in free}, options=sopt,
-                            analysis=o.analysis)
-        self._nlps: dict = {}
-        for objective in ("max_L", "max_PL"):
-            self.nlp(objective, o.amplitude_constraints == "always")
-        self.transient = Simulator(model, o.transient)
-
-    def nlp(self, objective: str, amplitude_bounds: bool) -> PeriodicSolver:
-        """The ``objective`` NLP with or without the amplitude constraints (built on first use)."""
-        key = (objective, amplitude_bounds)
-        if key not in self._nlps:
-            if amplitude_bounds:
-                amp = dict(amplitude_bounds=self.amplitude_bounds, amplitude_mode="half_peak_to_peak")
-            else:  # only a box |angle| <= 2 x bound on the states (simple bounds: cheap for Ipopt)
-                amp = dict(amplitude_bounds=self.box, amplitude_mode="pointwise")
-            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
-            self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **amp,
-                                              **self._common).transcribe(self.options.collocation)
-        return self._nlps[key]
-
-    def solver(self, objective: str) -> PeriodicSolver:
-        """An NLP of ``objective`` that is already built (for the checks: both share one transcription)."""
-        return self._nlps.get((objective, False)) or self.nlp(objective, True)
-
-    def within_bounds(self, solver: PeriodicSolver, res: PeriodicResult) -> bool:
-        """Whether every angle's half peak-to-peak over the collocation points is within its bound,
-        and the box of the NLP without them is inactive (so its optimum is one of the constrained NLP)."""
-        ext = solver.point_extremes(res)
-        return all(0.5 * (ext[a][1] - ext[a][0]) <= b for a, b in self.amplitude_bounds.items()) and \
-            all(max(-ext[a][0], ext[a][1]) < (1.0 - 1e-6) * b for a, b in self.box.items())
-
-    def attempt(self, objective: str, params: dict, guess, start: str) -> Attempt:
-        """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised).
-
-        With ``amplitude_constraints="when_active"`` the NLP without the amplitude constraints
-        (angles boxed by 2 x bound) is solved first; its optimum is kept when it satisfies them at
-        every collocation point with the box inactive (it is then a KKT point of the constrained
-        NLP too, the constraints inactive with zero multipliers); otherwise, or if it failed,
-        the constrained NLP is solved from the same guess.
-        """
-        tried = ""
-        if self.options.amplitude_constraints == "when_active":
-            relaxed = self.nlp(objective, False)
-            res = self._solve(relaxed, params, guess)
-            if res.success and self.within_bounds(relaxed, res):
-                return Attempt(start, objective, res, "inactive")
-            if res.success:
-                # the relaxed optimum is a periodic orbit beyond the bound: a consistent start
-                # for the constrained NLP (the bound then active), tried before the raw guess,
-                # whose amplitudes may break the bound badly (paper-implied R3: 113 deg stroke)
-                warm = self._solve(self.nlp(objective, True), res.params, res)
-                if warm.success:
-                    return Attempt(start, objective, warm, "enforced (violated; from the relaxed optimum)")
-            tried = "violated" if res.success else f"relaxed NLP {res.status}"
-        res = self._solve(self.nlp(objective, True), params, guess)
-        return Attempt(start, objective, res, "enforced" + (f" ({tried})" if tried else ""))
-
-    @staticmethod
-    def _solve(solver: PeriodicSolver, params: dict, guess) -> PeriodicResult:
-        try:
-            return solver.solve(**params, guess=guess, check=False)
-        except (RuntimeError, ValueError) as err:
-            return PeriodicResult(status=f"failed: {err}", params=params)
-
-    def run_transient(self, params: dict):
-        """The check transient from rest (a SimulationResult; failures in its status)."""
-        return self.transient.run(**{n: params[n] for n in PARAM_NAMES})
-
-    def floquet(self, objective: str, x_start, pv, t0):
-        """(FloquetResult, "") of the CVODES orbit through ``x_start``, or (None, why) if CVODES failed."""
-        try:
-            return self.solver(objective).checker.floquet(x_start, pv, t0), ""
-        except RuntimeError as err:
-            return None, str(err).strip().splitlines()[-1] if str(err).strip() else "error"
-
-    # --- the tests a candidate must pass ------------------------------------------------
-    def judge(self, L: float, PL: float, residual: float, floquet, transient) -> Verification:
-        """:func:`judge` with this optimizer's ``stability_margin`` and ``transient_rtol``."""
-        return judge(L, PL, residual, floquet, transient, self.options.stability_margin, self.options.transient_rtol)
-
-    def verify(self, objective: str, result: PeriodicResult) -> Verification:
-        """CVODES periodicity check, Floquet multipliers and the transient from rest of a collocation orbit."""
-        solver = self.solver(objective)
-        pv = np.array([result.params[n] for n in PARAM_NAMES])
-        x_start = solver.start_state(result)
-        chk = solver.checker.check(x_start, pv, result.t0)
-        if chk.status != "ok":
-            return Verification(False, f"rejected: CVODES check {chk.status}", chk.residual)
-        fl, why = self.floquet(objective, x_start, pv, result.t0)
-        if fl is None:
-            return Verification(False, f"rejected: Floquet failed: {why}", chk.residual)
-        return self.judge(result.L, result.PL, chk.residual, fl, self.run_transient(result.params))
-
-    def refiner(self, objective: str) -> PeriodicSolver:
-        """The shooting NLP of ``objective`` (same free stiffnesses, bounds and lift bound), built on first use.
-
-        Its build is instantaneous (the CVODES integrator is built lazily by CasADi), so every
-        process makes its own.
-        """
-        key = ("refine", objective)
-        if key not in self._nlps:
-            o = self.options
-            sopt = SolverOptions(tol=o.tol, max_iter=o.refine_max_iter, hessian="limited-memory",
-                                 ipopt={"mu_init": o.mu_init, **o.ipopt})
-            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
-            common = dict(self._common, options=sopt)
-            if objective == "feasibility":  # the exact orbit at fixed coefficients: nothing free
-                common = dict(options=sopt, analysis=o.analysis)
-            self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **common).transcribe(
-                MultipleShooting(n_intervals=o.refine_intervals))
-        return self._nlps[key]
-
-    def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None):
-        """Re-solve an accepted collocation optimum by CVODES shooting, warm-started from it.
-
-        Trust regions ``StiffnessOptions.refine_trust`` are tried in turn: the free stiffnesses
-        within that relative distance of the collocation optimum (``inf``: the full bounds,
-        0: fixed, the exact orbit at the collocation stiffnesses). The first shooting optimum
-        that passes the checks (stable with the margin, reached from rest, residual <=
-        ``refine_tol``, L >= min_lift, amplitudes within bounds on the CVODES trajectory) is
-        returned. Why a sequence: near a fold of the orbit family the best stable point lies
-        on the stability margin; an unrestricted re-solve can cross it onto the unstable
-        branch, a smaller trust region stays on the stable side.
-
-        ``transient``: the check transient already run at ``result.params`` (the candidate's
-        verification), reused for the fixed-stiffness region instead of running it again.
-
-        Returns ``(PeriodicResult or None, Verification or None, why)``, ``why`` listing every
-        trust region's outcome.
-        """
-        o = self.options
-        notes = []
-        for delta in (o.refine_trust if trust is None else trust):
-            tag = "fixed stiffnesses" if delta == 0 else ("full bounds" if math.isinf(delta) else f"+-{100 * delta:g} %")
-            bounds = None
-            if math.isfinite(delta):
-                bounds = {n: (result.params[n] * (1 - delta), result.params[n] * (1 + delta)) for n in self.template.free}
-            try:
-                # fixed stiffnesses: the orbit alone (a lift bound the exact orbit misses by the
-                # discretization error would make that NLP infeasible; L is checked below)
-                nlp = self.refiner("feasibility") if delta == 0 else self.refiner(objective)
-                r = nlp.solve(**result.params, guess=(result.t, result.x), check=True,
-                              bounds=None if delta == 0 else bounds)
-            except (RuntimeError, ValueError) as err:
-                notes.append(f"{tag}: shooting failed: {err}")
-                continue
-            if not r.success:
-                notes.append(f"{tag}: shooting {r.status}")
-                continue
-            if objective == "max_PL" and r.L < self.template.min_lift - 1e-6:
-                notes.append(f"{tag}: L = {r.L:.6g} < {self.template.min_lift:g}")
-                continue
-            # at fixed stiffnesses the bound held at the collocation points; the exact orbit may
-            # pass it by the discretization error, which is not a change of the optimum
-            slack = 1e-3 if delta == 0 else 0.0
-            over = [a for a, b in self.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b * (1 + slack)]
-            if over:
-                notes.append(f"{tag}: breaks the amplitude bound of {', '.join(over)}")
-                continue
-            if not r.periodicity_residual <= o.refine_tol:
-                notes.append(f"{tag}: residual {r.periodicity_residual:.2g} > {o.refine_tol:g}")
-                continue
-            same = delta == 0 and transient is not None  # the same coefficients: the same transient
-            v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet,
-                           transient if same else self.run_transient(r.params))
-            if v.accepted:
-                edge = [n for n in self.template.free if bounds and 0 < delta
-                        and min(abs(r.params[n] - b) for b in bounds[n]) <= 1e-6 * abs(r.params[n])
-                        and min(abs(r.params[n] - b) for b in self.template.bounds[n]) > 1e-6 * abs(r.params[n])]
-                r.message = f"trust region {tag}" + (f", {', '.join(edge)} on its edge" if edge else "")
-                return r, v, "; ".join(notes)
-            notes.append(f"{tag}: {v.verdict}")
-        return None, None, "; ".join(notes)
-
-
-def solvers_from_spec(spec: ModelSpec, options: StiffnessOptions, template: StiffnessProblem) -> StartSolvers:
-    """A worker's :class:`StartSolvers`, its model rebuilt from ``spec`` (deterministic: the caller's model)."""
-    return StartSolvers(spec.build(), options, template)
 
 
 class StiffnessOptimizer:
@@ -597,8 +132,7 @@ class StiffnessOptimizer:
         try:
             self.solvers = StartSolvers(self.model, self.options, self.template)
             self.transient = self.solvers.transient
-            self.scanner, self.scan_scheme = self._build_scanner()
-            self._scan_fallback = None
+            self.starts = Starts(self.model, self.options, self.template)
             self._verify_s = 0.0
         except BaseException:
             self._side.close()
@@ -622,22 +156,6 @@ class StiffnessOptimizer:
     def __exit__(self, *exc):
         self.close()
 
-    def _build_scanner(self):
-        """The scan's simulator and the scheme it runs ("rk4", "rk4 (CasADi VM)" or "cvodes")."""
-        o = self.options
-        sh = ShootingOptions(n_wingbeats=o.scan_wingbeats, n_average=o.scan_average,
-                             samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT, analysis=o.analysis)
-        if o.scan_scheme in ("auto", "rk4"):
-            steps = o.scan_rk4_steps_per_wingbeat // SCAN_SAMPLES_PER_WINGBEAT
-            try:
-                sim = SweepSimulator(self.model, SweepOptions(scheme="rk4", steps_per_sample=steps, shooting=sh,
-                                                              compile="always" if o.scan_scheme == "auto" else "auto"))
-                return sim, "rk4" if sim.compiled else "rk4 (CasADi VM)"
-            except RuntimeError:
-                if o.scan_scheme == "rk4":
-                    raise
-        return Simulator(self.model, sh), "cvodes"
-
     @property
     def min_lift(self) -> float:
         return self.template.min_lift
@@ -654,40 +172,6 @@ class StiffnessOptimizer:
                 or problem.bounds != t.bounds:
             raise ValueError("the problem's category, min_lift, bounds or k_d_fixed differ from the optimizer's; "
                              "build a StiffnessOptimizer for it (they are fixed when the NLP is built)")
-
-    # --- starts -------------------------------------------------------------------------
-    def scan(self, C_in: float) -> list[dict]:
-        """Coarse shooting scan over the free stiffnesses at ``C_in``: one dict per point."""
-        free = self.template.free
-        axes = [self.options.scan[n] for n in free]
-        rows = []
-        for vals in itertools.product(*axes):
-            params = self.template.full_params(dict(zip(free, vals)))
-            params["C_in"] = float(C_in)
-            res = self.scan_run(params)
-            rows.append(dict(params=params, result=res, L=res.L if res.success else -math.inf,
-                             PL=res.PL if res.success else -math.inf,
-                             amp_ok=res.success and max(res.stroke_amp, res.rotation_amp, res.deviation_amp)
-                             <= self.options.amplitude_bound))
-        return rows
-
-    def scan_run(self, params: dict):
-        """One scan transient; where fixed-step RK4 fails (e.g. blows up on category A's stiff
-        k_d = 5e4 at paper-implied amplitudes) it is rerun by CVODES, whose steps adapt."""
-        res = self.scanner.run(**params)
-        if res.success or self.scan_scheme == "cvodes":
-            return res
-        if self._scan_fallback is None:
-            o = self.options
-            self._scan_fallback = Simulator(self.model, ShootingOptions(
-                n_wingbeats=o.scan_wingbeats, n_average=o.scan_average, samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT,
-                analysis=o.analysis))
-        return self._scan_fallback.run(**params)
-
-    def _start_params(self, values: dict, C_in: float) -> dict:
-        p = self.template.full_params({n: values[n] for n in self.template.free})
-        p["C_in"] = float(C_in)
-        return p
 
     def _attempts(self, starts: list[tuple]) -> list[Attempt]:
         """Run ``(objective, params, guess, start name)`` starts side by side (``options.workers``)."""
@@ -732,27 +216,11 @@ class StiffnessOptimizer:
         case = case or problem.default_case
         prior = list(prior)
         self._verify_s = 0.0  # this call's verification time, counted as checking, not optimizing
-        guesses = []
-        if fresh:
-            r3 = self._start_params(R3_STIFFNESS, C)
-            scan = self.scan(C)
-            best_l = max(scan, key=lambda r: r["L"] if r["amp_ok"] else -math.inf)
-            feas = [r for r in scan if r["amp_ok"] and r["L"] >= self.min_lift]
-            best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
-            sim_r3 = self.scan_run(r3)
-            if sim_r3.success:
-                guesses.append(("R3", r3, sim_r3))
-            if best_l["result"].success:
-                guesses.append(("scan", best_l["params"], best_l["result"]))
+        new = self.starts.fresh(C) if fresh else None
 
         # phase 1: the best attainable L under the same bounds
         attempts = [a for a in prior if a.objective == "max_L"]
-        starts = [("max_L", params, sim.last_cycles(1), name) for name, params, sim in guesses]
-        for prev in previous:
-            prev_l = prev.extra.get("max_L_result")
-            if isinstance(prev_l, PeriodicResult) and prev_l.success:
-                starts.append(("max_L", {**prev_l.params, "C_in": C}, prev_l, f"continuation({prev.C_in:g})"))
-        attempts += self._attempts(starts)
+        attempts += self._attempts(self.starts.max_L(new, previous, C))
         if not any(a.success for a in attempts):
             return self._failed(problem, case, "failed: no max-L start converged: "
                                 + "; ".join(f"{a.start}: {a.result.status}" for a in attempts), attempts, tic)
@@ -777,21 +245,9 @@ class StiffnessOptimizer:
 
         # phase 2: max PL subject to L >= min_lift, from every start and from the max-L point
         pl_attempts = [a for a in prior if a.objective == "max_PL"]
-        starts = []
-        if fresh:
-            if sim_r3.success:
-                starts.append(("max_PL", r3, sim_r3.last_cycles(1), "R3"))
-            if best_pl["result"].success:
-                pp = best_pl["params"]
-                starts.append(("max_PL", pp, best_pl["result"].last_cycles(1), "scan"))
         lr = best_lift.result
-        if not any(a is best_lift for a in prior):
-            starts.append(("max_PL", lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point"))
-        for prev in previous:
-            prev_pl = prev.extra.get("periodic")
-            if isinstance(prev_pl, PeriodicResult) and prev_pl.success and prev.status == "ok":
-                starts.append(("max_PL", {**prev_pl.params, "C_in": C}, prev_pl, f"continuation({prev.C_in:g})"))
-        attempts += pl_attempts + self._attempts(starts)
+        tried = any(a is best_lift for a in prior)
+        attempts += pl_attempts + self._attempts(self.starts.max_PL(new, None if tried else lr, previous, C))
         best, attempts = self._best("max_PL", attempts, C, check)
         if best is None:
             res = self._result(problem, case, best_lift, attempts, "max_L", tic, check)
@@ -817,7 +273,7 @@ class StiffnessOptimizer:
         """The best converged ``objective`` attempt that passes the checks, and the attempts.
 
         Candidates are verified best first (``_pick``); when none passes, up to
-        ``recovery_starts`` new starts are run (``_recovery``) and verified in turn. Without
+        ``recovery_starts`` new starts are run (``Starts.recovery``) and verified in turn. Without
         ``check`` the best converged one, unverified.
         """
         key = "PL" if objective == "max_PL" else "L"
@@ -831,7 +287,7 @@ class StiffnessOptimizer:
             return (r[0] if r else None), attempts
         best = self._pick(objective, ranked())
         if best is None and self.options.recovery_starts:
-            starts = self._recovery(objective, ranked(), C)
+            starts = self.starts.recovery(objective, ranked(), C, self._same)
             if starts:
                 attempts = attempts + self._attempts(starts)
                 best = self._pick(objective, ranked())
@@ -862,25 +318,6 @@ class StiffnessOptimizer:
                 return a
         return None
 
-    def _recovery(self, objective: str, rejected: list[Attempt], C: float) -> list[tuple]:
-        """New starts when no candidate passed: the stable orbits the transients reached at the
-        rejected candidates' stiffnesses, and (k_d free) a deviation-suppressed start."""
-        starts, seen = [], []
-        for a in rejected:
-            tr = a.verification.transient if a.verification is not None else None
-            if tr is None or not tr.success or any(self._same(a, b, "L") for b in seen):
-                continue
-            seen.append(a)
-            starts.append((objective, dict(a.result.params), tr.last_cycles(1), f"stable-branch({a.start})"))
-            if len(starts) >= self.options.recovery_starts:
-                break
-        if "k_d" in self.template.free:
-            p = self._start_params({**R3_STIFFNESS, "k_d": self.template.bounds["k_d"][1]}, C)
-            sim = self.scan_run(p)
-            if sim.success:
-                starts.append((objective, p, sim.last_cycles(1), "stiff-deviation"))
-        return starts
-
     @staticmethod
     def _verdicts(attempts: list[Attempt], objective: str) -> str:
         return "; ".join(f"{a.start}: {a.verdict or a.result.status}" for a in attempts if a.objective == objective)
@@ -905,7 +342,7 @@ class StiffnessOptimizer:
                              status=status, starts=f"0/{len(attempts)}", solve_s=wall,
                              n_evaluations=len(attempts), message=status,
                              extra=dict(attempts=attempts, optimize_s=wall, check_s=0.0,
-                                        scan_scheme=self.scan_scheme, rejected=_rejected(attempts)))
+                                        scan_scheme=self.starts.scheme, rejected=_rejected(attempts)))
 
     def _result(self, problem, case, winner: Attempt, attempts, objective, tic, check) -> OptimumResult:
         best = winner.result
@@ -928,7 +365,7 @@ class StiffnessOptimizer:
         n_rej = len(res.extra["rejected"])
         if n_rej:
             res.message += f"; {n_rej} better candidate(s) rejected by the checks"
-        res.extra["scan_scheme"] = self.scan_scheme
+        res.extra["scan_scheme"] = self.starts.scheme
         t_check = time.perf_counter()
         verify_s = self._verify_s if check else 0.0
         # verifying candidates happens while selecting, but it is checking work, not optimizing
@@ -1072,7 +509,7 @@ class StiffnessOptimizer:
             ok = [r for r in tries if r.success]
             floor = max((w.L for w in warms if w.params["C_in"] < C), default=-math.inf)
             if not ok or max(r.L for r in ok) < floor:
-                tries += [a.result for a in self._attempts([("max_L", self._start_params(R3_STIFFNESS, C), "shooting",
+                tries += [a.result for a in self._attempts([("max_L", self.starts.params(R3_STIFFNESS, C), "shooting",
                                                              "R3")])]
                 ok = [r for r in tries if r.success]
             return max(ok, key=lambda r: r.L) if ok else tries[-1]

@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from ocp.packing import NamedVector
+from ocp.periodic.base import Discretized, Transcription
 
 SCHEMES = ("radau", "legendre")
 EVENT_COMPONENTS = {"omega_x": 0, "omega_y": 1, "omega_z": 2}
@@ -30,49 +31,8 @@ MIN_SEGMENT = 0.05
 """Smallest allowed time between two aligned events [wingbeats]."""
 
 
-@dataclass
-class Discretized:
-    """What a transcription hands the periodic problem (CasADi expressions of ``w``).
-
-    Attributes
-    ----------
-    constraints : list of (name, expr, lb, ub)
-        Dynamics, continuity, periodicity, event conditions.
-    integrals : (n_quad,)
-        Integral over one wingbeat of the model's quad (lift [N], power [W], aero_power [W]).
-    x0 : (6,)
-        State at the cycle start ``t0``.
-    t0 : expression or float
-        Start time of the cycle [wingbeats].
-    points : (6, M)
-        States at every point where the transcription has them (for pointwise bounds).
-    state_blocks : tuple of str
-        ``w`` blocks whose rows are the 6 states (simple bounds go on these).
-    guess : callable ``(x_of_t, p) -> dict``
-        Decision blocks from a periodic function ``x_of_t(t) -> (6, len(t))``.
-    trajectory : callable ``(values, t) -> (6, len(t))``
-        The discrete solution at times ``t`` (taken mod 1).
-    start : callable ``values -> float``
-        Numeric ``t0`` of a solution.
-    lbx, ubx : dict
-        Simple bounds of the transcription's own blocks.
-    """
-
-    constraints: list
-    integrals: object
-    x0: object
-    t0: object
-    points: object
-    state_blocks: tuple
-    guess: object
-    trajectory: object
-    start: object
-    lbx: dict
-    ubx: dict
-
-
 @dataclass(frozen=True)
-class Collocation:
+class Collocation(Transcription):
     """Direct collocation transcription.
 
     Attributes

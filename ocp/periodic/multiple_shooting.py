@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ocp.periodic.collocation import Discretized
+from ocp.periodic.base import Discretized, Transcription
 from ocp.periodic.floquet import shift_time
 from ocp.packing import NamedVector
 
@@ -23,7 +23,7 @@ DERIVATIVES = {"adjoint": 1.0, "forward": 0.0, "auto": None}
 
 
 @dataclass(frozen=True)
-class MultipleShooting:
+class MultipleShooting(Transcription):
     """Multiple shooting transcription (``n_intervals=1``: single shooting).
 
     Attributes

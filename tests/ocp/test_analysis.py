@@ -9,7 +9,7 @@ from dynamics import Conventions, ModelSpec, build_model
 from dynamics.conventions import READINGS as PHYSICS_READINGS
 from ocp import ShootingOptions, Simulator
 from ocp.analysis import READINGS, Analysis, reading, reading_name, with_analysis
-from ocp.optimize.stiffness import StiffnessOptions
+from ocp.optimize.options import StiffnessOptions
 from ocp.simulate.rk4 import SweepOptions
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)

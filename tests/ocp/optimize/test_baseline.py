@@ -15,7 +15,7 @@ from ocp.optimize.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measur
                           optimize_ga_nm)
 from ocp.optimize.problem import TABLE_III_BOUNDS, StiffnessProblem  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
-from ocp.optimize.stiffness import StiffnessOptions  # noqa: E402
+from ocp.optimize.options import StiffnessOptions  # noqa: E402
 
 BOUND = math.pi / 2
 TINY = ShootingOptions(n_wingbeats=6, n_average=2)

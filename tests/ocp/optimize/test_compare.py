@@ -7,7 +7,7 @@ import pytest
 from ocp.optimize import compare
 from ocp.optimize.problem import OptimumResult
 from ocp.periodic.problem import PeriodicResult
-from ocp.optimize.stiffness import Attempt
+from ocp.optimize.solvers import Attempt
 
 
 def coll(C_in, PL, L, solve_s, iterations=(10, 20), status="ok", category="A", **extra):

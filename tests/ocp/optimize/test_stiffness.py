@@ -16,7 +16,8 @@ from ocp.fourier import wrap_deg
 from ocp.optimize.problem import OPTIMA_COLUMNS, StiffnessProblem
 from ocp.simulate.shooting import ShootingOptions, Simulator
 from ocp.analysis import Analysis
-from ocp.optimize.stiffness import StiffnessOptimizer, StiffnessOptions
+from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.stiffness import StiffnessOptimizer
 from ocp.verification import relative_gap
 
 LITERAL = build_model(Conventions.reading("literal"))
@@ -117,7 +118,7 @@ def test_paper_lift_is_reported_infeasible_with_the_max_lift_point():
     assert max_L < 1.0 and res.L == max_L
     assert f"{max_L:.4g}" in res.status
     # no shooting scan point beats the NLP's best attainable lift (within the mesh error)
-    scan = opt.scan(21.0)
+    scan = opt.starts.scan(21.0)
     assert max(r["L"] for r in scan if r["amp_ok"]) <= max_L * (1 + 1e-3)
     # and along k_r at the NLP's k_s, shooting L peaks at the NLP's k_r
     sim = Simulator(opt.model, ShootingOptions(n_wingbeats=8, n_average=2))
@@ -152,11 +153,11 @@ def test_scan_schemes_rank_alike_and_give_the_same_optimum(feasible):
     # the scan only ranks starts: RK4 and CVODES scans must pick the same starts and so the
     # same optimum (cross-method agreement; the checks of the optimum use CVODES either way)
     opt, res = feasible
-    other = "cvodes" if opt.scan_scheme.startswith("rk4") else "rk4"
+    other = "cvodes" if opt.starts.scheme.startswith("rk4") else "rk4"
     alt = StiffnessOptimizer("A", model=LITERAL, options=StiffnessOptions(scan=SCAN, scan_scheme=other),
                              min_lift=MIN_LIFT)
-    assert {opt.scan_scheme.split()[0], alt.scan_scheme.split()[0]} == {"rk4", "cvodes"}
-    for a, b in zip(opt.scan(21.0), alt.scan(21.0)):
+    assert {opt.starts.scheme.split()[0], alt.starts.scheme.split()[0]} == {"rk4", "cvodes"}
+    for a, b in zip(opt.starts.scan(21.0), alt.starts.scan(21.0)):
         assert a["params"] == b["params"] and a["amp_ok"] == b["amp_ok"]
         assert a["L"] == pytest.approx(b["L"], rel=1e-3) and a["PL"] == pytest.approx(b["PL"], rel=1e-3)
     res_alt = alt.optimize(alt.problem(21.0), check=False)

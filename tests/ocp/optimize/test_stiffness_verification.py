@@ -13,7 +13,9 @@ from ocp.periodic.collocation import Collocation
 from ocp.fourier import fourier_table
 from ocp.periodic.problem import PeriodicResult
 from ocp.simulate.shooting import ShootingOptions
-from ocp.optimize.stiffness import Attempt, StiffnessOptimizer, StiffnessOptions
+from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.solvers import Attempt
+from ocp.optimize.stiffness import StiffnessOptimizer
 from ocp.verification import Verification
 
 QUICK = dict(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,

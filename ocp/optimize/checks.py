@@ -1,0 +1,143 @@
+"""The tests a candidate optimum must pass, and its re-solve by shooting (accuracy).
+
+A collocation optimum counts only when its CVODES orbit is periodic, its Floquet multipliers are
+within the stability margin and the transient from rest reaches it (:func:`ocp.verification.judge`),
+and it is reported after a CVODES shooting re-solve in trust regions around it
+(:meth:`Checks.refine`). Every process that runs starts holds one (``StartSolvers.checks``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dynamics.equations import PARAM_NAMES
+from ocp.periodic.multiple_shooting import MultipleShooting
+from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
+from ocp.verification import Verification, judge
+
+
+class Checks:
+    """Verification and shooting refinement of the candidates of one optimizer's NLPs.
+
+    Parameters
+    ----------
+    solvers : ocp.optimize.solvers.StartSolvers
+        Whose collocation NLPs made the candidates (their orbit's start state and CVODES
+        checker), options, template and check transient are used.
+    """
+
+    def __init__(self, solvers):
+        self.solvers = solvers
+        self.model, self.options, self.template = solvers.model, solvers.options, solvers.template
+        self.transient = solvers.transient
+        self._refiners: dict = {}
+
+    def run_transient(self, params: dict):
+        """The check transient from rest (a SimulationResult; failures in its status)."""
+        return self.transient.run(**{n: params[n] for n in PARAM_NAMES})
+
+    def floquet(self, objective: str, x_start, pv, t0):
+        """(FloquetResult, "") of the CVODES orbit through ``x_start``, or (None, why) if CVODES failed."""
+        try:
+            return self.solvers.solver(objective).checker.floquet(x_start, pv, t0), ""
+        except RuntimeError as err:
+            return None, str(err).strip().splitlines()[-1] if str(err).strip() else "error"
+
+    def judge(self, L: float, PL: float, residual: float, floquet, transient) -> Verification:
+        """:func:`judge` with this optimizer's ``stability_margin`` and ``transient_rtol``."""
+        return judge(L, PL, residual, floquet, transient, self.options.stability_margin, self.options.transient_rtol)
+
+    def verify(self, objective: str, result: PeriodicResult) -> Verification:
+        """CVODES periodicity check, Floquet multipliers and the transient from rest of a collocation orbit."""
+        solver = self.solvers.solver(objective)
+        pv = np.array([result.params[n] for n in PARAM_NAMES])
+        x_start = solver.start_state(result)
+        chk = solver.checker.check(x_start, pv, result.t0)
+        if chk.status != "ok":
+            return Verification(False, f"rejected: CVODES check {chk.status}", chk.residual)
+        fl, why = self.floquet(objective, x_start, pv, result.t0)
+        if fl is None:
+            return Verification(False, f"rejected: Floquet failed: {why}", chk.residual)
+        return self.judge(result.L, result.PL, chk.residual, fl, self.run_transient(result.params))
+
+    def refiner(self, objective: str) -> PeriodicSolver:
+        """The shooting NLP of ``objective`` (same free stiffnesses, bounds and lift bound), built on first use.
+
+        Its build is instantaneous (the CVODES integrator is built lazily by CasADi), so every
+        process makes its own.
+        """
+        key = objective
+        if key not in self._refiners:
+            o = self.options
+            sopt = SolverOptions(tol=o.tol, max_iter=o.refine_max_iter, hessian="limited-memory",
+                                 ipopt={"mu_init": o.mu_init, **o.ipopt})
+            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
+            common = dict(self.solvers.common, options=sopt)
+            if objective == "feasibility":  # the exact orbit at fixed coefficients: nothing free
+                common = dict(options=sopt, analysis=o.analysis)
+            self._refiners[key] = PeriodicProblem(self.model, objective=objective, **min_L, **common).transcribe(
+                MultipleShooting(n_intervals=o.refine_intervals))
+        return self._refiners[key]
+
+    def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None):
+        """Re-solve an accepted collocation optimum by CVODES shooting, warm-started from it.
+
+        Trust regions ``StiffnessOptions.refine_trust`` are tried in turn: the free stiffnesses
+        within that relative distance of the collocation optimum (``inf``: the full bounds,
+        0: fixed, the exact orbit at the collocation stiffnesses). The first shooting optimum
+        that passes the checks (stable with the margin, reached from rest, residual <=
+        ``refine_tol``, L >= min_lift, amplitudes within bounds on the CVODES trajectory) is
+        returned. Why a sequence: near a fold of the orbit family the best stable point lies
+        on the stability margin; an unrestricted re-solve can cross it onto the unstable
+        branch, a smaller trust region stays on the stable side.
+
+        ``transient``: the check transient already run at ``result.params`` (the candidate's
+        verification), reused for the fixed-stiffness region instead of running it again.
+
+        Returns ``(PeriodicResult or None, Verification or None, why)``, ``why`` listing every
+        trust region's outcome.
+        """
+        o = self.options
+        notes = []
+        for delta in (o.refine_trust if trust is None else trust):
+            tag = "fixed stiffnesses" if delta == 0 else ("full bounds" if math.isinf(delta) else f"+-{100 * delta:g} %")
+            bounds = None
+            if math.isfinite(delta):
+                bounds = {n: (result.params[n] * (1 - delta), result.params[n] * (1 + delta)) for n in self.template.free}
+            try:
+                # fixed stiffnesses: the orbit alone (a lift bound the exact orbit misses by the
+                # discretization error would make that NLP infeasible; L is checked below)
+                nlp = self.refiner("feasibility") if delta == 0 else self.refiner(objective)
+                r = nlp.solve(**result.params, guess=(result.t, result.x), check=True,
+                              bounds=None if delta == 0 else bounds)
+            except (RuntimeError, ValueError) as err:
+                notes.append(f"{tag}: shooting failed: {err}")
+                continue
+            if not r.success:
+                notes.append(f"{tag}: shooting {r.status}")
+                continue
+            if objective == "max_PL" and r.L < self.template.min_lift - 1e-6:
+                notes.append(f"{tag}: L = {r.L:.6g} < {self.template.min_lift:g}")
+                continue
+            # at fixed stiffnesses the bound held at the collocation points; the exact orbit may
+            # pass it by the discretization error, which is not a change of the optimum
+            slack = 1e-3 if delta == 0 else 0.0
+            over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b * (1 + slack)]
+            if over:
+                notes.append(f"{tag}: breaks the amplitude bound of {', '.join(over)}")
+                continue
+            if not r.periodicity_residual <= o.refine_tol:
+                notes.append(f"{tag}: residual {r.periodicity_residual:.2g} > {o.refine_tol:g}")
+                continue
+            same = delta == 0 and transient is not None  # the same coefficients: the same transient
+            v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet,
+                           transient if same else self.run_transient(r.params))
+            if v.accepted:
+                edge = [n for n in self.template.free if bounds and 0 < delta
+                        and min(abs(r.params[n] - b) for b in bounds[n]) <= 1e-6 * abs(r.params[n])
+                        and min(abs(r.params[n] - b) for b in self.template.bounds[n]) > 1e-6 * abs(r.params[n])]
+                r.message = f"trust region {tag}" + (f", {', '.join(edge)} on its edge" if edge else "")
+                return r, v, "; ".join(notes)
+            notes.append(f"{tag}: {v.verdict}")
+        return None, None, "; ".join(notes)

@@ -1,0 +1,243 @@
+"""The settings of the collocation stiffness optimizer (:class:`StiffnessOptions`)."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from ocp.analysis import Analysis
+from ocp.periodic.collocation import Collocation
+from ocp.simulate.shooting import ShootingOptions
+
+SCAN_SCHEMES = ("auto", "rk4", "cvodes")
+AMPLITUDE_CONSTRAINTS = ("when_active", "always")
+REFINE_METHODS = ("shooting", "none")
+SCAN_SAMPLES_PER_WINGBEAT = 50
+"""Output samples per wingbeat of the scan transients (the NLP guesses are taken from them)."""
+
+
+@dataclass(frozen=True)
+class StiffnessOptions:
+    """Settings of the collocation stiffness optimizer.
+
+    Attributes
+    ----------
+    collocation : Collocation
+        Transcription of the wingbeat (intervals, degree, event alignment).
+    tol : float
+        Ipopt tolerance (collocation defects in rad per wingbeat).
+    max_iter : int
+        Ipopt iterations per start.
+    scan : dict
+        Coarse shooting scan: stiffness name -> values [-]; only free ones are used.
+    scan_wingbeats, scan_average : int
+        Wingbeats of each scan transient from rest, and how many are averaged.
+    scan_scheme : {"auto", "rk4", "cvodes"}
+        Integrator of the scan transients (and of the R3 start's guess). "rk4": the fixed-step
+        RK4 of :class:`ocp.simulate.rk4.SweepSimulator` (~20x faster than CVODES; compiled C when a
+        compiler is found, else CasADi's VM); "cvodes": ``ocp.simulate.shooting.Simulator`` at its
+        tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
+        ranks starting points and seeds Ipopt's guess, so it needs no error control; the
+        checks of the optimum (Floquet, the ``transient``) always use CVODES.
+    scan_rk4_steps_per_wingbeat : int
+        RK4 steps per wingbeat of the scan (a multiple of its 50 output samples per wingbeat;
+        default 100, the step ``ocp.simulate.rk4`` is checked against CVODES with).
+    agree_tol : float
+        Relative difference of PL and of every free stiffness under which a start agrees
+        with the best one.
+    lift_active_tol : float
+        ``L - min_lift`` below which the lift constraint counts as active [-].
+    transient : ShootingOptions
+        The check transient from rest (paper: 40 wingbeats, the last 10 averaged).
+    n_harmonics : int
+        Harmonics of the Fourier analysis of the optimal kinematics.
+    n_fourier_samples : int
+        Uniform samples of the optimal wingbeat fitted by the Fourier analysis.
+    threshold_growth : float
+        Factor between C_in steps of the max-L continuation of :meth:`lift_threshold`.
+    threshold_rtol : float
+        Relative width of the final C_in bracket of :meth:`lift_threshold`.
+    threshold_c_max, threshold_c_min : float
+        Largest and smallest C_in tried by :meth:`lift_threshold` [-].
+    amplitude_constraints : {"when_active", "always"}
+        How the amplitude bounds enter each Ipopt start. "when_active" (default): first solve
+        the NLP without them, its angles only boxed by |angle| <= 2 x bound (simple variable
+        bounds that keep the iterates from wandering off; the amplitude bound allows any offset,
+        so it does not imply the box); keep its optimum when every half peak-to-peak over the
+        collocation points is within the bound and the box is inactive (it is then a KKT
+        point of the constrained NLP, the amplitude constraints
+        inactive with zero multipliers); otherwise solve the constrained NLP from the same start
+        (built on first need). "always": the constrained NLP only. Same optima on all 24 Table IV
+        problems (L >= 1 and >= 0.08, to 5e-8), since the bound (pi/2) is far from active at
+        these C_in; but its 600 inactive inequalities (each angle at each point against a lifted
+        max/min) cost Ipopt 2-3x the iterations and 1.5x the time per iteration.
+    workers : int
+        Processes that run the Ipopt starts of a phase side by side, and the two checks of an
+        optimum (Floquet here, the transient in a worker): 1 (default) runs everything in this
+        process, 0 uses every core, n > 1 spawns n - 1 workers, each building its own copy
+        of the NLPs when the optimizer is built (so ``build_s`` includes them). Results do
+        not depend on it: every start is the same deterministic Ipopt run wherever it runs.
+    ipopt : dict
+        Further Ipopt options of both NLPs (name -> value), e.g. ``{"mumps_pivot_order": 7}``.
+    mu_init : float
+        Ipopt's initial barrier parameter. Default 1e-5, not Ipopt's 0.1: the best category-B
+        optima sit on the lower bounds of k_s and k_d (k_s = 20, k_d = 30), and a large initial
+        barrier pushes every start off those bounds into a worse basin (at C_in = 21,
+        min_lift = 0.08: PL 0.4927 with 0.1, against 0.5039 with 1e-5, confirmed by transients).
+    stability_margin : float
+        A candidate counts only when every Floquet multiplier of its CVODES orbit has
+        ``|mu| <= 1 - stability_margin``. Default 0.02: a multiplier of 0.98 still halves a
+        perturbation in ~34 wingbeats, about the 30 wingbeats the paper's transient runs before
+        it averages; closer to 1 the wing would not settle on the orbit within the transient
+        (the transient test below then rejects it anyway).
+    transient_rtol : float
+        A candidate counts only when the check ``transient`` from rest gives L and PL within
+        this relative difference of the orbit's (default 1 %): the paper's results are
+        transients from rest, so an orbit the wing does not reach from rest is no answer.
+    recovery_starts : int
+        When no converged start of a phase passes both tests, up to this many new starts are
+        made from the stable orbit the transient from rest reached at each rejected candidate's
+        stiffnesses (it lies on the stable branch), plus, in category B, a deviation-suppressed
+        start (R3's k_s, k_r with k_d at its upper bound).
+    refine : {"shooting", "none"}
+        Accuracy of the reported orbit. "shooting" (default): the accepted collocation optimum
+        is re-solved (same objective, constraints and free stiffnesses) by CVODES shooting
+        (``ocp.periodic.multiple_shooting.MultipleShooting``, rtol 1e-10), warm-started from it, so the
+        reported cycle is periodic to the integrator's tolerance; it is kept only if it passes
+        the same stability and transient tests, else the collocation optimum is reported
+        with its residual and the reason. Why not a finer collocation mesh: the quasi-steady
+        lift jumps at every sign change of the chord-normal velocity and the rotational
+        damping has a kink at every pitch-rate reversal; on the paper-implied orbits there are
+        up to four of the first, of which only two carry mesh nodes, and collocation then
+        converges at first order (20x4 -> 80x4 Radau: periodicity residual 1.8e-2 -> 5.6e-3
+        on R3; Gauss-Legendre 1.7e-3 -> 7.9e-5), far from 1e-6. "none": report the
+        collocation optimum.
+    refine_tol : float
+        The CVODES-re-integrated periodicity residual [rad, rad per wingbeat] a reported orbit
+        must meet; a row whose residual is larger says so in its message.
+    refine_intervals, refine_max_iter : int
+        Shooting intervals and Ipopt iterations of the refinement (limited-memory Hessian).
+    nlp_cache : str, optional
+        Folder of built collocation solvers (``ocp.cache.NLPCache``, ``SolverOptions.cache_dir``):
+        ``""`` the default folder, None (default) builds every time. A 20 x 4 NLP builds in
+        ~3-5 s and loads in ~1 s; each takes ~50 MB on disk. The studies turn it on.
+    jit : bool
+        Compile the collocation NLPs' functions to C (``SolverOptions.jit``) instead of
+        CasADi's virtual machine; needs ``nlp_cache=None``. Default False: the same optima,
+        no faster in Ipopt (0.78x) and minutes of compiling (``benchmarks/bench_jit.py``).
+    refine_trust : tuple of float
+        Relative trust regions of the free stiffnesses tried in turn by the refinement (see
+        ``ocp.optimize.checks.Checks.refine``): default +-5 %, +-0.5 %, +-0.2 %, +-0.05 %, then fixed
+        stiffnesses (the exact orbit at the collocation optimum); ``inf`` means the full
+        bounds. The small regions matter near a fold: at paper-implied B3 (C_in = 21) the
+        +-0.5 % optimum has L = 1 and max |mu| = 1.01 (rejected), the +-0.2 % one L = 1.0004
+        and 0.979 (accepted, on the stability margin), the fixed one L = 1.0019 and 0.968.
+        Why not the full bounds first: the collocation optimum is within 0.4 % in PL of the shooting one on
+        every Table IV problem measured, while an unrestricted limited-memory re-solve can
+        wander far (k_s to 199.8 at quick category B, CVODES failing on the way) before it
+        returns. A shooting optimum with a stiffness on a trust-region edge (not a Table III
+        bound) is reported as such: it is the best within that region, not a KKT point.
+    amplitude_bound : float
+        (MODEL.md 7) Table III bound on the stroke, rotation and deviation amplitudes [rad],
+        ``(max - min)/2 <= amplitude_bound``; the glyph was lost, pi/2 is the reading.
+    analysis : ocp.analysis.Analysis
+        How the optima are measured (L's wings, Table IV's Fourier basis and phase
+        reference); the check transient (``transient``) is given the same.
+    """
+
+    collocation: Collocation = Collocation(n_intervals=20, degree=4)
+    tol: float = 1e-8
+    max_iter: int = 500
+    scan: dict = field(default_factory=lambda: {"k_s": (25.0, 50.0, 100.0), "k_r": (4.0, 12.0),
+                                                "k_d": (50.0, 300.0, 3000.0)})
+    scan_wingbeats: int = 15
+    scan_average: int = 3
+    scan_scheme: str = "auto"
+    scan_rk4_steps_per_wingbeat: int = 100
+    agree_tol: float = 1e-3
+    lift_active_tol: float = 1e-5
+    transient: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
+    n_harmonics: int = 5
+    n_fourier_samples: int = 200
+    threshold_growth: float = 1.15
+    threshold_rtol: float = 2e-3
+    threshold_c_max: float = 1000.0
+    threshold_c_min: float = 1.0
+    amplitude_constraints: str = "when_active"
+    workers: int = 1
+    ipopt: dict = field(default_factory=dict)
+    mu_init: float = 1e-5
+    stability_margin: float = 0.02
+    transient_rtol: float = 0.01
+    recovery_starts: int = 4
+    refine: str = "shooting"
+    refine_tol: float = 1e-6
+    refine_intervals: int = 1
+    refine_max_iter: int = 50
+    refine_trust: tuple = (0.05, 0.005, 0.002, 0.0005, 0.0)
+    nlp_cache: str | None = None
+    jit: bool = False
+    amplitude_bound: float = math.pi / 2
+    analysis: Analysis = field(default_factory=Analysis)
+
+    def __post_init__(self):
+        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
+            object.__setattr__(self, "analysis", Analysis(**self.analysis))
+        if not isinstance(self.analysis, Analysis):
+            raise TypeError(f"StiffnessOptions.analysis must be an ocp.analysis.Analysis, "
+                            f"got {type(self.analysis).__name__}")
+        if not (0 < self.amplitude_bound <= math.pi):
+            raise ValueError(f"StiffnessOptions.amplitude_bound must lie in (0, pi] [rad], got {self.amplitude_bound!r}")
+        # the check transient measures what the optimizer measures
+        object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
+        if not isinstance(self.collocation, Collocation):
+            raise ValueError("StiffnessOptions.collocation must be an ocp.periodic.collocation.Collocation")
+        for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol", "mu_init"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
+        for name in ("max_iter", "scan_wingbeats", "scan_average", "n_harmonics", "n_fourier_samples"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 1):
+                raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
+        if self.scan_scheme not in SCAN_SCHEMES:
+            raise ValueError(f"StiffnessOptions.scan_scheme must be one of {SCAN_SCHEMES}, got {self.scan_scheme!r}")
+        v = self.scan_rk4_steps_per_wingbeat
+        if not (isinstance(v, (int, np.integer)) and v >= 1 and v % SCAN_SAMPLES_PER_WINGBEAT == 0):
+            raise ValueError("StiffnessOptions.scan_rk4_steps_per_wingbeat must be a positive multiple of "
+                             f"{SCAN_SAMPLES_PER_WINGBEAT}, got {v!r}")
+        if self.amplitude_constraints not in AMPLITUDE_CONSTRAINTS:
+            raise ValueError(f"StiffnessOptions.amplitude_constraints must be one of {AMPLITUDE_CONSTRAINTS}, "
+                             f"got {self.amplitude_constraints!r}")
+        if not (isinstance(self.workers, (int, np.integer)) and self.workers >= 0):
+            raise ValueError(f"StiffnessOptions.workers must be an integer >= 0 (0: every core), got {self.workers!r}")
+        if self.scan_average > self.scan_wingbeats:
+            raise ValueError("StiffnessOptions.scan_average must not exceed scan_wingbeats")
+        if not (0 <= self.stability_margin < 1):
+            raise ValueError(f"StiffnessOptions.stability_margin must lie in [0, 1), got {self.stability_margin!r}")
+        for name in ("transient_rtol", "refine_tol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
+        if self.refine not in REFINE_METHODS:
+            raise ValueError(f"StiffnessOptions.refine must be one of {REFINE_METHODS}, got {self.refine!r}")
+        for name in ("refine_intervals", "refine_max_iter"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 1):
+                raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
+        if not (len(self.refine_trust) >= 1 and all(v >= 0 for v in self.refine_trust)):
+            raise ValueError(f"StiffnessOptions.refine_trust must be a non-empty tuple of numbers >= 0, "
+                             f"got {self.refine_trust!r}")
+        if not (isinstance(self.recovery_starts, (int, np.integer)) and self.recovery_starts >= 0):
+            raise ValueError(f"StiffnessOptions.recovery_starts must be an integer >= 0, got {self.recovery_starts!r}")
+        if not self.threshold_growth > 1:
+            raise ValueError(f"StiffnessOptions.threshold_growth must be > 1, got {self.threshold_growth!r}")
+        if self.jit and self.nlp_cache is not None:
+            raise ValueError("StiffnessOptions: jit=True compiles the NLPs at every build and cannot be kept by "
+                             "nlp_cache; set nlp_cache=None (or jit=False)")
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["collocation"] = self.collocation.describe()
+        return d

@@ -1,0 +1,152 @@
+"""What each process that runs starts holds: the NLPs of one optimizer, how one start is run
+(:class:`Attempt`), and the checks of its candidates (:class:`ocp.optimize.checks.Checks`).
+
+The stiffness optimizer (:mod:`ocp.optimize.stiffness`) holds one :class:`StartSolvers` and, with
+``StiffnessOptions.workers > 1``, so does each spawned worker (:func:`solvers_from_spec`: the
+model travels as its ``dynamics.ModelSpec`` and is rebuilt there).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dynamics import Model, ModelSpec
+from ocp.fourier import ANGLE_ROWS
+from ocp.optimize.checks import Checks
+from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.problem import StiffnessProblem
+from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
+from ocp.simulate.shooting import Simulator
+from ocp.verification import Verification
+
+
+@dataclass
+class Attempt:
+    """One start of one NLP: where it came from and what Ipopt returned.
+
+    ``amplitude_constraints``: "inactive" (the optimum of the NLP without them satisfies
+    them) or "enforced" (solved with them; why, in parentheses, when the other NLP was tried first).
+    """
+
+    start: str
+    objective: str
+    result: PeriodicResult
+    amplitude_constraints: str = "enforced"
+    verification: "Verification | None" = None
+
+    @property
+    def success(self) -> bool:
+        return self.result.success
+
+    @property
+    def verdict(self) -> str:
+        """"accepted", "rejected: why", or "" when it was not verified."""
+        return "" if self.verification is None else self.verification.verdict
+
+
+class StartSolvers:
+    """The NLPs and the check transient of an optimizer: what this process and each worker hold.
+
+    Per objective ("max_L", "max_PL") one NLP without the amplitude constraints (angles boxed)
+    and one with them, each built on first use (see ``StiffnessOptions.amplitude_constraints``).
+
+    Parameters
+    ----------
+    model : dynamics.Model
+    options : StiffnessOptions
+    template : StiffnessProblem
+        Category, bounds and min_lift (fixed when the NLPs are built).
+    """
+
+    def __init__(self, model: Model, options: StiffnessOptions, template: StiffnessProblem):
+        o = options
+        if o.analysis.amplitude_definition != "half_peak_to_peak":
+            raise ValueError("the collocation optimizer bounds half peak-to-peak amplitudes only; use "
+                             "Analysis(amplitude_definition='half_peak_to_peak') or the ga-nm method")
+        self.model, self.options, self.template = model, options, template
+        self.amplitude_bounds = {a: o.amplitude_bound for a in ANGLE_ROWS}
+        self.box = {a: 2.0 * b for a, b in self.amplitude_bounds.items()}
+        free = template.free
+        sopt = SolverOptions(tol=o.tol, max_iter=o.max_iter, guess_wingbeats=o.scan_wingbeats,
+                             ipopt={"mu_init": o.mu_init, **o.ipopt}, cache_dir=o.nlp_cache, jit=o.jit)
+        self.common = dict(free=free, bounds={n: template.bounds[n] for n in free}, options=sopt,
+                            analysis=o.analysis)
+        self._nlps: dict = {}
+        for objective in ("max_L", "max_PL"):
+            self.nlp(objective, o.amplitude_constraints == "always")
+        self.transient = Simulator(model, o.transient)
+        self.checks = Checks(self)
+
+    def nlp(self, objective: str, amplitude_bounds: bool) -> PeriodicSolver:
+        """The ``objective`` NLP with or without the amplitude constraints (built on first use)."""
+        key = (objective, amplitude_bounds)
+        if key not in self._nlps:
+            if amplitude_bounds:
+                amp = dict(amplitude_bounds=self.amplitude_bounds, amplitude_mode="half_peak_to_peak")
+            else:  # only a box |angle| <= 2 x bound on the states (simple bounds: cheap for Ipopt)
+                amp = dict(amplitude_bounds=self.box, amplitude_mode="pointwise")
+            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
+            self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **amp,
+                                              **self.common).transcribe(self.options.collocation)
+        return self._nlps[key]
+
+    def solver(self, objective: str) -> PeriodicSolver:
+        """An NLP of ``objective`` that is already built (for the checks: both share one transcription)."""
+        return self._nlps.get((objective, False)) or self.nlp(objective, True)
+
+    def within_bounds(self, solver: PeriodicSolver, res: PeriodicResult) -> bool:
+        """Whether every angle's half peak-to-peak over the collocation points is within its bound,
+        and the box of the NLP without them is inactive (so its optimum is one of the constrained NLP)."""
+        ext = solver.point_extremes(res)
+        return all(0.5 * (ext[a][1] - ext[a][0]) <= b for a, b in self.amplitude_bounds.items()) and \
+            all(max(-ext[a][0], ext[a][1]) < (1.0 - 1e-6) * b for a, b in self.box.items())
+
+    def attempt(self, objective: str, params: dict, guess, start: str) -> Attempt:
+        """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised).
+
+        With ``amplitude_constraints="when_active"`` the NLP without the amplitude constraints
+        (angles boxed by 2 x bound) is solved first; its optimum is kept when it satisfies them at
+        every collocation point with the box inactive (it is then a KKT point of the constrained
+        NLP too, the constraints inactive with zero multipliers); otherwise, or if it failed,
+        the constrained NLP is solved from the same guess.
+        """
+        tried = ""
+        if self.options.amplitude_constraints == "when_active":
+            relaxed = self.nlp(objective, False)
+            res = self._solve(relaxed, params, guess)
+            if res.success and self.within_bounds(relaxed, res):
+                return Attempt(start, objective, res, "inactive")
+            if res.success:
+                # the relaxed optimum is a periodic orbit beyond the bound: a consistent start
+                # for the constrained NLP (the bound then active), tried before the raw guess,
+                # whose amplitudes may break the bound badly (paper-implied R3: 113 deg stroke)
+                warm = self._solve(self.nlp(objective, True), res.params, res)
+                if warm.success:
+                    return Attempt(start, objective, warm, "enforced (violated; from the relaxed optimum)")
+            tried = "violated" if res.success else f"relaxed NLP {res.status}"
+        res = self._solve(self.nlp(objective, True), params, guess)
+        return Attempt(start, objective, res, "enforced" + (f" ({tried})" if tried else ""))
+
+    @staticmethod
+    def _solve(solver: PeriodicSolver, params: dict, guess) -> PeriodicResult:
+        try:
+            return solver.solve(**params, guess=guess, check=False)
+        except (RuntimeError, ValueError) as err:
+            return PeriodicResult(status=f"failed: {err}", params=params)
+
+    # what workers are asked for by name (ocp.parallel.workers.SideBySide)
+    def verify(self, objective: str, result: PeriodicResult) -> Verification:
+        """:meth:`ocp.optimize.checks.Checks.verify`."""
+        return self.checks.verify(objective, result)
+
+    def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None):
+        """:meth:`ocp.optimize.checks.Checks.refine`."""
+        return self.checks.refine(objective, result, trust, transient)
+
+    def run_transient(self, params: dict):
+        """:meth:`ocp.optimize.checks.Checks.run_transient`."""
+        return self.checks.run_transient(params)
+
+
+def solvers_from_spec(spec: ModelSpec, options: StiffnessOptions, template: StiffnessProblem) -> StartSolvers:
+    """A worker's :class:`StartSolvers`, its model rebuilt from ``spec`` (deterministic: the caller's model)."""
+    return StartSolvers(spec.build(), options, template)

@@ -1,0 +1,192 @@
+"""Where the stiffness optimizer's Ipopt runs start (the start strategies).
+
+A start is ``(objective, params, guess, name)``: the NLP it runs, the coefficients it starts
+from, the wingbeat that guesses the orbit (a ``(t, x)`` pair, a previous ``PeriodicResult`` or
+``"shooting"``), and its name in the optimizer's records. :class:`Starts` makes them:
+
+- ``R3``: Table II's R3 stiffnesses (the paper's insect-like wingbeat), guessed by a transient;
+- ``scan``: the best point of a coarse shooting scan over the free stiffnesses
+  (``StiffnessOptions.scan``; by L for ``max_L``, by PL among the points with L >= min_lift for
+  ``max_PL``). By default the scan runs the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4`:
+  it only ranks starts, and every candidate is verified later;
+- ``continuation(C)``: an optimum of the same optimizer at another C_in;
+- ``max-L point``: phase 1's best orbit, as a start of phase 2;
+- when no candidate passed the checks, recovery starts: ``stable-branch(...)``, the stable
+  orbits the check transients reached at the rejected candidates' stiffnesses, and (k_d free)
+  ``stiff-deviation``, R3 with k_d at its upper bound.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+from dynamics import Model
+from ocp.optimize.options import SCAN_SAMPLES_PER_WINGBEAT, StiffnessOptions
+from ocp.optimize.problem import StiffnessProblem
+from ocp.periodic.problem import PeriodicResult
+from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
+
+R3_STIFFNESS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0}
+"""Case R3 of Table II (Section III's insect-like motion): the first start [-]."""
+
+
+@dataclass
+class FreshStarts:
+    """The starts of one C_in that need no earlier result: R3 and the scan's best points.
+
+    Attributes
+    ----------
+    r3 : dict
+        R3's stiffnesses at this C_in.
+    r3_run : SimulationResult
+        Its scan transient (the guess).
+    best_L, best_PL : dict
+        The scan points (:meth:`Starts.scan` rows) of the largest L, and of the largest PL
+        among those with L >= min_lift (``best_L`` when there is none); amplitudes within bound.
+    """
+
+    r3: dict
+    r3_run: SimulationResult
+    best_L: dict
+    best_PL: dict
+
+
+class Starts:
+    """The start strategies of one optimizer (its model, options and problem template).
+
+    Parameters
+    ----------
+    model : dynamics.Model
+    options : StiffnessOptions
+    template : StiffnessProblem
+        Category, free stiffnesses, bounds and min_lift.
+
+    Attributes
+    ----------
+    scanner : Simulator
+        The scan's simulator.
+    scheme : str
+        What it runs: "rk4", "rk4 (CasADi VM)" or "cvodes".
+    """
+
+    def __init__(self, model: Model, options: StiffnessOptions, template: StiffnessProblem):
+        self.model, self.options, self.template = model, options, template
+        self.scanner, self.scheme = self._build_scanner()
+        self._fallback = None
+
+    def _build_scanner(self):
+        """The scan's simulator and the scheme it runs ("rk4", "rk4 (CasADi VM)" or "cvodes")."""
+        o = self.options
+        sh = self._shooting()
+        if o.scan_scheme in ("auto", "rk4"):
+            steps = o.scan_rk4_steps_per_wingbeat // SCAN_SAMPLES_PER_WINGBEAT
+            try:
+                sim = SweepSimulator(self.model, SweepOptions(scheme="rk4", steps_per_sample=steps, shooting=sh,
+                                                              compile="always" if o.scan_scheme == "auto" else "auto"))
+                return sim, "rk4" if sim.compiled else "rk4 (CasADi VM)"
+            except RuntimeError:
+                if o.scan_scheme == "rk4":
+                    raise
+        return Simulator(self.model, sh), "cvodes"
+
+    def _shooting(self) -> ShootingOptions:
+        o = self.options
+        return ShootingOptions(n_wingbeats=o.scan_wingbeats, n_average=o.scan_average,
+                               samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT, analysis=o.analysis)
+
+    def params(self, values: dict, C_in: float) -> dict:
+        """The four coefficients of a start: the free stiffnesses of ``values``, the fixed ones, C_in."""
+        p = self.template.full_params({n: values[n] for n in self.template.free})
+        p["C_in"] = float(C_in)
+        return p
+
+    def scan(self, C_in: float) -> list[dict]:
+        """Coarse shooting scan over the free stiffnesses at ``C_in``: one dict per point
+        (params, result, L, PL, amp_ok)."""
+        free = self.template.free
+        axes = [self.options.scan[n] for n in free]
+        rows = []
+        for vals in itertools.product(*axes):
+            params = self.template.full_params(dict(zip(free, vals)))
+            params["C_in"] = float(C_in)
+            res = self.run(params)
+            rows.append(dict(params=params, result=res, L=res.L if res.success else -math.inf,
+                             PL=res.PL if res.success else -math.inf,
+                             amp_ok=res.success and max(res.stroke_amp, res.rotation_amp, res.deviation_amp)
+                             <= self.options.amplitude_bound))
+        return rows
+
+    def run(self, params: dict) -> SimulationResult:
+        """One scan transient; where fixed-step RK4 fails (e.g. blows up on category A's stiff
+        k_d = 5e4 at paper-implied amplitudes) it is rerun by CVODES, whose steps adapt."""
+        res = self.scanner.run(**params)
+        if res.success or self.scheme == "cvodes":
+            return res
+        if self._fallback is None:
+            self._fallback = Simulator(self.model, self._shooting())
+        return self._fallback.run(**params)
+
+    def fresh(self, C_in: float) -> FreshStarts:
+        """R3 and the scan at ``C_in`` (:class:`FreshStarts`)."""
+        r3 = self.params(R3_STIFFNESS, C_in)
+        scan = self.scan(C_in)
+        best_l = max(scan, key=lambda r: r["L"] if r["amp_ok"] else -math.inf)
+        feas = [r for r in scan if r["amp_ok"] and r["L"] >= self.template.min_lift]
+        best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
+        return FreshStarts(r3, self.run(r3), best_l, best_pl)
+
+    def max_L(self, fresh: FreshStarts | None, previous, C_in: float) -> list[tuple]:
+        """Phase 1's starts: R3 and the scan's best L (``fresh``), then continuation from
+        ``previous`` results' max-L orbits."""
+        starts = []
+        if fresh is not None:
+            if fresh.r3_run.success:
+                starts.append(("max_L", fresh.r3, fresh.r3_run.last_cycles(1), "R3"))
+            if fresh.best_L["result"].success:
+                starts.append(("max_L", fresh.best_L["params"], fresh.best_L["result"].last_cycles(1), "scan"))
+        for prev in previous:
+            prev_l = prev.extra.get("max_L_result")
+            if isinstance(prev_l, PeriodicResult) and prev_l.success:
+                starts.append(("max_L", {**prev_l.params, "C_in": C_in}, prev_l, f"continuation({prev.C_in:g})"))
+        return starts
+
+    def max_PL(self, fresh: FreshStarts | None, max_l_point: PeriodicResult | None, previous,
+               C_in: float) -> list[tuple]:
+        """Phase 2's starts: R3 and the scan's best PL (``fresh``), the max-L point (None: it was
+        already tried), then continuation from ``previous`` verified optima."""
+        starts = []
+        if fresh is not None:
+            if fresh.r3_run.success:
+                starts.append(("max_PL", fresh.r3, fresh.r3_run.last_cycles(1), "R3"))
+            if fresh.best_PL["result"].success:
+                starts.append(("max_PL", fresh.best_PL["params"], fresh.best_PL["result"].last_cycles(1), "scan"))
+        if max_l_point is not None:
+            lr = max_l_point
+            starts.append(("max_PL", lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point"))
+        for prev in previous:
+            prev_pl = prev.extra.get("periodic")
+            if isinstance(prev_pl, PeriodicResult) and prev_pl.success and prev.status == "ok":
+                starts.append(("max_PL", {**prev_pl.params, "C_in": C_in}, prev_pl, f"continuation({prev.C_in:g})"))
+        return starts
+
+    def recovery(self, objective: str, rejected: list, C_in: float, same) -> list[tuple]:
+        """New starts when no candidate passed: the stable orbits the transients reached at the
+        rejected candidates' stiffnesses (one per distinct orbit, ``same(a, b, "L")`` deciding,
+        at most ``recovery_starts``), and (k_d free) a deviation-suppressed start."""
+        starts, seen = [], []
+        for a in rejected:
+            tr = a.verification.transient if a.verification is not None else None
+            if tr is None or not tr.success or any(same(a, b, "L") for b in seen):
+                continue
+            seen.append(a)
+            starts.append((objective, dict(a.result.params), tr.last_cycles(1), f"stable-branch({a.start})"))
+            if len(starts) >= self.options.recovery_starts:
+                break
+        if "k_d" in self.template.free:
+            p = self.params({**R3_STIFFNESS, "k_d": self.template.bounds["k_d"][1]}, C_in)
+            sim = self.run(p)
+            if sim.success:
+                starts.append((objective, p, sim.last_cycles(1), "stiff-deviation"))
+        return starts

@@ -1,0 +1,85 @@
+"""ocp.optimize.starts: the start strategies of the stiffness optimizer, without any NLP."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from dynamics import Conventions, build_model
+from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.problem import StiffnessProblem
+from ocp.optimize.starts import R3_STIFFNESS, FreshStarts, Starts
+from ocp.periodic.problem import PeriodicResult
+from ocp.simulate.shooting import SimulationResult
+
+SCAN = {"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (300.0, 1000.0)}
+
+
+@pytest.fixture(scope="module")
+def starts():
+    opts = StiffnessOptions(scan=SCAN, scan_scheme="cvodes", scan_wingbeats=6, scan_average=2)
+    return Starts(build_model(Conventions.reading("literal")), opts, StiffnessProblem("B", 21.0, min_lift=0.08))
+
+
+def test_params_fill_the_fixed_coefficients():
+    opts = StiffnessOptions(scan=SCAN, scan_scheme="cvodes")
+    a = Starts(build_model(), opts, StiffnessProblem("A", 21.0))
+    assert a.params(R3_STIFFNESS, 23.0) == {"k_s": 33.92, "k_r": 8.0, "k_d": 50000.0, "C_in": 23.0}
+    assert a.scheme == "cvodes"
+
+
+def test_scan_is_the_full_factorial_of_the_free_stiffnesses(starts):
+    rows = starts.scan(21.0)
+    assert [(r["params"]["k_s"], r["params"]["k_d"]) for r in rows] == [(30.0, 300.0), (30.0, 1000.0),
+                                                                        (60.0, 300.0), (60.0, 1000.0)]
+    for r in rows:
+        assert r["result"].success and r["L"] == r["result"].L and r["PL"] == r["result"].PL
+        amp = max(r["result"].stroke_amp, r["result"].rotation_amp, r["result"].deviation_amp)
+        assert r["amp_ok"] == (amp <= starts.options.amplitude_bound)
+
+
+def test_fresh_starts_pick_the_scans_best_lift_and_best_feasible_power_loading(starts):
+    new = starts.fresh(21.0)
+    rows = starts.scan(21.0)
+    assert new.best_L["L"] == max(r["L"] for r in rows if r["amp_ok"])
+    feasible = [r for r in rows if r["amp_ok"] and r["L"] >= 0.08]
+    assert new.best_PL["PL"] == max(r["PL"] for r in feasible)
+    assert new.r3 == {**R3_STIFFNESS, "C_in": 21.0} and new.r3_run.success
+
+
+def _orbit(params):
+    t = np.linspace(0, 1, 5)
+    return PeriodicResult(status="ok", success=True, params=params, t=t, x=np.zeros((6, 5)))
+
+
+def test_phase_starts_in_their_order_with_continuation(starts):
+    ok = SimulationResult(params={}, status="ok", t=np.linspace(0, 3, 31), x=np.zeros((6, 31)))
+    fresh = FreshStarts({**R3_STIFFNESS, "C_in": 21.0}, ok, dict(params={"k_s": 30.0}, result=ok),
+                        dict(params={"k_s": 60.0}, result=ok))
+    prev = SimpleNamespace(C_in=19.0, status="ok", extra={"max_L_result": _orbit({"k_s": 40.0, "C_in": 19.0}),
+                                                           "periodic": _orbit({"k_s": 41.0, "C_in": 19.0})})
+    names = [s[3] for s in starts.max_L(fresh, [prev], 21.0)]
+    assert names == ["R3", "scan", "continuation(19)"]
+    phase2 = starts.max_PL(fresh, _orbit({"k_s": 50.0, "C_in": 21.0}), [prev], 21.0)
+    assert [s[3] for s in phase2] == ["R3", "scan", "max-L point", "continuation(19)"]
+    assert phase2[1][1] == {"k_s": 60.0}  # the scan's best PL, not its best L
+    assert phase2[3][1]["C_in"] == 21.0 and phase2[3][1]["k_s"] == 41.0  # continued to this C_in
+    assert all(s[0] == "max_PL" for s in phase2)
+    # no fresh starts and the max-L point already tried: continuation only
+    assert [s[3] for s in starts.max_PL(None, None, [prev], 21.0)] == ["continuation(19)"]
+    # a previous row that is not a verified optimum does not continue phase 2
+    prev.status = "failed: x"
+    assert starts.max_PL(None, None, [prev], 21.0) == []
+
+
+def test_recovery_starts_from_the_transients_of_distinct_rejected_candidates(starts):
+    def rejected(name, L):
+        tr = SimulationResult(params={}, status="ok", t=np.linspace(0, 3, 31), x=np.zeros((6, 31)))
+        return SimpleNamespace(start=name, result=SimpleNamespace(params={**R3_STIFFNESS, "C_in": 21.0}, L=L),
+                               verification=SimpleNamespace(transient=tr))
+
+    cands = [rejected("a", 1.0), rejected("b", 1.0), rejected("c", 2.0)]
+    same = lambda a, b, key: a.result.L == b.result.L  # noqa: E731
+    out = starts.recovery("max_PL", cands, 21.0, same)
+    names = [s[3] for s in out]
+    assert names[:2] == ["stable-branch(a)", "stable-branch(c)"]  # b is a's orbit
+    assert names[-1] == "stiff-deviation" and out[-1][1]["k_d"] == 7000.0  # k_d at its Table III bound
