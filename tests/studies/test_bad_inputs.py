@@ -65,6 +65,8 @@ def _cases(tmp_path: Path, results: Path):
         ("reproduce", [*fresh, "--quick", "--min-lift-extra", "inf"]),
         ("sweep", [*fresh, "--quick", "--workers", "-1"]),
         ("sweep", [*fresh, "--quick", "--k-r", "5", "1", "1"]),
+        ("category_a", [*fresh, "--quick", "--amplitude-bound", "200"]),
+        ("cases", [*fresh, "--quick", "--set", "lift_wings=3"]),
     ]
 
 
@@ -72,7 +74,7 @@ WORDS = ["existing file", "existing file", "cannot write", "under the file", "ca
          "other settings", "no fingerprint.json", "--c-in must be", "--c-in must be", "--c-in must be",
          "--workers must be", "--min-lift must be", "--reading", "unknown field 'no_such_field'", "smoothing must be",
          "expects NAME=VALUE", "--sweep-csv", "lacks the column", "--min-lift-extra must be", "--workers must be",
-         "STOP"]
+         "STOP", "--amplitude-bound must lie in", "lift_wings must be one of"]
 
 
 @pytest.mark.parametrize("i", range(len(WORDS)))
