@@ -35,8 +35,48 @@ READINGS = {
 analysis fields they change are ``ocp.analysis.READINGS``)."""
 
 
+class OpenChoices:
+    """What a frozen dataclass of named open choices provides (``Conventions`` here, and
+    ``ocp.analysis.Analysis``): each discrete field checked against ``_choices``, the named
+    readings of ``_readings``, copies with choices flipped, and its fields as data."""
+
+    _choices: dict = {}
+    _readings: dict = {}
+
+    def _check_choices(self):
+        for name, allowed in self._choices.items():
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"{type(self).__name__}.{name} must be one of {allowed}, got {value!r}")
+
+    @classmethod
+    def _named(cls, name: str):
+        try:
+            changes = cls._readings[name]
+        except KeyError:
+            raise ValueError(f"unknown reading {name!r}; choose one of {', '.join(cls._readings)}") from None
+        return cls(**changes)
+
+    def with_(self, **changes):
+        """A copy with some choices flipped (unknown names raise TypeError)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """Plain dict of every choice, for run records."""
+        return asdict(self)
+
+    @classmethod
+    def choices(cls) -> dict:
+        """The allowed values of every discrete choice."""
+        return dict(cls._choices)
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+
 @dataclass(frozen=True)
-class Conventions:
+class Conventions(OpenChoices):
     """The open choices of MODEL.md, with defaults (choice numbers refer to MODEL.md).
 
     Attributes
@@ -122,11 +162,11 @@ class Conventions:
     include_gravity: bool = True
     added_mass: str = "none"
 
+    _choices = _CHOICES
+    _readings = READINGS
+
     def __post_init__(self):
-        for name, allowed in _CHOICES.items():
-            value = getattr(self, name)
-            if value not in allowed:
-                raise ValueError(f"Conventions.{name} must be one of {allowed}, got {value!r}")
+        self._check_choices()
         if not (isinstance(self.n_blade_elements, int) and self.n_blade_elements >= 1):
             raise ValueError(f"Conventions.n_blade_elements must be a positive integer, got {self.n_blade_elements!r}")
         if not (math.isfinite(self.smoothing) and self.smoothing >= 0):
@@ -144,11 +184,7 @@ class Conventions:
         A reading also fixes how Table IV is measured (its Fourier basis): those choices are
         ``ocp.analysis.Analysis``, and ``ocp.analysis.reading(name)`` gives both.
         """
-        try:
-            changes = READINGS[name]
-        except KeyError:
-            raise ValueError(f"unknown reading {name!r}; choose one of {', '.join(READINGS)}") from None
-        return cls(**changes)
+        return cls._named(name)
 
     @property
     def drive_factor(self) -> float:
@@ -158,20 +194,3 @@ class Conventions:
     def reading_name(self) -> str:
         """The named reading these conventions are, or ``"custom"``."""
         return next((n for n in READINGS if self == Conventions.reading(n)), "custom")
-
-    def with_(self, **changes) -> "Conventions":
-        """A copy with some choices flipped (unknown names raise TypeError)."""
-        return replace(self, **changes)
-
-    def as_dict(self) -> dict:
-        """Plain dict of every choice, for run records."""
-        return asdict(self)
-
-    @staticmethod
-    def choices() -> dict:
-        """The allowed values of every discrete choice."""
-        return dict(_CHOICES)
-
-    @classmethod
-    def field_names(cls) -> list[str]:
-        return [f.name for f in fields(cls)]

@@ -14,9 +14,10 @@ A named reading of the paper fixes choices on both sides: :func:`reading` gives 
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 
 from dynamics import Conventions
+from dynamics.conventions import OpenChoices
 
 _CHOICES = {
     "lift_wings": (2, 1),
@@ -36,7 +37,7 @@ readings)."""
 
 
 @dataclass(frozen=True)
-class Analysis:
+class Analysis(OpenChoices):
     """How the numbers of a wingbeat are measured (choice numbers refer to MODEL.md).
 
     Attributes
@@ -75,37 +76,16 @@ class Analysis:
     fourier_basis: str = "cos"
     deviation_phase: str = "raw"
 
+    _choices = _CHOICES
+    _readings = READINGS
+
     def __post_init__(self):
-        for name, allowed in _CHOICES.items():
-            value = getattr(self, name)
-            if value not in allowed:
-                raise ValueError(f"Analysis.{name} must be one of {allowed}, got {value!r}")
+        self._check_choices()
 
     @classmethod
     def reading(cls, name: str) -> "Analysis":
         """The analysis choices of a named reading of the paper (see :func:`reading`)."""
-        try:
-            changes = READINGS[name]
-        except KeyError:
-            raise ValueError(f"unknown reading {name!r}; choose one of {', '.join(READINGS)}") from None
-        return cls(**changes)
-
-    def with_(self, **changes) -> "Analysis":
-        """A copy with some choices flipped (unknown names raise TypeError)."""
-        return replace(self, **changes)
-
-    def as_dict(self) -> dict:
-        """Plain dict of every choice, for run records."""
-        return asdict(self)
-
-    @staticmethod
-    def choices() -> dict:
-        """The allowed values of every choice."""
-        return dict(_CHOICES)
-
-    @classmethod
-    def field_names(cls) -> list[str]:
-        return [f.name for f in fields(cls)]
+        return cls._named(name)
 
 
 def reading(name: str) -> tuple[Conventions, Analysis]:

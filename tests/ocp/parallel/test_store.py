@@ -1,23 +1,12 @@
 """ocp.parallel.store: the resumable CSV of a sweep and its model record."""
-import csv
 import math
 
 import pytest
 
-from ocp import ShootingOptions
-from ocp.parallel.grid import axis_values, COLUMNS, SweepGrid
+from ocp.parallel.grid import COLUMNS
 from ocp.parallel.store import SweepStore
 from ocp.parallel.sweep import run_sweep
-from ocp.simulate.rk4 import SweepOptions
-
-SHORT = ShootingOptions(n_wingbeats=4, n_average=2, samples_per_wingbeat=100)
-FAST = SweepOptions(shooting=SHORT)
-GRID = SweepGrid(axis_values(4, 12, 8), axis_values(70, 1410, 670))  # 2 x 3 cases
-
-
-def read_rows(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+from tests.ocp.parallel._cases import FAST, GRID, read_rows
 
 
 def test_resume_after_stop_computes_only_missing_rows(tmp_path):

@@ -1,23 +1,12 @@
 """ocp.parallel.sweep: failed cases, process pools, dask and the model each worker is sent."""
-import csv
 
 import pytest
 
 from dynamics import build_model
-from ocp import ShootingOptions
-from ocp.parallel.grid import axis_values, SweepGrid
 from ocp.parallel.sweep import case_row, run_sweep
-from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+from ocp.simulate.rk4 import SweepSimulator
 from studies.regions import finish_regions
-
-SHORT = ShootingOptions(n_wingbeats=4, n_average=2, samples_per_wingbeat=100)
-FAST = SweepOptions(shooting=SHORT)
-GRID = SweepGrid(axis_values(4, 12, 8), axis_values(70, 1410, 670))  # 2 x 3 cases
-
-
-def read_rows(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+from tests.ocp.parallel._cases import FAST, GRID, read_rows
 
 
 def test_failed_case_is_a_row_and_the_sweep_goes_on(tmp_path):
