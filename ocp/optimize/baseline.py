@@ -13,7 +13,8 @@ Why pymoo
     feasibility-first constraint handling built in (a feasible individual beats an infeasible
     one, two infeasible ones compare by total violation, two feasible ones by the objective),
     a local seeded ``numpy.random.Generator`` (no global seeding) and an ask/tell interface,
-    so the population is evaluated by our own process pool. scipy's
+    so the population is evaluated by our own workers (``ocp.parallel.workers.SideBySide``,
+    the optimizer's). scipy's
     ``differential_evolution`` is a cousin, not a GA (mutation by scaled difference vectors,
     no crossover of parents chosen by selection), so it is not offered as "the paper's GA".
 
@@ -56,10 +57,8 @@ incumbent (by the feasibility rule) changes.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Callable, Protocol
 
@@ -68,6 +67,7 @@ import numpy as np
 from dynamics.equations import PARAM_NAMES
 
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
+from ocp.parallel.workers import SideBySide
 from ocp.periodic.problem import describe_transcription, shooting_solver
 from ocp.simulate.shooting import ShootingOptions
 from ocp.optimize.options import StiffnessOptions
@@ -121,7 +121,8 @@ class GANelderMeadOptions:
     penalty : float
         Weight ``mu`` of the total violation in Nelder-Mead's ``-PL + mu * V`` [s/m].
     workers : int
-        Processes evaluating the GA population; 1 evaluates in-process, 0 uses every core.
+        Processes evaluating the GA population, this one included; 1 evaluates in-process, 0
+        uses every core.
     shooting : ShootingOptions
         The transient of one evaluation (paper: 40 wingbeats, the last 10 averaged).
     orbit_check : bool
@@ -343,14 +344,16 @@ class UnitBox:
         return np.array([(values[n] - self.lo[n]) / (self.hi[n] - self.lo[n]) for n in self.names])
 
 
-def _worker_init(objective):
-    """Process-pool initializer: keep this worker's objective and build its Simulator now."""
-    _worker_init.objective = objective  # per-process slot, set only inside pool workers
-    getattr(objective, "simulator", None)
+class _Measuring:
+    """What this process and each population worker hold (``ocp.parallel.workers.SideBySide``,
+    the optimizer's mechanism): the objective, its Simulator built at once."""
 
+    def __init__(self, objective):
+        self.objective = objective
+        getattr(objective, "simulator", None)
 
-def _worker_eval(params: dict) -> "Measured":
-    return Measured.of(_worker_init.objective(params))
+    def measure(self, params: dict) -> "Measured":
+        return Measured.of(self.objective(params))
 
 
 class _Evaluations:
@@ -373,7 +376,7 @@ class _Evaluations:
         todo_values = [dict(zip(self.box.names, k)) for k in todo]
         params = [self.problem.full_params(v) for v in todo_values]
         if self.pool is not None and len(params) > 1:
-            measured = list(self.pool.map(_worker_eval, params))
+            measured = self.pool.run([("measure", (p,)) for p in params])
         else:
             measured = [Measured.of(self.objective(p)) for p in params]
         wall = time.perf_counter() - self.tic
@@ -447,16 +450,16 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
 
     pool = None
     if options.n_workers > 1:
-        # spawn: forking a process that has loaded CasADi/SUNDIALS is not safe
-        pool = ProcessPoolExecutor(options.n_workers, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_init, initargs=(objective,))
+        # the objective travels as it pickles (a TransientObjective as its ModelSpec); this
+        # process evaluates its share beside the n_workers - 1 spawned workers
+        pool = SideBySide(_Measuring(objective), _Measuring, (objective,), options.n_workers)
     try:
         evals = _Evaluations(problem, box, objective, amplitude_bound, pool, progress)
         ga_best = _run_ga(pm, options, box, evals, say)
         n_ga = evals.n
     finally:
         if pool is not None:
-            pool.shutdown()
+            pool.close()
 
     nm_message, nm_nit = "skipped (nm_max_evaluations = 0)", 0
     if options.nm_max_evaluations > 0:
