@@ -95,20 +95,74 @@ class Checks:
         ``transient``: the check transient already run at ``result.params`` (the candidate's
         verification), reused for the fixed-stiffness region instead of running it again.
 
+        When none is accepted and ``result`` had its amplitude constraints enforced
+        (:meth:`bounded`), the same loop runs with :meth:`reversal_refiner` (nodes on the stroke
+        reversals, phi's amplitude bound on them) over the nonzero ``StiffnessOptions.refine_trust``
+        regions (the given ``trust`` may hold only 0: the optimizer asks for the exact orbit
+        alone where the bounds were enforced).
+
         Returns ``(PeriodicResult or None, Verification or None, why)``, ``why`` listing every
         trust region's outcome.
         """
         o = self.options
+        regions = o.refine_trust if trust is None else trust
+        r, v, notes = self._refine_in(objective, result, regions, transient, reversal=False)
+        if r is None and self.bounded(result):
+            # the plain shooting NLP has no amplitude bound: its optimum breaks an active one and
+            # its exact orbit at fixed stiffnesses misses a bound by the discretization error
+            r, v, more = self._refine_in(objective, result, tuple(d for d in o.refine_trust if d > 0), None,
+                                         reversal=True)
+            notes += more
+        return r, v, "; ".join(notes)
+
+    def bounded(self, result: PeriodicResult) -> bool:
+        """Whether ``result`` came from a collocation NLP with the amplitude constraints enforced
+        (its half peak-to-peak max/min variables are in its decision vector)."""
+        return any(f"max_{a}" in result.variables for a in self.solvers.amplitude_bounds)
+
+    def reversal_refiner(self, objective: str) -> PeriodicSolver:
+        """The shooting NLP of ``objective`` with nodes on the two stroke reversals and the stroke's
+        amplitude bound on them, built on first use.
+
+        ``MultipleShooting(events=("reversal", "reversal"))``: the nodes are where dphi = 0, so
+        phi's half peak-to-peak is exactly ``|phi(X1) - phi(X0)| / 2`` and its bound a smooth
+        constraint. Only phi is bounded in the NLP (the nodes are not the extremes of theta and
+        psi); every angle's bound is checked on the trajectory afterwards, as in :meth:`refine`.
+        """
+        key = ("reversal", objective)
+        if key not in self._refiners:
+            o = self.options
+            sopt = SolverOptions(tol=o.tol, max_iter=o.refine_max_iter, hessian="limited-memory",
+                                 ipopt={"mu_init": o.mu_init, **o.ipopt})
+            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
+            amp = dict(amplitude_bounds={"phi": self.solvers.amplitude_bounds["phi"]},
+                       amplitude_mode="half_peak_to_peak")
+            self._refiners[key] = PeriodicProblem(
+                self.model, objective=objective, **min_L, **amp, **dict(self.solvers.common, options=sopt)
+            ).transcribe(MultipleShooting(n_intervals=2, events=("reversal", "reversal")))
+        return self._refiners[key]
+
+    def _refine_in(self, objective: str, result: PeriodicResult, regions, transient, reversal: bool):
+        """The trust-region loop of :meth:`refine` with the plain or the reversal-node shooting NLP.
+
+        Returns ``(PeriodicResult or None, Verification or None, notes)``.
+        """
+        o = self.options
         notes = []
-        for delta in (o.refine_trust if trust is None else trust):
+        prefix = "reversal-node shooting, " if reversal else ""
+        for delta in regions:
             tag = "fixed stiffnesses" if delta == 0 else ("full bounds" if math.isinf(delta) else f"+-{100 * delta:g} %")
+            tag = prefix + tag
             bounds = None
             if math.isfinite(delta):
                 bounds = {n: (result.params[n] * (1 - delta), result.params[n] * (1 + delta)) for n in self.template.free}
             try:
                 # fixed stiffnesses: the orbit alone (a lift bound the exact orbit misses by the
                 # discretization error would make that NLP infeasible; L is checked below)
-                nlp = self.refiner("feasibility") if delta == 0 else self.refiner(objective)
+                if reversal:
+                    nlp = self.reversal_refiner(objective)
+                else:
+                    nlp = self.refiner("feasibility") if delta == 0 else self.refiner(objective)
                 r = nlp.solve(**result.params, guess=(result.t, result.x), check=True,
                               bounds=None if delta == 0 else bounds)
             except (RuntimeError, ValueError) as err:
@@ -138,6 +192,6 @@ class Checks:
                         and min(abs(r.params[n] - b) for b in bounds[n]) <= 1e-6 * abs(r.params[n])
                         and min(abs(r.params[n] - b) for b in self.template.bounds[n]) > 1e-6 * abs(r.params[n])]
                 r.message = f"trust region {tag}" + (f", {', '.join(edge)} on its edge" if edge else "")
-                return r, v, "; ".join(notes)
+                return r, v, notes
             notes.append(f"{tag}: {v.verdict}")
-        return None, None, "; ".join(notes)
+        return None, None, notes

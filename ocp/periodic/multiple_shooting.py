@@ -5,6 +5,13 @@ Each of ``n_intervals`` equal intervals is integrated by CVODES from its node ``
 (periodicity). Cycle integrals are CVODES quadratures. The NLP is MX (an integrator is not
 SX-expandable) and its derivatives come from CVODES sensitivities, so the exact Hessian is
 expensive: limited-memory is the default here. For comparison with collocation, not speed.
+
+With ``events=("reversal", "reversal")`` the nodes that open each segment sit on the stroke
+reversals, pinned by ``dphi(X_node) = 0`` at free event times ``tk``; the segments between them
+are cut into equal intervals of free length, each integrated on tau in [0, 1] with time
+scaling (``dx/dtau = h f(t_start + h tau, x, p)``). The nodes then carry the stroke's extremes,
+so a half peak-to-peak bound on phi over ``Discretized.points`` is exact (a smooth constraint
+on two nodes), which uniform nodes cannot give: their extremes fall between them.
 """
 from __future__ import annotations
 
@@ -17,6 +24,12 @@ from ocp.periodic.base import Discretized, Transcription
 from ocp.periodic.floquet import shift_time
 from ocp.packing import NamedVector
 
+
+EVENTS = ("reversal",)
+"""``MultipleShooting.events`` names: "reversal" is a zero of the stroke rate dphi (state row 3)."""
+DPHI = 3
+MIN_SEGMENT = 0.05
+"""Smallest allowed time between two aligned events [wingbeats] (as the collocation's)."""
 
 DERIVATIVES = {"adjoint": 1.0, "forward": 0.0, "auto": None}
 """``MultipleShooting.derivatives`` -> CasADi ``ad_weight`` of the interval integrator (None: CasADi's default)."""
@@ -44,8 +57,13 @@ class MultipleShooting(Transcription):
         the other parameters) that CasADi's choice ("auto" = "forward" here) integrates.
         Measured on the refinement of the category-B optimum at C_in = 21 (3 trust-region
         shooting solves, 2 shared cores): Jacobian time 33.1 s -> 10.9 s, the solves 35.7 s
-        -> 13.5 s, the same optimum to 1e-10; ``tests/ocp/test_multiple_shooting.py`` checks
+        -> 13.5 s, the same optimum to 1e-10; ``tests/ocp/periodic/test_multiple_shooting.py`` checks
         both modes against finite differences.
+    events : tuple of {"reversal"}
+        Cyclic sequence of events that carry the node opening each segment (``()``, the
+        default: equal intervals from t = 0). ``("reversal", "reversal")``: nodes on the two
+        stroke reversals (dphi = 0), the stroke's extremes, at free times; ``n_intervals`` is
+        split evenly between the segments (at least one each).
     """
 
     n_intervals: int = 4
@@ -54,6 +72,7 @@ class MultipleShooting(Transcription):
     hessian: str = "limited-memory"
     n_sub: int = 200
     derivatives: str = "adjoint"
+    events: tuple = ()
 
     sym_type = ca.MX
 
@@ -67,20 +86,51 @@ class MultipleShooting(Transcription):
         if self.derivatives not in DERIVATIVES:
             raise ValueError(f"MultipleShooting.derivatives must be one of {tuple(DERIVATIVES)}, "
                              f"got {self.derivatives!r}")
+        object.__setattr__(self, "events", tuple(self.events or ()))
+        bad = [e for e in self.events if e not in EVENTS]
+        if bad:
+            raise ValueError(f"MultipleShooting.events must be names among {EVENTS}, got {bad}")
+        if self.n_intervals < len(self.events):
+            raise ValueError(f"MultipleShooting.n_intervals ({self.n_intervals}) must be >= the number of events "
+                             f"({len(self.events)})")
+
+    @property
+    def segments(self) -> list[int]:
+        """Intervals in each segment between events (one segment when not aligned)."""
+        base, extra = divmod(self.n_intervals, max(1, len(self.events)))
+        return [base + (1 if e < extra else 0) for e in range(max(1, len(self.events)))]
+
+    def _node_times(self, T):
+        """Start time and length of every interval [wingbeats] from the event times ``T``."""
+        starts, lengths = [], []
+        segs = self.segments
+        for e, m in enumerate(segs):
+            a = T[e]
+            b = T[e + 1] if e + 1 < len(segs) else T[0] + 1.0
+            for i in range(m):
+                starts.append(a + (b - a) * (i / m))
+                lengths.append((b - a) / m)
+        return starts, lengths
 
     def describe(self) -> dict:
-        return dict(method="multiple_shooting" if self.n_intervals > 1 else "single_shooting",
-                    n_intervals=int(self.n_intervals), rtol=self.rtol)
+        d = dict(method="multiple_shooting" if self.n_intervals > 1 else "single_shooting",
+                 n_intervals=int(self.n_intervals), rtol=self.rtol)
+        if self.events:
+            d.update(method="reversal_shooting", events="+".join(self.events))
+        return d
 
     def declare(self, w: NamedVector, n_x: int) -> None:
         w.add("X", (n_x, self.n_intervals))
+        if self.events:
+            w.add("tk", len(self.events))
 
     def discretize(self, model, blocks: dict, p) -> Discretized:
+        if self.events:
+            return self._aligned(model, blocks, p)
         M = self.n_intervals
         h = 1.0 / M
         shifted = shift_time(model.ode)
-        # SUNDIALS' own warnings would print for every wild Ipopt iterate; failures reach Ipopt
-        opts = dict(abstol=self.atol, reltol=self.rtol, max_num_steps=100000, disable_internal_warnings=True)
+        opts = self._options()
         weight = DERIVATIVES[self.derivatives]
         F = ca.integrator("shoot_interval", "cvodes", shifted, 0.0, h,
                           opts if weight is None else dict(opts, ad_weight=weight))
@@ -116,3 +166,96 @@ class MultipleShooting(Transcription):
         return Discretized(constraints=cons, integrals=integral, x0=X[:, 0], t0=0.0, points=X,
                            state_blocks=("X",), guess=guess, trajectory=trajectory, start=start,
                            lbx={}, ubx={})
+
+    def _options(self):
+        # SUNDIALS' own warnings would print for every wild Ipopt iterate; failures reach Ipopt
+        return dict(abstol=self.atol, reltol=self.rtol, max_num_steps=100000, disable_internal_warnings=True)
+
+    def _aligned(self, model, blocks: dict, p) -> Discretized:
+        """Nodes on the events at free times: every interval scaled to tau in [0, 1]."""
+        N, E = self.n_intervals, len(self.events)
+        scaled = scale_time(model.ode)
+        opts = self._options()
+        weight = DERIVATIVES[self.derivatives]
+        F = ca.integrator("shoot_scaled", "cvodes", scaled, 0.0, 1.0,
+                          opts if weight is None else dict(opts, ad_weight=weight))
+        X, tk = blocks["X"], blocks["tk"]
+        T = [tk[e] for e in range(E)]
+        starts, lengths = self._node_times(T)
+        P = ca.vertcat(ca.repmat(p, 1, N), ca.horzcat(*starts), ca.horzcat(*lengths))
+        sol = F.map(N)(x0=X, p=P)
+        nxt = ca.horzcat(X[:, 1:], X[:, 0]) if N > 1 else X
+        cons = [("continuity", sol["xf"] - nxt, 0.0, 0.0)]
+        first = np.cumsum([0] + self.segments[:-1])
+        for e in range(E):
+            # dphi is in rad per wingbeat, as the continuity rows
+            cons.append((f"event[{e}]", X[DPHI, int(first[e])], 0.0, 0.0))
+        # every segment at least MIN_SEGMENT long (and so the cycle's times in order)
+        seg = [T[e + 1] - T[e] for e in range(E - 1)] + [T[0] + 1.0 - T[E - 1]]
+        if E > 1:
+            cons.append(("segments", ca.vertcat(*seg), MIN_SEGMENT, 1.0))
+        integral = ca.sum2(sol["qf"])
+        grid = np.linspace(0.0, 1.0, self.n_sub + 1)
+        dense = ca.integrator("shoot_scaled_dense", "cvodes", scaled, 0.0, grid[1:], opts)
+        transcription = self
+
+        def guess(x_of_t, pv):
+            T0 = transcription._guess_events(x_of_t)
+            st, _ = transcription._node_times(list(T0))
+            return {"X": x_of_t(np.array(st)), "tk": T0}
+
+        def trajectory(values, t):
+            Xv = np.asarray(values["X"], dtype=float).reshape(-1, N, order="F")
+            Tv = np.atleast_1d(np.asarray(values["tk"], dtype=float)).ravel()
+            pv = np.asarray(values["_p"], dtype=float)
+            st, ln = transcription._node_times(list(Tv))
+            tt, xx = [], []
+            for k in range(N):
+                out = dense(x0=Xv[:, k], p=np.concatenate([pv, [st[k], ln[k]]]))
+                tt.append(st[k] + ln[k] * grid)
+                xx.append(np.hstack([Xv[:, k:k + 1], np.array(out["xf"])]))
+            tt, xx = np.concatenate(tt), np.hstack(xx)
+            tq = Tv[0] + np.mod(np.asarray(t, dtype=float) - Tv[0], 1.0)
+            return np.vstack([np.interp(tq, tt, xx[i]) for i in range(xx.shape[0])])
+
+        def start(values):
+            return float(np.atleast_1d(values["tk"])[0])
+
+        return Discretized(constraints=cons, integrals=integral, x0=X[:, 0], t0=T[0], points=X[:, first],
+                           state_blocks=("X",), guess=guess, trajectory=trajectory, start=start,
+                           lbx={"tk": -1.0}, ubx={"tk": 2.0})
+
+    def _guess_events(self, x_of_t) -> np.ndarray:
+        """Event times [wingbeats] of a guessed cycle: the zeros of its dphi, one per event.
+
+        Two events take the times of phi's minimum and maximum (robust to a wiggle of dphi
+        near a reversal); otherwise the first zeros, or an even spread when too few.
+        """
+        E = len(self.events)
+        tg = np.linspace(0.0, 1.0, 4001)
+        xs = x_of_t(tg)
+        if E == 2:
+            return np.sort(tg[[int(np.argmin(xs[0])), int(np.argmax(xs[0]))]])
+        v = xs[DPHI]
+        idx = np.where(np.sign(v[:-1]) * np.sign(v[1:]) < 0)[0]
+        zeros = tg[idx] - v[idx] * (tg[idx + 1] - tg[idx]) / (v[idx + 1] - v[idx])
+        if zeros.size >= E:
+            return zeros[:E]
+        return (zeros[0] if zeros.size else 0.0) + np.arange(E) / E
+
+
+def scale_time(ode: ca.Function) -> ca.Function:
+    """The DAE-signature ``ode`` on tau in [0, 1] of an interval [t_s, t_s + h].
+
+    ``p -> [p; t_s; h]``, ``t = t_s + h tau``, and the rates and quadratures times ``h``
+    (wingbeats), so one integrator over [0, 1] serves intervals of free start and length.
+    """
+    tau = ca.MX.sym("tau")
+    x = ca.MX.sym("x", ode.size1_in("x"))
+    z = ca.MX.sym("z", ode.size1_in("z"))
+    p = ca.MX.sym("p", ode.size1_in("p"))
+    u = ca.MX.sym("u", ode.size1_in("u"))
+    ts, h = ca.MX.sym("t_s"), ca.MX.sym("h")
+    out = ode(t=ts + h * tau, x=x, z=z, p=p, u=u)
+    return ca.Function(f"{ode.name()}_scaled", [tau, x, z, ca.vertcat(p, ts, h), u],
+                       [h * out["ode"], out["alg"], h * out["quad"], out["zero"]], ca.dyn_in(), ca.dyn_out())

@@ -3,15 +3,21 @@
 Fast tests judge synthetic candidates; slow ones run the paper-implied category B problem at
 C_in = 21, where the best converged start is an unstable orbit (max |mu| ~ 1.5, its transient
 from rest 4 % off in L) and must be rejected, and a refinement by CVODES shooting of category
-A optima, checked against the collocation orbit and the periodicity target.
+A optima, checked against the collocation orbit and the periodicity target; and the paper-implied
+category B optimum at C_in = 15, on both the lift and the stroke-amplitude bound, which only the
+shooting between the stroke reversals (amplitude bound on its nodes) refines.
 """
+import math
 
+import numpy as np
 import pytest
 
 from dynamics import Conventions, build_model
+from dynamics.equations import PARAM_NAMES
 from ocp.periodic.collocation import Collocation
 from ocp.fourier import fourier_table
 from ocp.periodic.problem import PeriodicResult
+from ocp.periodic.floquet import OnePeriod
 from ocp.simulate.shooting import ShootingOptions
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.solvers import Attempt
@@ -111,3 +117,45 @@ def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation
     # the Fourier column is that of the refined orbit
     pr = res.extra["refined_periodic"]
     assert res.extra["fourier"] == fourier_table(pr.t[:-1], pr.x[:, :-1], opt.options.analysis.fourier_basis)
+
+
+def test_only_results_solved_with_the_amplitude_constraints_count_as_bounded(quick_a):
+    # the half peak-to-peak NLP carries max_/min_ variables; the boxed one (bounds inactive) has none
+    checks = quick_a.solvers.checks
+    assert checks.bounded(PeriodicResult(status="ok", variables={"X": 0.0, "max_phi": 1.0, "min_phi": -1.0}))
+    assert not checks.bounded(PeriodicResult(status="ok", variables={"X": 0.0, "mean_lift": 0.1}))
+
+
+@pytest.mark.slow
+def test_optimum_on_the_stroke_bound_is_refined_by_shooting_between_reversals():
+    # paper-implied category B at C_in = 15 (the benchmark's optimum after backward continuation:
+    # k_s 53.74, k_r 8.774, k_d 55.59) lies on L >= 1 and on (max phi - min phi) / 2 <= pi/2. The
+    # exact orbit at these stiffnesses misses L >= 1 by the discretization error; shooting with
+    # the stroke's extremes as nodes carries the bound and must meet every check
+    opt = StiffnessOptimizer("B", build_model(Conventions.reading("paper-implied")), StiffnessOptions(),
+                             min_lift=1.0)  # the full study's options
+    try:
+        params = dict(k_s=53.74, k_r=8.774, k_d=55.59, C_in=15.0)
+        start = opt.solvers.attempt("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted")
+        assert start.success and start.amplitude_constraints.startswith("enforced")
+        v0 = opt.solvers.verify("max_PL", start.result)
+        assert v0.accepted and v0.residual > 1e-3  # collocation alone: first order
+        r, v, why = opt.solvers.refine("max_PL", start.result, (0.0,), v0.transient)
+        solver = opt.solvers.checks.reversal_refiner("max_PL")
+    finally:
+        opt.close()
+    assert why.startswith("fixed stiffnesses: L = ")  # what the plain shooting gives
+    assert r is not None and v.accepted, why
+    assert r.transcription["method"] == "reversal_shooting"
+    assert r.message.startswith("trust region reversal-node shooting")
+    assert r.periodicity_residual <= opt.options.refine_tol
+    assert r.L >= 1 - 1e-6
+    assert v.floquet.max_modulus <= 1 - opt.options.stability_margin
+    assert r.PL == pytest.approx(start.result.PL, rel=1e-2)
+    # the stroke bound holds on the CVODES trajectory (20000 samples) and is still active there
+    pv = np.array([r.params[n] for n in PARAM_NAMES])
+    fine = OnePeriod(solver.problem.model.ode, 1.0, n_grid=20000).check(solver.start_state(r), pv, r.t0)
+    stroke = 0.5 * (fine.x[0].max() - fine.x[0].min())
+    assert stroke == pytest.approx(math.pi / 2, abs=1e-6)
+    for a, i in (("theta", 1), ("psi", 2)):
+        assert 0.5 * (fine.x[i].max() - fine.x[i].min()) <= opt.solvers.amplitude_bounds[a]
