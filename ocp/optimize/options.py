@@ -111,8 +111,11 @@ class StiffnessOptions:
         damping has a kink at every pitch-rate reversal; on the paper-implied orbits there are
         up to four of the first, of which only two carry mesh nodes, and collocation then
         converges at first order (20x4 -> 80x4 Radau: periodicity residual 1.8e-2 -> 5.6e-3
-        on R3; Gauss-Legendre 1.7e-3 -> 7.9e-5), far from 1e-6. "none": report the
-        collocation optimum.
+        on R3; Gauss-Legendre 1.7e-3 -> 7.9e-5), far from 1e-6. Where the optimum needed its
+        amplitude constraints and the plain shooting gives no accepted orbit, the re-solve is
+        shooting with its nodes on the two stroke reversals (``MultipleShooting(events=("reversal",
+        "reversal"))``), which carries the stroke's amplitude bound exactly (paper-implied B at
+        C_in = 15: residual 1.2e-2 -> 9.1e-8). "none": report the collocation optimum.
     refine_tol : float
         The CVODES-re-integrated periodicity residual [rad, rad per wingbeat] a reported orbit
         must meet; a row whose residual is larger says so in its message.

@@ -441,8 +441,9 @@ class StiffnessOptimizer:
         if not todo:
             return results
         tic = time.perf_counter()
-        # shooting nodes cannot carry the amplitude bounds: where the accepted optimum needed
-        # them, only its exact orbit at fixed stiffnesses is computed
+        # the plain shooting NLP cannot carry the amplitude bounds: where the accepted optimum
+        # needed them, its exact orbit at fixed stiffnesses is tried first, then shooting between
+        # the stroke reversals, which carries the stroke's bound (Checks.refine)
         outs = self._side.run([("refine", (r.extra["objective"], r.extra["periodic"],
                                            (0.0,) if str(r.extra.get("amplitude_constraints", "")).startswith("enforced")
                                            else None, r.extra["verification"].transient)) for r in todo])
