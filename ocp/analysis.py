@@ -129,3 +129,13 @@ def with_analysis(options, analysis: Analysis):
             if new is not value:
                 changes[f.name] = new
     return replace(options, **changes) if changes else options
+
+
+def coerce(value, owner: str) -> Analysis:
+    """``value`` as an :class:`Analysis` for the ``analysis`` field of the options ``owner``:
+    an Analysis as is, its ``as_dict`` dict (a run record, a round trip) rebuilt; else TypeError."""
+    if isinstance(value, dict):
+        value = Analysis(**value)
+    if not isinstance(value, Analysis):
+        raise TypeError(f"{owner}.analysis must be an ocp.analysis.Analysis, got {type(value).__name__}")
+    return value

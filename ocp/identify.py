@@ -71,7 +71,7 @@ from scipy.sparse import linalg as splinalg
 from dynamics import Conventions, Model, Morphology, build_model
 from dynamics.equations import PARAM_NAMES
 
-from ocp.analysis import Analysis
+from ocp.analysis import Analysis, coerce
 from ocp.periodic.collocation import Collocation
 from ocp.fourier import fourier_table, wrap_deg
 from ocp.packing import NamedVector
@@ -254,11 +254,7 @@ class IdentifyOptions:
     analysis: Analysis = field(default_factory=Analysis)
 
     def __post_init__(self):
-        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
-            object.__setattr__(self, "analysis", Analysis(**self.analysis))
-        if not isinstance(self.analysis, Analysis):
-            raise TypeError(f"IdentifyOptions.analysis must be an ocp.analysis.Analysis, "
-                            f"got {type(self.analysis).__name__}")
+        object.__setattr__(self, "analysis", coerce(self.analysis, "IdentifyOptions"))
         # the check transient measures what the fit measures
         object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
         if self.collocation.scheme != "radau" or not self.collocation.events:

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from ocp.analysis import Analysis
+from ocp.analysis import Analysis, coerce
 from ocp.periodic.collocation import Collocation
 from ocp.simulate.shooting import ShootingOptions
 
@@ -185,11 +185,7 @@ class StiffnessOptions:
     analysis: Analysis = field(default_factory=Analysis)
 
     def __post_init__(self):
-        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
-            object.__setattr__(self, "analysis", Analysis(**self.analysis))
-        if not isinstance(self.analysis, Analysis):
-            raise TypeError(f"StiffnessOptions.analysis must be an ocp.analysis.Analysis, "
-                            f"got {type(self.analysis).__name__}")
+        object.__setattr__(self, "analysis", coerce(self.analysis, "StiffnessOptions"))
         if not (0 < self.amplitude_bound <= math.pi):
             raise ValueError(f"StiffnessOptions.amplitude_bound must lie in (0, pi] [rad], got {self.amplitude_bound!r}")
         # the check transient measures what the optimizer measures

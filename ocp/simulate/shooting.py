@@ -16,7 +16,7 @@ import numpy as np
 from dynamics import Model, build_model
 from dynamics.equations import PARAM_NAMES
 
-from ocp.analysis import Analysis
+from ocp.analysis import Analysis, coerce
 from ocp.fourier import FourierSeries, fit_fourier
 
 INTEGRATORS = ("cvodes", "idas")
@@ -70,10 +70,7 @@ class ShootingOptions:
     analysis: Analysis = field(default_factory=Analysis)
 
     def __post_init__(self):
-        if isinstance(self.analysis, dict):  # as written by as_dict (a run record, a round trip)
-            object.__setattr__(self, "analysis", Analysis(**self.analysis))
-        if not isinstance(self.analysis, Analysis):
-            raise TypeError(f"ShootingOptions.analysis must be an ocp.analysis.Analysis, got {type(self.analysis).__name__}")
+        object.__setattr__(self, "analysis", coerce(self.analysis, "ShootingOptions"))
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         for name in ("n_wingbeats", "n_average", "samples_per_wingbeat", "n_harmonics", "max_num_steps"):

@@ -39,19 +39,24 @@ def interval_functions(model, derivatives):
     return (ca.Function("g", [inp], [out]), ca.Function("J", [inp], [ca.jacobian(out, inp)]))
 
 
+def central_differences(g, z):
+    """The Jacobian of ``g`` at ``z`` by central differences (relative step 1e-5), and each row's scale."""
+    fd = np.zeros((np.array(g(z)).size, z.size))
+    for j in range(z.size):
+        h = 1e-5 * max(1.0, abs(z[j]))
+        e = np.zeros(z.size)
+        e[j] = h
+        fd[:, j] = (np.array(g(z + e)).ravel() - np.array(g(z - e)).ravel()) / (2 * h)
+    return fd, np.abs(fd).max(axis=1, keepdims=True) + 1e-30
+
+
 def test_adjoint_and_forward_jacobians_match_finite_differences(setup):
     model, X = setup
     z = np.concatenate([X.ravel(order="F"), R3])
     g, J_adj = interval_functions(model, "adjoint")
     _, J_fwd = interval_functions(model, "forward")
     Ja, Jf = np.array(J_adj(z)), np.array(J_fwd(z))
-    fd = np.zeros_like(Ja)
-    for j in range(z.size):
-        h = 1e-5 * max(1.0, abs(z[j]))
-        e = np.zeros(z.size)
-        e[j] = h
-        fd[:, j] = (np.array(g(z + e)).ravel() - np.array(g(z - e)).ravel()) / (2 * h)
-    scale = np.abs(fd).max(axis=1, keepdims=True) + 1e-30
+    fd, scale = central_differences(g, z)
     assert np.max(np.abs(Ja - Jf) / scale) < 1e-6
     # central differences of an adaptive CVODES (rtol 1e-10) carry its step-selection noise,
     # ~1e-10 / h: at h = 1e-5 they agree to 1.6e-4 of each row's scale (3e-4 at 1e-4, 1.2e-3 at 1e-6)
@@ -144,13 +149,7 @@ def test_reversal_jacobian_matches_finite_differences(reversal_orbit):
     z = np.concatenate([np.asarray(res.variables["X"], dtype=float).ravel(order="F"),
                         np.asarray(res.variables["tk"], dtype=float), R3])
     Ja = np.array(J(z))
-    fd = np.zeros_like(Ja)
-    for j in range(z.size):
-        h = 1e-5 * max(1.0, abs(z[j]))
-        e = np.zeros(z.size)
-        e[j] = h
-        fd[:, j] = (np.array(g(z + e)).ravel() - np.array(g(z - e)).ravel()) / (2 * h)
-    scale = np.abs(fd).max(axis=1, keepdims=True) + 1e-30
+    fd, scale = central_differences(g, z)
     # the same CVODES step-selection noise as the uniform intervals' test above
     assert np.max(np.abs(Ja - fd) / scale) < 1e-3
     # the event times enter the interval ends (and the segment lengths) with nonzero derivatives
