@@ -25,6 +25,8 @@ class Attempt:
 
     ``amplitude_constraints``: "inactive" (the optimum of the NLP without them satisfies
     them) or "enforced" (solved with them; why, in parentheses, when the other NLP was tried first).
+    ``discarded``: the results of the NLP solves of this start that were not kept (the relaxed
+    NLP's, and a warm constrained solve that failed), for the record of where the time went.
     """
 
     start: str
@@ -32,6 +34,7 @@ class Attempt:
     result: PeriodicResult
     amplitude_constraints: str = "enforced"
     verification: "Verification | None" = None
+    discarded: tuple = ()
 
     @property
     def success(self) -> bool:
@@ -109,22 +112,26 @@ class StartSolvers:
         NLP too, the constraints inactive with zero multipliers); otherwise, or if it failed,
         the constrained NLP is solved from the same guess.
         """
-        tried = ""
+        tried, discarded = "", []
         if self.options.amplitude_constraints == "when_active":
             relaxed = self.nlp(objective, False)
             res = self._solve(relaxed, params, guess)
             if res.success and self.within_bounds(relaxed, res):
                 return Attempt(start, objective, res, "inactive")
+            discarded.append(res)
             if res.success:
                 # the relaxed optimum is a periodic orbit beyond the bound: a consistent start
                 # for the constrained NLP (the bound then active), tried before the raw guess,
                 # whose amplitudes may break the bound badly (paper-implied R3: 113 deg stroke)
                 warm = self._solve(self.nlp(objective, True), res.params, res)
                 if warm.success:
-                    return Attempt(start, objective, warm, "enforced (violated; from the relaxed optimum)")
+                    return Attempt(start, objective, warm, "enforced (violated; from the relaxed optimum)",
+                                   discarded=tuple(discarded))
+                discarded.append(warm)
             tried = "violated" if res.success else f"relaxed NLP {res.status}"
         res = self._solve(self.nlp(objective, True), params, guess)
-        return Attempt(start, objective, res, "enforced" + (f" ({tried})" if tried else ""))
+        return Attempt(start, objective, res, "enforced" + (f" ({tried})" if tried else ""),
+                       discarded=tuple(discarded))
 
     @staticmethod
     def _solve(solver: PeriodicSolver, params: dict, guess) -> PeriodicResult:
