@@ -71,7 +71,11 @@ class StiffnessOptions:
         (built on first need). "always": the constrained NLP only. Same optima on all 24 Table IV
         problems (L >= 1 and >= 0.08, to 5e-8), since the bound (pi/2) is far from active at
         these C_in; but its 600 inactive inequalities (each angle at each point against a lifted
-        max/min) cost Ipopt 2-3x the iterations and 1.5x the time per iteration.
+        max/min) cost Ipopt 2-3x the iterations and 1.5x the time per iteration. Under the
+        paper-implied drive the stroke bound is often active: there a relaxed solve that breaks
+        it, or runs to ``max_iter``, is discarded (40 % of the 128 s of category B's six C_in,
+        ``benchmarks/bench_time_split.py``), and "always" takes 54 s, but it loses the
+        deviation branch at C_in = 17-21 (PL 0.294 instead of 0.457-0.410) and fails at 17.
     workers : int
         Processes that run the Ipopt starts of a phase side by side, and the two checks of an
         optimum (Floquet here, the transient in a worker): 1 (default) runs everything in this
