@@ -772,13 +772,15 @@ def describe_transcription(transcription: dict) -> str:
     -------
     str
         e.g. ``"radau 40x4 (omega_z+omega_z)"`` or
-        ``"single_shooting 1 interval(s) (CVODES rtol 1e-10)"``; "" when empty.
+        ``"single_shooting 1 interval(s) (CVODES rtol 1e-10)"`` (with ``", nodes on
+        reversal+reversal"`` for nodes on events); "" when empty.
     """
     t = dict(transcription or {})
     if t.get("method") == "collocation":
         return f"{t.get('scheme')} {t.get('n_intervals')}x{t.get('degree')} ({t.get('events')})"
     if t:
-        return f"{t.get('method')} {t.get('n_intervals')} interval(s) (CVODES rtol {t.get('rtol', math.nan):g})"
+        nodes = f", nodes on {t['events']}" if t.get("events") else ""
+        return f"{t.get('method')} {t.get('n_intervals')} interval(s) (CVODES rtol {t.get('rtol', math.nan):g}{nodes})"
     return ""
 
 

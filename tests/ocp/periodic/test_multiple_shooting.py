@@ -82,6 +82,11 @@ def test_events_option_is_checked():
     assert MultipleShooting(n_intervals=2, events=REVERSALS).describe() == dict(
         method="reversal_shooting", n_intervals=2, rtol=1e-10, events="reversal+reversal")
     assert MultipleShooting(n_intervals=5, events=REVERSALS).segments == [3, 2]
+    from ocp.periodic.problem import describe_transcription
+    assert describe_transcription(MultipleShooting(n_intervals=2, events=REVERSALS).describe()) == \
+        "reversal_shooting 2 interval(s) (CVODES rtol 1e-10, nodes on reversal+reversal)"
+    assert describe_transcription(MultipleShooting(n_intervals=1).describe()) == \
+        "single_shooting 1 interval(s) (CVODES rtol 1e-10)"
 
 
 def _tight_stroke(sym):
