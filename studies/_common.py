@@ -113,8 +113,14 @@ def _field_value(name: str, text: str, kind: type):
         raise ValueError(f"{name} must be {what}, got {text!r}") from None
 
 
-def _set_changes(parser: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[dict, dict]:
-    """The ``--set`` items as ``(Conventions changes, Analysis changes)``, each value parsed."""
+def _reading_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[Conventions, Analysis]:
+    """``(Conventions, Analysis)`` of ``--reading`` with each ``--set`` item applied to the
+    dataclass that has the field, in order (the last of a name wins).
+
+    A malformed item, an unknown field or a value the field refuses is reported by
+    ``parser.error`` (for a :class:`StudyParser`: one line and exit status 2), so a study
+    stops before it computes anything; both halves are validated whichever one is asked for.
+    """
     conv_kinds = {f.name: type(f.default) for f in fields(Conventions)}
     analysis_kinds = {f.name: type(f.default) for f in fields(Analysis)}
     changes = ({}, {})
@@ -131,37 +137,29 @@ def _set_changes(parser: argparse.ArgumentParser, args: argparse.Namespace) -> t
             changes[side][name] = _field_value(name, text, (conv_kinds, analysis_kinds)[side][name])
         except ValueError as err:
             parser.error(f"--set {item}: {err}")
-    try:  # both halves are validated whichever one the caller asked for
-        Conventions.reading(args.reading).with_(**changes[0])
-        Analysis.reading(args.reading).with_(**changes[1])
+    try:
+        return (Conventions.reading(args.reading).with_(**changes[0]),
+                Analysis.reading(args.reading).with_(**changes[1]))
     except (TypeError, ValueError) as err:
         parser.error(f"--set: {err}")
-    return changes
 
 
 def conventions_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Conventions:
-    """The conventions of ``--reading`` with the ``--set`` changes of Conventions fields applied.
-
-    A malformed item, an unknown field or a value the field refuses is reported by
-    ``parser.error`` (for a :class:`StudyParser`: one line and exit status 2), so a study
-    stops before it computes anything.
+    """The conventions of ``--reading`` with the ``--set`` changes of Conventions fields applied
+    (errors as :func:`_reading_from_args`).
 
     Returns
     -------
     Conventions
         Validated by its constructor.
     """
-    changes, _ = _set_changes(parser, args)
-    return Conventions.reading(args.reading).with_(**changes)
+    return _reading_from_args(parser, args)[0]
 
 
 def analysis_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Analysis:
-    """The analysis choices of ``--reading`` with the ``--set`` changes of Analysis fields applied.
-
-    Errors as :func:`conventions_from_args`.
-    """
-    _, changes = _set_changes(parser, args)
-    return Analysis.reading(args.reading).with_(**changes)
+    """The analysis choices of ``--reading`` with the ``--set`` changes of Analysis fields applied
+    (errors as :func:`_reading_from_args`)."""
+    return _reading_from_args(parser, args)[1]
 
 
 def spec_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> ModelSpec:

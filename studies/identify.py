@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 # studies._common first: it sets the Agg backend before pyplot is imported
-from studies._common import (make_parser, prepare_out, run_main, save_figure, spec_from_args,  # noqa: I001
+from studies._common import (analysis_from_args, make_parser, prepare_out, run_main, save_figure, spec_from_args,  # noqa: I001
                              write_csv, write_run_record)
 
 import matplotlib.pyplot as plt  # noqa: E402
@@ -241,6 +241,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     spec = spec_from_args(parser, args)
     conv = spec.conventions
+    analysis = analysis_from_args(parser, args)  # the literal reading measures in the sine basis
     try:
         path = target_path(args.target)
         targets, model_rows = read_targets(path)
@@ -258,7 +259,7 @@ def main(argv=None) -> int:
             morph = morph.with_(f=model_rows["f_hz"])
         except ValueError as err:
             parser.error(f"target file {path}: f_hz: {err}")
-    options = IdentifyOptions(collocation=mesh, nlp_cache=None if args.no_nlp_cache else "")
+    options = IdentifyOptions(collocation=mesh, nlp_cache=None if args.no_nlp_cache else "", analysis=analysis)
     try:
         # validates --free/--share against the targets before any output folder is claimed
         for n in args.free:
@@ -276,7 +277,7 @@ def main(argv=None) -> int:
     out = prepare_out(parser, args, STUDY, spec, {
         "target": str(path), "targets": [t.name for t in targets], "free": list(args.free),
         "share": list(args.share), "mesh": mesh.describe(), "profile_points": points, "f_hz": morph.f,
-        "multistart": bool(args.multistart)})
+        "multistart": bool(args.multistart)}, analysis)
     ident = Identifier(targets, free=args.free, share=args.share, conventions=conv, morphology=morph, options=options)
     timing = {"build_s": ident.build_s}
     tic = time.perf_counter()
@@ -323,7 +324,7 @@ def main(argv=None) -> int:
                  condition=idf.condition, verdicts={o.target: o.verdict for o in fit.orbits},
                  starts=[dict(start=a.start, status=a.status, chi2=a.chi2_checked, values=a.values,
                               verdicts=[o.verdict for o in a.orbits]) for a in attempts])
-    write_run_record(out, STUDY, spec=spec, solver_options=dict(tol=options.tol, max_iter=options.max_iter),
+    write_run_record(out, STUDY, spec=spec, analysis=analysis, solver_options=dict(tol=options.tol, max_iter=options.max_iter),
                      started=started, extra=extra)
     for r in identified_rows(ident, fit, idf, profiles):
         print(f"{r['quantity']} = {r['value']:.6g} {r['unit']} (linearized std {r['std_linear']:.3g}): {r['verdict']}")

@@ -137,15 +137,22 @@ class Starts:
         best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
         return FreshStarts(r3, self.run(r3), best_l, best_pl)
 
+    @staticmethod
+    def _fresh(objective: str, fresh: FreshStarts | None, best: str) -> list[tuple]:
+        """R3 and the scan point ``fresh.<best>`` as starts of ``objective`` (those whose transient ran)."""
+        if fresh is None:
+            return []
+        row, starts = getattr(fresh, best), []
+        if fresh.r3_run.success:
+            starts.append((objective, fresh.r3, fresh.r3_run.last_cycles(1), "R3"))
+        if row["result"].success:
+            starts.append((objective, row["params"], row["result"].last_cycles(1), "scan"))
+        return starts
+
     def max_L(self, fresh: FreshStarts | None, previous, C_in: float) -> list[tuple]:
         """Phase 1's starts: R3 and the scan's best L (``fresh``), then continuation from
         ``previous`` results' max-L orbits."""
-        starts = []
-        if fresh is not None:
-            if fresh.r3_run.success:
-                starts.append(("max_L", fresh.r3, fresh.r3_run.last_cycles(1), "R3"))
-            if fresh.best_L["result"].success:
-                starts.append(("max_L", fresh.best_L["params"], fresh.best_L["result"].last_cycles(1), "scan"))
+        starts = self._fresh("max_L", fresh, "best_L")
         for prev in previous:
             prev_l = prev.extra.get("max_L_result")
             if isinstance(prev_l, PeriodicResult) and prev_l.success:
@@ -156,12 +163,7 @@ class Starts:
                C_in: float) -> list[tuple]:
         """Phase 2's starts: R3 and the scan's best PL (``fresh``), the max-L point (None: it was
         already tried), then continuation from ``previous`` verified optima."""
-        starts = []
-        if fresh is not None:
-            if fresh.r3_run.success:
-                starts.append(("max_PL", fresh.r3, fresh.r3_run.last_cycles(1), "R3"))
-            if fresh.best_PL["result"].success:
-                starts.append(("max_PL", fresh.best_PL["params"], fresh.best_PL["result"].last_cycles(1), "scan"))
+        starts = self._fresh("max_PL", fresh, "best_PL")
         if max_l_point is not None:
             lr = max_l_point
             starts.append(("max_PL", lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point"))
