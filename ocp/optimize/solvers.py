@@ -7,7 +7,7 @@ model travels as its ``dynamics.ModelSpec`` and is rebuilt there).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from dynamics import Model, ModelSpec
 from ocp.fourier import ANGLE_ROWS
@@ -88,8 +88,11 @@ class StartSolvers:
             else:  # only a box |angle| <= 2 x bound on the states (simple bounds: cheap for Ipopt)
                 amp = dict(amplitude_bounds=self.box, amplitude_mode="pointwise")
             min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
+            common = dict(self.common)
+            if not amplitude_bounds:  # a shortcut: when it does not converge soon the constrained NLP is solved
+                common["options"] = replace(common["options"], max_iter=self.options.relaxed_max_iter)
             self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **amp,
-                                              **self.common).transcribe(self.options.collocation)
+                                              **common).transcribe(self.options.collocation)
         return self._nlps[key]
 
     def solver(self, objective: str) -> PeriodicSolver:

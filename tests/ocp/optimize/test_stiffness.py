@@ -35,6 +35,10 @@ def test_options_validate():
         StiffnessOptions(scan_scheme="euler")
     with pytest.raises(ValueError, match="scan_rk4_steps_per_wingbeat"):
         StiffnessOptions(scan_rk4_steps_per_wingbeat=75)
+    with pytest.raises(ValueError, match="relaxed_max_iter"):
+        StiffnessOptions(relaxed_max_iter=0)
+    with pytest.raises(ValueError, match="must not exceed max_iter"):
+        StiffnessOptions(max_iter=100, relaxed_max_iter=200)
 
 
 @pytest.fixture(scope="module")
@@ -281,3 +285,26 @@ def test_starts_side_by_side_give_the_serial_result():
     for name in ("PL", "L", "k_s", "k_r", "k_d", "PL_transient", "L_transient", "max_floquet_modulus"):
         assert getattr(side, name) == pytest.approx(getattr(serial, name), rel=1e-12), name
     assert side.starts == serial.starts
+
+
+@pytest.mark.slow
+def test_relaxed_nlp_stopped_by_its_cap_still_reaches_the_constrained_optimum():
+    """relaxed_max_iter caps the NLP without the amplitude constraints only; when the cap stops
+    it, the constrained NLP is solved from the same start and gives the same optimum."""
+    from dataclasses import replace
+    from studies.category import stiffness_options
+    base = replace(stiffness_options(True), max_iter=300)
+    out = {}
+    for cap in (300, 2):
+        opt = StiffnessOptimizer("B", model=LITERAL, options=replace(base, relaxed_max_iter=cap), min_lift=MIN_LIFT)
+        assert opt.solvers.nlp("max_PL", False).problem.options.max_iter == cap
+        assert opt.solvers.nlp("max_PL", True).problem.options.max_iter == 300
+        out[cap] = opt.optimize(opt.problem(21.0), check=False)
+    free, capped = out[300], out[2]
+    assert free.status == capped.status == "ok"
+    assert {a.amplitude_constraints for a in free.extra["attempts"]} == {"inactive"}
+    for a in capped.extra["attempts"]:
+        assert a.amplitude_constraints.startswith("enforced (relaxed NLP failed: Maximum_Iterations_Exceeded")
+        assert [d.iterations for d in a.discarded] == [2]
+    for k in ("PL", "L", "k_s", "k_r", "k_d"):
+        assert relative_gap(getattr(free, k), getattr(capped, k)) < 1e-6, k
