@@ -31,14 +31,16 @@ class StiffnessOptions:
         Ipopt iterations per start.
     relaxed_max_iter : int
         Ipopt iterations of the NLP without the amplitude constraints of
-        ``amplitude_constraints="when_active"`` (at most ``max_iter``). That NLP is a shortcut:
+        ``amplitude_constraints="when_active"`` (``max_iter`` if smaller). That NLP is a shortcut:
         when it does not converge the constrained NLP is solved from the same start anyway, so
-        its iterations past convergence are pure loss. Default 200, from the iterations its
-        converged solves took over the six C_in of Table IV under the paper-implied reading
-        (``benchmarks/bench_time_split.py``, 84 converged relaxed solves: at most 158 in
-        category A and 121 in B), while 12 relaxed solves of category B ran to the limit of 500
-        without converging and took 51 of its 127 s; a solve that would have converged later
-        still reaches the constrained NLP.
+        its iterations past convergence are pure loss. Default 300: over the six C_in of Table
+        IV under the paper-implied reading (``benchmarks/bench_time_split.py``) its 84 converged
+        solves took at most 158 iterations (category A; 121 in B), while 12 relaxed solves of
+        category B ran to the limit of 500 without converging and took 51 of its 127 s; on the
+        studies' quick mesh (10 x 3, literal reading, B at C_in = 21) one converged in 265, and a
+        cap of 200 changed that row (its constrained re-solve found the same optimum, but an
+        optimum of the constrained NLP is refined at fixed stiffnesses only). A solve stopped
+        by the cap still reaches the constrained NLP.
     scan : dict
         Coarse shooting scan: stiffness name -> values [-]; only free ones are used.
     scan_wingbeats, scan_average : int
@@ -166,7 +168,7 @@ class StiffnessOptions:
     collocation: Collocation = Collocation(n_intervals=20, degree=4)
     tol: float = 1e-8
     max_iter: int = 500
-    relaxed_max_iter: int = 200
+    relaxed_max_iter: int = 300
     scan: dict = field(default_factory=lambda: {"k_s": (25.0, 50.0, 100.0), "k_r": (4.0, 12.0),
                                                 "k_d": (50.0, 300.0, 3000.0)})
     scan_wingbeats: int = 15
@@ -215,9 +217,6 @@ class StiffnessOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
-        if self.relaxed_max_iter > self.max_iter:
-            raise ValueError(f"StiffnessOptions.relaxed_max_iter ({self.relaxed_max_iter}) must not exceed "
-                             f"max_iter ({self.max_iter})")
         if self.scan_scheme not in SCAN_SCHEMES:
             raise ValueError(f"StiffnessOptions.scan_scheme must be one of {SCAN_SCHEMES}, got {self.scan_scheme!r}")
         v = self.scan_rk4_steps_per_wingbeat

@@ -90,7 +90,8 @@ class StartSolvers:
             min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
             common = dict(self.common)
             if not amplitude_bounds:  # a shortcut: when it does not converge soon the constrained NLP is solved
-                common["options"] = replace(common["options"], max_iter=self.options.relaxed_max_iter)
+                common["options"] = replace(common["options"],
+                                            max_iter=min(self.options.relaxed_max_iter, self.options.max_iter))
             self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **amp,
                                               **common).transcribe(self.options.collocation)
         return self._nlps[key]

@@ -37,8 +37,6 @@ def test_options_validate():
         StiffnessOptions(scan_rk4_steps_per_wingbeat=75)
     with pytest.raises(ValueError, match="relaxed_max_iter"):
         StiffnessOptions(relaxed_max_iter=0)
-    with pytest.raises(ValueError, match="must not exceed max_iter"):
-        StiffnessOptions(max_iter=100, relaxed_max_iter=200)
 
 
 @pytest.fixture(scope="module")
@@ -293,14 +291,14 @@ def test_relaxed_nlp_stopped_by_its_cap_still_reaches_the_constrained_optimum():
     it, the constrained NLP is solved from the same start and gives the same optimum."""
     from dataclasses import replace
     from studies.category import stiffness_options
-    base = replace(stiffness_options(True), max_iter=300)
+    base = replace(stiffness_options(True), max_iter=250)
     out = {}
-    for cap in (300, 2):
+    for cap in (400, 2):  # 400: max_iter (250) is the smaller
         opt = StiffnessOptimizer("B", model=LITERAL, options=replace(base, relaxed_max_iter=cap), min_lift=MIN_LIFT)
-        assert opt.solvers.nlp("max_PL", False).problem.options.max_iter == cap
-        assert opt.solvers.nlp("max_PL", True).problem.options.max_iter == 300
+        assert opt.solvers.nlp("max_PL", False).problem.options.max_iter == min(cap, 250)
+        assert opt.solvers.nlp("max_PL", True).problem.options.max_iter == 250
         out[cap] = opt.optimize(opt.problem(21.0), check=False)
-    free, capped = out[300], out[2]
+    free, capped = out[400], out[2]
     assert free.status == capped.status == "ok"
     assert {a.amplitude_constraints for a in free.extra["attempts"]} == {"inactive"}
     for a in capped.extra["attempts"]:
