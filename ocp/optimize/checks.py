@@ -17,6 +17,33 @@ from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver
 from ocp.verification import Verification, judge
 
 
+ACTIVE_RTOL = 1e-5
+"""Relative distance of a half peak-to-peak amplitude from its bound under which the bound counts as active."""
+
+
+def amplitude_active(extremes: dict, bounds: dict, rtol: float = ACTIVE_RTOL) -> list[str]:
+    """The angles whose half peak-to-peak amplitude bound is active.
+
+    Parameters
+    ----------
+    extremes : dict
+        ``angle -> (min, max)`` over the points the bound acts on [rad]
+        (``PeriodicSolver.point_extremes``).
+    bounds : dict
+        ``angle -> bound`` on the half peak-to-peak amplitude [rad].
+    rtol : float
+        An angle counts when ``(max - min) / 2 >= bound * (1 - rtol)``.
+
+    Returns
+    -------
+    list of str
+        The angles at their bound, in the order of ``bounds`` (empty: every bound is
+        inactive, and an optimum of the constrained NLP is one of the NLP without them).
+    """
+    return [a for a, b in bounds.items()
+            if a in extremes and 0.5 * (extremes[a][1] - extremes[a][0]) >= float(b) * (1.0 - rtol)]
+
+
 class Checks:
     """Verification and shooting refinement of the candidates of one optimizer's NLPs.
 
@@ -99,7 +126,7 @@ class Checks:
         (:meth:`bounded`), the same loop runs with :meth:`reversal_refiner` (nodes on the stroke
         reversals, phi's amplitude bound on them) over the nonzero ``StiffnessOptions.refine_trust``
         regions (the given ``trust`` may hold only 0: the optimizer asks for the exact orbit
-        alone where the bounds were enforced).
+        alone where a bound is active, :func:`amplitude_active`).
 
         Returns ``(PeriodicResult or None, Verification or None, why)``, ``why`` listing every
         trust region's outcome.

@@ -3,7 +3,8 @@
 API in a few lines::
 
     from ocp.optimize.problem import StiffnessProblem
-    from ocp.optimize.options import StiffnessOptions
+    from ocp.optimize.checks import amplitude_active
+from ocp.optimize.options import StiffnessOptions
     from ocp.optimize.stiffness import StiffnessOptimizer
     opt = StiffnessOptimizer("B", min_lift=1.0)             # two NLPs built ONCE (C_in a parameter)
     res = opt.optimize(StiffnessProblem("B", 21.0))         # OptimumResult, method "collocation"
@@ -58,6 +59,7 @@ import numpy as np
 from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 from ocp.fourier import fourier_table
+from ocp.optimize.checks import amplitude_active
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import C_IN_DEFAULT, K_D_CATEGORY_A, TABLE_III_BOUNDS, OptimumResult, StiffnessProblem
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
@@ -425,6 +427,15 @@ class StiffnessOptimizer:
                                              o.analysis.deviation_phase, o.n_harmonics)
 
     # --- accuracy: the reported orbit re-solved by shooting ---------------------------
+    def _bound_active(self, res: OptimumResult) -> bool:
+        """Whether the accepted optimum of ``res`` came from the NLP with the amplitude
+        constraints and has one at its bound (over the collocation points)."""
+        pr = res.extra["periodic"]
+        if not self.solvers.checks.bounded(pr):
+            return False
+        solver = self.solvers.nlp(res.extra["objective"], True)
+        return bool(amplitude_active(solver.point_extremes(pr), self.solvers.amplitude_bounds))
+
     def refine(self, results) -> list[OptimumResult]:
         """Re-solve verified optima (and max-L points of infeasible rows) by CVODES shooting.
 
@@ -442,11 +453,12 @@ class StiffnessOptimizer:
             return results
         tic = time.perf_counter()
         # the plain shooting NLP cannot carry the amplitude bounds: where the accepted optimum
-        # needed them, its exact orbit at fixed stiffnesses is tried first, then shooting between
-        # the stroke reversals, which carries the stroke's bound (Checks.refine)
+        # has one active, its exact orbit at fixed stiffnesses is tried first, then shooting
+        # between the stroke reversals, which carries the stroke's bound (Checks.refine). An
+        # optimum of the constrained NLP with every bound inactive is one of the NLP without them.
         outs = self._side.run([("refine", (r.extra["objective"], r.extra["periodic"],
-                                           (0.0,) if str(r.extra.get("amplitude_constraints", "")).startswith("enforced")
-                                           else None, r.extra["verification"].transient)) for r in todo])
+                                           (0.0,) if self._bound_active(r) else None,
+                                           r.extra["verification"].transient)) for r in todo])
         share = (time.perf_counter() - tic) / len(todo)
         o = self.options
         for res, (pr, v, why) in zip(todo, outs):

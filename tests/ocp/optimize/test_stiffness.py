@@ -306,3 +306,24 @@ def test_relaxed_nlp_stopped_by_its_cap_still_reaches_the_constrained_optimum():
         assert [d.iterations for d in a.discarded] == [2]
     for k in ("PL", "L", "k_s", "k_r", "k_d"):
         assert relative_gap(getattr(free, k), getattr(capped, k)) < 1e-6, k
+
+
+@pytest.mark.slow
+def test_an_optimum_of_the_constrained_nlp_with_inactive_bounds_is_refined_like_a_free_one():
+    """Where the relaxed NLP stopped at its cap the constrained NLP answers; its bounds inactive,
+    the shooting refinement re-optimizes in the trust regions as for the relaxed optimum
+    (not only the orbit at fixed stiffnesses), so the reported optimum is the same."""
+    from dataclasses import replace
+    from studies.category import stiffness_options
+    out = {}
+    for cap in (300, 2):
+        opt = StiffnessOptimizer("B", model=LITERAL, options=replace(stiffness_options(True), relaxed_max_iter=cap),
+                                 min_lift=MIN_LIFT)
+        out[cap] = opt.optimize(opt.problem(21.0))
+    free, capped = out[300], out[2]
+    assert free.status == capped.status == "ok"
+    assert free.extra["refined"] and capped.extra["refined"]
+    assert capped.extra["amplitude_constraints"].startswith("enforced")
+    assert "fixed stiffnesses" not in capped.message
+    for k in ("PL", "L", "k_s", "k_r", "k_d"):
+        assert relative_gap(getattr(free, k), getattr(capped, k)) < 1e-6, k
