@@ -40,6 +40,8 @@ class Discretized:
         Numeric ``t0`` of a solution.
     lbx, ubx : dict
         Simple bounds of the transcription's own blocks.
+    keep : tuple
+        Objects the NLP's functions need alive as long as it (e.g. Python callbacks).
     """
 
     constraints: list
@@ -53,6 +55,7 @@ class Discretized:
     start: object
     lbx: dict
     ubx: dict
+    keep: tuple = ()
 
 
 class Transcription(ABC):

@@ -31,8 +31,9 @@ DPHI = 3
 MIN_SEGMENT = 0.05
 """Smallest allowed time between two aligned events [wingbeats] (as the collocation's)."""
 
-DERIVATIVES = {"adjoint": 1.0, "forward": 0.0, "auto": None}
-"""``MultipleShooting.derivatives`` -> CasADi ``ad_weight`` of the interval integrator (None: CasADi's default)."""
+DERIVATIVES = {"adjoint": 1.0, "forward": 0.0, "auto": None, "variational": None}
+"""``MultipleShooting.derivatives`` -> CasADi ``ad_weight`` of the interval integrator (None: CasADi's
+default; "variational" has its own Jacobian, :class:`VariationalInterval`)."""
 
 
 @dataclass(frozen=True)
@@ -49,16 +50,19 @@ class MultipleShooting(Transcription):
         Overrides ``SolverOptions.hessian`` for this transcription.
     n_sub : int
         Dense-output samples per interval for :meth:`trajectory` (linear interpolation).
-    derivatives : {"adjoint", "forward", "auto"}
-        How CVODES differentiates an interval for Ipopt's constraint Jacobian (CasADi's
-        ``ad_weight`` of the interval integrator: 1, 0, or CasADi's own choice). Default
-        "adjoint": the Jacobian of the 9 outputs (end state, 3 quadratures) is 9 backward
-        sweeps, against 10 forward sensitivity directions (6 states, free stiffnesses and
-        the other parameters) that CasADi's choice ("auto" = "forward" here) integrates.
-        Measured on the refinement of the category-B optimum at C_in = 21 (3 trust-region
-        shooting solves, 2 shared cores): Jacobian time 33.1 s -> 10.9 s, the solves 35.7 s
-        -> 13.5 s, the same optimum to 1e-10; ``tests/ocp/periodic/test_multiple_shooting.py`` checks
-        both modes against finite differences.
+    derivatives : {"variational", "adjoint", "forward", "auto"}
+        How an interval is differentiated for Ipopt's constraint Jacobian. "variational"
+        (default, :class:`VariationalInterval`): one forward CVODES sweep of the state with its
+        variational equations (``Phi' = f_x Phi``, ``S' = f_x S + f_p``, and the quadratures'
+        sensitivities), expanded to SX. The others are CasADi's sensitivities of the interval
+        integrator (``ad_weight`` 1, 0, or CasADi's own choice): "adjoint" integrates the 9
+        outputs (end state, 3 quadratures) in 9 backward sweeps, against 10 forward directions
+        of "forward" ("auto" = "forward" here); adjoint took 10.9 s of Jacobian time against
+        forward's 33.1 s on the category-B refinement at C_in = 21. Measured on the refinement
+        of the C_in = 21 optima (paper-implied, 2 shared cores): A 4.33 s -> 3.03 s, B (3
+        trust-region solves) 9.03 s -> 6.31 s, variational against adjoint, the same optima to
+        1e-9; ``tests/ocp/periodic/test_multiple_shooting.py`` checks the modes against each other
+        and finite differences.
     events : tuple of {"reversal"}
         Cyclic sequence of events that carry the node opening each segment (``()``, the
         default: equal intervals from t = 0). ``("reversal", "reversal")``: nodes on the two
@@ -71,7 +75,7 @@ class MultipleShooting(Transcription):
     atol: float = 1e-10
     hessian: str = "limited-memory"
     n_sub: int = 200
-    derivatives: str = "adjoint"
+    derivatives: str = "variational"
     events: tuple = ()
 
     sym_type = ca.MX
@@ -131,9 +135,7 @@ class MultipleShooting(Transcription):
         h = 1.0 / M
         shifted = shift_time(model.ode)
         opts = self._options()
-        weight = DERIVATIVES[self.derivatives]
-        F = ca.integrator("shoot_interval", "cvodes", shifted, 0.0, h,
-                          opts if weight is None else dict(opts, ad_weight=weight))
+        F = self._interval("shoot_interval", shifted, h, opts)
         X = blocks["X"]
         starts = np.arange(M) * h
         P = ca.vertcat(ca.repmat(p, 1, M), ca.DM(starts).T)
@@ -165,7 +167,14 @@ class MultipleShooting(Transcription):
 
         return Discretized(constraints=cons, integrals=integral, x0=X[:, 0], t0=0.0, points=X,
                            state_blocks=("X",), guess=guess, trajectory=trajectory, start=start,
-                           lbx={}, ubx={})
+                           lbx={}, ubx={}, keep=(F,))
+
+    def _interval(self, name: str, dae: ca.Function, tf: float, opts: dict) -> ca.Function:
+        """The integrator of one interval, ``(x0, p) -> (xf, qf)``, differentiated as ``derivatives`` says."""
+        if self.derivatives == "variational":
+            return VariationalInterval(name, dae, tf, opts)
+        weight = DERIVATIVES[self.derivatives]
+        return ca.integrator(name, "cvodes", dae, 0.0, tf, opts if weight is None else dict(opts, ad_weight=weight))
 
     def _options(self):
         # SUNDIALS' own warnings would print for every wild Ipopt iterate; failures reach Ipopt
@@ -176,9 +185,7 @@ class MultipleShooting(Transcription):
         N, E = self.n_intervals, len(self.events)
         scaled = scale_time(model.ode)
         opts = self._options()
-        weight = DERIVATIVES[self.derivatives]
-        F = ca.integrator("shoot_scaled", "cvodes", scaled, 0.0, 1.0,
-                          opts if weight is None else dict(opts, ad_weight=weight))
+        F = self._interval("shoot_scaled", scaled, 1.0, opts)
         X, tk = blocks["X"], blocks["tk"]
         T = [tk[e] for e in range(E)]
         starts, lengths = self._node_times(T)
@@ -223,7 +230,7 @@ class MultipleShooting(Transcription):
 
         return Discretized(constraints=cons, integrals=integral, x0=X[:, 0], t0=T[0], points=X[:, first],
                            state_blocks=("X",), guess=guess, trajectory=trajectory, start=start,
-                           lbx={"tk": -1.0}, ubx={"tk": 2.0})
+                           lbx={"tk": -1.0}, ubx={"tk": 2.0}, keep=(F,))
 
     def _guess_events(self, x_of_t) -> np.ndarray:
         """Event times [wingbeats] of a guessed cycle: the zeros of its dphi, one per event.
@@ -259,3 +266,88 @@ def scale_time(ode: ca.Function) -> ca.Function:
     out = ode(t=ts + h * tau, x=x, z=z, p=p, u=u)
     return ca.Function(f"{ode.name()}_scaled", [tau, x, z, ca.vertcat(p, ts, h), u],
                        [h * out["ode"], out["alg"], h * out["quad"], out["zero"]], ca.dyn_in(), ca.dyn_out())
+
+
+def sensitivity_ode(ode: ca.Function) -> ca.Function:
+    """The DAE-signature ode of ``(x, vec Phi, vec S)`` with their quadratures' sensitivities.
+
+    ``Phi' = f_x Phi`` and ``S' = f_x S + f_p`` (from ``Phi(0) = I``, ``S(0) = 0``: the flow's
+    derivatives with respect to the initial state and the parameters); the quadratures are
+    ``(q, vec Q_x, vec Q_p)`` with ``Q_x' = q_x Phi`` and ``Q_p' = q_x S + q_p``. ``ode`` (no
+    algebraic states) is expanded to SX first when it can be.
+    """
+    if ode.size1_in("z"):
+        raise ValueError("sensitivity_ode needs an ode without algebraic states")
+    if not ode.is_a("SXFunction"):
+        try:
+            ode = ode.expand()
+        except RuntimeError:
+            pass
+    sym = ca.SX if ode.is_a("SXFunction") else ca.MX
+    n, n_p = ode.size1_in("x"), ode.size1_in("p")
+    t, x, p = sym.sym("t"), sym.sym("x", n), sym.sym("p", n_p)
+    phi, S = sym.sym("Phi", n, n), sym.sym("S", n, n_p)
+    none = sym(0, 1)
+    out = ode(t=t, x=x, z=none, p=p, u=sym.sym("u", ode.size1_in("u")))
+    f, q = out["ode"], out["quad"]
+    fx, fp, qx, qp = ca.jacobian(f, x), ca.jacobian(f, p), ca.jacobian(q, x), ca.jacobian(q, p)
+    rhs = ca.vertcat(f, ca.vec(fx @ phi), ca.vec(fx @ S + fp))
+    quad = ca.vertcat(q, ca.vec(qx @ phi), ca.vec(qx @ S + qp))
+    return ca.Function("sensitivity_ode", [t, ca.vertcat(x, ca.vec(phi), ca.vec(S)), none, p, none],
+                       [rhs, none, quad, none], ca.dyn_in(), ca.dyn_out())
+
+
+class VariationalInterval(ca.Callback):
+    """One shooting interval ``(x0, p) -> (xf, qf)`` whose Jacobian is one forward CVODES sweep
+    of the variational equations (:func:`sensitivity_ode`), not CasADi's sensitivity machinery.
+
+    The value is the plain CVODES integrator's. A Python callback: the NLP that embeds it must
+    keep it alive (``Discretized.keep``).
+    """
+
+    def __init__(self, name: str, dae: ca.Function, tf: float, opts: dict):
+        ca.Callback.__init__(self)
+        self.n, self.n_p, self.n_q = dae.size1_in("x"), dae.size1_in("p"), dae.size1_out("quad")
+        self._plain = ca.integrator(f"{name}_value", "cvodes", dae, 0.0, tf, opts)
+        self._sens = ca.integrator(f"{name}_sensitivity", "cvodes", sensitivity_ode(dae), 0.0, tf, opts)
+        self._jac = None
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 2
+
+    def get_name_in(self, i):
+        return ("x0", "p")[i]
+
+    def get_name_out(self, i):
+        return ("xf", "qf")[i]
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense((self.n, self.n_p)[i], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense((self.n, self.n_q)[i], 1)
+
+    def eval(self, arg):
+        out = self._plain(x0=arg[0], p=arg[1])
+        return [out["xf"], out["qf"]]
+
+    def has_jacobian(self, *args):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        n, n_p, n_q = self.n, self.n_p, self.n_q
+        x0, p = ca.MX.sym("x0", n), ca.MX.sym("p", n_p)
+        xf_, qf_ = ca.MX.sym("xf", n), ca.MX.sym("qf", n_q)  # the nominal outputs (unused)
+        aug = ca.vertcat(x0, ca.vec(ca.DM.eye(n)), ca.DM.zeros(n * n_p))
+        out = self._sens(x0=aug, p=p)
+        xf, qf = out["xf"], out["qf"]
+        phi = ca.reshape(xf[n:n + n * n], n, n)
+        S = ca.reshape(xf[n + n * n:], n, n_p)
+        qx = ca.reshape(qf[n_q:n_q + n_q * n], n_q, n)
+        qp = ca.reshape(qf[n_q + n_q * n:], n_q, n_p)
+        self._jac = ca.Function(name, [x0, p, xf_, qf_], [phi, S, qx, qp], inames, onames, opts)
+        return self._jac

@@ -36,7 +36,8 @@ def interval_functions(model, derivatives):
     (_, g, _, _), = disc.constraints
     out = ca.vertcat(ca.vec(g), disc.integrals)
     inp = ca.vertcat(ca.vec(X), p)
-    return (ca.Function("g", [inp], [out]), ca.Function("J", [inp], [ca.jacobian(out, inp)]))
+    # disc.keep: a Python callback inside the graph lives as long as the caller holds it
+    return (ca.Function("g", [inp], [out]), ca.Function("J", [inp], [ca.jacobian(out, inp)]), disc.keep)
 
 
 def central_differences(g, z):
@@ -53,19 +54,23 @@ def central_differences(g, z):
 def test_adjoint_and_forward_jacobians_match_finite_differences(setup):
     model, X = setup
     z = np.concatenate([X.ravel(order="F"), R3])
-    g, J_adj = interval_functions(model, "adjoint")
-    _, J_fwd = interval_functions(model, "forward")
-    Ja, Jf = np.array(J_adj(z)), np.array(J_fwd(z))
+    g, J_adj, _ = interval_functions(model, "adjoint")
+    _, J_fwd, _ = interval_functions(model, "forward")
+    g_var, J_var, keep = interval_functions(model, "variational")
+    Ja, Jf, Jv = np.array(J_adj(z)), np.array(J_fwd(z)), np.array(J_var(z))
     fd, scale = central_differences(g, z)
     assert np.max(np.abs(Ja - Jf) / scale) < 1e-6
+    # the variational equations integrate the same derivatives with their own error control
+    assert np.max(np.abs(Jv - Ja) / scale) < 1e-6
+    assert np.array_equal(np.array(g_var(z)), np.array(g(z)))  # the value is the plain integrator's
     # central differences of an adaptive CVODES (rtol 1e-10) carry its step-selection noise,
     # ~1e-10 / h: at h = 1e-5 they agree to 1.6e-4 of each row's scale (3e-4 at 1e-4, 1.2e-3 at 1e-6)
     assert np.max(np.abs(Ja - fd) / scale) < 1e-3
 
 
 def test_derivatives_option_is_checked():
-    assert set(DERIVATIVES) == {"adjoint", "forward", "auto"}
-    assert MultipleShooting().derivatives == "adjoint"
+    assert set(DERIVATIVES) == {"variational", "adjoint", "forward", "auto"}
+    assert MultipleShooting().derivatives == "variational"
     with pytest.raises(ValueError, match="derivatives must be one of"):
         MultipleShooting(derivatives="reverse")
     with pytest.raises(ValueError, match="n_intervals"):
@@ -145,17 +150,21 @@ def test_reversal_amplitude_constraint_is_the_cvodes_half_peak_to_peak(reversal_
 
 def test_reversal_jacobian_matches_finite_differences(reversal_orbit):
     model, params, _, _, res = reversal_orbit
-    tr = MultipleShooting(n_intervals=2, events=REVERSALS)
-    X, tk, p = ca.MX.sym("X", 6, 2), ca.MX.sym("tk", 2), ca.MX.sym("p", 4)
-    disc = tr.discretize(model, {"X": X, "tk": tk}, p)
-    out = ca.vertcat(*[ca.vec(g) for _, g, _, _ in disc.constraints], disc.integrals)
-    inp = ca.vertcat(ca.vec(X), tk, p)
-    g, J = ca.Function("g", [inp], [out]), ca.Function("J", [inp], [ca.jacobian(out, inp)])
     z = np.concatenate([np.asarray(res.variables["X"], dtype=float).ravel(order="F"),
                         np.asarray(res.variables["tk"], dtype=float), R3])
-    Ja = np.array(J(z))
+    jac = {}
+    for mode in ("adjoint", "variational"):
+        tr = MultipleShooting(n_intervals=2, events=REVERSALS, derivatives=mode)
+        X, tk, p = ca.MX.sym("X", 6, 2), ca.MX.sym("tk", 2), ca.MX.sym("p", 4)
+        disc = tr.discretize(model, {"X": X, "tk": tk}, p)
+        out = ca.vertcat(*[ca.vec(g) for _, g, _, _ in disc.constraints], disc.integrals)
+        inp = ca.vertcat(ca.vec(X), tk, p)
+        g, J = ca.Function("g", [inp], [out]), ca.Function("J", [inp], [ca.jacobian(out, inp)])
+        jac[mode] = np.array(J(z))
+    Ja = jac["adjoint"]
     fd, scale = central_differences(g, z)
     # the same CVODES step-selection noise as the uniform intervals' test above
     assert np.max(np.abs(Ja - fd) / scale) < 1e-3
+    assert np.max(np.abs(jac["variational"] - Ja) / scale) < 1e-6
     # the event times enter the interval ends (and the segment lengths) with nonzero derivatives
     assert np.all(np.abs(Ja[:12, 12:14]).max(axis=0) > 1e-3)
