@@ -14,8 +14,11 @@ from ocp.fourier import ANGLE_ROWS
 from ocp.optimize.checks import Checks
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import StiffnessProblem
-from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
+from ocp.periodic.problem import ObjectiveView, PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
 from ocp.simulate.shooting import Simulator
+
+OBJECTIVES = ("max_L", "max_PL")
+"""The optimizer's two objectives (phase 1 and phase 2), held by one NLP per amplitude mode."""
 from ocp.verification import Verification
 
 
@@ -74,33 +77,38 @@ class StartSolvers:
         self.common = dict(free=free, bounds={n: template.bounds[n] for n in free}, options=sopt,
                             analysis=o.analysis)
         self._nlps: dict = {}
-        for objective in ("max_L", "max_PL"):
-            self.nlp(objective, o.amplitude_constraints == "always")
+        self.nlp("max_L", o.amplitude_constraints == "always")
         self.transient = Simulator(model, o.transient)
         self.checks = Checks(self)
 
-    def nlp(self, objective: str, amplitude_bounds: bool) -> PeriodicSolver:
-        """The ``objective`` NLP with or without the amplitude constraints (built on first use)."""
-        key = (objective, amplitude_bounds)
+    def nlp(self, objective: str, amplitude_bounds: bool) -> ObjectiveView:
+        """The ``objective`` NLP with or without the amplitude constraints.
+
+        Both objectives share one NLP per amplitude mode (``PeriodicProblem(objective=("max_L",
+        "max_PL"))``, min_L binding max_PL only), built on first use: one build and one cached
+        solver instead of two.
+        """
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        key = bool(amplitude_bounds)
         if key not in self._nlps:
             if amplitude_bounds:
                 amp = dict(amplitude_bounds=self.amplitude_bounds, amplitude_mode="half_peak_to_peak")
             else:  # only a box |angle| <= 2 x bound on the states (simple bounds: cheap for Ipopt)
                 amp = dict(amplitude_bounds=self.box, amplitude_mode="pointwise")
-            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
             common = dict(self.common)
             if not amplitude_bounds:  # a shortcut: when it does not converge soon the constrained NLP is solved
                 common["options"] = replace(common["options"],
                                             max_iter=min(self.options.relaxed_max_iter, self.options.max_iter))
-            self._nlps[key] = PeriodicProblem(self.model, objective=objective, **min_L, **amp,
-                                              **common).transcribe(self.options.collocation)
-        return self._nlps[key]
+            self._nlps[key] = PeriodicProblem(self.model, objective=OBJECTIVES, min_L=float(self.template.min_lift),
+                                              **amp, **common).transcribe(self.options.collocation)
+        return self._nlps[key].view(objective)
 
-    def solver(self, objective: str) -> PeriodicSolver:
+    def solver(self, objective: str) -> ObjectiveView:
         """An NLP of ``objective`` that is already built (for the checks: both share one transcription)."""
-        return self._nlps.get((objective, False)) or self.nlp(objective, True)
+        return self.nlp(objective, False not in self._nlps)
 
-    def within_bounds(self, solver: PeriodicSolver, res: PeriodicResult) -> bool:
+    def within_bounds(self, solver: ObjectiveView | PeriodicSolver, res: PeriodicResult) -> bool:
         """Whether every angle's half peak-to-peak over the collocation points is within its bound,
         and the box of the NLP without them is inactive (so its optimum is one of the constrained NLP)."""
         ext = solver.point_extremes(res)
@@ -138,7 +146,7 @@ class StartSolvers:
                        discarded=tuple(discarded))
 
     @staticmethod
-    def _solve(solver: PeriodicSolver, params: dict, guess) -> PeriodicResult:
+    def _solve(solver: ObjectiveView | PeriodicSolver, params: dict, guess) -> PeriodicResult:
         try:
             return solver.solve(**params, guess=guess, check=False)
         except (RuntimeError, ValueError) as err:

@@ -290,9 +290,13 @@ class PeriodicProblem:
         are NLP parameters.
     bounds : dict, optional
         ``name -> (lo, hi)`` for free coefficients (default (0, inf)).
-    objective : {"feasibility", "max_PL", "max_L"} or callable
+    objective : {"feasibility", "max_PL", "max_L"}, a tuple of them, or callable
         "feasibility": find the orbit (zero objective). A callable gets the symbol dict
-        and returns the expression to MINIMIZE.
+        and returns the expression to MINIMIZE. A tuple: one NLP (one build, one cached
+        solver) that holds each of them, chosen per solve (``solve(objective=...)``, or
+        :meth:`PeriodicSolver.view`) through NLP parameters that weight them; ``min_L`` then
+        binds every objective but "max_L" (the best attainable L is what says whether
+        ``min_L`` can be met).
     min_L : float, optional
         Constraint L >= min_L.
     amplitude_bounds : dict, optional
@@ -330,8 +334,12 @@ class PeriodicProblem:
             if not lo <= hi:
                 raise ValueError(f"bounds for {n} must have lo <= hi, got {b}")
             self.bounds[n] = (lo, hi)
-        if not (callable(objective) or objective in OBJECTIVES):
-            raise ValueError(f"objective must be one of {OBJECTIVES} or a callable, got {objective!r}")
+        if isinstance(objective, (tuple, list)):
+            objective = tuple(objective)
+            if not objective or any(o not in OBJECTIVES for o in objective) or len(set(objective)) != len(objective):
+                raise ValueError(f"objective as a tuple must name distinct objectives among {OBJECTIVES}, got {objective!r}")
+        elif not (callable(objective) or objective in OBJECTIVES):
+            raise ValueError(f"objective must be one of {OBJECTIVES}, a tuple of them or a callable, got {objective!r}")
         self.objective = objective
         self.min_L = None if min_L is None else float(min_L)
         self.amplitude_bounds = dict(amplitude_bounds or {})
@@ -392,6 +400,10 @@ class PeriodicSolver:
         par = NamedVector("par")
         for n in problem.fixed:
             par.add(n)
+        # a tuple of objectives: one NLP, each weighted by a parameter (one-hot per solve)
+        self.objectives = problem.objective if isinstance(problem.objective, tuple) else ()
+        if self.objectives:
+            par.add("objective_weights", len(self.objectives))
         W = w.symbols(sym_type)
         P = par.symbols(sym_type)
         coef = {n: (W[n] if n in W else P[n]) for n in PARAM_NAMES}
@@ -421,14 +433,13 @@ class PeriodicSolver:
             cons.append((f"extra[{i}]", expr, lb, ub))
         self.symbols = sym
 
+        minimized = {"max_PL": -PL, "max_L": -L, "feasibility": 0}
         if callable(problem.objective):
             f = problem.objective(sym)
-        elif problem.objective == "max_PL":
-            f = -PL
-        elif problem.objective == "max_L":
-            f = -L
+        elif self.objectives:
+            f = sum(P["objective_weights"][i] * minimized[o] for i, o in enumerate(self.objectives))
         else:
-            f = 0
+            f = minimized[problem.objective]
         g_parts, lbg, ubg, self._g_slices = [], [], [], {}
         k = 0
         for name, expr, lb, ub in cons:
@@ -546,8 +557,16 @@ class PeriodicSolver:
                 analysis=self.problem.analysis))
         return self._simulator
 
-    def _par_values(self, params: dict) -> np.ndarray:
-        return self.par.pack({n: params[n] for n in self.problem.fixed})
+    def _par_values(self, params: dict, objective: str | None = None) -> np.ndarray:
+        """NLP parameters: the fixed coefficients (and the weights that choose ``objective``)."""
+        vals = {n: params[n] for n in self.problem.fixed}
+        if self.objectives:
+            vals["objective_weights"] = [1.0 if o == objective else 0.0 for o in self.objectives]
+        return self.par.pack(vals)
+
+    def view(self, objective: str) -> "ObjectiveView":
+        """This NLP with one of its objectives chosen (``problem.objective`` a tuple)."""
+        return ObjectiveView(self, objective)
 
     def guess_from_trajectory(self, t, x, params: dict) -> np.ndarray:
         """Initial decision vector from one wingbeat ``x`` (6, N) sampled on ``t`` (N,).
@@ -595,7 +614,8 @@ class PeriodicSolver:
         return self._complete_guess(params, x_of_t)
 
     # --- solve --------------------------------------------------------------------------
-    def solve(self, k_s, k_r, k_d, C_in, *, guess="shooting", check=True, bounds=None) -> PeriodicResult:
+    def solve(self, k_s, k_r, k_d, C_in, *, guess="shooting", check=True, bounds=None,
+              objective: str | None = None) -> PeriodicResult:
         """Find the periodic wingbeat for these coefficients (free ones: initial values).
 
         Parameters
@@ -611,7 +631,15 @@ class PeriodicSolver:
         bounds : dict, optional
             ``name -> (lo, hi)`` for free coefficients, tighter bounds for this solve only
             (intersected with the problem's; ``lo == hi`` fixes one), e.g. a trust region.
+        objective : str, optional
+            Which of the problem's objectives (when ``problem.objective`` is a tuple; required then).
         """
+        if self.objectives:
+            if objective not in self.objectives:
+                raise ValueError(f"this NLP holds the objectives {self.objectives}; pass objective= one of them "
+                                 f"(got {objective!r})")
+        elif objective is not None and objective != self.problem.objective:
+            raise ValueError(f"this NLP's objective is {self.problem.objective!r}, got objective={objective!r}")
         pv = check_params(k_s, k_r, k_d, C_in)
         params = dict(zip(PARAM_NAMES, pv.tolist()))
         lbx, ubx = self.lbx, self.ubx
@@ -624,7 +652,11 @@ class PeriodicSolver:
                 lbx[i], ubx[i] = np.maximum(lbx[i], lo), np.minimum(ubx[i], hi)
                 if np.any(lbx[i] > ubx[i]):
                     raise ValueError(f"bounds for {n} {(lo, hi)} do not meet the problem's {self.problem.bounds[n]}")
-        args = dict(p=self._par_values(params), lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        lbg = self.lbg
+        if objective == "max_L" and "min_L" in self._g_slices:  # min_L binds the other objectives only
+            lbg = lbg.copy()
+            lbg[self._g_slices["min_L"]] = -math.inf
+        args = dict(p=self._par_values(params, objective), lbx=lbx, ubx=ubx, lbg=lbg, ubg=self.ubg)
         if isinstance(guess, str):
             if guess == "shooting":
                 sim = self.simulator.run(*pv)
@@ -715,6 +747,25 @@ class PeriodicSolver:
                 res.floquet = self.checker.floquet(x_start, pv, res.t0)
             except RuntimeError as e:
                 res.message = f"Floquet failed: {e}"
+
+
+class ObjectiveView:
+    """A :class:`PeriodicSolver` that holds several objectives, with one of them chosen.
+
+    :meth:`solve` passes ``objective``; everything else (``checker``, ``point_extremes``,
+    ``disc``, ...) is the solver's own.
+    """
+
+    def __init__(self, solver: PeriodicSolver, objective: str):
+        if objective not in solver.objectives:
+            raise ValueError(f"the NLP holds the objectives {solver.objectives}, not {objective!r}")
+        self.solver, self.objective = solver, objective
+
+    def solve(self, *args, **kwargs) -> PeriodicResult:
+        return self.solver.solve(*args, objective=self.objective, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self.solver, name)
 
 
 def mesh_refinement(model: Model, params: dict, meshes, reference: PeriodicResult | None = None,

@@ -285,3 +285,31 @@ def test_refine_by_shooting_says_what_it_kept_and_why(model, coarse):
     assert not s.problem.free and s.problem.objective == "feasibility"
     assert s.transcription.rtol == 1e-9 and s.problem.options.check_rtol == 1e-9
     assert describe_transcription(coarse.transcription.describe()) == "radau 20x4 (omega_z+omega_z)"
+
+
+def test_one_nlp_of_several_objectives_solves_each_like_its_own(literal):
+    """objective=("max_L", "max_PL"): each solve chooses one; min_L binds max_PL, not max_L; the
+    optima are those of the single-objective NLPs."""
+    mesh = Collocation(n_intervals=10, degree=3)
+    common = dict(free=("k_s", "k_r"), bounds={"k_s": (20.0, 200.0), "k_r": (2.0, 50.0)})
+    both = PeriodicProblem(literal, objective=("max_L", "max_PL"), min_L=0.06, **common).transcribe(mesh)
+    alone = {"max_L": PeriodicProblem(literal, objective="max_L", **common).transcribe(mesh),
+             "max_PL": PeriodicProblem(literal, objective="max_PL", min_L=0.06, **common).transcribe(mesh)}
+    guess = alone["max_L"].solve(**R3, guess="shooting", check=False)
+    for objective, solver in alone.items():
+        ref = solver.solve(**R3, guess=guess, check=False)
+        res = both.view(objective).solve(**R3, guess=guess, check=False)
+        assert ref.success and res.success, (ref.status, res.status)
+        for k in ("L", "PL"):
+            assert getattr(res, k) == pytest.approx(getattr(ref, k), rel=1e-7), (objective, k)
+        for n in ("k_s", "k_r"):
+            assert res.params[n] == pytest.approx(ref.params[n], rel=1e-6), (objective, n)
+    # the max-L optimum is above min_L; max PL is bound by it (PL falls as L rises here)
+    assert both.view("max_L").solve(**R3, guess=guess, check=False).L > 0.06 + 1e-3
+    assert both.view("max_PL").solve(**R3, guess=guess, check=False).L == pytest.approx(0.06, abs=1e-7)
+    with pytest.raises(ValueError, match="pass objective="):
+        both.solve(**R3, guess=guess)
+    with pytest.raises(ValueError, match="not 'feasibility'"):
+        both.view("feasibility")
+    with pytest.raises(ValueError, match="distinct objectives"):
+        PeriodicProblem(literal, objective=("max_L", "max_L"))
