@@ -63,7 +63,7 @@ def main(argv=None) -> int:
     else:
         opt = StiffnessOptimizer(args.category, model, stiffness_options(args.quick, args.workers),
                                  min_lift=args.min_lift)
-    print(f"build (max-PL and max-L NLPs, {opt.options.collocation.describe()}, {opt.n_workers} worker(s)): "
+    print(f"build (the NLP of max PL and max L, {opt.options.collocation.describe()}, {opt.n_workers} worker(s)): "
           f"{opt.build_s:.2f} s "
           f"= {opt.build_s / unit:.1f} transients")
     results = optimize_category(opt, args.c_in)

@@ -52,8 +52,9 @@ class Attempt:
 class StartSolvers:
     """The NLPs and the check transient of an optimizer: what this process and each worker hold.
 
-    Per objective ("max_L", "max_PL") one NLP without the amplitude constraints (angles boxed)
-    and one with them, each built on first use (see ``StiffnessOptions.amplitude_constraints``).
+    One NLP without the amplitude constraints (angles boxed) and one with them, each holding
+    both objectives ("max_L", "max_PL") and built on first use (see
+    ``StiffnessOptions.amplitude_constraints``).
 
     Parameters
     ----------

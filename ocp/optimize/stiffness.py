@@ -3,10 +3,9 @@
 API in a few lines::
 
     from ocp.optimize.problem import StiffnessProblem
-    from ocp.optimize.checks import amplitude_active
-from ocp.optimize.options import StiffnessOptions
+    from ocp.optimize.options import StiffnessOptions
     from ocp.optimize.stiffness import StiffnessOptimizer
-    opt = StiffnessOptimizer("B", min_lift=1.0)             # two NLPs built ONCE (C_in a parameter)
+    opt = StiffnessOptimizer("B", min_lift=1.0)             # the NLP built ONCE (C_in a parameter)
     res = opt.optimize(StiffnessProblem("B", 21.0))         # OptimumResult, method "collocation"
     res2 = opt.optimize(StiffnessProblem("B", 23.0), previous=res)   # continuation start
     res.status            # "ok", "infeasible: max L = 0.115 < 1", or "failed: ..."
@@ -17,8 +16,9 @@ The NLP (:class:`ocp.periodic.problem.PeriodicProblem`) has the collocation stat
 wingbeat and the free stiffnesses as decision variables, the cycle means of lift and power as
 lifted variables tied to their quadratures (so ``PL = mean_lift / mean_power`` stays sparse),
 L >= min_lift, the Table III bounds, and ``(max - min)/2 <= StiffnessOptions.amplitude_bound`` of
-every angle over every collocation point. Two solvers share that layout: ``max_PL`` (with
-the lift constraint) and ``max_L`` (without it). ``max_L`` runs first: if the best attainable L
+every angle over every collocation point. One solver holds both objectives, chosen per solve
+by an NLP parameter: ``max_PL`` (with the lift constraint) and ``max_L`` (without it; the
+constraint's row is freed). ``max_L`` runs first: if the best attainable L
 over the starts is below ``min_lift`` the problem is reported infeasible with the max-L point's
 numbers, instead of trusting an Ipopt run to prove infeasibility of a nonconvex problem.
 
