@@ -16,10 +16,10 @@ from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import StiffnessProblem
 from ocp.periodic.problem import ObjectiveView, PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
 from ocp.simulate.shooting import Simulator
+from ocp.verification import Verification
 
 OBJECTIVES = ("max_L", "max_PL")
 """The optimizer's two objectives (phase 1 and phase 2), held by one NLP per amplitude mode."""
-from ocp.verification import Verification
 
 
 @dataclass
