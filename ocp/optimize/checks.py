@@ -96,16 +96,21 @@ class Checks:
         """
         key = objective
         if key not in self._refiners:
-            o = self.options
-            sopt = SolverOptions(tol=o.tol, max_iter=o.refine_max_iter, hessian="limited-memory",
-                                 ipopt={"mu_init": o.mu_init, **o.ipopt})
-            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
-            common = dict(self.solvers.common, options=sopt)
+            common = self._refiner_common(objective)
             if objective == "feasibility":  # the exact orbit at fixed coefficients: nothing free
-                common = dict(options=sopt, analysis=o.analysis)
-            self._refiners[key] = PeriodicProblem(self.model, objective=objective, **min_L, **common).transcribe(
-                MultipleShooting(n_intervals=o.refine_intervals))
+                common = dict(options=common["options"], analysis=self.options.analysis)
+            self._refiners[key] = PeriodicProblem(self.model, objective=objective, **common).transcribe(
+                MultipleShooting(n_intervals=self.options.refine_intervals))
         return self._refiners[key]
+
+    def _refiner_common(self, objective: str) -> dict:
+        """PeriodicProblem arguments of a refinement NLP: the optimizer's free stiffnesses, bounds and
+        analysis, the lift bound of max_PL, and the refinement's Ipopt settings (limited memory)."""
+        o = self.options
+        sopt = SolverOptions(tol=o.tol, max_iter=o.refine_max_iter, hessian="limited-memory",
+                             ipopt={"mu_init": o.mu_init, **o.ipopt})
+        min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
+        return dict(self.solvers.common, options=sopt, **min_L)
 
     def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None):
         """Re-solve an accepted collocation optimum by CVODES shooting, warm-started from it.
@@ -158,14 +163,10 @@ class Checks:
         """
         key = ("reversal", objective)
         if key not in self._refiners:
-            o = self.options
-            sopt = SolverOptions(tol=o.tol, max_iter=o.refine_max_iter, hessian="limited-memory",
-                                 ipopt={"mu_init": o.mu_init, **o.ipopt})
-            min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
             amp = dict(amplitude_bounds={"phi": self.solvers.amplitude_bounds["phi"]},
                        amplitude_mode="half_peak_to_peak")
             self._refiners[key] = PeriodicProblem(
-                self.model, objective=objective, **min_L, **amp, **dict(self.solvers.common, options=sopt)
+                self.model, objective=objective, **amp, **self._refiner_common(objective)
             ).transcribe(MultipleShooting(n_intervals=2, events=("reversal", "reversal")))
         return self._refiners[key]
 

@@ -194,11 +194,14 @@ def shift_time(ode: ca.Function) -> ca.Function:
                        [out["ode"], out["alg"], out["quad"], out["zero"]], ca.dyn_in(), ca.dyn_out())
 
 
-def variational_ode(ode: ca.Function) -> ca.Function:
-    """The DAE-signature ode of ``(x, vec Phi)`` with ``Phi' = (df/dx) Phi`` (no quadratures).
+def variational_ode(ode: ca.Function, parameters: bool = False, quadratures: bool = False) -> ca.Function:
+    """The DAE-signature ode of ``(x, vec Phi)`` with ``Phi' = (df/dx) Phi``.
 
-    ``Phi(T)`` from ``Phi(0) = I`` is the monodromy matrix. ``ode`` must have no algebraic
-    states; its quadratures are dropped.
+    ``Phi(T)`` from ``Phi(0) = I`` is the monodromy matrix. ``parameters``: also ``vec S`` with
+    ``S' = f_x S + f_p`` (from ``S(0) = 0``: the flow's derivative with respect to ``p``).
+    ``quadratures``: the quadratures ``(q, vec Q_x[, vec Q_p])`` with ``Q_x' = q_x Phi`` and
+    ``Q_p' = q_x S + q_p``; else they are dropped. ``ode`` must have no algebraic states; it is
+    expanded to SX first when it can be.
     """
     if ode.size1_in("z"):
         raise ValueError("variational_ode needs an ode without algebraic states (use the ODE form, Model.ode)")
@@ -214,10 +217,22 @@ def variational_ode(ode: ca.Function) -> ca.Function:
     phi = sym.sym("Phi", n, n)
     p = sym.sym("p", ode.size1_in("p"))
     none = sym(0, 1)
-    f = ode(t=t, x=x, z=none, p=p, u=sym.sym("u", ode.size1_in("u")))["ode"]
-    rhs = ca.vertcat(f, ca.vec(ca.jacobian(f, x) @ phi))
-    return ca.Function("variational_ode", [t, ca.vertcat(x, ca.vec(phi)), none, p, none],
-                       [rhs, none, none, none], ca.dyn_in(), ca.dyn_out())
+    out = ode(t=t, x=x, z=none, p=p, u=sym.sym("u", ode.size1_in("u")))
+    f = out["ode"]
+    fx = ca.jacobian(f, x)
+    states, rhs = [x, ca.vec(phi)], [f, ca.vec(fx @ phi)]
+    S = sym.sym("S", n, p.numel())
+    if parameters:
+        states.append(ca.vec(S))
+        rhs.append(ca.vec(fx @ S + ca.jacobian(f, p)))
+    quad = none
+    if quadratures:
+        q = out["quad"]
+        qx = ca.jacobian(q, x)
+        quad = [q, ca.vec(qx @ phi)] + ([ca.vec(qx @ S + ca.jacobian(q, p))] if parameters else [])
+        quad = ca.vertcat(*quad)
+    return ca.Function("variational_ode", [t, ca.vertcat(*states), none, p, none],
+                       [ca.vertcat(*rhs), none, quad, none], ca.dyn_in(), ca.dyn_out())
 
 
 def liouville_ode(rhs: ca.Function) -> ca.Function:

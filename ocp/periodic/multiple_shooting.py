@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ocp.periodic.base import Discretized, Transcription
-from ocp.periodic.floquet import shift_time
+from ocp.periodic.floquet import shift_time, variational_ode
 from ocp.packing import NamedVector
 
 
@@ -31,9 +31,11 @@ DPHI = 3
 MIN_SEGMENT = 0.05
 """Smallest allowed time between two aligned events [wingbeats] (as the collocation's)."""
 
-DERIVATIVES = {"adjoint": 1.0, "forward": 0.0, "auto": None, "variational": None}
-"""``MultipleShooting.derivatives`` -> CasADi ``ad_weight`` of the interval integrator (None: CasADi's
-default; "variational" has its own Jacobian, :class:`VariationalInterval`)."""
+DERIVATIVES = ("variational", "adjoint", "forward", "auto")
+"""``MultipleShooting.derivatives``: :class:`VariationalInterval`, or CasADi's sensitivities of the
+interval integrator with the ``AD_WEIGHT`` of the mode."""
+AD_WEIGHT = {"adjoint": 1.0, "forward": 0.0, "auto": None}
+"""CasADi ``ad_weight`` of the interval integrator per mode (None: CasADi's default)."""
 
 
 @dataclass(frozen=True)
@@ -88,7 +90,7 @@ class MultipleShooting(Transcription):
         if self.hessian not in ("exact", "limited-memory"):
             raise ValueError(f"MultipleShooting.hessian must be 'exact' or 'limited-memory', got {self.hessian!r}")
         if self.derivatives not in DERIVATIVES:
-            raise ValueError(f"MultipleShooting.derivatives must be one of {tuple(DERIVATIVES)}, "
+            raise ValueError(f"MultipleShooting.derivatives must be one of {DERIVATIVES}, "
                              f"got {self.derivatives!r}")
         object.__setattr__(self, "events", tuple(self.events or ()))
         bad = [e for e in self.events if e not in EVENTS]
@@ -173,7 +175,7 @@ class MultipleShooting(Transcription):
         """The integrator of one interval, ``(x0, p) -> (xf, qf)``, differentiated as ``derivatives`` says."""
         if self.derivatives == "variational":
             return VariationalInterval(name, dae, tf, opts)
-        weight = DERIVATIVES[self.derivatives]
+        weight = AD_WEIGHT[self.derivatives]
         return ca.integrator(name, "cvodes", dae, 0.0, tf, opts if weight is None else dict(opts, ad_weight=weight))
 
     def _options(self):
@@ -268,38 +270,10 @@ def scale_time(ode: ca.Function) -> ca.Function:
                        [h * out["ode"], out["alg"], h * out["quad"], out["zero"]], ca.dyn_in(), ca.dyn_out())
 
 
-def sensitivity_ode(ode: ca.Function) -> ca.Function:
-    """The DAE-signature ode of ``(x, vec Phi, vec S)`` with their quadratures' sensitivities.
-
-    ``Phi' = f_x Phi`` and ``S' = f_x S + f_p`` (from ``Phi(0) = I``, ``S(0) = 0``: the flow's
-    derivatives with respect to the initial state and the parameters); the quadratures are
-    ``(q, vec Q_x, vec Q_p)`` with ``Q_x' = q_x Phi`` and ``Q_p' = q_x S + q_p``. ``ode`` (no
-    algebraic states) is expanded to SX first when it can be.
-    """
-    if ode.size1_in("z"):
-        raise ValueError("sensitivity_ode needs an ode without algebraic states")
-    if not ode.is_a("SXFunction"):
-        try:
-            ode = ode.expand()
-        except RuntimeError:
-            pass
-    sym = ca.SX if ode.is_a("SXFunction") else ca.MX
-    n, n_p = ode.size1_in("x"), ode.size1_in("p")
-    t, x, p = sym.sym("t"), sym.sym("x", n), sym.sym("p", n_p)
-    phi, S = sym.sym("Phi", n, n), sym.sym("S", n, n_p)
-    none = sym(0, 1)
-    out = ode(t=t, x=x, z=none, p=p, u=sym.sym("u", ode.size1_in("u")))
-    f, q = out["ode"], out["quad"]
-    fx, fp, qx, qp = ca.jacobian(f, x), ca.jacobian(f, p), ca.jacobian(q, x), ca.jacobian(q, p)
-    rhs = ca.vertcat(f, ca.vec(fx @ phi), ca.vec(fx @ S + fp))
-    quad = ca.vertcat(q, ca.vec(qx @ phi), ca.vec(qx @ S + qp))
-    return ca.Function("sensitivity_ode", [t, ca.vertcat(x, ca.vec(phi), ca.vec(S)), none, p, none],
-                       [rhs, none, quad, none], ca.dyn_in(), ca.dyn_out())
-
-
 class VariationalInterval(ca.Callback):
     """One shooting interval ``(x0, p) -> (xf, qf)`` whose Jacobian is one forward CVODES sweep
-    of the variational equations (:func:`sensitivity_ode`), not CasADi's sensitivity machinery.
+    of the variational equations (:func:`ocp.periodic.floquet.variational_ode` with the parameters
+    and quadratures), not CasADi's sensitivity machinery.
 
     The value is the plain CVODES integrator's. A Python callback: the NLP that embeds it must
     keep it alive (``Discretized.keep``).
@@ -309,7 +283,8 @@ class VariationalInterval(ca.Callback):
         ca.Callback.__init__(self)
         self.n, self.n_p, self.n_q = dae.size1_in("x"), dae.size1_in("p"), dae.size1_out("quad")
         self._plain = ca.integrator(f"{name}_value", "cvodes", dae, 0.0, tf, opts)
-        self._sens = ca.integrator(f"{name}_sensitivity", "cvodes", sensitivity_ode(dae), 0.0, tf, opts)
+        self._sens = ca.integrator(f"{name}_sensitivity", "cvodes",
+                                   variational_ode(dae, parameters=True, quadratures=True), 0.0, tf, opts)
         self._jac = None
         self.construct(name, {})
 

@@ -88,10 +88,8 @@ def test_shipped_targets_parse():
         assert targets
 
 
-def test_the_insect_reaches_the_fit(tmp_path, monkeypatch):
-    """--insect is the morphology the Identifier is built with (and run.json's), not Table I's."""
-    from dynamics import insects
-
+def _identifier_arguments(monkeypatch, argv) -> dict:
+    """The keyword arguments ``studies.identify.main(argv)`` builds its Identifier with (the fit is not run)."""
     seen = {}
 
     class Stop(Exception):
@@ -103,26 +101,24 @@ def test_the_insect_reaches_the_fit(tmp_path, monkeypatch):
 
     monkeypatch.setattr(identify, "Identifier", capture)
     with pytest.raises(Stop):
-        identify.main(["--target", "synthetic_r3", "--quick", "--insect", "bumblebee", "--out", str(tmp_path / "o")])
+        identify.main(argv)
+    return seen
+
+
+def test_the_insect_reaches_the_fit(tmp_path, monkeypatch):
+    """--insect is the morphology the Identifier is built with (and run.json's), not Table I's."""
+    from dynamics import insects
+
+    seen = _identifier_arguments(monkeypatch, ["--target", "synthetic_r3", "--quick", "--insect", "bumblebee",
+                                               "--out", str(tmp_path / "o")])
     assert seen["morphology"] == insects.get("bumblebee")
     assert json.loads((tmp_path / "o" / "fingerprint.json").read_text())["insect"] == "bumblebee"
 
 
 def test_the_reading_reaches_the_fit_in_both_halves(tmp_path, monkeypatch):
     """--reading literal is the drive of the model and the sine basis of the measured phases."""
-    seen = {}
-
-    class Stop(Exception):
-        pass
-
-    def capture(targets, **kw):
-        seen.update(kw)
-        raise Stop
-
-    monkeypatch.setattr(identify, "Identifier", capture)
-    with pytest.raises(Stop):
-        identify.main(["--target", "synthetic_r3", "--quick", "--reading", "literal", "--set", "lift_wings=1",
-                       "--out", str(tmp_path / "o")])
+    seen = _identifier_arguments(monkeypatch, ["--target", "synthetic_r3", "--quick", "--reading", "literal",
+                                               "--set", "lift_wings=1", "--out", str(tmp_path / "o")])
     assert seen["conventions"].drive_reference == "f_squared"
     an = seen["options"].analysis
     assert (an.fourier_basis, an.lift_wings) == ("sin", 1)
