@@ -230,9 +230,11 @@ def variational_ode(ode: ca.Function, parameters: bool = False, quadratures: boo
         q = out["quad"]
         qx = ca.jacobian(q, x)
         quad = [q, ca.vec(qx @ phi)] + ([ca.vec(qx @ S + ca.jacobian(q, p))] if parameters else [])
-        quad = ca.vertcat(*quad)
+        quad = ca.densify(ca.vertcat(*quad))
+    # densify: a prescribed angle (dynamics.prescribed) makes some Jacobian blocks structurally
+    # zero, and CVODES wants dense right-hand sides
     return ca.Function("variational_ode", [t, ca.vertcat(*states), none, p, none],
-                       [ca.vertcat(*rhs), none, quad, none], ca.dyn_in(), ca.dyn_out())
+                       [ca.densify(ca.vertcat(*rhs)), none, quad, none], ca.dyn_in(), ca.dyn_out())
 
 
 def liouville_ode(rhs: ca.Function) -> ca.Function:

@@ -206,14 +206,16 @@ class Simulator:
         return ca.integrator("shoot", o.integrator, dae, 0.0, self.t[1:], opts)
 
     def run(self, k_s, k_r, k_d, C_in, x0=None) -> SimulationResult:
-        """Integrate from ``x0`` (default: rest, wing vertical at mid-stroke).
+        """Integrate from ``x0`` (default: rest, wing vertical at mid-stroke; a prescribed angle
+        starts on its series, ``Model.rest_state``).
 
         Returns a :class:`SimulationResult`; an integrator failure is reported in its
         ``status``, never raised. Bad coefficients raise ValueError.
         """
         p = check_params(k_s, k_r, k_d, C_in)
         params = dict(zip(PARAM_NAMES, p.tolist()))
-        x0 = np.zeros(6) if x0 is None else np.asarray(x0, dtype=float).ravel()
+        # from rest: passive angles at rest, prescribed ones on their series (Model.rest_state)
+        x0 = self.model.rest_state() if x0 is None else np.asarray(x0, dtype=float).ravel()
         if x0.shape != (6,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be 6 finite numbers (phi, theta, psi, dphi, dtheta, dpsi), got {x0.tolist()}")
         o = self.options

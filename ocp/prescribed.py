@@ -1,0 +1,263 @@
+"""Motions with prescribed angles: transients, periodic orbits, Floquet of the passive part,
+and inverse dynamics when every angle is prescribed.
+
+A model built with ``build_model(prescribed=...)`` (:mod:`dynamics.prescribed`) is an ordinary
+six-state model, so the shooting :class:`ocp.simulate.shooting.Simulator` and the periodic
+problem (:class:`ocp.periodic.problem.PeriodicProblem`, with collocation or shooting) work on
+it unchanged. What this module adds:
+
+- :func:`passive_floquet`: the multipliers of the passive angles alone (the passive block of
+  the monodromy matrix, which is block diagonal: :mod:`dynamics.prescribed`);
+- :func:`solve_periodic`: the periodic orbit from rest (a transient, then single shooting
+  warm-started from its last wingbeat), checked by CVODES, with the passive multipliers;
+- :func:`inverse_dynamics`: with all three angles prescribed, the joint torques that produce
+  the motion, the cycle means of lift and power, L and PL, and the energy balance;
+- :func:`drive_power`: the mean power a sinusoidal stroke torque of given amplitude and phase
+  delivers on a given stroke.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dynamics import Model
+from dynamics.equations import PARAM_NAMES
+
+from ocp.analysis import Analysis
+from ocp.periodic.floquet import FloquetResult, OnePeriod
+from ocp.simulate.shooting import ShootingOptions, Simulator, SimulationResult, check_params
+
+
+def _require_prescribed(model: Model, every: bool = False):
+    pres = model.prescription
+    if pres is None:
+        raise ValueError("this model has no prescribed angle; build it with build_model(prescribed=Prescription(...))")
+    if every and pres.passive:
+        raise ValueError(f"inverse dynamics needs all three angles prescribed; passive: {', '.join(pres.passive)}")
+    return pres
+
+
+def passive_floquet(model: Model, monodromy) -> FloquetResult:
+    """Floquet multipliers of the passive angles: eigenvalues of the monodromy's passive block.
+
+    Parameters
+    ----------
+    model : dynamics.Model
+        With or without a prescription (without one, all six states are passive).
+    monodromy : array (6, 6) or FloquetResult
+        ``dx(1)/dx(0)`` of the orbit.
+    """
+    M = monodromy.monodromy if isinstance(monodromy, FloquetResult) else np.asarray(monodromy, dtype=float)
+    idx = list(model.passive_states)
+    if not idx:
+        raise ValueError("every angle is prescribed: there is no passive part to take multipliers of")
+    return FloquetResult.from_monodromy(M[np.ix_(idx, idx)])
+
+
+@dataclass
+class PrescribedOrbit:
+    """A periodic wingbeat with prescribed angles. Use the numbers only when ``status == "ok"``.
+
+    Attributes
+    ----------
+    status : str
+        "ok", or "failed: <why>" (the transient, the shooting solve or its check failed).
+    params : dict
+        k_s, k_r, k_d, C_in [-].
+    transient : SimulationResult
+        The transient from rest (``Model.rest_state``).
+    t, x : ndarray
+        One wingbeat of the orbit: times [wingbeats] (n + 1,), states (6, n + 1) [rad, rad/wb].
+    L, PL : float
+        Lift-to-weight ratio and power loading ``mean_lift / mean_input_power`` [s/m].
+    mean_lift, mean_power, mean_aero_power : float
+        Cycle means [N, W, W] of the simulated wing: lift, the sinusoidal drive's power on the
+        stroke (the model's ``power`` output), aerodynamic power (< 0: dissipated).
+    mean_input_power : float
+        Cycle mean of the power all joints deliver (``Model.inverse``) [W]: the drive and the
+        springs of the passive angles, and whatever a prescribed angle's joint must supply.
+        Over a periodic orbit it equals ``-mean_aero_power``.
+    periodicity_residual : float
+        max |x(1) - x(0)| after CVODES over one wingbeat [rad, rad/wb].
+    floquet : FloquetResult or None
+        Of the passive angles only (:func:`passive_floquet`).
+    """
+
+    status: str
+    params: dict
+    transient: SimulationResult | None = None
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    x: np.ndarray = field(default_factory=lambda: np.zeros((6, 0)))
+    L: float = math.nan
+    PL: float = math.nan
+    mean_lift: float = math.nan
+    mean_power: float = math.nan
+    mean_aero_power: float = math.nan
+    mean_input_power: float = math.nan
+    periodicity_residual: float = math.nan
+    floquet: FloquetResult | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def max_floquet_modulus(self) -> float:
+        return self.floquet.max_modulus if self.floquet is not None else math.nan
+
+
+def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, n_wingbeats: int = 40, tol: float = 1e-8,
+                   analysis: Analysis | None = None, n_grid: int = 200) -> PrescribedOrbit:
+    """The periodic orbit with prescribed angles, from rest.
+
+    A transient of ``n_wingbeats`` from :meth:`dynamics.Model.rest_state` (CVODES), then the
+    single-shooting periodic problem (:func:`ocp.periodic.problem.shooting_solver`) warm-started
+    from its last wingbeat, checked by CVODES over one wingbeat, and the passive multipliers.
+
+    Parameters
+    ----------
+    model : dynamics.Model
+        Built with ``prescribed=`` (some angles may stay passive).
+    k_s, k_r, k_d, C_in : float
+        The coefficients [-] (the stiffness of a prescribed angle does not act).
+    n_wingbeats : int
+    tol : float
+        Shooting tolerance on x(1) - x(0) [rad, rad/wb].
+    analysis : ocp.analysis.Analysis, optional
+    n_grid : int
+        Samples of the returned wingbeat.
+    """
+    from ocp.periodic.problem import shooting_solver
+
+    _require_prescribed(model)
+    analysis = analysis or Analysis()
+    pv = check_params(k_s, k_r, k_d, C_in)
+    params = dict(zip(PARAM_NAMES, pv.tolist()))
+    sim = Simulator(model, ShootingOptions(n_wingbeats=n_wingbeats, n_average=1, analysis=analysis))
+    tr = sim.run(*pv)
+    if not tr.success:
+        return PrescribedOrbit(f"failed: transient: {tr.status}", params, tr)
+    solver = shooting_solver(model, tol=tol, analysis=analysis)
+    res = solver.solve(*pv, guess=tr.last_cycles(1))
+    out = PrescribedOrbit(res.status, params, tr)
+    if not res.success:
+        return out
+    checker = OnePeriod(model.ode, 1.0, n_grid=n_grid)
+    x0 = solver.start_state(res)
+    chk = checker.check(x0, pv)
+    if chk.status != "ok":
+        out.status = f"failed: check: {chk.status}"
+        return out
+    out.t, out.x, out.periodicity_residual = chk.t, chk.x, chk.residual
+    out.mean_lift, out.mean_power, out.mean_aero_power = (float(v) for v in chk.means[:3])
+    # what the joints deliver: a prescribed joint supplies whatever its angle's motion needs,
+    # so the drive's power (mean_power) is not the motion's input power
+    _, pj = model.inverse.map(n_grid)(chk.x[:, :-1], chk.t[:-1], pv)
+    out.mean_input_power = float(np.array(pj).sum(axis=0).mean())
+    out.L = analysis.lift_wings * out.mean_lift / model.morphology.weight
+    out.PL = out.mean_lift / out.mean_input_power if out.mean_input_power != 0 else math.nan
+    if model.passive_states:
+        out.floquet = passive_floquet(model, checker.monodromy(x0, pv))
+    return out
+
+
+@dataclass(frozen=True)
+class InverseResult:
+    """Inverse dynamics of a fully prescribed wingbeat (:func:`inverse_dynamics`).
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Uniform samples of one wingbeat [wingbeats] (end point excluded).
+    joint_torque : ndarray (3, N)
+        Generalized torque of each joint (spring and muscle together) [N m], phi, theta, psi.
+    joint_power : ndarray (3, N)
+        Its power [W].
+    lift, aero_power : ndarray (N,)
+        Lift of the simulated wing [N] and aerodynamic power M_aero . omega [W] (< 0: dissipated).
+    mean_lift, mean_input_power, mean_aero_power : float
+        Cycle means [N, W, W]; the input power is the sum of the joints' (springs and inertia
+        return what they take over a cycle, so it is what the muscles must deliver).
+    L, PL : float
+        ``lift_wings * mean_lift / weight`` and ``mean_lift / mean_input_power`` [s/m].
+    energy_balance : float
+        ``(mean_input_power + mean_aero_power) / |mean_aero_power|``: 0 for a periodic motion
+        (power in = power dissipated), to the sampling's accuracy.
+    """
+
+    t: np.ndarray
+    joint_torque: np.ndarray
+    joint_power: np.ndarray
+    lift: np.ndarray
+    aero_power: np.ndarray
+    mean_lift: float
+    mean_input_power: float
+    mean_aero_power: float
+    L: float
+    PL: float
+    energy_balance: float
+
+    def peak_torque(self) -> np.ndarray:
+        """max |joint_torque| of each joint [N m] (3,)."""
+        return np.max(np.abs(self.joint_torque), axis=1)
+
+
+def inverse_dynamics(model: Model, k_s=0.0, k_r=0.0, k_d=0.0, C_in=0.0, *, n_samples: int = 2000,
+                     analysis: Analysis | None = None) -> InverseResult:
+    """Joint torques, lift and power of a motion whose three angles are all prescribed.
+
+    The motion is periodic and smooth (Fourier series), so the uniform mean over
+    ``n_samples`` points is spectrally accurate. The stiffnesses only split each joint's
+    torque between spring and muscle; the joint torque and every mean do not depend on them
+    or on ``C_in`` (the drive's power on the motion is :func:`drive_power`).
+
+    Parameters
+    ----------
+    model : dynamics.Model
+        Built with a prescription of phi, theta and psi.
+    k_s, k_r, k_d, C_in : float
+        Passed to the model's functions [-].
+    n_samples : int
+    analysis : ocp.analysis.Analysis, optional
+        Its ``lift_wings`` counts the wings in L.
+    """
+    pres = _require_prescribed(model, every=True)
+    analysis = analysis or Analysis()
+    if not (isinstance(n_samples, (int, np.integer)) and n_samples >= 16):
+        raise ValueError(f"n_samples must be an integer >= 16, got {n_samples!r}")
+    pv = check_params(k_s, k_r, k_d, C_in)
+    t = np.arange(n_samples) / n_samples
+    X = np.column_stack([pres.state(tk) for tk in t])
+    tau, pj = (np.array(v) for v in model.inverse.map(n_samples)(X, t, pv))
+    out = model.outputs.map(n_samples)(X, t, pv)
+    names = model.outputs.name_out()
+    lift = np.array(out[names.index("lift")]).ravel()
+    aero = np.array(out[names.index("aero_power")]).ravel()
+    mean_lift, p_in, p_aero = float(lift.mean()), float(pj.sum(axis=0).mean()), float(aero.mean())
+    return InverseResult(
+        t=t, joint_torque=tau, joint_power=pj, lift=lift, aero_power=aero, mean_lift=mean_lift,
+        mean_input_power=p_in, mean_aero_power=p_aero,
+        L=analysis.lift_wings * mean_lift / model.morphology.weight,
+        PL=mean_lift / p_in if p_in != 0 else math.nan,
+        energy_balance=(p_in + p_aero) / abs(p_aero) if p_aero != 0 else math.nan)
+
+
+def drive_power(model: Model, C_in: float, phase: float = 0.0, *, n_samples: int = 2000) -> float:
+    """Mean power [W] of the torque ``tau_0 sin(2 pi t + phase)`` on the prescribed stroke.
+
+    ``tau_0 = drive_factor C_in I_xx f^2`` (``Conventions.drive_reference``), the paper's input
+    torque; ``phase`` [rad] shifts it (0: the model's own drive). Positive when the drive does
+    work on the wing.
+    """
+    pres = _require_prescribed(model)
+    if "phi" not in pres.angles:
+        raise ValueError("drive_power needs the stroke phi prescribed")
+    if not (math.isfinite(C_in) and math.isfinite(phase)):
+        raise ValueError(f"C_in and phase must be finite, got {C_in!r}, {phase!r}")
+    morph, conv = model.morphology, model.conventions
+    t = np.arange(n_samples) / n_samples
+    _, dphi, _ = pres.get("phi").derivatives(t)
+    tau0 = conv.drive_factor * C_in * morph.torque_scale
+    return float(np.mean(tau0 * np.sin(2 * np.pi * t + phase) * dphi * morph.f))

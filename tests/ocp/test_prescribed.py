@@ -1,0 +1,117 @@
+"""Orbits and inverse dynamics with prescribed angles (ocp.prescribed)."""
+import numpy as np
+import pytest
+
+from dynamics import build_model
+from dynamics.prescribed import TRACKING_RATE, AngleSeries, Prescription
+from ocp.fourier import fourier_table
+from ocp.periodic.floquet import OnePeriod
+from ocp.prescribed import drive_power, inverse_dynamics, passive_floquet, solve_periodic
+from ocp.simulate.shooting import ShootingOptions, Simulator
+
+R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
+
+
+@pytest.fixture(scope="module")
+def free_r3_cycle():
+    """The free R3 wingbeat, periodic to the shooting's tolerance (from the 40-wingbeat transient)."""
+    from ocp.periodic.problem import shooting_solver
+
+    model = build_model()
+    sim = Simulator(model, ShootingOptions(n_wingbeats=40, n_average=1))
+    tr = sim.run(**R3)
+    solver = shooting_solver(model)
+    res = solver.solve(**R3, guess=tr.last_cycles(1))
+    assert res.success
+    chk = OnePeriod(model.ode, 1.0, n_grid=400).check(solver.start_state(res), list(R3.values()))
+    return model, chk
+
+
+def _fitted(chk, names, n_harmonics=40):
+    t, x = chk.t[:-1], chk.x[:, :-1]
+    rows = {"phi": 0, "theta": 1, "psi": 2}
+    return Prescription.from_samples(t, {a: x[rows[a]] for a in names}, n_harmonics)
+
+
+@pytest.mark.slow
+def test_prescribing_the_free_stroke_gives_back_the_free_orbit(free_r3_cycle):
+    model, chk = free_r3_cycle
+    pres = _fitted(chk, ("phi",))
+    orbit = solve_periodic(build_model(prescribed=pres), **R3)
+    assert orbit.success, orbit.status
+    free_L = 2 * chk.means[0] / model.morphology.weight
+    assert orbit.L == pytest.approx(free_L, rel=2e-3)
+    # the passive pitch and deviation land on the free orbit's (the same phase: t is the drive's)
+    for i in (1, 2):
+        assert np.max(np.abs(np.interp(orbit.t, chk.t, chk.x[i]) - orbit.x[i])) < 2e-3
+    # power in = power dissipated
+    assert orbit.mean_input_power == pytest.approx(-orbit.mean_aero_power, rel=1e-5)
+    assert orbit.floquet.multipliers.size == 4
+
+
+@pytest.mark.slow
+def test_inverse_dynamics_of_the_free_orbit_gives_back_its_springs_and_drive(free_r3_cycle):
+    model, chk = free_r3_cycle
+    pres = _fitted(chk, ("phi", "theta", "psi"), n_harmonics=60)
+    pm = build_model(prescribed=pres)
+    inv = inverse_dynamics(pm, **R3, n_samples=400)
+    # the joints of the free orbit apply springs and drive; their power is the drive's
+    free_power = chk.means[1]
+    assert inv.mean_input_power == pytest.approx(free_power, rel=5e-3)
+    assert inv.L == pytest.approx(2 * chk.means[0] / model.morphology.weight, rel=5e-3)
+    phi = pres.get("phi")(inv.t)
+    scale = model.morphology.torque_scale
+    tau_phi = (2 * np.pi * R3["C_in"] * np.sin(2 * np.pi * inv.t) - R3["k_s"] * phi) * scale
+    assert np.max(np.abs(inv.joint_torque[0] - tau_phi)) < 2e-2 * np.max(np.abs(tau_phi))
+    assert drive_power(pm, R3["C_in"]) == pytest.approx(free_power, rel=5e-3)
+
+
+def test_inverse_dynamics_energy_balance_and_refusals():
+    pres = Prescription.fourier(phi=AngleSeries.harmonic(0, 1.0, -2.5), theta=AngleSeries.harmonic(0.05, 0.06, 0.3, 2),
+                                psi=AngleSeries.harmonic(0, 0.9, -4.3))
+    inv = inverse_dynamics(build_model(prescribed=pres), n_samples=256)
+    assert abs(inv.energy_balance) < 1e-9
+    assert inv.mean_aero_power < 0 < inv.mean_input_power
+    with pytest.raises(ValueError, match="all three"):
+        inverse_dynamics(build_model(prescribed=pres.freeing("psi")))
+    with pytest.raises(ValueError, match="no prescribed"):
+        inverse_dynamics(build_model())
+
+
+def test_drive_power_closed_form():
+    # P = tau_0 omega A sin(gamma) / 2 for phi = A cos(2 pi t + gamma)... in wingbeat time:
+    # mean(tau_0 sin(2 pi t) * d/dt[A cos(2 pi t + g)]) = -tau_0 A omega cos(g) / 2 with omega = 2 pi f
+    A, g = 1.1, -2.4
+    model = build_model(prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, A, g)))
+    m, c = model.morphology, model.conventions
+    tau0 = c.drive_factor * 21.0 * m.torque_scale
+    assert drive_power(model, 21.0) == pytest.approx(-tau0 * A * 2 * np.pi * m.f * np.cos(g) / 2, rel=1e-9)
+
+
+def test_passive_block_of_the_monodromy():
+    pres = Prescription.fourier(phi=AngleSeries.harmonic(0, 1.2, 0.0))
+    model = build_model(prescribed=pres)
+    x0 = pres.state(0.0)
+    M = OnePeriod(model.ode, 1.0, n_grid=20).monodromy(x0, list(R3.values()))
+    assert np.allclose(M[0, :], [np.exp(-TRACKING_RATE), 0, 0, 0, 0, 0], atol=1e-7)
+    assert np.allclose(M[[1, 2, 4, 5]][:, [0, 3]], 0, atol=1e-8)  # the passive part ignores the prescribed states
+    fl = passive_floquet(model, M)
+    assert fl.multipliers.size == 4
+
+
+def test_table_iv_column_reads_back_as_the_table():
+    from studies import kinematics, paper
+
+    iv = paper.table("table_iv_fourier").set_index("row")
+    for case in ("A3", "B5"):
+        pres = kinematics.table_iv(case)
+        t = np.arange(200) / 200
+        x = np.vstack([pres.get(a)(t) for a in ("phi", "theta", "psi")])
+        ft = fourier_table(t, x, basis="cos")
+        for row in ("A_phi1_deg", "gamma_phi_deg", "A_psi1_deg", "delta_psi_deg"):
+            assert ft[row] == pytest.approx(iv.loc[row, case], abs=1e-6)
+        if case == "B5":
+            assert ft["A_theta_deg"] == pytest.approx(iv.loc["A_theta_deg", case], abs=1e-6)
+            assert ft["delta_theta_deg"] == pytest.approx(iv.loc["delta_theta_deg", case], abs=1e-6)
+            assert ft["theta_0_deg"] == pytest.approx(iv.loc["theta_0_deg", case], abs=1e-6)
+    assert kinematics.table_iv_c_in("A3") == 21.0
