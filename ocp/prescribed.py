@@ -108,13 +108,13 @@ class PrescribedOrbit:
         return self.floquet.max_modulus if self.floquet is not None else math.nan
 
 
-def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, n_wingbeats: int = 40, tol: float = 1e-8,
-                   analysis: Analysis | None = None, n_grid: int = 200) -> PrescribedOrbit:
+def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, transcription=None, n_wingbeats: int = 40,
+                   tol: float = 1e-8, analysis: Analysis | None = None, n_grid: int = 200) -> PrescribedOrbit:
     """The periodic orbit with prescribed angles, from rest.
 
     A transient of ``n_wingbeats`` from :meth:`dynamics.Model.rest_state` (CVODES), then the
-    single-shooting periodic problem (:func:`ocp.periodic.problem.shooting_solver`) warm-started
-    from its last wingbeat, checked by CVODES over one wingbeat, and the passive multipliers.
+    periodic problem (:class:`ocp.periodic.problem.PeriodicProblem`) warm-started from its last
+    wingbeat, checked by CVODES over one wingbeat, and the passive multipliers.
 
     Parameters
     ----------
@@ -122,6 +122,9 @@ def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, n_wingbeats: int = 40, 
         Built with ``prescribed=`` (some angles may stay passive).
     k_s, k_r, k_d, C_in : float
         The coefficients [-] (the stiffness of a prescribed angle does not act).
+    transcription : ocp.periodic.base.Transcription, optional
+        How the periodic problem is discretized, e.g. ``Collocation(20, 4)``; default single
+        shooting by CVODES (:func:`ocp.periodic.problem.shooting_solver`).
     n_wingbeats : int
     tol : float
         Shooting tolerance on x(1) - x(0) [rad, rad/wb].
@@ -139,7 +142,12 @@ def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, n_wingbeats: int = 40, 
     tr = sim.run(*pv)
     if not tr.success:
         return PrescribedOrbit(f"failed: transient: {tr.status}", params, tr)
-    solver = shooting_solver(model, tol=tol, analysis=analysis)
+    if transcription is None:
+        solver = shooting_solver(model, tol=tol, analysis=analysis)
+    else:
+        from ocp.periodic.problem import PeriodicProblem
+
+        solver = PeriodicProblem(model, analysis=analysis).transcribe(transcription)
     res = solver.solve(*pv, guess=tr.last_cycles(1))
     out = PrescribedOrbit(res.status, params, tr)
     if not res.success:

@@ -115,3 +115,17 @@ def test_table_iv_column_reads_back_as_the_table():
             assert ft["delta_theta_deg"] == pytest.approx(iv.loc["delta_theta_deg", case], abs=1e-6)
             assert ft["theta_0_deg"] == pytest.approx(iv.loc["theta_0_deg", case], abs=1e-6)
     assert kinematics.table_iv_c_in("A3") == 21.0
+
+
+def test_collocation_and_shooting_find_the_same_prescribed_orbit():
+    from ocp.periodic.collocation import Collocation
+
+    model = build_model(prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0)))
+    shot = solve_periodic(model, **R3, n_wingbeats=20)
+    coll = solve_periodic(model, **R3, n_wingbeats=20, transcription=Collocation(n_intervals=40, degree=4))
+    assert shot.success and coll.success, (shot.status, coll.status)
+    # collocation converges at first order on these strokes (kinks in omega): agreement to its mesh error
+    assert coll.L == pytest.approx(shot.L, rel=5e-3)
+    assert shot.periodicity_residual < 1e-6 < coll.periodicity_residual < 0.5
+    assert np.max(np.abs(coll.x[2] - shot.x[2])) < 0.03  # about 1 deg: the 40x4 mesh error
+    assert coll.max_floquet_modulus == pytest.approx(shot.max_floquet_modulus, abs=0.03)
