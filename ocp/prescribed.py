@@ -79,6 +79,10 @@ class PrescribedOrbit:
         Cycle mean of the power all joints deliver (``Model.inverse``) [W]: the drive and the
         springs of the passive angles, and whatever a prescribed angle's joint must supply.
         Over a periodic orbit it equals ``-mean_aero_power``.
+    joint_torque : ndarray (3, n + 1)
+        Each joint's generalized torque on ``t`` [N m] (``Model.inverse``).
+    lift : ndarray (n + 1,)
+        Lift of the simulated wing on ``t`` [N].
     periodicity_residual : float
         max |x(1) - x(0)| after CVODES over one wingbeat [rad, rad/wb].
     floquet : FloquetResult or None
@@ -96,6 +100,8 @@ class PrescribedOrbit:
     mean_power: float = math.nan
     mean_aero_power: float = math.nan
     mean_input_power: float = math.nan
+    joint_torque: np.ndarray = field(default_factory=lambda: np.zeros((3, 0)))
+    lift: np.ndarray = field(default_factory=lambda: np.zeros(0))
     periodicity_residual: float = math.nan
     floquet: FloquetResult | None = None
 
@@ -162,8 +168,10 @@ def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, transcription=None, n_w
     out.mean_lift, out.mean_power, out.mean_aero_power = (float(v) for v in chk.means[:3])
     # what the joints deliver: a prescribed joint supplies whatever its angle's motion needs,
     # so the drive's power (mean_power) is not the motion's input power
-    _, pj = model.inverse.map(n_grid)(chk.x[:, :-1], chk.t[:-1], pv)
-    out.mean_input_power = float(np.array(pj).sum(axis=0).mean())
+    tau, pj = model.inverse.map(n_grid + 1)(chk.x, chk.t, pv)
+    out.joint_torque = np.array(tau)
+    out.lift = np.array(model.outputs.map(n_grid + 1)(chk.x, chk.t, pv)[0]).ravel()
+    out.mean_input_power = float(np.array(pj)[:, :-1].sum(axis=0).mean())
     out.L = analysis.lift_wings * out.mean_lift / model.morphology.weight
     out.PL = out.mean_lift / out.mean_input_power if out.mean_input_power != 0 else math.nan
     if model.passive_states:

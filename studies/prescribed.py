@@ -47,39 +47,43 @@ def paper_values(name: str, morphology) -> dict:
     return {"L_paper": 1.0, "PL_paper": PL, "power_paper_W": audit.paper_power(1.0, PL, morphology)}
 
 
+COLUMNS = ("kinematics", "prescribed", "passive", "k_s", "k_r", "k_d", "C_in", "status", "L", "PL", "mean_lift_N",
+           "input_power_W", "aero_power_W", "energy_balance", "drive_power_W", "phi_amplitude_deg",
+           "theta_amplitude_deg", "psi_amplitude_deg", "peak_torque_phi_N_m", "peak_torque_theta_N_m",
+           "peak_torque_psi_N_m", "max_floquet_modulus", "floquet_multipliers", "periodicity_residual",
+           "L_transient", "L_paper", "PL_paper", "power_paper_W")
+"""Columns of prescribed.csv (studies/data/columns.csv says each one's unit and meaning)."""
+
+
 def run(model, params: dict, drive_phase: float, analysis, quick: bool) -> tuple[dict, pd.DataFrame]:
-    """One prescribed wingbeat: the result row and the sampled wingbeat."""
+    """One prescribed wingbeat: the result row (:data:`COLUMNS` but the paper's) and the sampled wingbeat."""
     pres = model.prescription
-    row = {"prescribed": " ".join(pres.angles), "passive": " ".join(pres.passive) or "none", **params}
+    row = dict.fromkeys(COLUMNS, math.nan)
+    row.update(prescribed=" ".join(pres.angles), passive=" ".join(pres.passive) or "none", floquet_multipliers="",
+               **params)
     row["drive_power_W"] = drive_power(model, params["C_in"], drive_phase) if "phi" in pres.angles else math.nan
     if not pres.passive:
         inv = inverse_dynamics(model, **params, analysis=analysis, n_samples=400 if quick else 2000)
         row.update(status="ok", L=inv.L, PL=inv.PL, mean_lift_N=inv.mean_lift, input_power_W=inv.mean_input_power,
-                   aero_power_W=inv.mean_aero_power, energy_balance=inv.energy_balance,
-                   max_floquet_modulus=math.nan, periodicity_residual=0.0)
-        for i, a in enumerate(ANGLES):
-            row[f"peak_torque_{a}_N_m"] = float(inv.peak_torque()[i])
-        X = np.column_stack([pres.state(t) for t in inv.t])
-        wb = pd.DataFrame({"t": inv.t, **{f"{a}_deg": np.degrees(X[i]) for i, a in enumerate(ANGLES)},
-                           **{f"torque_{a}_N_m": inv.joint_torque[i] for i, a in enumerate(ANGLES)},
-                           **{f"power_{a}_W": inv.joint_power[i] for i, a in enumerate(ANGLES)},
-                           "lift_N": inv.lift})
-        return row, wb
-    orbit = solve_periodic(model, **params, analysis=analysis, n_wingbeats=20 if quick else 40)
-    row.update(status=orbit.status, L=orbit.L, PL=orbit.PL, mean_lift_N=orbit.mean_lift,
-               input_power_W=orbit.mean_input_power, aero_power_W=orbit.mean_aero_power,
-               energy_balance=((orbit.mean_input_power + orbit.mean_aero_power) / abs(orbit.mean_aero_power)
-                               if orbit.success and orbit.mean_aero_power else math.nan),
-               max_floquet_modulus=orbit.max_floquet_modulus, periodicity_residual=orbit.periodicity_residual,
-               L_transient=orbit.transient.L if orbit.transient is not None else math.nan)
-    for a in pres.passive:
-        i = ANGLES.index(a)
-        row[f"{a}_amplitude_deg"] = (float(np.degrees(0.5 * (orbit.x[i].max() - orbit.x[i].min())))
-                                     if orbit.success else math.nan)
-    if orbit.floquet is not None:
+                   aero_power_W=inv.mean_aero_power, energy_balance=inv.energy_balance, periodicity_residual=0.0)
+        t, x, tau, lift = inv.t, np.column_stack([pres.state(tk) for tk in inv.t]), inv.joint_torque, inv.lift
+    else:
+        orbit = solve_periodic(model, **params, analysis=analysis, n_wingbeats=20 if quick else 40)
+        row.update(status=orbit.status, L=orbit.L, PL=orbit.PL, mean_lift_N=orbit.mean_lift,
+                   input_power_W=orbit.mean_input_power, aero_power_W=orbit.mean_aero_power,
+                   max_floquet_modulus=orbit.max_floquet_modulus, periodicity_residual=orbit.periodicity_residual,
+                   L_transient=orbit.transient.L if orbit.transient is not None else math.nan)
+        if not orbit.success:
+            return row, pd.DataFrame(columns=["t", *[f"{a}_deg" for a in ANGLES]])
+        if orbit.mean_aero_power:
+            row["energy_balance"] = (orbit.mean_input_power + orbit.mean_aero_power) / abs(orbit.mean_aero_power)
         row["floquet_multipliers"] = " ".join(f"{m:.4g}" for m in orbit.floquet.multipliers)
-    wb = pd.DataFrame({"t": orbit.t, **{f"{a}_deg": np.degrees(orbit.x[i]) for i, a in enumerate(ANGLES)}}) \
-        if orbit.success else pd.DataFrame(columns=["t", *[f"{a}_deg" for a in ANGLES]])
+        t, x, tau, lift = orbit.t, orbit.x, orbit.joint_torque, orbit.lift
+    for i, a in enumerate(ANGLES):
+        row[f"{a}_amplitude_deg"] = float(np.degrees(0.5 * (x[i].max() - x[i].min())))
+        row[f"peak_torque_{a}_N_m"] = float(np.max(np.abs(tau[i])))
+    wb = pd.DataFrame({"t": t, **{f"{a}_deg": np.degrees(x[i]) for i, a in enumerate(ANGLES)},
+                       **{f"torque_{a}_N_m": tau[i] for i, a in enumerate(ANGLES)}, "lift_N": lift})
     return row, wb
 
 
@@ -95,8 +99,8 @@ def plot(wb: pd.DataFrame, title: str, path):
     if torques:
         ax = axes[1, 0]
         for c in torques:
-            ax.plot(wb.t, wb[c] * 1e6, label=c.split("_")[1])
-        ax.set_ylabel("joint torque [uN m]")
+            ax.plot(wb.t, wb[c] * 1e9, label=f"{c.split('_')[1]} joint")
+        ax.set_ylabel("joint torque [nN m]")
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("t [wingbeats]")
     fig.tight_layout()
@@ -120,9 +124,10 @@ def summary(row: dict, name: str) -> list[str]:
     lines.append(vs("input power per wing [W]", row["input_power_W"], row["power_paper_W"], ".4g"))
     lines.append(f"  aerodynamic power {row['aero_power_W']:.4g} W (energy balance {row['energy_balance']:.1e}); "
                  f"the sinusoidal drive (C_in = {row['C_in']:g}) delivers {row['drive_power_W']:.4g} W on this stroke")
+    amps = ", ".join(f"{a} {row[f'{a}_amplitude_deg']:.2f} deg" for a in ANGLES)
+    lines.append(f"  amplitudes (half peak-to-peak): {amps}")
     if row["passive"] != "none":
-        amps = ", ".join(f"{a} {row[f'{a}_amplitude_deg']:.2f} deg" for a in row["passive"].split())
-        lines.append(f"  passive amplitudes: {amps}; passive Floquet max |mu| {row['max_floquet_modulus']:.4f}; "
+        lines.append(f"  passive Floquet max |mu| {row['max_floquet_modulus']:.4f}; "
                      f"periodicity residual {row['periodicity_residual']:.1e}")
     return lines
 
@@ -166,8 +171,8 @@ def main(argv=None) -> int:
                                                   "params": params, "drive_phase_deg": args.drive_phase}, analysis)
     model = build_model(spec.conventions, spec.morphology, prescribed=pres)
     row, wb = run(model, params, math.radians(args.drive_phase), analysis, args.quick)
-    row = {"kinematics": name, **row, **paper_values(name, spec.morphology)}
-    write_csv(pd.DataFrame([row]), out / "prescribed.csv", index=False)
+    row.update(kinematics=name, **paper_values(name, spec.morphology))
+    write_csv(pd.DataFrame([row])[list(COLUMNS)], out / "prescribed.csv", index=False)
     write_csv(wb, out / "wingbeat.csv", index=False)
     plot(wb, f"{name}: prescribed {row['prescribed']}", out / "wingbeat.png")
     write_run_record(out, STUDY, spec=spec, analysis=analysis, started=started,
