@@ -1,0 +1,93 @@
+"""The external evidence the validation study compares with, shipped as package data.
+
+``studies/data/ke2021/`` holds the numbers of Ke, Zhang, Shi & Chen 2021 (Aerospace Science and
+Technology 110:106474; MATLAB code in the public repository xijunke/phase_shift) and of the
+measured fruit-fly wingbeat they use (the Fourier fit of Muijres, Elzinga, Melis & Dickinson
+2014, Science 344:172-177, 188.7 Hz). Each CSV names, in its ``#`` header, the file and variable
+of every number. This module reads them; it computes nothing of its own beyond unit changes.
+
+Time: the peer's series are in seconds with ``w = 1185.6 rad/s``; here they are in wingbeats,
+``t_hat = w t / (2 pi)`` (period exactly 1; the peer's w is 2 pi 188.694 Hz, 3e-5 below
+2 pi 188.7). Sign: the measured pitch ``psi_exp`` is our rotation ``psi`` as it stands: with that
+sign the wing meets the air leading edge first in mid-stroke (angle of attack below 90 deg in
+both half strokes, ``tests/studies/test_validation_data.py``), as a fly's wing does; with the
+other it would be trailing edge first. The peer's own ODE state is ``-psi_exp`` (it plots
+``-x(:,1)`` against ``psi_exp``), and in our frame that state is ``psi``: the peer's simulated
+wing, whose pitch axis its code places off the chord, flies trailing edge first, and only the
+magnitude of its pitch is compared with the measurement. The stroke has the same sign in both.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from importlib import resources
+
+import numpy as np
+
+from dynamics.prescribed import AngleSeries, Prescription
+
+FOLDER = "ke2021"
+CITATION = ("Ke, Zhang, Shi & Chen 2021, Aerospace Science and Technology 110:106474 (code: xijunke/phase_shift); "
+            "measured kinematics: Muijres, Elzinga, Melis & Dickinson 2014, Science 344:172-177")
+PITCH_SIGN = 1.0
+"""Our rotation psi = PITCH_SIGN * the measured psi_exp (module docstring)."""
+
+
+def _rows(name: str) -> list[dict]:
+    path = resources.files("studies") / "data" / FOLDER / name
+    text = path.read_text(encoding="utf-8")
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
+    return list(csv.DictReader(lines))
+
+
+def parameters() -> dict:
+    """``name -> (value, unit)`` of ``parameters.csv`` (the peer's numbers and our recomputations of its integrals)."""
+    return {r["name"]: (float(r["value"]), r["unit"]) for r in _rows("parameters.csv")}
+
+
+def value(name: str) -> float:
+    return parameters()[name][0]
+
+
+def measured_series() -> dict:
+    """``angle -> AngleSeries`` [rad, wingbeats] of the measured stroke and pitch, in our sign."""
+    coef: dict = {}
+    for r in _rows("measured_kinematics.csv"):
+        coef.setdefault(r["angle"], {})[int(r["harmonic"])] = (float(r["cos_deg"]), float(r["sin_deg"]))
+    out = {}
+    for angle, by_n in coef.items():
+        n_max = max(by_n)
+        sign = PITCH_SIGN if angle == "psi" else 1.0
+        c = [math.radians(sign * by_n.get(n, (0.0, 0.0))[0]) for n in range(1, n_max + 1)]
+        s = [math.radians(sign * by_n.get(n, (0.0, 0.0))[1]) for n in range(1, n_max + 1)]
+        out[angle] = AngleSeries(math.radians(sign * by_n[0][0]), tuple(c), tuple(s))
+    return out
+
+
+def measured_prescription(free_pitch: bool = False) -> Prescription:
+    """The measured stroke (and, unless ``free_pitch``, the measured pitch), deviation held at 0."""
+    m = measured_series()
+    angles = {"phi": m["phi"], "theta": AngleSeries(0.0, (), ())}
+    if not free_pitch:
+        angles["psi"] = m["psi"]
+    return Prescription.fourier(source="measured fruit fly (Muijres et al. 2014 as given by Ke et al. 2021), "
+                                       "deviation 0", **angles)
+
+
+def fig6a() -> tuple[np.ndarray, np.ndarray]:
+    """Their Fig. 6a: hinge stiffness [N m/rad] and peak simulated pitch [deg] (13 points)."""
+    rows = _rows("fig6a_pitch_vs_hinge.csv")
+    k = np.array([float(r["k_h_uN_um_per_rad"]) for r in rows]) * 1e-12
+    return k, np.array([float(r["psi_peak_deg"]) for r in rows])
+
+
+def hinge_stiffness() -> float:
+    """The hinge stiffness of their reference run [N m/rad] (2281 uN um/rad as their ODE uses it)."""
+    k, unit = parameters()["k_h"]
+    assert unit == "uN um/rad"
+    return k * 1e-12
+
+
+def reported_peak_pitch() -> float:
+    """Their reported peak pitch at :func:`hinge_stiffness` [deg] (70.67)."""
+    return value("psi_max_reported")
