@@ -277,3 +277,69 @@ def drive_power(model: Model, C_in: float, phase: float = 0.0, *, n_samples: int
     _, dphi, _ = pres.get("phi").derivatives(t)
     tau0 = conv.drive_factor * C_in * morph.torque_scale
     return float(np.mean(tau0 * np.sin(2 * np.pi * t + phase) * dphi * morph.f))
+
+
+def calibrate_stiffness(model: Model, params: dict, name: str, measure, target: float, bracket, *,
+                        rtol: float = 1e-6, ftol: float = 1e-4, max_iter: int = 40, **solve) -> tuple[float, PrescribedOrbit]:
+    """The stiffness ``name`` at which ``measure(orbit)`` equals ``target``, and that orbit.
+
+    Illinois regula falsi on ``log(stiffness)`` inside ``bracket``: each step solves the
+    periodic orbit (:func:`solve_periodic`) at the other coefficients of ``params``.
+
+    Parameters
+    ----------
+    model : dynamics.Model
+        With some angles prescribed.
+    params : dict
+        k_s, k_r, k_d, C_in [-]; ``params[name]`` is ignored.
+    name : {"k_s", "k_r", "k_d"}
+    measure : callable
+        ``PrescribedOrbit -> float``, monotonic in the stiffness over ``bracket`` (e.g. the
+        passive pitch's first-harmonic amplitude, which falls as the hinge stiffens).
+    target : float
+        In the units of ``measure``.
+    bracket : (float, float)
+        ``0 < lo < hi`` [-]; ``measure - target`` must change sign between them.
+    rtol : float
+        Relative tolerance on the stiffness (the bracket's width in log).
+    ftol : float
+        Tolerance on ``measure - target``.
+    **solve
+        Passed to :func:`solve_periodic` (e.g. ``n_wingbeats``).
+
+    Raises
+    ------
+    ValueError
+        When an orbit fails or the bracket does not hold the target (the message gives the
+        measures at its ends).
+    """
+    if name not in PARAM_NAMES[:3]:
+        raise ValueError(f"name must be one of k_s, k_r, k_d, got {name!r}")
+    lo, hi = (float(v) for v in bracket)
+    if not 0 < lo < hi:
+        raise ValueError(f"bracket must satisfy 0 < lo < hi, got {bracket!r}")
+
+    def g(log_k):
+        p = dict(params, **{name: math.exp(log_k)})
+        orbit = solve_periodic(model, **p, **solve)
+        if not orbit.success:
+            raise ValueError(f"calibrating {name}: the orbit at {name} = {math.exp(log_k):.6g} failed ({orbit.status})")
+        return measure(orbit) - target, orbit
+
+    a, b = math.log(lo), math.log(hi)
+    (fa, _), (fb, ob) = g(a), g(b)
+    if fa * fb > 0:
+        raise ValueError(f"the target {target:g} is not between the measures {fa + target:.6g} ({name} = {lo:g}) and "
+                         f"{fb + target:.6g} ({name} = {hi:g}); widen the bracket")
+    for _ in range(max_iter):
+        if abs(fb) <= ftol or abs(b - a) < rtol:
+            return math.exp(b), ob
+        c = b - fb * (b - a) / (fb - fa)
+        fc, oc = g(c)
+        if fc * fb < 0:
+            a, fa = b, fb
+        else:
+            fa = fa / 2  # Illinois: the end kept twice counts half, so the bracket shrinks from both sides
+        b, fb, ob = c, fc, oc
+    raise ValueError(f"calibrating {name}: no convergence in {max_iter} orbits (bracket now {math.exp(min(a, b)):.6g}.."
+                     f"{math.exp(max(a, b)):.6g})")

@@ -129,3 +129,20 @@ def test_collocation_and_shooting_find_the_same_prescribed_orbit():
     assert shot.periodicity_residual < 1e-6 < coll.periodicity_residual < 0.5
     assert np.max(np.abs(coll.x[2] - shot.x[2])) < 0.03  # about 1 deg: the 40x4 mesh error
     assert coll.max_floquet_modulus == pytest.approx(shot.max_floquet_modulus, abs=0.03)
+
+
+@pytest.mark.slow
+def test_calibration_finds_the_stiffness_that_made_the_amplitude():
+    from ocp.prescribed import calibrate_stiffness
+
+    model = build_model(prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0)))
+
+    def amplitude(orbit):
+        return float(np.degrees(0.5 * (orbit.x[2].max() - orbit.x[2].min())))
+
+    target = amplitude(solve_periodic(model, **R3, n_wingbeats=20))
+    k, orbit = calibrate_stiffness(model, R3, "k_r", amplitude, target, (6.0, 40.0), n_wingbeats=20)
+    assert k == pytest.approx(R3["k_r"], rel=1e-3)
+    assert amplitude(orbit) == pytest.approx(target, abs=1e-3)
+    with pytest.raises(ValueError, match="widen the bracket"):
+        calibrate_stiffness(model, R3, "k_r", amplitude, target, (20.0, 40.0), n_wingbeats=20)
