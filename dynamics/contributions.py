@@ -61,7 +61,9 @@ class Load:
 
 @dataclass
 class SpanElement:
-    """One blade element: midpoint radius ``r`` [m], width ``dr`` [m] and chord ``c`` [m].
+    """One blade element: midpoint radius ``r`` [m] from the stroke axis, width ``dr`` [m], chord
+    ``c`` [m] and pitch-axis position ``x0`` [-] (chords behind the leading edge, the element's
+    ``Morphology.pitch_axis``: a number, or a CasADi symbol when ``x0_hat`` is symbolic).
 
     ``cache`` holds the quantities that the terms share on this element (the flow direction,
     for example), so that each is built once in the expression graph (see :meth:`WingMotion.shared`).
@@ -70,6 +72,7 @@ class SpanElement:
     r: float
     dr: float
     c: float
+    x0: Any
     cache: dict
 
     def shared(self, key: str, make):
@@ -173,10 +176,16 @@ def active(morph, conv) -> list:
 
 
 def blade_element_nodes(morph, n: int):
-    """Midpoints [m], widths [m] and chords [m] of ``n`` equal span elements."""
+    """Midpoints [m from the stroke axis], widths [m], chords [m] and pitch axes [-] of ``n`` equal
+    span elements over ``[r0, r0 + R]``.
+
+    The pitch axes are ``morph.pitch_axis`` at the midpoints, or ``morph.x0_hat`` itself (so a
+    symbolic ``x0_hat`` stays a symbol) when the axis does not vary along the span.
+    """
     edges = np.linspace(0.0, 1.0, n + 1)
     mid = 0.5 * (edges[1:] + edges[:-1])
-    return mid * morph.R, np.diff(edges) * morph.R, morph.chord(mid)
+    x0 = [float(v) for v in morph.pitch_axis(mid)] if morph.axis_varies else [morph.x0_hat] * n
+    return morph.r0 + mid * morph.R, np.diff(edges) * morph.R, morph.chord(mid), x0
 
 
 def assemble(terms, motion: WingMotion) -> Load | None:
@@ -196,8 +205,8 @@ def assemble(terms, motion: WingMotion) -> Load | None:
             F, M, E = F + load.F, M + load.M, _add(E, load.energy)
         return Load(F, M, E)
     F, M, E = ca.DM.zeros(3), ca.DM.zeros(3), 0.0
-    for r, dr, c in zip(*blade_element_nodes(motion.morph, conv.n_blade_elements)):
-        element = SpanElement(r, dr, c, {})
+    for r, dr, c, x0 in zip(*blade_element_nodes(motion.morph, conv.n_blade_elements)):
+        element = SpanElement(r, dr, c, x0, {})
         for t in terms:
             load = t.element(motion, element)
             F, M, E = F + load.F, M + load.M, _add(E, load.energy)

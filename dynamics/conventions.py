@@ -23,8 +23,13 @@ _CHOICES = {
     "rotational_force_point": ("centre_of_pressure", "mid_chord"),
     "joint_torques": ("generalized", "vector_sum"),
     "span_integration": ("exact", "blade_element"),
-    "added_mass": ("none", "flat_plate"),
+    "added_mass": ("none", "flat_plate", "flat_plate_no_munk"),
 }
+THIN_AIRFOIL = "thin_airfoil"
+"""``Conventions.rotational_coefficient``'s named value (its default); any other value is a number."""
+NAME_OR_NUMBER = {"rotational_coefficient": (THIN_AIRFOIL,)}
+"""Fields that take one of these names or else a number (a command line's ``--set NAME=VALUE``
+reads any other text of them as a float)."""
 
 
 READINGS = {
@@ -117,8 +122,9 @@ class Conventions(OpenChoices):
         90 deg (90 < alpha < 91.7 deg, where C_L(90) = 0.10 instead of 0) and beyond 168.6 deg,
         so lift points the wrong way there (R3 spends 2 % of its cycle in the first band).
     rotational_force_point : {"centre_of_pressure", "mid_chord"}
-        (4) Where the rotational (Sane & Dickinson) force acts along the chord. Default the
-        centre of pressure: the paper names no other point for aerodynamic loads.
+        (4) Where the rotational (Sane & Dickinson) force acts along the chord: ``h`` or ``1/2``
+        chords behind the leading edge, so ``(h - x0) c`` or ``(1/2 - x0) c`` behind the pitch
+        axis. Default the centre of pressure: the paper names no other point for aerodynamic loads.
     joint_torques : {"generalized", "vector_sum"}
         (5) ``"generalized"``: each spring and the input act on their own Euler angle (virtual
         work of massless gimbal joints). ``"vector_sum"``: the paper's sum of three torque
@@ -137,16 +143,31 @@ class Conventions(OpenChoices):
         rate, so that integrators and Ipopt see finite, continuous derivatives.
     include_aerodynamics, include_gravity : bool
         Switches for verification (aerodynamics off: a conservative system). Both on by default.
-    added_mass : {"none", "flat_plate"}
+    added_mass : {"none", "flat_plate", "flat_plate_no_munk"}
         The inertia of the air the wing carries along (:mod:`dynamics.added_mass`).
         ``"flat_plate"``: each span element carries the 2-D flat plate's added mass,
         ``pi/4 rho c^2`` normal to it at mid-chord and ``pi/128 rho c^4`` in pitch about
         mid-chord (the quasi-steady term of Sane & Dickinson 2002 and Whitney & Wood 2010),
         written as a kinetic energy ``1/2 omega . A omega`` so that it adds ``A`` to the inertia
-        tensor in the equations of motion. Default ``"none"``: the paper's quasi-steady model
-        has no added-mass term. It is independent of ``include_aerodynamics``, which switches
+        tensor in the equations of motion (Kirchhoff's load, with each strip's in-plane reaction
+        and Munk moment ``-omega x A omega``). ``"flat_plate_no_munk"``: the same strips' normal
+        force ``-pi/4 rho c^2 dv_n/dt`` at mid-chord and pitch inertia only, as peer
+        blade-element models write the added mass (``M = -A omega'``): flipping to it drops the
+        gyroscopic ``-omega x (A omega)`` and ``-omega x P`` terms, which do no work, so the
+        energy balance is the same but the wing and its air no longer conserve angular momentum
+        (it is not an inertia). Default ``"none"``: the paper's quasi-steady model has no
+        added-mass term. It is independent of ``include_aerodynamics``, which switches
         the translational, rotational and damping terms; with those off and ``"flat_plate"``
         the wing moves in an ideal fluid and the system stays conservative.
+    rotational_coefficient : "thin_airfoil" or float
+        The coefficient ``C_rot`` [-] of the rotational force ``C_rot rho |U| w_y c^2 dr``
+        (Sane & Dickinson 2002, ``dynamics.aerodynamics.RotationalForce``). ``"thin_airfoil"``
+        (default): ``C_rot = pi (3/4 - x0)`` on every strip, with ``x0`` the strip's pitch-axis
+        chord fraction (``Morphology.x0_hat`` or a planform table's axis), the thin-airfoil value
+        the paper's model takes. A positive finite number: a fitted constant, the same on every
+        strip and for every pitch axis (Ke et al. 2021 use 1.55 with a factor 1/2 rho in their
+        formula, i.e. 0.775 in ours). Flipping to a number changes the size of the rotational
+        force and its moments, and removes their dependence on the pitch axis.
     """
 
     drive_reference: str = "f_omega"
@@ -161,6 +182,7 @@ class Conventions(OpenChoices):
     include_aerodynamics: bool = True
     include_gravity: bool = True
     added_mass: str = "none"
+    rotational_coefficient: str | float = THIN_AIRFOIL
 
     _choices = _CHOICES
     _readings = READINGS
@@ -171,6 +193,13 @@ class Conventions(OpenChoices):
             raise ValueError(f"Conventions.n_blade_elements must be a positive integer, got {self.n_blade_elements!r}")
         if not (math.isfinite(self.smoothing) and self.smoothing >= 0):
             raise ValueError(f"Conventions.smoothing must be >= 0 and finite, got {self.smoothing!r}")
+        c = self.rotational_coefficient
+        if c != THIN_AIRFOIL:
+            if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c > 0):
+                raise ValueError(f"Conventions.rotational_coefficient must be {THIN_AIRFOIL!r} or a positive finite "
+                                 f"number, got {c!r}")
+            # an integer would write "2" where the equal float writes "2.0": equal specs, different digests
+            object.__setattr__(self, "rotational_coefficient", float(c))
 
     @classmethod
     def reading(cls, name: str) -> "Conventions":

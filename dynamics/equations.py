@@ -34,9 +34,11 @@ PARAM_NAMES = ("k_s", "k_r", "k_d", "C_in")
 SYMBOLIC_FIELDS = {"rho_air": "kg/m^3", "C_rd": "-", "x0_hat": "-", "I_yy": "kg m^2"}
 """Morphology fields that :func:`dynamics.build_model` can make symbols (``symbolic=``), with units.
 
-They enter only the aerodynamics (rho_air, C_rd, x0_hat through C_rot) and the inertia
-tensor (I_yy), never a scale of the dimensionless equations, so the model stays the same
-function of them whether they are numbers or symbols."""
+They enter only the aerodynamics (rho_air, C_rd, and x0_hat: the pitch axis from which every
+load's chordwise arm is measured, the damping's chord limits, C_rot and the added mass) and the
+inertia tensor (I_yy), never a scale of the dimensionless equations, so the model stays the same
+function of them whether they are numbers or symbols. A symbolic x0_hat needs a pitch axis that
+does not vary along the span (not a planform table with an ``le_hat`` column)."""
 
 
 class SymbolicMorphology:
@@ -56,7 +58,17 @@ class SymbolicMorphology:
         bad = [n for n in symbols if n not in SYMBOLIC_FIELDS]
         if bad:
             raise ValueError(f"symbolic morphology fields must be among {tuple(SYMBOLIC_FIELDS)}, got {bad}")
+        if "x0_hat" in symbols and morph.axis_varies:
+            raise ValueError(f"x0_hat cannot be symbolic with planform {morph.planform!r}: its le_hat column places "
+                             "the pitch axis along the span (x0_hat is 0 there)")
         self._morph, self._symbols = morph, dict(symbols)
+
+    def chord_moment(self, a, b, k=0):
+        """``Morphology.chord_moment`` with a symbolic ``x0_hat``: ``x0_hat^k S(a, b)`` (a constant axis)."""
+        if k == 0 or "x0_hat" not in self._symbols:
+            return self._morph.chord_moment(a, b, k)
+        self._morph.chord_moment(a, b, k)  # the same checks of a, b, k
+        return self._symbols["x0_hat"] ** k * self._morph.chord_moment(a, b)
 
     def __getattr__(self, name):
         symbols = self.__dict__.get("_symbols", {})

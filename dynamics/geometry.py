@@ -28,14 +28,16 @@ def stroke_tangent(q):
 
 
 def chord_ends(morph: Morphology, conv: Conventions, r: float) -> tuple[float, float]:
-    """Wing-frame z [m] of the leading and trailing edges at span ``r`` [m].
+    """Wing-frame z [m] of the leading and trailing edges at span ``r`` [m from the stroke axis].
 
-    The pitch axis (z = 0) lies ``x0_hat`` chords behind the leading edge; the chord runs
-    towards ``chord_side``.
+    The pitch axis (z = 0) lies ``x0`` chords behind the leading edge (``Morphology.pitch_axis``
+    at ``(r - r0) / R``); the chord runs towards ``chord_side``.
     """
-    c = float(morph.chord(r / morph.R))
+    r_hat = (r - morph.r0) / morph.R
+    c = float(morph.chord(r_hat))
+    x0 = float(morph.pitch_axis(r_hat))
     sigma = conv.chord_side
-    return -sigma * morph.x0_hat * c, sigma * (1.0 - morph.x0_hat) * c
+    return -sigma * x0 * c, sigma * (1.0 - x0) * c
 
 
 def _angles(x) -> np.ndarray:
@@ -57,7 +59,7 @@ def _evaluate(expr_of_q, q_samples: np.ndarray) -> np.ndarray:
 
 
 def tip_path(x, model) -> np.ndarray:
-    """Wing-tip position in the body frame, ``R(q) @ (0, R, 0)``.
+    """Wing-tip position in the body frame, ``R(q) @ (0, r0 + R, 0)``.
 
     Parameters
     ----------
@@ -72,7 +74,7 @@ def tip_path(x, model) -> np.ndarray:
         Tip (X forward, Y out along the wing at rest, Z up) [m].
     """
     q = _angles(x)
-    R, seq = model.morphology.R, model.conventions.euler_sequence
+    R, seq = model.morphology.tip_radius, model.conventions.euler_sequence
     return _evaluate(lambda s: wing_point(s, R, 0.0, seq), q)
 
 
@@ -88,7 +90,7 @@ class ChordSnapshots:
     Attributes
     ----------
     r : float
-        Span station [m].
+        Span station [m from the stroke axis].
     chord : float
         Chord length there [m].
     leading_edge, trailing_edge : ndarray (2, N)
@@ -102,7 +104,7 @@ class ChordSnapshots:
 
 
 def chord_snapshots(x, model, r_hat: float | None = None) -> ChordSnapshots:
-    """Chord cross-sections of sampled states at span ``r_hat * R`` (default ``r2_hat``).
+    """Chord cross-sections of sampled states at span ``r0 + r_hat * R`` (default ``r_hat = r2_hat``).
 
     Parameters
     ----------
@@ -110,7 +112,7 @@ def chord_snapshots(x, model, r_hat: float | None = None) -> ChordSnapshots:
         States or angles (phi, theta, psi) [rad].
     model : dynamics.Model
     r_hat : float, optional
-        Span station as a fraction of the wing length, in (0, 1].
+        Span station as a fraction of the wing length from its root, in (0, 1].
 
     Returns
     -------
@@ -121,7 +123,7 @@ def chord_snapshots(x, model, r_hat: float | None = None) -> ChordSnapshots:
     if not 0 < r_hat <= 1:
         raise ValueError(f"r_hat must lie in (0, 1], got {r_hat!r}")
     q = _angles(x)
-    r = r_hat * morph.R
+    r = morph.r0 + r_hat * morph.R
     z_le, z_te = chord_ends(morph, conv, r)
     seq = conv.euler_sequence
 

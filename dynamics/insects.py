@@ -13,6 +13,13 @@ afresh on every call (nothing is cached at module level). Its columns:
     that gives that mass) or, without one, ``thickness_m``.
 ``R_m, c_bar_m, r1_hat, r2_hat, m_w_kg, m_body_kg, f_Hz, rho_air_kg_m3, C_rd, x0_hat``
     As the fields of :class:`dynamics.Morphology`, in SI units.
+``r0_m``
+    The wing root's distance from the stroke axis, ``Morphology.r0`` [m] (0: the root on the
+    axis). A ``table`` row's inertias and centre of mass are about the stroke axis as given;
+    a ``planform`` row's are computed with the offset.
+``planform``
+    ``Morphology.planform``: ``beta`` (Ellington's beta chord of ``c_bar_m, r1_hat, r2_hat``)
+    or the name of a table ``dynamics/data/planforms/NAME.csv``.
 ``I_xx_g_mm2, I_yy_g_mm2, I_zz_g_mm2, I_yz_g_mm2, y_com_m, z_com_m``
     ``table`` rows only. Inertias in g mm^2 (Table I's unit), converted with
     :data:`dynamics.morphology.G_MM2` as :meth:`dynamics.Morphology.fruit_fly` does.
@@ -30,14 +37,15 @@ from __future__ import annotations
 import csv
 from importlib import resources
 
-from .morphology import G_MM2, Morphology
+from .morphology import BETA, G_MM2, Morphology, planform_table
 
 DEFAULT = "fruit_fly"
 """The insect of ``Morphology.fruit_fly()`` and of every study's default ``--insect``."""
 DATA = "insects.csv"
-_FLOATS = ("R_m", "c_bar_m", "r1_hat", "r2_hat", "m_body_kg", "f_Hz", "rho_air_kg_m3", "C_rd", "x0_hat")
+_FLOATS = ("R_m", "c_bar_m", "r1_hat", "r2_hat", "m_body_kg", "f_Hz", "rho_air_kg_m3", "C_rd", "x0_hat", "r0_m")
 _TABLE = ("m_w_kg", "I_xx_g_mm2", "I_yy_g_mm2", "I_zz_g_mm2", "I_yz_g_mm2", "y_com_m", "z_com_m")
-COLUMNS = ("name", "mass_properties", *_FLOATS, *_TABLE, "wing_density_kg_m3", "thickness_m", "source", "note")
+COLUMNS = ("name", "mass_properties", *_FLOATS, "planform", *_TABLE, "wing_density_kg_m3", "thickness_m", "source",
+           "note")
 """Columns of ``insects.csv``, in order."""
 
 
@@ -93,8 +101,11 @@ def get(name: str) -> Morphology:
     """
     row = _row(name)
     v = {c: _number(row, c) for c in _FLOATS}
+    planform = row["planform"].strip()
+    if not planform:
+        raise ValueError(f"{DATA}, insect {name!r}: planform is empty; give 'beta' or a planform table's name")
     common = dict(m_body=v["m_body_kg"], f=v["f_Hz"], rho_air=v["rho_air_kg_m3"], C_rd=v["C_rd"],
-                  x0_hat=v["x0_hat"], source=source(name))
+                  x0_hat=v["x0_hat"], r0=v["r0_m"], planform=planform, source=source(name))
     kind = row["mass_properties"]
     if kind == "table":
         t = {c: _number(row, c) for c in _TABLE}
@@ -105,7 +116,9 @@ def get(name: str) -> Morphology:
     if kind == "planform":
         density = _number(row, "wing_density_kg_m3")
         if row["m_w_kg"].strip():
-            thickness = _number(row, "m_w_kg") / (density * v["R_m"] * v["c_bar_m"])
+            # m_w = mu S(0, 1): mu R c_bar for the beta chord, times a table's own mean chord_hat
+            area_factor = 1.0 if planform == BETA else planform_table(planform).integral(lambda s, ch, le: ch)
+            thickness = _number(row, "m_w_kg") / (density * v["R_m"] * v["c_bar_m"] * area_factor)
         else:
             thickness = _number(row, "thickness_m")
         return Morphology.from_planform(v["R_m"], v["c_bar_m"], v["r1_hat"], v["r2_hat"], thickness, density,

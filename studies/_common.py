@@ -25,7 +25,7 @@ import matplotlib
 matplotlib.use("Agg")  # headless: studies only write files
 
 from dynamics import Conventions, ModelSpec, Morphology, insects  # noqa: E402
-from dynamics.conventions import READINGS  # noqa: E402
+from dynamics.conventions import NAME_OR_NUMBER, READINGS  # noqa: E402
 from ocp.analysis import Analysis, reading_name  # noqa: E402
 
 DEFAULT_READING = "paper-implied"
@@ -100,7 +100,18 @@ def make_parser(study: str, description: str, insect_help: str | None = None) ->
 
 
 def _field_value(name: str, text: str, kind: type):
-    """``text`` as a value of the Conventions field ``name`` whose default is a ``kind``."""
+    """``text`` as a value of the Conventions field ``name`` whose default is a ``kind``.
+
+    A field of ``dynamics.conventions.NAME_OR_NUMBER`` takes one of its names as text and any
+    other value as a number (``--set rotational_coefficient=0.775``).
+    """
+    if name in NAME_OR_NUMBER:
+        if text.strip() in NAME_OR_NUMBER[name]:
+            return text.strip()
+        try:
+            return float(text)
+        except ValueError:
+            raise ValueError(f"{name} must be one of {NAME_OR_NUMBER[name]} or a number, got {text!r}") from None
     if kind is bool:
         low = text.strip().lower()
         if low in _TRUE + _FALSE:

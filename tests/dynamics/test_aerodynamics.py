@@ -6,8 +6,11 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 import pytest
+import scipy.integrate
 
 from dynamics import Conventions, Morphology, aerodynamics, build_model, frames
+
+from . import _tables
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 EXACT = Conventions(smoothing=0.0)
@@ -52,7 +55,12 @@ def test_dickinson_coefficients_match_hand_values():
 def test_centre_of_pressure_and_rotational_coefficient():
     assert aerodynamics.centre_of_pressure_fraction(0.0) == pytest.approx(0.05)
     assert aerodynamics.centre_of_pressure_fraction(math.pi / 2) == pytest.approx(0.46)
-    assert aerodynamics.rotational_coefficient(Morphology.fruit_fly()) == pytest.approx(0.75 * math.pi)
+    fly = Morphology.fruit_fly()
+    assert aerodynamics.rotational_coefficient(fly) == pytest.approx(0.75 * math.pi)
+    assert aerodynamics.rotational_coefficient(fly.with_(x0_hat=0.25)) == pytest.approx(0.5 * math.pi)
+    assert aerodynamics.rotational_coefficient(fly, EXACT, x0=0.5) == pytest.approx(0.25 * math.pi)
+    fitted = EXACT.with_(rotational_coefficient=0.775)
+    assert aerodynamics.rotational_coefficient(fly.with_(x0_hat=0.25), fitted) == 0.775
 
 
 @pytest.mark.parametrize("chord_side", [-1, 1])
@@ -188,29 +196,163 @@ def test_rotational_force_opposes_normal_velocity_at_three_quarter_chord(chord_s
     assert abs(F_rot[0]) == pytest.approx(size, rel=1e-12)
 
 
-def _blade_element_errors(ns, omega, conv):
-    exact_F, exact_M, _ = aero(conv)(omega)
+def _blade_element_errors(ns, omega, conv, morph=None):
+    exact_F, exact_M, _ = aero(conv, morph)(omega)
     errs = []
     for n in ns:
-        F, M, _ = aero(conv.with_(span_integration="blade_element", n_blade_elements=int(n)))(omega)
+        F, M, _ = aero(conv.with_(span_integration="blade_element", n_blade_elements=int(n)), morph)(omega)
         errs.append(max(np.linalg.norm(F - exact_F) / np.linalg.norm(exact_F),
                         np.linalg.norm(M - exact_M) / np.linalg.norm(exact_M)))
     return np.array(errs)
 
 
+MORPHS = {
+    "leading_edge": {},
+    "x0=0.25": dict(x0_hat=0.25),
+    "x0=0.5": dict(x0_hat=0.5),
+    "root_offset": dict(r0=0.6e-3, x0_hat=0.25),
+    "table": dict(planform="beta_check"),
+    "table_x0=0.5": dict(planform="beta_check", x0_hat=0.5),
+    "table_axis": dict(planform=_tables.AXIS),
+}
+"""Morphologies of the agreement tests: changes to the fruit fly (``table_axis``: a span-varying axis)."""
+
+
+@pytest.fixture
+def morph_of(monkeypatch):
+    _tables.install(monkeypatch, _tables.AXIS, _tables.axis_text())
+    return lambda name: Morphology.fruit_fly().with_(**MORPHS[name])
+
+
+@pytest.mark.parametrize("morph_name", list(MORPHS))
 @pytest.mark.parametrize("conv", [EXACT, Conventions().with_(rotational_force_point="mid_chord", chord_side=1,
-                                                             aoa_range="folded")],
-                         ids=["default", "flipped"])
-def test_blade_elements_converge_to_the_exact_chord_moments(conv):
-    """Midpoint sums over span (and chord, for the damping) approach the closed form.
+                                                             aoa_range="folded"),
+                                  EXACT.with_(rotational_coefficient=0.775)],
+                         ids=["default", "flipped", "fitted_C_rot"])
+def test_blade_elements_converge_to_the_exact_chord_moments(conv, morph_name, morph_of):
+    """Midpoint sums over span (and chord, for the damping) approach the closed form, for every
+    pitch axis (each load's arm, the damping's chord limits and C_rot follow it), a root offset
+    and a tabulated planform with a constant or a span-varying axis.
 
     The beta chord behaves like (1 - r)^(q - 1) at the tip (q - 1 = 0.52): the midpoint rule
     then converges like n^-(1 + 0.52) for the moments with c^1, slower than n^-2.
     """
     omega = np.array([350.0, -260.0, 610.0])  # translation and pitch together: every load term
     ns = np.array([8, 16, 32, 64])
-    errs = _blade_element_errors(ns, omega, conv)
+    errs = _blade_element_errors(ns, omega, conv, morph_of(morph_name))
     assert np.all(np.diff(errs) < 0)
     order = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
     assert order > 1.3, f"observed order {order:.2f}, errors {errs}"
     assert errs[-1] < 3e-3
+
+
+def test_the_pitching_moment_about_an_offset_axis_by_hand():
+    """A rectangular plate (chord 1 mm, span 3 mm from the root, r0 = 0) pitching about the axis a
+    quarter chord behind its leading edge (x0_hat = 0.25), chord side -1 (z < 0 behind the leading
+    edge), moving at omega = (0, 200, 500) rad/s, rotational force at mid-chord, no damping (C_rd = 0).
+
+    The flow per unit radius is u = (-w_z, 0, w_x) = (-500, 0, 0): the plate faces it, alpha = 90 deg,
+    so the centre of pressure is h = 0.82 / 2 + 0.05 = 0.46 chords behind the leading edge, 0.21 mm
+    behind the axis, at z = -0.21e-3 m. Only the normal force F_x has a pitching moment (lift lies
+    along z, in the plate): M_y = z F_x, the arm times the force.
+
+    - drag, normal to the plate: F_x = 1/2 rho C_D(90 deg) |u|^2 c int_0^R r^2 dr
+      = 0.5 * 1.225 * C_D * 500^2 * 1e-3 * (3e-3)^3 / 3 = 4.7696e-6 N, C_D(90) = 1.92 - 1.55 cos(173.78 deg);
+      M_y = -0.21e-3 m * F_x = -1.0016e-9 N m;
+    - rotational force, C_rot = pi (3/4 - 1/4) = pi/2, at mid-chord, (1/2 - 1/4) c = 0.25 mm behind
+      the axis, z = -0.25e-3 m: F_x = -sigma C_rot rho |u| w_y c^2 int_0^R r dr
+      = pi/2 * 1.225 * 500 * 200 * (1e-3)^2 * (3e-3)^2 / 2 = 8.659e-7 N; M_y = -0.25e-3 m * F_x.
+    """
+    rect = Morphology.fruit_fly().with_(R=3e-3, c_bar=1e-3, r1_hat=0.5, r2_hat=1 / math.sqrt(3), x0_hat=0.25,
+                                        C_rd=0.0)
+    np.testing.assert_allclose(rect.chord([0.1, 0.5, 0.9]), 1e-3, rtol=1e-13)  # a rectangle
+    conv = EXACT.with_(rotational_force_point="mid_chord")
+    C_D = 1.92 - 1.55 * math.cos(math.radians(2.04 * 90 - 9.82))
+    F_drag = 0.5 * 1.225 * C_D * 500.0 ** 2 * 1e-3 * (3e-3) ** 3 / 3
+    F_rot = math.pi / 2 * 1.225 * 500.0 * 200.0 * (1e-3) ** 2 * (3e-3) ** 2 / 2
+    assert F_drag == pytest.approx(4.7696e-6, rel=1e-4) and F_rot == pytest.approx(8.659e-7, rel=1e-3)
+    M_y = -0.21e-3 * F_drag - 0.25e-3 * F_rot
+    for span in ("exact", "blade_element"):
+        F, M, alpha = aero(conv.with_(span_integration=span), rect)([0.0, 200.0, 500.0])
+        assert alpha == pytest.approx(math.pi / 2, abs=1e-15)
+        rel = 1e-12 if span == "exact" else 1e-4
+        assert F[0] == pytest.approx(F_drag + F_rot, rel=rel)
+        assert M[1] == pytest.approx(M_y, rel=rel)
+    # about the leading edge (x0_hat = 0) the same forces have the longer arms 0.46 c and 0.5 c, and
+    # C_rot = 3 pi / 4
+    _, M0, _ = aero(conv, rect.with_(x0_hat=0.0))([0.0, 200.0, 500.0])
+    assert M0[1] == pytest.approx(-0.46e-3 * F_drag - 0.5e-3 * 1.5 * F_rot, rel=1e-12)
+
+
+def _chord_integral(x0, power):
+    """``int |zeta| zeta^power dzeta`` over the chord, ``zeta`` in ``[-x0, 1 - x0]`` (by quadrature,
+    split where |zeta| has its kink)."""
+    cuts = sorted({-x0, 1 - x0, *([0.0] if -x0 < 0 < 1 - x0 else [])})
+    return sum(scipy.integrate.quad(lambda z: abs(z) * z ** power, a, b, epsabs=1e-15, epsrel=1e-12)[0]
+               for a, b in zip(cuts[:-1], cuts[1:]))
+
+
+@pytest.mark.parametrize("x0_hat", [0.0, 0.25, 0.5, 0.8, -0.2, 1.3])
+@pytest.mark.parametrize("chord_side", [-1, 1])
+def test_rotational_damping_integrates_the_chord_from_the_axis(x0_hat, chord_side):
+    """Pure pitch (|U| = 0, so only the damping acts): ``F_x = -d sigma int c^3 dr int |zeta| zeta``,
+    ``M_y = -d int c^4 dr int |zeta| zeta^2``, ``M_z = -int r dF_x``, the chord from the leading
+    edge (zeta = -x0) to the trailing edge (1 - x0), also for an axis off the chord."""
+    morph = Morphology.fruit_fly().with_(x0_hat=x0_hat)
+    conv = EXACT.with_(chord_side=chord_side)
+    w_y = 700.0
+    d = 0.5 * morph.rho_air * morph.C_rd * abs(w_y) * w_y
+    S = morph.chord_moment
+    expected_F = -d * chord_side * S(0, 3) * _chord_integral(x0_hat, 1)
+    expected_M = [0.0, -d * S(0, 4) * _chord_integral(x0_hat, 2), d * chord_side * S(1, 3) * _chord_integral(x0_hat, 1)]
+    F, M, _ = aero(conv, morph)([0.0, w_y, 0.0])
+    assert F[0] == pytest.approx(expected_F, rel=1e-12)
+    np.testing.assert_allclose(M, expected_M, rtol=1e-12, atol=1e-12 * abs(expected_M[1]))
+    if x0_hat == 0.0:
+        assert M[1] == pytest.approx(-d * S(0, 4) / 4, rel=1e-15)  # the leading edge's c^4 / 4
+    if chord_side == -1:  # the blade elements sum chord points over the same limits
+        Fb, Mb, _ = aero(conv.with_(span_integration="blade_element", n_blade_elements=150), morph)([0.0, w_y, 0.0])
+        assert Fb[0] == pytest.approx(expected_F, rel=5e-3) and Mb[1] == pytest.approx(expected_M[1], rel=5e-3)
+
+
+@pytest.mark.parametrize("x0_hat", [0.0, 0.25])
+def test_a_fitted_rotational_coefficient_is_used_as_given(x0_hat):
+    """``rotational_coefficient = C``: the rotational force is ``C rho |u| |w_y| int r c^2 dr`` on any
+    pitch axis (C_rd = 0 leaves the rotational force alone with the translational one)."""
+    morph = Morphology.fruit_fly().with_(C_rd=0.0, x0_hat=x0_hat)
+    conv = EXACT.with_(rotational_coefficient=0.775)
+    omega = omega_for(math.radians(30.0), 700.0)
+    F0, _, _ = aero(conv, morph)(omega)
+    omega[1] = 400.0
+    F1, _, _ = aero(conv, morph)(omega)
+    size = 0.775 * morph.rho_air * np.linalg.norm(u_of(omega)) * 400.0 * morph.chord_moment(1, 2)
+    assert abs(F1[0] - F0[0]) == pytest.approx(size, rel=1e-12)
+
+
+def test_thin_airfoil_coefficient_follows_a_span_varying_axis(monkeypatch):
+    """``C_rot = pi (3/4 - x0(r))`` strip by strip: the rotational force is
+    ``pi rho |u| |w_y| int (3/4 - x0) r c^2 dr`` (by quadrature of the table's chord and axis)."""
+    _tables.install(monkeypatch, _tables.AXIS, _tables.axis_text())
+    morph = Morphology.fruit_fly().with_(C_rd=0.0, planform=_tables.AXIS)
+    f = aero(EXACT, morph)
+    omega = omega_for(math.radians(30.0), 700.0)
+    F0, _, _ = f(omega)
+    omega[1] = 400.0
+    F1, _, _ = f(omega)
+    s = np.linspace(0.0, 1.0, 400001)  # the trapezoid rule on a grid far finer than the table's
+    integral = scipy.integrate.trapezoid((0.75 - (0.1 + 0.4 * s)) * s * morph.R * morph.chord(s) ** 2, s) * morph.R
+    size = math.pi * morph.rho_air * np.linalg.norm(u_of(omega)) * 400.0 * integral
+    assert abs(F1[0] - F0[0]) == pytest.approx(size, rel=1e-6)
+
+
+@pytest.mark.parametrize("x0_hat", [0.0, 0.25])
+def test_a_table_sampled_from_the_beta_chord_gives_the_beta_loads(x0_hat):
+    """``planform = "beta_check"`` (the fruit fly's beta chord, tabulated) reproduces the closed-form
+    beta loads to the table's accuracy, with the default and the flipped choices."""
+    beta = Morphology.fruit_fly().with_(x0_hat=x0_hat)
+    table = beta.with_(planform="beta_check")
+    for conv in (EXACT, EXACT.with_(rotational_force_point="mid_chord", chord_side=1, added_mass="flat_plate")):
+        for omega in ([350.0, -260.0, 610.0], [-40.0, 900.0, 80.0]):
+            (Fb, Mb, _), (Ft, Mt, _) = aero(conv, beta)(omega), aero(conv, table)(omega)
+            np.testing.assert_allclose(Ft, Fb, rtol=1e-6, atol=1e-6 * np.abs(Fb).max())
+            np.testing.assert_allclose(Mt, Mb, rtol=1e-6, atol=1e-6 * np.abs(Mb).max())

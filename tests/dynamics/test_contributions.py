@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from dynamics import Conventions, Morphology, aerodynamics, build_model, contributions, frames
-from dynamics.added_mass import FlatPlateAddedMass
+from dynamics.added_mass import FlatPlateAddedMass, NoMunkAddedMass
 from dynamics.equations import Dynamics
 
 
@@ -67,19 +67,23 @@ def test_the_default_terms_and_their_order():
     # alphabetical modules: added_mass, then aerodynamics in its own order (a later term's
     # module may add more names, but not change these)
     quasi_steady = ["translational", "rotational", "rotational_damping"]
-    assert [n for n in names if n in quasi_steady + ["added_mass"]] == ["added_mass"] + quasi_steady
+    assert [n for n in names if n in quasi_steady + ["added_mass", "added_mass_no_munk"]] == \
+        ["added_mass", "added_mass_no_munk"] + quasi_steady
     assert len(set(names)) == len(names)
     morph = Morphology.fruit_fly()
     assert [t.name for t in contributions.active(morph, Conventions())] == quasi_steady
     assert contributions.active(morph, Conventions(include_aerodynamics=False)) == []
     both = contributions.active(morph, Conventions(added_mass="flat_plate"))
     assert [t.name for t in both] == ["added_mass"] + quasi_steady
+    no_munk = contributions.active(morph, Conventions(added_mass="flat_plate_no_munk"))
+    assert [t.name for t in no_munk] == ["added_mass_no_munk"] + quasi_steady
 
 
 def test_default_model_has_no_acceleration_term():
     d = Dynamics(Morphology.fruit_fly(), Conventions())
     assert not d.depends_on_acceleration
     assert Dynamics(Morphology.fruit_fly(), Conventions(added_mass="flat_plate")).depends_on_acceleration
+    assert Dynamics(Morphology.fruit_fly(), Conventions(added_mass="flat_plate_no_munk")).depends_on_acceleration
 
 
 @pytest.mark.parametrize("span", ["exact", "blade_element"])
@@ -176,7 +180,7 @@ def test_a_module_listing_a_non_contribution_is_refused(monkeypatch):
 
 
 def test_added_mass_is_the_only_registered_acceleration_term():
-    """Each term says itself whether it depends on q'': only the added mass does."""
+    """Each term says itself whether it depends on q'': only the added mass does (either form)."""
     morph = Morphology.fruit_fly()
     for cls in contributions.registered():
         conv = Conventions(added_mass="flat_plate")
@@ -184,4 +188,5 @@ def test_added_mass_is_the_only_registered_acceleration_term():
         w = ca.SX.sym("w", 3)
         motion = contributions.WingMotion(w, morph, conv)
         load = contributions.assemble(d_terms, motion)
-        assert ca.depends_on(ca.vertcat(load.F, load.M), motion.omega_dot) == (cls is FlatPlateAddedMass)
+        assert ca.depends_on(ca.vertcat(load.F, load.M), motion.omega_dot) == \
+            (cls in (FlatPlateAddedMass, NoMunkAddedMass))

@@ -29,7 +29,10 @@ RHS_FLIPS = {
     "include_aerodynamics": (Conventions(), dict(include_aerodynamics=False)),
     "include_gravity": (Conventions(), dict(include_gravity=False)),
     "added_mass": (Conventions(), dict(added_mass="flat_plate")),
+    "rotational_coefficient": (Conventions(), dict(rotational_coefficient=0.775)),
 }
+EXTRA_FLIPS = {"added_mass": (Conventions(added_mass="flat_plate"), dict(added_mass="flat_plate_no_munk"))}
+"""Further values of a choice that change the rhs from another base (Kirchhoff's added mass -> no Munk)."""
 def test_every_field_is_covered():
     # every field is physics: it changes the rhs (how the numbers are read off is ocp.analysis.Analysis,
     # tested in tests/ocp/test_analysis.py)
@@ -47,9 +50,10 @@ def _rhs_table(conv):
     return np.array(rows)
 
 
-@pytest.mark.parametrize("name", sorted(RHS_FLIPS))
-def test_choice_changes_the_rhs(name):
-    base, change = RHS_FLIPS[name]
+@pytest.mark.parametrize("name, flips", [(n, RHS_FLIPS) for n in sorted(RHS_FLIPS)]
+                         + [(n, EXTRA_FLIPS) for n in sorted(EXTRA_FLIPS)])
+def test_choice_changes_the_rhs(name, flips):
+    base, change = flips[name]
     a, b = _rhs_table(base), _rhs_table(base.with_(**change))
     rel = np.abs(a - b).max()
     assert rel > 1e-5, f"{name}: rhs unchanged (max relative difference {rel:.1e})"
@@ -66,6 +70,13 @@ def test_unknown_choice_value_raises_naming_the_field(name):
     (dict(n_blade_elements=2.5), "n_blade_elements"),
     (dict(smoothing=-1e-3), "smoothing"),
     (dict(smoothing=float("nan")), "smoothing"),
+    (dict(rotational_coefficient="fitted"), "rotational_coefficient"),
+    (dict(rotational_coefficient=0.0), "rotational_coefficient"),
+    (dict(rotational_coefficient=-1.55), "rotational_coefficient"),
+    (dict(rotational_coefficient=float("inf")), "rotational_coefficient"),
+    (dict(rotational_coefficient=float("nan")), "rotational_coefficient"),
+    (dict(rotational_coefficient=True), "rotational_coefficient"),
+    (dict(rotational_coefficient=None), "rotational_coefficient"),
 ])
 def test_bad_numeric_option_raises_naming_the_field(changes, name):
     with pytest.raises(ValueError, match=rf"Conventions\.{name}\b"):
@@ -151,3 +162,15 @@ def test_rhs_differs_only_through_the_drive(reading_models):
         d_sq = np.array(literal.rhs(x, t, P_R3) - literal.rhs(x, t, undriven)).ravel()
         np.testing.assert_array_equal(d_omega[:3], 0.0)
         np.testing.assert_allclose(d_omega, 2 * math.pi * d_sq, rtol=1e-9, atol=1e-12 * np.abs(d_omega).max())
+
+
+def test_rotational_coefficient_is_a_name_or_a_positive_number():
+    assert Conventions().rotational_coefficient == "thin_airfoil"
+    fitted = Conventions(rotational_coefficient=0.775)
+    assert fitted.rotational_coefficient == 0.775 and fitted.reading_name() == "custom"
+    two = Conventions(rotational_coefficient=2)
+    assert type(two.rotational_coefficient) is float and two == Conventions(rotational_coefficient=2.0)
+    assert hash(two) == hash(Conventions(rotational_coefficient=2.0))
+    assert fitted.as_dict()["rotational_coefficient"] == 0.775
+    with pytest.raises(ValueError, match=r"Conventions\.rotational_coefficient must be 'thin_airfoil' or a positive"):
+        Conventions(rotational_coefficient="thin-airfoil")

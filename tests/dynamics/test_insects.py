@@ -53,7 +53,7 @@ def test_planform_insects_are_the_beta_plate_of_their_published_numbers(name):
         t = float(row["thickness_m"])
     assert morph == Morphology.from_planform(morph.R, morph.c_bar, morph.r1_hat, morph.r2_hat, t, rho,
                                              morph.m_body, morph.f, rho_air=morph.rho_air, C_rd=morph.C_rd,
-                                             x0_hat=morph.x0_hat)
+                                             x0_hat=morph.x0_hat, r0=morph.r0, planform=morph.planform)
     assert 0.05e-6 < t < 50e-6, f"implied wing thickness {t * 1e6:.3g} um is not a wing's"
 
 
@@ -72,3 +72,12 @@ def test_unknown_insect_names_the_known_ones():
 
 def test_custom_morphology_has_no_name():
     assert insects.name_of(Morphology.fruit_fly().with_(f=1.0)) == "custom"
+
+
+def test_every_row_carries_its_root_offset_and_planform():
+    """``r0_m`` and ``planform`` are columns of every row (0 and beta for the published rows)."""
+    assert insects.COLUMNS.index("r0_m") == insects.COLUMNS.index("x0_hat") + 1
+    for row in insects.rows():
+        morph = insects.get(row["name"])
+        assert morph.r0 == float(row["r0_m"]) and morph.planform == row["planform"]
+    assert [(r["r0_m"], r["planform"]) for r in insects.rows()][:4] == [("0.0", "beta")] * 4

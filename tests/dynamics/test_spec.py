@@ -37,7 +37,9 @@ def test_hashable_and_equal_by_value():
 
 
 @pytest.mark.parametrize("spec", [ModelSpec(), ModelSpec(LITERAL), ModelSpec(Conventions(chord_side=1, smoothing=0.0)),
-                                  ModelSpec(morphology=Morphology.fruit_fly().with_(R=2.5e-3, x0_hat=0.1))])
+                                  ModelSpec(morphology=Morphology.fruit_fly().with_(R=2.5e-3, x0_hat=0.1)),
+                                  ModelSpec(Conventions(rotational_coefficient=0.775, added_mass="flat_plate_no_munk"),
+                                            Morphology.fruit_fly().with_(r0=3e-4, planform="beta_check"))])
 def test_dict_round_trip_through_json(spec):
     data = json.loads(json.dumps(spec.to_dict()))
     again = ModelSpec.from_dict(data)
@@ -87,3 +89,18 @@ def test_refuses_other_types():
         ModelSpec("paper-implied")
     with pytest.raises(TypeError, match="Morphology"):
         ModelSpec(Conventions(), {"R": 3e-3})
+
+
+def test_the_pitch_axis_choices_are_part_of_the_record_and_the_digest():
+    """The root offset, the planform and the rotational coefficient are fields like any other: in
+    ``to_dict`` (so a sweep or fingerprint of another wing is not resumed) and in the digest."""
+    data = ModelSpec().to_dict()
+    assert data["conventions"]["rotational_coefficient"] == "thin_airfoil"
+    assert (data["morphology"]["r0"], data["morphology"]["planform"]) == (0.0, "beta")
+    specs = [ModelSpec(Conventions(rotational_coefficient=2.0)),
+             ModelSpec(morphology=Morphology.fruit_fly().with_(r0=1e-4)),
+             ModelSpec(morphology=Morphology.fruit_fly().with_(planform="beta_check")),
+             ModelSpec(Conventions(added_mass="flat_plate_no_munk"))]
+    assert len({s.digest() for s in specs} | {ModelSpec().digest()}) == 5
+    for spec in specs:
+        assert ModelSpec.from_dict(json.loads(json.dumps(spec.to_dict()))) == spec

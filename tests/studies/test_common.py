@@ -47,6 +47,11 @@ def test_reading_then_set_in_order_with_each_fields_type():
     assert type(conv.chord_side) is int and type(conv.smoothing) is float and conv.include_gravity is False
     assert conv.reading_name() == "custom"
     assert _conventions("--set", "include_gravity=TRUE").include_gravity is True
+    # a field that takes a name or a number
+    assert _conventions("--set", "rotational_coefficient=0.775").rotational_coefficient == 0.775
+    assert _conventions("--set", "rotational_coefficient=2").rotational_coefficient == 2.0
+    assert _conventions("--set", "rotational_coefficient=thin_airfoil") == Conventions()
+    assert _conventions("--set", "added_mass=flat_plate_no_munk").added_mass == "flat_plate_no_munk"
 
 
 @pytest.mark.parametrize("item, words", [
@@ -61,6 +66,8 @@ def test_reading_then_set_in_order_with_each_fields_type():
     ("smoothing=abc", "smoothing must be a number"),
     ("smoothing=-1", "smoothing must be >= 0"),
     ("chord_side=2", "chord_side must be one of"),
+    ("rotational_coefficient=fitted", "rotational_coefficient must be one of ('thin_airfoil',) or a number"),
+    ("rotational_coefficient=-1", "rotational_coefficient must be 'thin_airfoil' or a positive finite number"),
 ])
 def test_bad_set_is_a_one_line_parser_error(capsys, item, words):
     with pytest.raises(SystemExit) as err:
