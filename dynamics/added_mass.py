@@ -59,7 +59,22 @@ w_x (a_yz w_y + a_zz w_z)``. A normal force from the inertial acceleration of mi
 ``a_mid . e_x = dv_n/dt + w_x (w_y r + w_z z_m)`` adds a centripetal term, which cancels Sane &
 Dickinson's ``phi' alpha' cos(alpha)`` term of a flapping plate and is not conservative.
 
-Both loads are affine in ``omega'``, so :func:`dynamics.contributions.split_acceleration`
+``"flat_plate_axis_acceleration"`` (:class:`AxisAccelerationAddedMass`). The strip's normal
+force from the inertial acceleration of the strip's point on the pitch axis, ``(0, r, 0)``, plus
+the pitch term: ``-m (dv_n/dt + r w_x w_y) e_x`` at mid-chord and ``-j w_y' e_y``, the form of Ke
+et al. 2021 (their ``M_xam = -I_xzam (domega_z + omega_x omega_y)``, which in our frame is
+``-a_yz (w_z' - w_x w_y)``, and ``-I_xxam psi''``). Then
+
+    M_y = -a_yy w_y' - a_yz (w_z' - w_x w_y),   F = -P' + p_z w_x w_y e_x,   M_z = -H_z' + a_zz w_x w_y
+
+(``P = (p_y w_y + p_z w_z) e_x``): Kirchhoff's pitching moment without the strips' Munk moment
+``a_zz w_x w_z`` but with ``a_yz w_x w_y``. The centripetal part ``r w_x w_y`` does work, so
+this form conserves neither energy nor angular momentum. With the stroke prescribed and no
+deviation (``w_z = phi' cos psi``, ``w_x w_y = -phi' psi' sin psi`` up to the frame's signs) its
+pitching moment is ``-a_yy psi'' - a_yz phi'' cos psi``: it has no ``phi' psi'`` term, unlike Sane
+& Dickinson's ``dv_n/dt``. It is there to express the peer's model (``studies.validate``).
+
+The loads are affine in ``omega'``, so :func:`dynamics.contributions.split_acceleration`
 moves ``J^T A J`` into the mass matrix.
 """
 from __future__ import annotations
@@ -171,5 +186,32 @@ class NoMunkAddedMass(FlatPlateAddedMass):
         return Load(F, M, 0.5 * m * v_n ** 2 + 0.5 * j * w[1] ** 2)
 
 
-CONTRIBUTIONS = (FlatPlateAddedMass, NoMunkAddedMass)
+class AxisAccelerationAddedMass(FlatPlateAddedMass):
+    """Each strip's normal force from the inertial acceleration of its pitch-axis point, at mid-chord,
+    and the pitch added inertia (module docstring: Ke et al. 2021's form). On for
+    ``Conventions.added_mass = "flat_plate_axis_acceleration"``."""
+
+    name = "added_mass_axis_acceleration"
+
+    @classmethod
+    def selected(cls, conv) -> bool:
+        return conv.added_mass == "flat_plate_axis_acceleration"
+
+    def integrated(self, motion):
+        w = motion.omega
+        H, H_dot, _, P_dot = self._rates(motion)
+        _, a_yz, a_zz, _, p_z = _coefficients(self.morph, self.conv)
+        ww = w[0] * w[1]
+        return Load(-P_dot + p_z * ww * ca.DM([1, 0, 0]), -H_dot + ca.vertcat(0, a_yz * ww, a_zz * ww),
+                    0.5 * ca.dot(w, H))
+
+    def element(self, motion, element):
+        w, wd = motion.omega, motion.omega_dot
+        m, j, mid, v_n, dv_n = _strip(self.morph, self.conv, motion, element)
+        F = -m * (dv_n + element.r * w[0] * w[1]) * ca.DM([1, 0, 0])
+        M = ca.cross(mid, F) - j * wd[1] * ca.DM([0, 1, 0])
+        return Load(F, M, 0.5 * m * v_n ** 2 + 0.5 * j * w[1] ** 2)
+
+
+CONTRIBUTIONS = (FlatPlateAddedMass, NoMunkAddedMass, AxisAccelerationAddedMass)
 """The terms of this module (found by :func:`dynamics.contributions.registered`)."""

@@ -159,6 +159,12 @@ class _Kinematics:
         self.trans_coeff = self.C_L * lift_side * self.speed * ca.cross(e_y, u) - self.C_D * self.speed * u
 
 
+def _resultant_arm(morph, kin) -> object:
+    """How far behind the pitch axis the translational force's resultant acts [m]:
+    ``int r^2 c (h - x0) c dr / int r^2 c dr`` (the force per strip goes as ``r^2 c``)."""
+    return _plus(kin.cp_fraction * morph.chord_moment(2, 2), -1.0, morph.chord_moment(2, 2, 1)) / morph.chord_moment(2, 1)
+
+
 def _chord_fraction(kin: _Kinematics, conv: Conventions, which: str):
     if which == "trans" or conv.rotational_force_point == "centre_of_pressure":
         return kin.cp_fraction
@@ -247,6 +253,12 @@ class RotationalForce(_QuasiSteadyTerm):
         c0, c1 = _rotational_polynomial(conv)
         k = -sigma * c0 * rho * kin.speed * motion.omega[1]
         h_r = _chord_fraction(kin, conv, "rot")
+        if conv.rotational_force_point == "translational_resultant":
+            F_x, M_z = k * S(1, 2), -k * S(2, 2)
+            if c1:
+                k1 = -sigma * c1 * rho * kin.speed * motion.omega[1]
+                F_x, M_z = _plus(F_x, k1, S(1, 2, 1)), _plus(M_z, -k1, S(2, 2, 1))
+            return Load(ca.vertcat(F_x, 0, 0), ca.vertcat(0, sigma * _resultant_arm(morph, kin) * F_x, M_z))
         F_x, M_y, M_z = k * S(1, 2), sigma * h_r * k * S(1, 3), -k * S(2, 2)
         if c1:
             k1 = -sigma * c1 * rho * kin.speed * motion.omega[1]
@@ -266,8 +278,11 @@ class RotationalForce(_QuasiSteadyTerm):
         speed = r * kin.speed
         C_rot = rotational_coefficient(morph, conv, element.x0)
         dF = ca.vertcat(-sigma * C_rot * rho * speed * motion.omega[1] * c ** 2 * dr, 0, 0)
-        arm = _behind_axis(_chord_fraction(kin, conv, "rot"), element.x0)
-        r_rot = r * ca.DM([0, 1, 0]) + arm * c * (sigma * ca.DM([0, 0, 1]))
+        if conv.rotational_force_point == "translational_resultant":
+            behind = _resultant_arm(morph, _flow(motion))  # one point for the whole wing [m]
+        else:
+            behind = _behind_axis(_chord_fraction(kin, conv, "rot"), element.x0) * c
+        r_rot = r * ca.DM([0, 1, 0]) + behind * (sigma * ca.DM([0, 0, 1]))
         return Load(dF, ca.cross(r_rot, dF))
 
 

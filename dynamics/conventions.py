@@ -20,10 +20,10 @@ _CHOICES = {
     "euler_sequence": ("zxy", "zyx"),
     "chord_side": (-1, 1),
     "aoa_range": ("paper", "folded"),
-    "rotational_force_point": ("centre_of_pressure", "mid_chord"),
+    "rotational_force_point": ("centre_of_pressure", "mid_chord", "translational_resultant"),
     "joint_torques": ("generalized", "vector_sum"),
     "span_integration": ("exact", "blade_element"),
-    "added_mass": ("none", "flat_plate", "flat_plate_no_munk"),
+    "added_mass": ("none", "flat_plate", "flat_plate_no_munk", "flat_plate_axis_acceleration"),
 }
 THIN_AIRFOIL = "thin_airfoil"
 """``Conventions.rotational_coefficient``'s named value (its default); any other value is a number."""
@@ -121,10 +121,13 @@ class Conventions(OpenChoices):
         ``"paper"`` the fit, used beyond its measured 0-90 deg, has the wrong sign just above
         90 deg (90 < alpha < 91.7 deg, where C_L(90) = 0.10 instead of 0) and beyond 168.6 deg,
         so lift points the wrong way there (R3 spends 2 % of its cycle in the first band).
-    rotational_force_point : {"centre_of_pressure", "mid_chord"}
+    rotational_force_point : {"centre_of_pressure", "mid_chord", "translational_resultant"}
         (4) Where the rotational (Sane & Dickinson) force acts along the chord: ``h`` or ``1/2``
         chords behind the leading edge, so ``(h - x0) c`` or ``(1/2 - x0) c`` behind the pitch
-        axis. Default the centre of pressure: the paper names no other point for aerodynamic loads.
+        axis, on every strip; or ``"translational_resultant"``: the whole rotational force at the
+        chordwise point where the translational force's resultant acts, ``int r^2 c (h - x0) c dr /
+        int r^2 c dr`` behind the axis, as Ke et al. 2021 write it (their ``Y_cp`` for both). Default
+        the centre of pressure: the paper names no other point for aerodynamic loads.
     joint_torques : {"generalized", "vector_sum"}
         (5) ``"generalized"``: each spring and the input act on their own Euler angle (virtual
         work of massless gimbal joints). ``"vector_sum"``: the paper's sum of three torque
@@ -143,7 +146,7 @@ class Conventions(OpenChoices):
         rate, so that integrators and Ipopt see finite, continuous derivatives.
     include_aerodynamics, include_gravity : bool
         Switches for verification (aerodynamics off: a conservative system). Both on by default.
-    added_mass : {"none", "flat_plate", "flat_plate_no_munk"}
+    added_mass : {"none", "flat_plate", "flat_plate_no_munk", "flat_plate_axis_acceleration"}
         The inertia of the air the wing carries along (:mod:`dynamics.added_mass`).
         ``"flat_plate"``: each span element carries the 2-D flat plate's added mass,
         ``pi/4 rho c^2`` normal to it at mid-chord and ``pi/128 rho c^4`` in pitch about
@@ -155,7 +158,10 @@ class Conventions(OpenChoices):
         blade-element models write the added mass (``M = -A omega'``): flipping to it drops the
         gyroscopic ``-omega x (A omega)`` and ``-omega x P`` terms, which do no work, so the
         energy balance is the same but the wing and its air no longer conserve angular momentum
-        (it is not an inertia). Default ``"none"``: the paper's quasi-steady model has no
+        (it is not an inertia). ``"flat_plate_axis_acceleration"``: the strips' normal force
+        from the inertial acceleration of their pitch-axis point, Ke et al. 2021's form (it keeps
+        the ``a_yz w_x w_y`` part of the Munk term and drops ``a_zz w_x w_z``; neither energy nor
+        angular momentum is conserved), there to express that peer. Default ``"none"``: the paper's quasi-steady model has no
         added-mass term. It is independent of ``include_aerodynamics``, which switches
         the translational, rotational and damping terms; with those off and ``"flat_plate"``
         the wing moves in an ideal fluid and the system stays conservative.
@@ -164,10 +170,14 @@ class Conventions(OpenChoices):
         (Sane & Dickinson 2002, ``dynamics.aerodynamics.RotationalForce``). ``"thin_airfoil"``
         (default): ``C_rot = pi (3/4 - x0)`` on every strip, with ``x0`` the strip's pitch-axis
         chord fraction (``Morphology.x0_hat`` or a planform table's axis), the thin-airfoil value
-        the paper's model takes. A positive finite number: a fitted constant, the same on every
+        the paper's model takes. A nonzero finite number: a fitted constant, the same on every
         strip and for every pitch axis (Ke et al. 2021 use 1.55 with a factor 1/2 rho in their
-        formula, i.e. 0.775 in ours). Flipping to a number changes the size of the rotational
-        force and its moments, and removes their dependence on the pitch axis.
+        formula, i.e. 0.775 in ours). A negative number turns the force the other way, against
+        thin-airfoil theory's sign; it is there to express a peer's equation as written (Ke et
+        al.'s rotational moment, ``-C_R/2 rho psi' |U| Y_cp ...``, opposes the pitch rate wherever
+        their centre of pressure lies ahead of their axis, which in our frame is ``-0.775``).
+        Flipping to a number changes the size of the rotational force and its moments, and
+        removes their dependence on the pitch axis.
     """
 
     drive_reference: str = "f_omega"
@@ -195,8 +205,8 @@ class Conventions(OpenChoices):
             raise ValueError(f"Conventions.smoothing must be >= 0 and finite, got {self.smoothing!r}")
         c = self.rotational_coefficient
         if c != THIN_AIRFOIL:
-            if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c > 0):
-                raise ValueError(f"Conventions.rotational_coefficient must be {THIN_AIRFOIL!r} or a positive finite "
+            if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c != 0):
+                raise ValueError(f"Conventions.rotational_coefficient must be {THIN_AIRFOIL!r} or a nonzero finite "
                                  f"number, got {c!r}")
             # an integer would write "2" where the equal float writes "2.0": equal specs, different digests
             object.__setattr__(self, "rotational_coefficient", float(c))

@@ -38,7 +38,8 @@ def tensor_by_quadrature(morph, chord_side):
 
 def test_option_default_and_validation():
     assert Conventions().added_mass == "none"
-    assert Conventions.choices()["added_mass"] == ("none", "flat_plate", "flat_plate_no_munk")
+    assert Conventions.choices()["added_mass"] == ("none", "flat_plate", "flat_plate_no_munk",
+                                                   "flat_plate_axis_acceleration")
     with pytest.raises(ValueError, match="added_mass"):
         Conventions(added_mass="potential")
     assert Conventions.reading("paper-implied").added_mass == "none"  # the paper's model has none
@@ -355,3 +356,29 @@ def test_the_rigid_wing_alone_conserves_its_angular_momentum():
     X = _integrate(model, np.array([0.3, 0.05, -0.4, 1.0, -0.5, 2.0]), [0.0] * 4, np.linspace(0.0, 1.0, 101), 1e-12)
     H = _angular_momentum(model, X)
     assert np.max(np.linalg.norm(H - H[:, :1], axis=0)) / np.linalg.norm(H[:, 0]) < 1e-7
+
+
+def test_axis_acceleration_form_is_the_no_munk_form_plus_the_axis_points_centripetal_term():
+    """Ke et al.'s form: each strip's normal force -m (dv_n/dt + r w_x w_y); closed form and blade
+    elements agree, and its pitching moment is Kirchhoff's without a_zz w_x w_z (module docstring)."""
+    from dynamics.added_mass import AxisAccelerationAddedMass, added_mass_tensor
+
+    morph = Morphology.fruit_fly()
+    conv = Conventions(added_mass="flat_plate_axis_acceleration")
+    w_val, wd_val = [300.0, -700.0, 1100.0], [2e5, -4e5, 9e5]
+    w = ca.SX.sym("w", 3)
+    motion = contributions.WingMotion(w, morph, conv)
+    term = AxisAccelerationAddedMass(morph, conv)
+    closed = term.integrated(motion)
+    f_closed = ca.Function("f", [w, motion.omega_dot], [closed.F, closed.M])
+    F, M = (np.array(v).ravel() for v in f_closed(w_val, wd_val))
+    fine = Conventions(added_mass="flat_plate_axis_acceleration", span_integration="blade_element",
+                       n_blade_elements=2000)
+    motion_b = contributions.WingMotion(w, morph, fine)
+    elem = contributions.assemble([AxisAccelerationAddedMass(morph, fine)], motion_b)
+    Fb, Mb = (np.array(v).ravel() for v in ca.Function("g", [w, motion_b.omega_dot], [elem.F, elem.M])(w_val, wd_val))
+    np.testing.assert_allclose(Fb, F, rtol=2e-3, atol=1e-3 * np.abs(F).max())
+    np.testing.assert_allclose(Mb, M, rtol=2e-3, atol=1e-3 * np.abs(M).max())
+    A = np.array(added_mass_tensor(morph, conv))
+    kirchhoff_y = -(A @ wd_val)[1] - np.cross(w_val, A @ w_val)[1]
+    assert M[1] == pytest.approx(kirchhoff_y - A[2, 2] * w_val[0] * w_val[2], rel=1e-12)

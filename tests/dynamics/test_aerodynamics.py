@@ -356,3 +356,25 @@ def test_a_table_sampled_from_the_beta_chord_gives_the_beta_loads(x0_hat):
             (Fb, Mb, _), (Ft, Mt, _) = aero(conv, beta)(omega), aero(conv, table)(omega)
             np.testing.assert_allclose(Ft, Fb, rtol=1e-6, atol=1e-6 * np.abs(Fb).max())
             np.testing.assert_allclose(Mt, Mb, rtol=1e-6, atol=1e-6 * np.abs(Mb).max())
+
+
+def test_rotational_force_at_the_translational_resultant():
+    """rotational_force_point = "translational_resultant": the whole rotational force acts
+    int r^2 c (h - x0) c dr / int r^2 c dr behind the axis (closed form = blade elements)."""
+    from dynamics import contributions, insects
+    from dynamics.aerodynamics import RotationalForce, TranslationalForce
+
+    morph = insects.get("ke2021")  # a span-varying axis
+    conv = Conventions(rotational_force_point="translational_resultant", rotational_coefficient=0.775)
+    w = ca.SX.sym("w", 3)
+    w_val = [400.0, 900.0, -1500.0]
+    motion = contributions.WingMotion(w, morph, conv)
+    rot, trans = RotationalForce(morph, conv).integrated(motion), TranslationalForce(morph, conv).integrated(motion)
+    F, M, Mt, Ft = (np.array(ca.Function("f", [w], [e])(w_val)).ravel() for e in (rot.F, rot.M, trans.M, trans.F))
+    # both forces act at one chordwise point: the same arm M_y / F_x
+    assert M[1] / F[0] == pytest.approx(Mt[1] / Ft[0], rel=1e-9)
+    fine = conv.with_(span_integration="blade_element", n_blade_elements=1500)
+    motion_b = contributions.WingMotion(w, morph, fine)
+    elem = contributions.assemble([RotationalForce(morph, fine)], motion_b)
+    Mb = np.array(ca.Function("g", [w], [elem.M])(w_val)).ravel()
+    np.testing.assert_allclose(Mb, M, rtol=2e-3, atol=1e-3 * np.abs(M).max())

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from dynamics import Conventions, Morphology, aerodynamics, build_model, contributions, frames
-from dynamics.added_mass import FlatPlateAddedMass, NoMunkAddedMass
+from dynamics.added_mass import FlatPlateAddedMass, NoMunkAddedMass, AxisAccelerationAddedMass
 from dynamics.equations import Dynamics
 
 
@@ -189,4 +189,4 @@ def test_added_mass_is_the_only_registered_acceleration_term():
         motion = contributions.WingMotion(w, morph, conv)
         load = contributions.assemble(d_terms, motion)
         assert ca.depends_on(ca.vertcat(load.F, load.M), motion.omega_dot) == \
-            (cls in (FlatPlateAddedMass, NoMunkAddedMass))
+            (cls in (FlatPlateAddedMass, NoMunkAddedMass, AxisAccelerationAddedMass))

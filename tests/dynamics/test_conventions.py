@@ -72,7 +72,6 @@ def test_unknown_choice_value_raises_naming_the_field(name):
     (dict(smoothing=float("nan")), "smoothing"),
     (dict(rotational_coefficient="fitted"), "rotational_coefficient"),
     (dict(rotational_coefficient=0.0), "rotational_coefficient"),
-    (dict(rotational_coefficient=-1.55), "rotational_coefficient"),
     (dict(rotational_coefficient=float("inf")), "rotational_coefficient"),
     (dict(rotational_coefficient=float("nan")), "rotational_coefficient"),
     (dict(rotational_coefficient=True), "rotational_coefficient"),
@@ -164,7 +163,7 @@ def test_rhs_differs_only_through_the_drive(reading_models):
         np.testing.assert_allclose(d_omega, 2 * math.pi * d_sq, rtol=1e-9, atol=1e-12 * np.abs(d_omega).max())
 
 
-def test_rotational_coefficient_is_a_name_or_a_positive_number():
+def test_rotational_coefficient_is_a_name_or_a_nonzero_number():
     assert Conventions().rotational_coefficient == "thin_airfoil"
     fitted = Conventions(rotational_coefficient=0.775)
     assert fitted.rotational_coefficient == 0.775 and fitted.reading_name() == "custom"
@@ -172,5 +171,6 @@ def test_rotational_coefficient_is_a_name_or_a_positive_number():
     assert type(two.rotational_coefficient) is float and two == Conventions(rotational_coefficient=2.0)
     assert hash(two) == hash(Conventions(rotational_coefficient=2.0))
     assert fitted.as_dict()["rotational_coefficient"] == 0.775
-    with pytest.raises(ValueError, match=r"Conventions\.rotational_coefficient must be 'thin_airfoil' or a positive"):
+    assert Conventions(rotational_coefficient=-0.775).rotational_coefficient == -0.775  # a peer's sign
+    with pytest.raises(ValueError, match=r"Conventions\.rotational_coefficient must be 'thin_airfoil' or a nonzero"):
         Conventions(rotational_coefficient="thin-airfoil")

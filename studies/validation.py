@@ -1,0 +1,212 @@
+"""The passive pitch against evidence from outside the paper (``studies.validate``).
+
+Four comparisons, each a function returning one table (rows of dicts):
+
+- :func:`peer_reproduction`: our model configured like Ke et al. 2021 (their terms, their wing
+  and pitch axis as their code places them, their hinge stiffness), driven by the measured
+  stroke, against their reported peak pitch and their Fig. 6a (peak pitch against hinge
+  stiffness). This checks that the machinery expresses their model.
+- :func:`against_measurement`: for every pitch form (:data:`FORMS`: added mass none / with its
+  Munk moment / without it, times the rotational-force coefficient of thin-airfoil theory or
+  Ke et al.'s fitted constant), on the fruit-fly wing of Ke et al. with its pitch axis where the
+  planform puts it (the root-tip line), the hinge stiffness calibrated so that the passive
+  pitch's first harmonic has the measured amplitude; then the predicted pitch phase and the
+  timing of pitch reversal relative to stroke reversal against the measured ones (Muijres et
+  al. 2014).
+- :func:`paper_kinematics`: Table IV's twelve columns prescribed (first harmonics), every angle
+  prescribed, for each form on the paper's wing (Table I): L, PL and power against the paper's.
+- :func:`r3_prescribed`: R3's coefficients with the stroke prescribed at the paper's 72.2 deg:
+  rotation amplitude and maximum deviation against the paper's 64.0 and 7.9 deg, for each form.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dynamics import Conventions, build_model, insects
+from dynamics.prescribed import AngleSeries, Prescription
+from ocp.prescribed import calibrate_stiffness, inverse_dynamics, solve_periodic
+from ocp.timing import first_harmonic, reversal_lead
+from studies import audit, kinematics, paper
+from studies import validation_data as vd
+
+PEER_INSECT = "ke2021_as_coded"
+"""Ke et al.'s wing with the pitch axis where their code puts it (``dynamics/data/insects.csv``)."""
+MEASURED_INSECT = "ke2021"
+"""Ke et al.'s wing with the pitch axis on the root-tip line, as the planform places it."""
+TIMING_TOL_DEG = 5.0
+"""A form predicts the measured timing when its pitch-reversal lead is within this of the measured [deg of cycle]."""
+PEER_TOL_DEG = 2.0
+"""The peer is reproduced when our peak pitch is within this of theirs [deg]."""
+
+
+def peer_rotational_coefficient() -> float:
+    """Ke et al.'s C_R with their factor 1/2 rho, in our normalisation (C_rot rho |U| w c^2): C_R / 2 (0.775)."""
+    return vd.value("C_R") / 2
+
+
+def forms() -> tuple:
+    """The pitch forms compared: ``(label, {Conventions field: value})``.
+
+    Added mass: none, Kirchhoff's (with the strips' Munk moment), Sane & Dickinson's (without
+    it) and Ke et al.'s (from the pitch-axis point's acceleration); times the rotational-force
+    coefficient of thin-airfoil theory or Ke et al.'s fitted magnitude 0.775 (with the physical
+    sign: the force opposes the normal velocity of three-quarter chord).
+    """
+    c_peer = peer_rotational_coefficient()
+    out = []
+    for am, am_label in (("none", "no added mass"), ("flat_plate", "added mass with Munk"),
+                         ("flat_plate_no_munk", "added mass without Munk"),
+                         ("flat_plate_axis_acceleration", "added mass from the axis point")):
+        for c, c_label in (("thin_airfoil", "C_rot thin airfoil"), (c_peer, f"C_rot {c_peer:g}")):
+            out.append((f"{am_label}, {c_label}", {"added_mass": am, "rotational_coefficient": c}))
+    return tuple(out)
+
+
+def peer_conventions() -> Conventions:
+    """Ke et al.'s terms written in our frame (``tests/studies/_ke2021_reference.py`` is their
+    equation as written; ``tests/studies/test_validation.py`` compares every term with it):
+
+    - added mass from the pitch-axis point's acceleration (``flat_plate_axis_acceleration``);
+    - the rotational force of coefficient ``-C_R / 2`` at the translational force's resultant:
+      their moment ``-C_R/2 rho psi' |U| Y_cp ...`` opposes the pitch rate wherever their centre of
+      pressure lies ahead of their axis, which is a force of the other sign than ours;
+    - no gravity (their ODE has none).
+    """
+    return Conventions(added_mass="flat_plate_axis_acceleration", rotational_coefficient=-peer_rotational_coefficient(),
+                       rotational_force_point="translational_resultant", include_gravity=False)
+
+
+def measured_pitch_model(conv: Conventions, insect: str):
+    """The model with the measured stroke prescribed, deviation held at 0 and the pitch passive."""
+    return build_model(conv, insects.get(insect), prescribed=vd.measured_prescription(free_pitch=True))
+
+
+def _pitch_orbit(model, k_h: float, **solve):
+    params = dict(k_s=0.0, k_r=k_h / model.morphology.torque_scale, k_d=0.0, C_in=0.0)
+    return solve_periodic(model, **params, **solve)
+
+
+def peak_pitch(orbit) -> float:
+    """max psi over the orbit [deg] (Ke et al.'s ``psi_max``: their state is our psi)."""
+    return float(np.degrees(orbit.x[2].max()))
+
+
+def peer_reproduction(quick: bool = False) -> list[dict]:
+    """Our peak pitch against Ke et al.'s: their reference run and their Fig. 6a (module docstring)."""
+    model = measured_pitch_model(peer_conventions(), PEER_INSECT)
+    n = 20 if quick else 40
+    rows = []
+    k_ref = vd.hinge_stiffness()
+    orbit = _pitch_orbit(model, k_ref, n_wingbeats=n)
+    for what, theirs in (("peak pitch, reported (their comment)", vd.reported_peak_pitch()),
+                         ("peak pitch, their saved run", vd.value("psi_max_saved_run"))):
+        rows.append(_peer_row(what, k_ref, theirs, orbit))
+    k, psi = vd.fig6a()
+    picks = range(0, k.size, 4) if quick else range(k.size)
+    for i in picks:
+        rows.append(_peer_row(f"Fig. 6a point {i + 1}", k[i], psi[i], _pitch_orbit(model, k[i], n_wingbeats=n)))
+    return rows
+
+
+def _peer_row(what, k_h, theirs, orbit) -> dict:
+    ours = peak_pitch(orbit) if orbit.success else math.nan
+    return {"table": "peer", "quantity": what, "form": "Ke et al. 2021 as coded", "k_h_uN_um": k_h * 1e12,
+            "ours": ours, "reference": theirs, "ours_minus_reference": ours - theirs,
+            "within_tolerance": bool(abs(ours - theirs) <= PEER_TOL_DEG), "tolerance": PEER_TOL_DEG,
+            "status": orbit.status}
+
+
+def measured_timing(n: int = 400) -> dict:
+    """The measured wingbeat's first pitch harmonic and reversal leads (:func:`ocp.timing.reversal_lead`)."""
+    m = vd.measured_series()
+    t = np.arange(n) / n
+    lead = reversal_lead(t, np.degrees(m["phi"](t)), np.degrees(m["psi"](t)), period=1.0)
+    return {"A_psi1_deg": lead.psi_amp, "delta_psi_deg": lead.delta_psi_deg, "mean_lead_deg": lead.mean_lead_deg,
+            "dorsal_lead_deg": lead.dorsal_lead_deg, "ventral_lead_deg": lead.ventral_lead_deg}
+
+
+def _orbit_timing(orbit) -> dict:
+    t, x = orbit.t[:-1], orbit.x[:, :-1]
+    lead = reversal_lead(t, np.degrees(x[0]), np.degrees(x[2]), period=1.0)
+    return {"A_psi1_deg": lead.psi_amp, "delta_psi_deg": lead.delta_psi_deg, "mean_lead_deg": lead.mean_lead_deg,
+            "dorsal_lead_deg": lead.dorsal_lead_deg, "ventral_lead_deg": lead.ventral_lead_deg}
+
+
+def _psi_amplitude(orbit) -> float:
+    return first_harmonic(orbit.t[:-1], np.degrees(orbit.x[2, :-1]), 1.0)[1]
+
+
+def against_measurement(quick: bool = False, bracket_uN_um=(300.0, 30000.0)) -> tuple[list[dict], dict]:
+    """Each form calibrated to the measured pitch amplitude; its timing against the measured.
+
+    Returns the rows and ``label -> orbit`` (for the figure).
+    """
+    meas = measured_timing()
+    rows, orbits = [], {}
+    for label, changes in forms():
+        model = measured_pitch_model(Conventions(**changes), MEASURED_INSECT)
+        scale = model.morphology.torque_scale
+        base = dict(k_s=0.0, k_r=1.0, k_d=0.0, C_in=0.0)
+        row = {"table": "measurement", "form": label, **changes}
+        try:
+            k_r, orbit = calibrate_stiffness(model, base, "k_r", _psi_amplitude, meas["A_psi1_deg"],
+                                             tuple(b * 1e-12 / scale for b in bracket_uN_um),
+                                             rtol=1e-4, ftol=1e-2, n_wingbeats=20 if quick else 40)
+        except ValueError as err:
+            row.update(status=f"failed: {err}")
+            rows.append(row)
+            continue
+        orbits[label] = orbit
+        pred = _orbit_timing(orbit)
+        row.update(status=orbit.status, k_h_uN_um=k_r * scale * 1e12, max_floquet_modulus=orbit.max_floquet_modulus)
+        for key, v in pred.items():
+            row[f"{key}_ours"], row[f"{key}_measured"] = v, meas[key]
+        row["lead_error_deg"] = pred["mean_lead_deg"] - meas["mean_lead_deg"]
+        row["reversal_errors_deg"] = max(abs(pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"]),
+                                         abs(pred["ventral_lead_deg"] - meas["ventral_lead_deg"]))
+        row["timing_within_tolerance"] = bool(row["reversal_errors_deg"] <= TIMING_TOL_DEG)
+        rows.append(row)
+    return rows, orbits
+
+
+def paper_kinematics(quick: bool = False) -> list[dict]:
+    """Table IV's columns prescribed (first harmonics) on the paper's wing, for each form."""
+    cases = kinematics.table_iv_cases()
+    if quick:
+        cases = cases[2:3] + cases[8:9]
+    rows = []
+    for label, changes in forms():
+        conv = Conventions(**changes)
+        for case in cases:
+            model = build_model(conv, prescribed=kinematics.table_iv(case))
+            inv = inverse_dynamics(model, n_samples=400 if quick else 1000)
+            PL_paper = paper.MEAN_PL[case[0]]
+            rows.append({"table": "paper_kinematics", "form": label, **changes, "case": case,
+                         "L_ours": inv.L, "L_paper": 1.0, "PL_ours": inv.PL, "PL_paper": PL_paper,
+                         "input_power_W_ours": inv.mean_input_power,
+                         "power_paper_W": audit.paper_power(1.0, PL_paper, model.morphology),
+                         "aero_power_W_ours": inv.mean_aero_power, "status": "ok"})
+    return rows
+
+
+def r3_prescribed(quick: bool = False) -> list[dict]:
+    """R3 with the stroke prescribed at the paper's amplitude, deviation and rotation passive, for each form."""
+    r3 = paper.table_ii().loc["R3"]
+    amp = math.radians(paper.R3_KINEMATICS["stroke_amp_deg"])
+    pres = Prescription.fourier(source="R3's stroke amplitude (Section III), first harmonic",
+                                phi=AngleSeries.harmonic(0.0, amp, 0.0))
+    rows = []
+    for label, changes in forms():
+        model = build_model(Conventions(**changes), prescribed=pres)
+        orbit = solve_periodic(model, k_s=r3.k_s, k_r=r3.k_r, k_d=r3.k_d, C_in=r3.C_in,
+                               n_wingbeats=20 if quick else 40)
+        ok = orbit.success
+        rows.append({"table": "r3", "form": label, **changes, "status": orbit.status,
+                     "rotation_amp_deg_ours": float(np.degrees(0.5 * np.ptp(orbit.x[2]))) if ok else math.nan,
+                     "rotation_amp_deg_paper": paper.R3_KINEMATICS["rotation_amp_deg"],
+                     "deviation_max_deg_ours": float(np.degrees(orbit.x[1].max())) if ok else math.nan,
+                     "deviation_max_deg_paper": paper.R3_KINEMATICS["deviation_max_deg"],
+                     "L_ours": orbit.L, "L_paper": float(r3.L), "max_floquet_modulus": orbit.max_floquet_modulus})
+    return rows
