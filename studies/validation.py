@@ -83,6 +83,7 @@ def measured_pitch_model(conv: Conventions, insect: str):
     return build_model(conv, insects.get(insect), prescribed=vd.measured_prescription(free_pitch=True))
 
 
+
 def _pitch_orbit(model, k_h: float, **solve):
     params = dict(k_s=0.0, k_r=k_h / model.morphology.torque_scale, k_d=0.0, C_in=0.0)
     return solve_periodic(model, **params, **solve)
@@ -138,37 +139,96 @@ def _psi_amplitude(orbit) -> float:
     return first_harmonic(orbit.t[:-1], np.degrees(orbit.x[2, :-1]), 1.0)[1]
 
 
-def against_measurement(quick: bool = False, bracket_uN_um=(300.0, 30000.0)) -> tuple[list[dict], dict]:
-    """Each form calibrated to the measured pitch amplitude; its timing against the measured.
+AXES = (("as published (root-tip line)", MEASURED_INSECT), ("leading edge (x0 = 0)", None))
+"""The pitch axes of Ke et al.'s wing compared with the measurement: the root-tip line their paper
+names, and the leading edge, the paper's (and our default's) axis."""
+SCAN_UN_UM = (30.0, 60.0, 120.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)
+"""Hinge stiffnesses scanned before calibrating [uN um/rad] (Ke et al.'s is 2281)."""
 
-    Returns the rows and ``label -> orbit`` (for the figure).
+
+def leading_edge_wing():
+    """Ke et al.'s wing (its chord, R, r0, mass, f) pitching about its leading edge: mass properties
+    of a flat plate of that planform (``Morphology.from_planform``; their inertias are about their
+    own axis)."""
+    from dynamics import Morphology
+
+    base = insects.get(MEASURED_INSECT)
+    density = 1200.0
+    return Morphology.from_planform(R=base.R, c_bar=base.c_bar, r1_hat=base.r1_hat, r2_hat=base.r2_hat,
+                                    thickness=base.m_w / (density * base.R * base.c_bar), density=density,
+                                    m_body=base.m_body, f=base.f, r0=base.r0, planform="ke2021_chord",
+                                    x0_hat=0.0, source=f"{vd.CITATION}; flat plate about the leading edge")
+
+
+def _measured_model(conv: Conventions, insect):
+    morph = insects.get(insect) if insect else leading_edge_wing()
+    return build_model(conv, morph, prescribed=vd.measured_prescription(free_pitch=True))
+
+
+def stiffness_scan(model, grid_uN_um=SCAN_UN_UM, **solve) -> list:
+    """``(k_h [N m/rad], orbit)`` of the passive pitch from rest at each hinge stiffness of the grid."""
+    return [(k * 1e-12, _pitch_orbit(model, k * 1e-12, **solve)) for k in grid_uN_um]
+
+
+def calibrate_on_scan(model, scan, target: float, **solve):
+    """The hinge stiffness whose stable orbit has the first pitch harmonic ``target`` [deg], and that orbit.
+
+    Amplitude is not monotonic in the stiffness everywhere (resonance, and distinct orbits reached
+    from rest), so the scan's neighbours of stable orbits that bracket the target are candidates;
+    the one nearest (in log) Ke et al.'s published hinge stiffness is refined
+    (:func:`ocp.prescribed.calibrate_stiffness`). None when no bracket exists or the refinement fails
+    (the reason is returned instead of the orbit).
     """
+    k_pub = vd.hinge_stiffness()
+    ok = [(k, o, _psi_amplitude(o) - target) for k, o in scan if o.success and o.max_floquet_modulus < 1]
+    pairs = [(a, b) for a, b in zip(ok, ok[1:]) if a[2] * b[2] < 0]
+    if not pairs:
+        amps = [a + target for _, _, a in ok]
+        return None, (f"no hinge stiffness in {scan[0][0] * 1e12:g}..{scan[-1][0] * 1e12:g} uN um/rad gives a stable "
+                      f"orbit of the measured amplitude (stable orbits' amplitudes "
+                      f"{min(amps):.1f}..{max(amps):.1f} deg)" if amps else "no stable orbit in the scan")
+    a, b = min(pairs, key=lambda ab: abs(math.log(math.sqrt(ab[0][0] * ab[1][0]) / k_pub)))
+    scale = model.morphology.torque_scale
+    try:
+        k_r, orbit = calibrate_stiffness(model, dict(k_s=0.0, k_r=1.0, k_d=0.0, C_in=0.0), "k_r", _psi_amplitude,
+                                         target, (a[0] / scale, b[0] / scale), rtol=1e-4, ftol=1e-2, **solve)
+    except ValueError as err:
+        return None, str(err)
+    return k_r * scale, orbit
+
+
+def against_measurement(quick: bool = False) -> tuple[list[dict], dict, list[dict]]:
+    """Each form on each axis (:data:`AXES`) calibrated to the measured pitch amplitude; its timing
+    against the measured. Returns the rows, ``(axis, form) -> orbit`` and the scan's rows."""
     meas = measured_timing()
-    rows, orbits = [], {}
-    for label, changes in forms():
-        model = measured_pitch_model(Conventions(**changes), MEASURED_INSECT)
-        scale = model.morphology.torque_scale
-        base = dict(k_s=0.0, k_r=1.0, k_d=0.0, C_in=0.0)
-        row = {"table": "measurement", "form": label, **changes}
-        try:
-            k_r, orbit = calibrate_stiffness(model, base, "k_r", _psi_amplitude, meas["A_psi1_deg"],
-                                             tuple(b * 1e-12 / scale for b in bracket_uN_um),
-                                             rtol=1e-4, ftol=1e-2, n_wingbeats=20 if quick else 40)
-        except ValueError as err:
-            row.update(status=f"failed: {err}")
+    solve = dict(n_wingbeats=20 if quick else 30)
+    grid = SCAN_UN_UM[::3] if quick else SCAN_UN_UM
+    rows, orbits, scans = [], {}, []
+    for axis, insect in AXES[1:] if quick else AXES:
+        for label, changes in (forms()[::3] if quick else forms()):
+            model = _measured_model(Conventions(**changes), insect)
+            scan = stiffness_scan(model, grid, **solve)
+            for k, o in scan:
+                scans.append({"table": "scan", "axis": axis, "form": label, "k_h_uN_um": k * 1e12, "status": o.status,
+                              "A_psi1_deg_ours": _psi_amplitude(o) if o.success else math.nan,
+                              "max_floquet_modulus": o.max_floquet_modulus})
+            row = {"table": "measurement", "axis": axis, "form": label, **changes,
+                   **{f"{key}_measured": v for key, v in meas.items()}}
+            k_h, orbit = calibrate_on_scan(model, scan, meas["A_psi1_deg"], **solve)
+            if k_h is None:
+                row.update(status=f"not reached: {orbit}", timing_within_tolerance=False)
+                rows.append(row)
+                continue
+            orbits[(axis, label)] = orbit
+            pred = _orbit_timing(orbit)
+            row.update(status=orbit.status, k_h_uN_um=k_h * 1e12, max_floquet_modulus=orbit.max_floquet_modulus,
+                       **{f"{key}_ours": v for key, v in pred.items()})
+            row["mean_lead_error_deg"] = pred["mean_lead_deg"] - meas["mean_lead_deg"]
+            row["reversal_error_deg"] = max(abs(pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"]),
+                                            abs(pred["ventral_lead_deg"] - meas["ventral_lead_deg"]))
+            row["timing_within_tolerance"] = bool(row["reversal_error_deg"] <= TIMING_TOL_DEG)
             rows.append(row)
-            continue
-        orbits[label] = orbit
-        pred = _orbit_timing(orbit)
-        row.update(status=orbit.status, k_h_uN_um=k_r * scale * 1e12, max_floquet_modulus=orbit.max_floquet_modulus)
-        for key, v in pred.items():
-            row[f"{key}_ours"], row[f"{key}_measured"] = v, meas[key]
-        row["lead_error_deg"] = pred["mean_lead_deg"] - meas["mean_lead_deg"]
-        row["reversal_errors_deg"] = max(abs(pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"]),
-                                         abs(pred["ventral_lead_deg"] - meas["ventral_lead_deg"]))
-        row["timing_within_tolerance"] = bool(row["reversal_errors_deg"] <= TIMING_TOL_DEG)
-        rows.append(row)
-    return rows, orbits
+    return rows, orbits, scans
 
 
 def paper_kinematics(quick: bool = False) -> list[dict]:
