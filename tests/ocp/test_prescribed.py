@@ -146,3 +146,19 @@ def test_calibration_finds_the_stiffness_that_made_the_amplitude():
     assert amplitude(orbit) == pytest.approx(target, abs=1e-3)
     with pytest.raises(ValueError, match="widen the bracket"):
         calibrate_stiffness(model, R3, "k_r", amplitude, target, (20.0, 40.0), n_wingbeats=20)
+
+
+def test_kirchhoff_added_mass_adds_no_mean_force_or_power_to_a_periodic_motion():
+    """The air's impulse returns each wingbeat, so Kirchhoff's load (F = -d(R P)/dt in the body frame)
+    has zero cycle mean, and so does its power (an inertia): on the same prescribed wingbeat, L and the
+    input power are those without added mass. The strip forms that are not an inertia do add mean lift."""
+    from dynamics import Conventions
+
+    pres = Prescription.fourier(phi=AngleSeries.harmonic(0, 1.0, -2.5), theta=AngleSeries.harmonic(0.05, 0.06, 0.3, 2),
+                                psi=AngleSeries.harmonic(0, 0.9, -4.3))
+    none = inverse_dynamics(build_model(Conventions(), prescribed=pres), n_samples=512)
+    kirchhoff = inverse_dynamics(build_model(Conventions(added_mass="flat_plate"), prescribed=pres), n_samples=512)
+    no_munk = inverse_dynamics(build_model(Conventions(added_mass="flat_plate_no_munk"), prescribed=pres), n_samples=512)
+    assert kirchhoff.L == pytest.approx(none.L, rel=1e-9)
+    assert kirchhoff.mean_input_power == pytest.approx(none.mean_input_power, rel=1e-9)
+    assert abs(no_munk.L / none.L - 1) > 1e-3
