@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from . import frames
 from .conventions import Conventions
@@ -77,8 +78,6 @@ class Model:
 
     def rest_state(self):
         """The start 'from rest': passive angles at rest, prescribed ones on their series at t = 0 (6,)."""
-        import numpy as np
-
         return np.zeros(6) if self.prescription is None else self.prescription.state(0.0)
 
 
@@ -149,7 +148,7 @@ def build_model(conventions: Conventions | None = None, morphology: Morphology |
                             for k in range(6)])
         F_aero, M_aero, lift, aero_power = (sub(e) for e in d.aero_outputs(ddq if d.depends_on_acceleration else None))
         power, alpha, energy, omega = sub(d.power), sub(d.alpha), sub(d.energy), sub(d.omega)
-        J, B, free_forcing = sub(J), sub(B), sub(free_forcing)
+        B, free_forcing = sub(B), sub(free_forcing)
         M_full = M
     quad = ca.vertcat(lift, power, aero_power)
     rhs = ca.Function("rhs", [x, t, p], [xdot], ["x", "t", "p"], ["xdot"])

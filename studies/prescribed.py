@@ -9,7 +9,8 @@ category-mean PL and the power they imply, beside ours), ``wingbeat.csv`` (one w
 joint torques and powers), ``wingbeat.png``, ``run.json`` and ``fingerprint.json``.
 
 ``--kinematics`` is ``table_iv:A1`` ... ``table_iv:B6`` (the paper's Table IV column, first
-harmonics), ``muijres2014`` (the measured fruit-fly stroke and pitch) or a CSV of periodic samples
+harmonics), ``muijres2014`` (the measured fruit-fly stroke and pitch; with ``--insect ke2021``, the
+wing they were measured on, at 188.7 Hz) or a CSV of periodic samples
 (``t`` in wingbeats and ``phi_deg``, ``theta_deg``, ``psi_deg`` columns; an angle without a column
 is passive). ``--free psi`` makes a prescribed angle passive. The coefficients default to R3's
 (Table II: k_s = 33.92, k_r = 8, k_d = 1410, C_in = 21) and, for a Table IV column, that case's

@@ -162,3 +162,19 @@ def test_kirchhoff_added_mass_adds_no_mean_force_or_power_to_a_periodic_motion()
     assert kirchhoff.L == pytest.approx(none.L, rel=1e-9)
     assert kirchhoff.mean_input_power == pytest.approx(none.mean_input_power, rel=1e-9)
     assert abs(no_munk.L / none.L - 1) > 1e-3
+
+
+def test_idas_and_cvodes_agree_on_a_prescribed_transient():
+    """The DAE form (accelerations as algebraic states, prescribed rows z_i = q_p''(t)) gives the ODE's
+    transient, with and without an acceleration-dependent term."""
+    from dynamics import Conventions
+
+    pres = Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0))
+    for conv in (Conventions(), Conventions(added_mass="flat_plate")):
+        model = build_model(conv, prescribed=pres)
+        runs = [Simulator(model, ShootingOptions(integrator=i, n_wingbeats=6, n_average=2)).run(**R3)
+                for i in ("cvodes", "idas")]
+        assert all(r.success for r in runs)
+        assert runs[1].L == pytest.approx(runs[0].L, rel=1e-5)
+        # rtol 1e-8 integrators over 6 wingbeats of a ringing deviation: agreement to 1e-4 of the state
+        assert np.max(np.abs(runs[1].x - runs[0].x)) < 1e-4 * np.max(np.abs(runs[0].x))
