@@ -67,7 +67,7 @@ def test_reading_then_set_in_order_with_each_fields_type():
     ("smoothing=-1", "smoothing must be >= 0"),
     ("chord_side=2", "chord_side must be one of"),
     ("rotational_coefficient=fitted", "rotational_coefficient must be one of ('thin_airfoil',) or a number"),
-    ("rotational_coefficient=-1", "rotational_coefficient must be 'thin_airfoil' or a positive finite number"),
+    ("rotational_coefficient=0", "rotational_coefficient must be 'thin_airfoil' or a nonzero finite number"),
 ])
 def test_bad_set_is_a_one_line_parser_error(capsys, item, words):
     with pytest.raises(SystemExit) as err:
