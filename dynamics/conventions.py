@@ -30,6 +30,12 @@ THIN_AIRFOIL = "thin_airfoil"
 NAME_OR_NUMBER = {"rotational_coefficient": (THIN_AIRFOIL,)}
 """Fields that take one of these names or else a number (a command line's ``--set NAME=VALUE``
 reads any other text of them as a float)."""
+MAX_BLADE_ELEMENTS = 20_000
+"""Largest ``Conventions.n_blade_elements``: each element is built into the symbolic model, so
+more is a typo that would end in a MemoryError (the studies use at most a few hundred)."""
+MAX_SMOOTHING = 0.1
+"""Largest ``Conventions.smoothing`` [rad per wingbeat]: 1e-2 of the stroke's peak rate; beyond it
+the smooth abs/sign stop approximating the model (see the field)."""
 
 
 READINGS = {
@@ -138,12 +144,18 @@ class Conventions(OpenChoices):
         Span integrals by the closed-form chord moments (default: exact, because the angle
         of attack does not depend on span) or by explicit blade-element quadrature.
     n_blade_elements : int
-        Number of span elements (and chord points for the damping) with ``"blade_element"``.
+        Number of span elements (and chord points for the damping) with ``"blade_element"``,
+        1 to :data:`MAX_BLADE_ELEMENTS`: each element is its own piece of the symbolic
+        model, so a count far beyond what converges (a few hundred) only exhausts memory.
     smoothing : float
         Velocity scale [rad per wingbeat] of the smooth replacements of abs, sign and atan2
         at zero velocity (``|v| -> sqrt(v^2 + eps^2)``). 0 gives the exact, non-smooth model,
         whose derivatives are undefined at rest. Default 1e-3, about 1e-4 of the peak stroke
-        rate, so that integrators and Ipopt see finite, continuous derivatives.
+        rate, so that integrators and Ipopt see finite, continuous derivatives. At most
+        :data:`MAX_SMOOTHING` (0.1): the scale must stay far below the angular rates of a
+        wingbeat (~10 rad per wingbeat); beyond that the smooth abs and sign no longer
+        approximate |v| and sign(v) but replace them, and the aerodynamic loads vanish (at
+        1e6 the studies reported rows of status ok with L = 0.001).
     include_aerodynamics, include_gravity : bool
         Switches for verification (aerodynamics off: a conservative system). Both on by default.
     added_mass : {"none", "flat_plate", "flat_plate_no_munk", "flat_plate_axis_acceleration"}
@@ -199,10 +211,13 @@ class Conventions(OpenChoices):
 
     def __post_init__(self):
         self._check_choices()
-        if not (isinstance(self.n_blade_elements, int) and self.n_blade_elements >= 1):
-            raise ValueError(f"Conventions.n_blade_elements must be a positive integer, got {self.n_blade_elements!r}")
-        if not (math.isfinite(self.smoothing) and self.smoothing >= 0):
-            raise ValueError(f"Conventions.smoothing must be >= 0 and finite, got {self.smoothing!r}")
+        if not (isinstance(self.n_blade_elements, int) and 1 <= self.n_blade_elements <= MAX_BLADE_ELEMENTS):
+            raise ValueError(f"Conventions.n_blade_elements must be an integer from 1 to {MAX_BLADE_ELEMENTS} "
+                             f"(dynamics.conventions.MAX_BLADE_ELEMENTS), got {self.n_blade_elements!r}")
+        if not (math.isfinite(self.smoothing) and 0 <= self.smoothing <= MAX_SMOOTHING):
+            raise ValueError(f"Conventions.smoothing must be a finite number in [0, {MAX_SMOOTHING:g}] rad per "
+                             f"wingbeat (beyond it the smooth abs/sign replace the physics; "
+                             f"dynamics.conventions.MAX_SMOOTHING), got {self.smoothing!r}")
         c = self.rotational_coefficient
         if c != THIN_AIRFOIL:
             if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c != 0):

@@ -72,6 +72,7 @@ from dynamics import Conventions, Model, Morphology, build_model
 from dynamics.equations import PARAM_NAMES
 
 from ocp.analysis import Analysis, coerce
+from ocp.interrupt import reraise_interrupt
 from ocp.periodic.collocation import Collocation
 from ocp.fourier import fourier_table, wrap_deg
 from ocp.packing import NamedVector
@@ -934,7 +935,8 @@ class Identifier:
             par = self.par_values(targets, sel)
             args = dict(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
             try:
-                sol = self.solver(**args)
+                with reraise_interrupt():  # Ctrl-C during the solve: not a failed solve
+                    sol = self.solver(**args)
             except RuntimeError as err:
                 status = f"failed: {str(err).strip().splitlines()[-1] if str(err).strip() else 'error'}"
                 break
@@ -1084,7 +1086,8 @@ class Identifier:
         coef = light.coefficients
         pv = np.array([coef[c] for c in PARAM_NAMES])
         try:
-            floquet = h["shooter"].checker.floquet(light.x0, pv, light.t0)
+            with reraise_interrupt():
+                floquet = h["shooter"].checker.floquet(light.x0, pv, light.t0)
         except RuntimeError:
             floquet = None
         tr = h["transient"].run(**coef)

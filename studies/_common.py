@@ -2,16 +2,20 @@
 
 A study parses its options, then calls :func:`prepare_out` before it computes anything: a
 ``--out`` that cannot hold results, or a folder made with other settings (its
-``fingerprint.json``), is refused there with one line and exit status 2. Final outputs are
-written through :func:`atomic_write_text`, :func:`write_csv` and :func:`save_figure`, so a
-crash mid-write leaves the previous file whole.
+``fingerprint.json``), or one that another running study holds (its lock, :func:`lock_out`),
+is refused there with one line and exit status 2. Final outputs are written through
+:func:`atomic_write_text`, :func:`write_csv` and :func:`save_figure`, so a crash or Ctrl-C
+mid-write leaves the previous file whole (:func:`run_main` makes Ctrl-C exit status 130).
 """
 from __future__ import annotations
 
 import argparse
+import errno
+import fcntl
 import json
 import math
 import os
+import shlex
 import sys
 import tempfile
 import time
@@ -27,12 +31,16 @@ matplotlib.use("Agg")  # headless: studies only write files
 from dynamics import Conventions, ModelSpec, Morphology, insects  # noqa: E402
 from dynamics.conventions import NAME_OR_NUMBER, READINGS  # noqa: E402
 from ocp.analysis import Analysis, reading_name  # noqa: E402
+from ocp.interrupt import reraise_interrupt  # noqa: E402
 
 DEFAULT_READING = "paper-implied"
 """The reading a study runs when ``--reading`` is not given (``Conventions()``, ``Analysis()``)."""
 _TRUE, _FALSE = ("true", "1"), ("false", "0")
 FINGERPRINT = "fingerprint.json"
 """The file in every output folder that records what made it (:func:`fingerprint`)."""
+LOCK = ".lock"
+"""The file in an output folder on which the run writing it holds an OS lock (:func:`lock_out`);
+its content names that run. Not a result: a dot-file, like the temporaries of :func:`atomic_path`."""
 RESULT_MARKERS = ("run.json", "sweep.csv")
 """Files that mark a folder as holding a study's results: such a folder without a
 fingerprint (made before fingerprints existed) is not written into without ``--force``."""
@@ -80,7 +88,7 @@ def make_parser(study: str, description: str, insect_help: str | None = None) ->
     """
     parser = StudyParser(prog=f"python -m studies.{study}", description=description)
     parser.study = study
-    parser.add_argument("--out", type=Path, default=None,
+    parser.add_argument("--out", type=out_folder, default=None,
                         help=f"output folder (default results/{study}; with --quick results/{study}-quick)")
     parser.add_argument("--quick", action="store_true", help="a small, fast version of the study")
     parser.add_argument("--force", action="store_true",
@@ -235,17 +243,58 @@ def same_model(record: dict, spec: ModelSpec) -> bool:
 
 
 def check_c_in(parser: argparse.ArgumentParser, values, option: str = "--c-in") -> None:
-    """Refuse input torque coefficients outside ``0 < C_in <= C_IN_MAX`` (or not finite)."""
-    for v in ([values] if isinstance(values, (int, float)) else values):
+    """Refuse input torque coefficients outside ``0 < C_in <= C_IN_MAX`` (or not finite), or repeated.
+
+    ``values`` is one number or a sequence; a value given twice would be optimized twice and
+    counted twice in a category's means, so a sequence must hold each value once.
+    """
+    values = [values] if isinstance(values, (int, float)) else list(values)
+    for v in values:
         if not (math.isfinite(v) and 0 < v <= C_IN_MAX):
             parser.error(f"{option} must be a finite number in (0, {C_IN_MAX:g}] (the paper uses 17 to 27), "
                          f"got {v:g}")
+    repeated = sorted({v for v in values if values.count(v) > 1})
+    if repeated:
+        parser.error(f"{option} must not repeat a value (each C_in is one case), got "
+                     f"{', '.join(f'{v:g}' for v in repeated)} more than once")
+
+
+def check_workers(parser: argparse.ArgumentParser, workers: int | None, force: bool, zero_means_all: bool = False,
+                  option: str = "--workers") -> None:
+    """Refuse a worker count below 1 (0 too when ``zero_means_all``: every core) or above the machine's cores.
+
+    More processes than ``os.cpu_count()`` only share the cores (each one with its own
+    compiled model and memory), so that many is taken for a typo unless ``force`` (the
+    study's ``--force-workers``). None (the study's default) is accepted.
+    """
+    if workers is None:
+        return
+    low = 0 if zero_means_all else 1
+    if workers < low:
+        parser.error(f"{option} must be >= {low}{' (0: every core)' if zero_means_all else ''}, got {workers}")
+    cores = os.cpu_count() or 1
+    if workers > cores and not force:
+        parser.error(f"{option} {workers} is more than this machine's {cores} cores; give at most {cores}, "
+                     f"or add --force-workers to run that many processes anyway")
 
 
 def check_positive(parser: argparse.ArgumentParser, value: float, option: str) -> None:
     """Refuse a value that is not a finite number > 0."""
     if not (math.isfinite(value) and value > 0):
         parser.error(f"{option} must be a finite number > 0, got {value:g}")
+
+
+def out_folder(text: str) -> Path:
+    """The ``--out`` argument as a Path; an empty (or blank) one is refused.
+
+    ``Path("")`` is the current directory, so ``--out ""`` (an unset shell variable) would
+    write results among whatever is there; the argument must name the folder. Raises
+    ``argparse.ArgumentTypeError`` (the parser's one-line error, exit 2).
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got an empty string (for the current "
+                                         "directory give --out .)")
+    return Path(text)
 
 
 def _missing_parents(out: Path) -> tuple[list[Path], Path]:
@@ -340,6 +389,84 @@ def fingerprint_differences(stored: dict, current: dict) -> list[str]:
     return out
 
 
+_held_locks: dict = {}
+"""Resolved folder -> the open lock file this process holds on it (kept open: the lock lasts as long)."""
+
+
+def lock_out(out: Path, command: str = "", probe: bool = False) -> str | None:
+    """Take this process's exclusive OS lock on the folder ``out``, for the rest of the process.
+
+    The lock is ``fcntl.flock`` on ``out/.lock`` (:data:`LOCK`), kept open until the process
+    ends: the OS releases it when the process exits or dies, so a crash or kill -9 leaves no
+    stale claim (the file stays, its lock does not). Two runs writing one folder at once
+    corrupt each other's results; the second one asks here first and is refused.
+
+    Parameters
+    ----------
+    out : Path
+        An existing folder.
+    command : str
+        What is running, written into the lock file after ``pid <pid>`` for a refused run's
+        message.
+    probe : bool
+        Only ask: a missing lock file is not created (nobody can hold a lock on it), and a
+        free lock is let go again at once, so the folder is left exactly as it was.
+
+    Returns
+    -------
+    str or None
+        None when this process holds the lock now (also when it already did: a process may
+        prepare one folder several times), or, with ``probe``, when nobody does. Otherwise
+        what holds it, from the lock file ("pid 123: python -m studies.sweep ...", one line),
+        or "another process" when it has not written itself in yet.
+
+    Raises
+    ------
+    OSError
+        When the lock file cannot be opened (an unwritable folder).
+    """
+    key = Path(out).resolve()
+    if key in _held_locks:
+        return None
+    path = Path(out) / LOCK
+    if probe and not path.is_file():
+        return None
+    # append mode: opening must not erase the holder's line before the lock is ours
+    f = open(path, "r" if probe else "a+", encoding="utf-8")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as err:
+        if err.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            f.close()
+            raise
+        f.seek(0)
+        holder = " ".join(f.read().split())  # one line, whatever it holds
+        f.close()
+        return holder or "another process"
+    if probe:
+        f.close()  # releases the lock
+        return None
+    f.seek(0)
+    f.truncate()
+    f.write(f"pid {os.getpid()}: {command}".rstrip() + "\n")
+    f.flush()
+    _held_locks[key] = f
+    return None
+
+
+def _refuse_if_locked(parser: argparse.ArgumentParser, out: Path, probe: bool = False) -> None:
+    """``parser.error`` (one line, exit 2) naming the run that holds ``out``'s lock, unless it is
+    this process; else (not ``probe``) this process holds it on return (:func:`lock_out`)."""
+    command = " ".join([parser.prog, shlex.join(sys.argv[1:])])
+    try:
+        holder = lock_out(out, command, probe=probe)
+    except OSError as err:
+        parser.error(f"cannot lock --out {out} ({err.strerror or err}); give a folder you can write")
+    if holder:
+        parser.error(f"--out {out} is being written by another run ({holder}); wait for it to end, "
+                     "or give another --out")
+
+
 def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study: str,
                 model, options: dict, analysis: Analysis | None = None) -> Path:
     """Check ``args.out`` and claim it for this run, before any computing.
@@ -347,7 +474,10 @@ def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study
     Refused through ``parser.error`` (one line, exit 2): an ``--out`` :func:`check_out`
     refuses; a folder whose ``fingerprint.json`` records other settings (the message names
     them); a folder holding results (:data:`RESULT_MARKERS`) but no fingerprint. ``--force``
-    lets the last two through. Then this run's :func:`fingerprint` is written into it.
+    lets the last two through. A folder that another running process holds (its lock,
+    :func:`lock_out`) is refused first, naming that run's pid and command, even with
+    ``--force``. Then this process takes the folder's lock, for as long as it lives, and
+    writes this run's :func:`fingerprint` into it; a refused run changes nothing there.
     ``model`` is the run's ``dynamics.ModelSpec`` (or its Conventions, meaning the fruit fly;
     a fingerprint written before ``--insect`` existed is read as the fruit fly's); ``analysis``
     its ``ocp.analysis.Analysis``.
@@ -365,6 +495,7 @@ def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study
     path = out / FINGERPRINT
     args.replaced = False
     if out.is_dir():
+        _refuse_if_locked(parser, out, probe=True)  # busy first, whatever its settings
         why = None
         if path.is_file():
             try:
@@ -383,6 +514,7 @@ def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study
             parser.error(f"--out {out} {why}; give another --out, or --force to overwrite it")
         args.replaced = bool(why)
     check_out(parser, out)
+    _refuse_if_locked(parser, out)  # before the fingerprint: the folder is this run's from here
     atomic_write_text(path, json.dumps(current, indent=2) + "\n")
     return out
 
@@ -492,11 +624,38 @@ def write_run_record(out: Path, study: str, *, spec: ModelSpec | None = None, co
     return atomic_write_text(out / "run.json", strict_json(record) + "\n")
 
 
+def _prog(main) -> str:
+    """The command the user typed to run ``main``'s study, as the parser's errors name it.
+
+    ``python -m studies.sweep`` runs the module as ``__main__``; its import name is then that
+    module's ``__spec__.name`` (``StudyParser`` says ``python -m studies.<study>`` too).
+    """
+    module = getattr(main, "__module__", None)
+    if module == "__main__":
+        module = getattr(getattr(sys.modules.get("__main__"), "__spec__", None), "name", None)
+    if module:
+        return f"python -m {module}"
+    return os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "study"
+
+
+INTERRUPTED = 130
+"""Exit status of a study stopped by Ctrl-C (128 + SIGINT, as a shell reports it)."""
+
+
 def run_main(main, argv=None) -> int:
-    """Run a study's ``main(argv)``; a ValueError from bad input is one line and exit 2."""
+    """Run a study's ``main(argv)`` and return its exit status.
+
+    A ValueError from bad input is one line on stderr and status 2. Ctrl-C (KeyboardInterrupt,
+    also when CasADi turned it into an error of a solve: ``ocp.interrupt``) is one line and
+    status :data:`INTERRUPTED`: outputs are written whole or not at all (:func:`atomic_path`),
+    so the folder keeps what was finished before and nothing half done.
+    """
     try:
-        return main(argv) or 0
+        with reraise_interrupt():  # an error that escapes after Ctrl-C is the interrupt's
+            return main(argv) or 0
+    except KeyboardInterrupt:
+        print(f"{_prog(main)}: interrupted; the results folder keeps what was finished", file=sys.stderr)
+        return INTERRUPTED
     except ValueError as err:
-        prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "study"
-        print(f"{prog}: error: {err}", file=sys.stderr)
+        print(f"{_prog(main)}: error: {err}", file=sys.stderr)
         return 2

@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._common import (analysis_from_args, atomic_write_text, check_c_in, check_positive, make_parser,  # noqa: I001
-                      prepare_out, same_model, save_figure, spec_from_args, strict_json, write_csv,
+from ._common import (analysis_from_args, atomic_write_text, check_c_in, check_positive, check_workers,  # noqa: I001
+                      make_parser, prepare_out, same_model, save_figure, spec_from_args, strict_json, write_csv,
                       write_run_record)  # headless backend first
 
 import matplotlib.pyplot as plt  # noqa: E402
@@ -841,6 +841,29 @@ def summary_text(s: dict) -> str:
     return "\n".join(lines)
 
 
+OTHER_FILES = ("optima.csv", "run.json")
+"""What a ``--other`` folder must hold: the other category's optima and the run record that says
+which model made them (without it they are not used, :func:`studies._common.same_model`)."""
+
+
+def check_other(parser, other: Path) -> None:
+    """Refuse a ``--other`` that is not a folder holding :data:`OTHER_FILES`, before any computing.
+
+    A given ``--other`` is read only after the optimizations; without this check a missing
+    folder, a file or a folder of something else would be noticed (or silently skipped)
+    hours later.
+    """
+    if not other.exists():
+        parser.error(f"--other {other} does not exist; give the results folder of the other category "
+                     "(studies.category_a/_b --out)")
+    if not other.is_dir():
+        parser.error(f"--other {other} is not a folder; give the results folder of the other category")
+    missing = [name for name in OTHER_FILES if not (other / name).is_file()]
+    if missing:
+        parser.error(f"--other {other} holds no {' or '.join(missing)}; give a folder written by "
+                     "studies.category_a or category_b")
+
+
 def parse(category: str, argv):
     study = f"category_{category.lower()}"
     parser = make_parser(study, f"Optimal stiffnesses of category {category} (Section IV, Table IV, Figures 8, 9).")
@@ -858,7 +881,10 @@ def parse(category: str, argv):
                              "(default: the sibling category_a / category_b folder)")
     parser.add_argument("--workers", type=int, default=1,
                         help="processes of each method: collocation starts side by side, the ga-nm "
-                             "population (0: every core; default 1)")
+                             "population (0: every core; default 1; at most the machine's cores "
+                             "unless --force-workers)")
+    parser.add_argument("--force-workers", action="store_true",
+                        help="allow --workers above the machine's cores")
     parser.add_argument("--no-nlp-cache", action="store_true",
                         help="build the NLP solvers instead of loading them from $WINGBEAT_CACHE "
                              "(default ~/.cache/wingbeat/nlp; safe to delete)")
@@ -868,10 +894,11 @@ def parse(category: str, argv):
     if args.c_in is not None:
         check_c_in(parser, args.c_in)
     check_positive(parser, args.min_lift, "--min-lift")
-    if args.workers < 0:
-        parser.error(f"--workers must be >= 0 (0: every core), got {args.workers}")
+    check_workers(parser, args.workers, args.force_workers, zero_means_all=True)
     if not (math.isfinite(args.amplitude_bound) and 0 < args.amplitude_bound <= 180):
         parser.error(f"--amplitude-bound must lie in (0, 180] deg, got {args.amplitude_bound:g}")
+    if args.other is not None:
+        check_other(parser, args.other)
     args.spec = spec_from_args(parser, args)  # Table III's bounds and C_in are the fruit fly's, whatever the insect
     args.conventions = args.spec.conventions
     args.analysis = analysis_from_args(parser, args)
@@ -1001,6 +1028,7 @@ def main_for(category: str, argv=None) -> int:
                                 build_s=optimizer.build_s, summary=summ,
                                 per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
                                 ga_nm_workers=args.workers, comparison=comparison))
-    written = sorted(p.name for p in out.iterdir() if p.is_file())
+    # dot-files are not results: the folder's lock (_common.LOCK), a temporary being renamed
+    written = sorted(p.name for p in out.iterdir() if p.is_file() and not p.name.startswith("."))
     say(f"wrote {len(written)} files to {out.resolve()}: {', '.join(written)}")
     return 0

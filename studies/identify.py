@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 
 # studies._common first: it sets the Agg backend before pyplot is imported
-from studies._common import (analysis_from_args, make_parser, prepare_out, run_main, save_figure, spec_from_args,  # noqa: I001
-                             write_csv, write_run_record)
+from studies._common import (analysis_from_args, check_c_in, make_parser, prepare_out, run_main,  # noqa: I001
+                             save_figure, spec_from_args, write_csv, write_run_record)
 
 import matplotlib.pyplot as plt  # noqa: E402
 
@@ -85,6 +85,8 @@ def read_targets(path) -> tuple[list[Target], dict]:
         df = pd.read_csv(path, comment="#", skipinitialspace=True)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as err:
         raise ValueError(f"target file {path}: cannot read it as CSV ({err})") from None
+    except UnicodeDecodeError:  # a ValueError whose text names neither the file nor the fix
+        raise ValueError(f"target file {path}: not UTF-8 text; save it as UTF-8 CSV") from None
     missing = [c for c in TARGET_COLUMNS if c not in df.columns]
     if missing:
         raise ValueError(f"target file {path}: missing column(s) {missing}; a target file has columns "
@@ -247,6 +249,10 @@ def main(argv=None) -> int:
         targets, model_rows = read_targets(path)
     except ValueError as err:
         parser.error(str(err))
+    for t in targets:
+        # the range the other studies accept, checked now: otherwise the start orbit fails on it
+        # only after the NLP is built (a minute) and --out is claimed
+        check_c_in(parser, t.coefficient("C_in"), f"target file {path}: C_in of target {t.name}")
     if args.quick:
         targets = targets[:1]
     points = args.profile_points if args.profile_points is not None else (3 if args.quick else 7)

@@ -35,8 +35,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._common import (analysis_from_args, atomic_write_text, check_positive, conventions_from_args,  # noqa: I001
-                      make_parser, prepare_out, run_main, write_csv, write_run_record)  # sets the headless backend first
+from ._common import (analysis_from_args, atomic_write_text, check_positive, check_workers,  # noqa: I001
+                      conventions_from_args, make_parser, prepare_out, run_main, write_csv,
+                      write_run_record)  # sets the headless backend first
 
 from dynamics import Conventions, build_model, insects  # noqa: E402
 from ocp.analysis import Analysis, with_analysis  # noqa: E402
@@ -680,14 +681,16 @@ def parse(argv=None):
                              "computing it (the other reading's map is computed)")
     parser.add_argument("--min-lift-extra", type=float, default=MIN_LIFT_EXTRA,
                         help=f"lift bound of the labelled extra optimizations (default {MIN_LIFT_EXTRA})")
-    parser.add_argument("--workers", type=int, default=1, help="processes of the map sweep (default 1)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes of the map sweep (default 1; at most the machine's cores unless "
+                             "--force-workers)")
+    parser.add_argument("--force-workers", action="store_true", help="allow --workers above the machine's cores")
     parser.add_argument("--smoke", action="store_true", help=argparse_suppress())
     args = parser.parse_args(argv)
     if args.sweep_csv is not None and not args.sweep_csv.is_file():
         parser.error(f"--sweep-csv {args.sweep_csv} is not a file; give a sweep.csv of studies.sweep")
     check_positive(parser, args.min_lift_extra, "--min-lift-extra")
-    if args.workers < 1:
-        parser.error(f"--workers must be >= 1, got {args.workers}")
+    check_workers(parser, args.workers, args.force_workers)
     if args.insect != insects.DEFAULT:
         parser.error(f"--insect {args.insect}: the reproduction compares with the paper's fruit fly (Table I); "
                      "run studies.sweep, cases, limit_cycles, category_a or category_b for another insect")

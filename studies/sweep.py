@@ -28,7 +28,7 @@ import pandas as pd
 from dynamics import Model
 from ocp.analysis import Analysis, reading_name
 from ocp.simulate.shooting import ShootingOptions
-from ocp.parallel.grid import axis_values, COLUMNS, SweepGrid
+from ocp.parallel.grid import axis_values, check_grid_size, COLUMNS, SweepGrid
 from ocp.parallel.store import model_record_path
 from ocp.parallel.sweep import case_row, run_sweep
 from ocp.parallel.workers import default_workers
@@ -36,8 +36,8 @@ from ocp.simulate.rk4 import SCHEMES, SweepOptions, SweepSimulator
 from studies.regions import finish_regions, REGION_RULE, region_shares
 
 from . import paper
-from ._common import (analysis_from_args, check_c_in, make_parser, prepare_out, run_main, spec_from_args,
-                      save_figure, write_csv, write_run_record)
+from ._common import (analysis_from_args, check_c_in, check_workers, make_parser, prepare_out, run_main,
+                      spec_from_args, save_figure, write_csv, write_run_record)
 
 STUDY = "sweep"
 PAPER_GRID = {"k_r": (2, 20, 2), "k_d": (30, 2010, 20)}
@@ -57,7 +57,10 @@ def build_parser():
                    help="deviation stiffness grid (default 30 2010 20; --quick 70 1410 670)")
     p.add_argument("--k-s", type=float, default=33.92, help="stroke stiffness (default 33.92)")
     p.add_argument("--c-in", type=float, default=21.0, help="input torque coefficient (default 21)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: usable cores)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: usable cores; at most the machine's cores unless "
+                        "--force-workers)")
+    p.add_argument("--force-workers", action="store_true", help="allow --workers above the machine's cores")
     p.add_argument("--executor", choices=("local", "dask"), default="local")
     p.add_argument("--scheduler", default=None, help="dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--scheme", choices=SCHEMES, default="rk4",
@@ -76,8 +79,7 @@ def parse(argv=None):
     args.spec = spec_from_args(parser, args)
     args.conventions = args.spec.conventions
     args.analysis = analysis_from_args(parser, args)
-    if args.workers is not None and args.workers < 1:
-        parser.error(f"--workers must be >= 1, got {args.workers}")
+    check_workers(parser, args.workers, args.force_workers)
     if args.max_cases is not None and args.max_cases < 0:
         parser.error(f"--max-cases must be >= 0, got {args.max_cases}")
     if args.executor == "dask" and not args.scheduler:
@@ -91,8 +93,15 @@ def parse(argv=None):
     try:
         k_r = axis_values(*(args.k_r or base["k_r"]), name="--k-r")
         k_d = axis_values(*(args.k_d or base["k_d"]), name="--k-d")
+        check_grid_size(k_r, k_d, names="--k-r x --k-d")
     except ValueError as err:
         parser.error(str(err))
+    if args.executor == "dask":
+        # checked here, not when the executor starts: prepare_out below claims --out first
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            parser.error("--executor dask needs dask.distributed: pip install 'wingbeat[dask]'")
     args.options = sweep_options(args.quick, args.scheme, args.analysis)
     prepare_out(parser, args, STUDY, args.spec, fingerprint_options(args.options), args.analysis)
     return args, SweepGrid(k_r, k_d, (args.k_s,), (args.c_in,))

@@ -66,6 +66,7 @@ import numpy as np
 
 from dynamics.equations import PARAM_NAMES
 
+from ocp.interrupt import interruptible
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.parallel.workers import SideBySide
 from ocp.periodic.problem import describe_transcription, shooting_solver
@@ -403,6 +404,7 @@ def _status(best: Evaluation | None, problem: StiffnessProblem, amplitude_bound:
             f"> {math.degrees(amplitude_bound):.1f} deg")
 
 
+@interruptible  # Ctrl-C stops the run; the caller reads a RuntimeError as a failed C_in
 def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | None = None, model=None,
                    progress: Callable[[str], None] | None = None, *,
                    objective: Callable[[dict], Measurement] | None = None,

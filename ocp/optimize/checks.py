@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from dynamics.equations import PARAM_NAMES
+from ocp.interrupt import reraise_interrupt
 from ocp.periodic.multiple_shooting import MultipleShooting
 from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
 from ocp.verification import Verification, judge
@@ -67,7 +68,8 @@ class Checks:
     def floquet(self, objective: str, x_start, pv, t0):
         """(FloquetResult, "") of the CVODES orbit through ``x_start``, or (None, why) if CVODES failed."""
         try:
-            return self.solvers.solver(objective).checker.floquet(x_start, pv, t0), ""
+            with reraise_interrupt():  # Ctrl-C in CVODES: not a failed Floquet analysis
+                return self.solvers.solver(objective).checker.floquet(x_start, pv, t0), ""
         except RuntimeError as err:
             return None, str(err).strip().splitlines()[-1] if str(err).strip() else "error"
 

@@ -59,6 +59,7 @@ import numpy as np
 from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 from ocp.fourier import fourier_table
+from ocp.interrupt import interruptible
 from ocp.optimize.checks import amplitude_active
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import C_IN_DEFAULT, K_D_CATEGORY_A, TABLE_III_BOUNDS, OptimumResult, StiffnessProblem
@@ -180,6 +181,7 @@ class StiffnessOptimizer:
         return self._side.run([("attempt", s) for s in starts])
 
     # --- the optimization ---------------------------------------------------------------
+    @interruptible  # Ctrl-C anywhere in it stops the run: callers read a RuntimeError as a failed C_in
     def optimize(self, problem: StiffnessProblem, previous=None, case: str | None = None, check: bool = True,
                  *, fresh: bool = True, prior=(), refine: bool | None = None) -> OptimumResult:
         """Maximize PL at ``problem.C_in``; see the module docstring for the phases.
@@ -506,7 +508,13 @@ class StiffnessOptimizer:
         ``threshold_rtol``; every solve continues from the bracket's ends (and from a cold R3
         start when max L would fall below a smaller C_in's). Max L is a local optimum from
         these starts: the threshold is an upper bound on the true one.
+
+        Raises
+        ------
+        ValueError
+            ``C_start`` is not a finite number > 0 (C_in = 0 would never grow).
         """
+        C_start = _driven_c_in(C_start, "C_start")  # from C_in <= 0 the growth would never leave it
         o = self.options
         target = self.min_lift if target is None else float(target)
         say = progress or (lambda line: None)
@@ -586,16 +594,39 @@ class StiffnessOptimizer:
                                hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
 
 
+def _driven_c_in(value, name: str) -> float:
+    """``value`` as a float, refused unless a finite number > 0 (``name``: the argument, for the message).
+
+    An optimization maximizes the power loading of a driven wing: at C_in = 0 the input power
+    is 0 and PL = L / P is not a number. (C_in = 0 stays
+    valid for a simulation, ``ocp.simulate.shooting``: an undriven or prescribed wing.)
+    """
+    try:
+        c = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: C_in must be a number > 0, got {value!r}") from None
+    if not (math.isfinite(c) and c > 0):
+        raise ValueError(f"{name}: C_in must be a finite number > 0 (the optimizer maximizes the power loading of "
+                         f"a driven wing), got {value!r}")
+    return c
+
+
 def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check: bool = True) -> list[OptimumResult]:
     """Optimize every C_in in order, each continued from the previous one; failures are kept.
 
     Then a backward pass (a basin found at a larger C_in may be better at a smaller one), and
     finally the shooting refinement of every verified row (``StiffnessOptions.refine``),
     side by side. ``progress(line)`` is called after each C_in and each improvement.
+
+    Raises
+    ------
+    ValueError
+        Before any solve, when a value of ``c_ins`` is not a finite number > 0.
     """
+    # all checked before the first solve: a bad value late in the list would stop the run hours in
+    c_ins = [_driven_c_in(c, "c_ins") for c in c_ins]
     say = progress or (lambda line: None)
     out, prev = [], None
-    c_ins = [float(c) for c in c_ins]
 
     def line(res):
         n_rej = len(res.extra.get("rejected", ()))

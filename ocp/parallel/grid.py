@@ -9,6 +9,10 @@ import numpy as np
 KEY_COLUMNS = ("k_r", "k_d", "k_s", "C_in")
 RESULT_COLUMNS = ("L", "PL", "stroke_amp_deg", "rotation_amp_deg", "deviation_min_deg", "deviation_max_deg")
 COLUMNS = KEY_COLUMNS + RESULT_COLUMNS + ("region", "status")
+MAX_GRID_CASES = 200_000
+"""Most cases a sweep's command line accepts (the product of its axes; the paper's map has
+1000): a 40-wingbeat case takes seconds, so 200 000 of them are already days of one machine,
+and a grid beyond that is taken for a typo in START STOP STEP (``check_grid_size``)."""
 
 
 def axis_values(start, stop, step, name: str = "axis") -> tuple[float, ...]:
@@ -34,6 +38,24 @@ def axis_values(start, stop, step, name: str = "axis") -> tuple[float, ...]:
     if n > 10 ** 7:
         raise ValueError(f"{name}: {n} values is too many (at most 10^7); use a larger STEP")
     return tuple(float(f"{start + i * step:.12g}") for i in range(n))
+
+
+def check_grid_size(*axes, names: str = "the grid", limit: int = MAX_GRID_CASES) -> int:
+    """The number of cases of the full-factorial grid of ``axes`` (value sequences), at most ``limit``.
+
+    Each axis is bounded by :func:`axis_values`; their product is bounded here, since two
+    axes within their bounds can still make more cases than can ever be computed.
+
+    Raises
+    ------
+    ValueError
+        Naming ``names``, the count, the bound and how to get under it.
+    """
+    n = math.prod(len(a) for a in axes)
+    if n > limit:
+        raise ValueError(f"{names}: {n} cases is more than {limit} (ocp.parallel.grid.MAX_GRID_CASES); use a "
+                         "larger STEP or a smaller range, or run the map in parts (one --out each)")
+    return n
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from dynamics import Model, ModelSpec
+from ocp.interrupt import reraise_interrupt
 from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS, SweepGrid
 from ocp.parallel.progress import Progress
 from ocp.parallel.store import SweepStore, model_record
@@ -59,7 +60,8 @@ def case_row(simulator: Simulator, key: Sequence[float]) -> dict:
     """
     k_r, k_d, k_s, C_in = (float(v) for v in key)
     try:
-        res = simulator.run(k_s, k_r, k_d, C_in)
+        with reraise_interrupt():  # Ctrl-C must stop the sweep, not fail one case
+            res = simulator.run(k_s, k_r, k_d, C_in)
     except Exception as err:  # a case must not stop the sweep; its row says why
         msg = str(err).strip().splitlines()
         return failed_row(key, f"failed: {type(err).__name__}: {msg[-1] if msg else ''}")

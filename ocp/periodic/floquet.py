@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ocp.interrupt import reraise_interrupt
+
 
 MONODROMY_METHODS = ("variational", "sensitivity")
 
@@ -132,7 +134,8 @@ class OnePeriod:
         """
         x0 = np.asarray(x0, dtype=float).ravel()
         try:
-            sol = self._grid(x0=x0, p=self._p(p, t0))
+            with reraise_interrupt():  # Ctrl-C in CVODES: not a failed check
+                sol = self._grid(x0=x0, p=self._p(p, t0))
         except RuntimeError as err:
             lines = str(err).strip().splitlines()
             return CycleCheck(t0 + self.t, np.zeros((x0.size, 0)), math.nan, np.zeros(0),

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ocp.interrupt import note_interrupt
 from ocp.periodic.base import Discretized, Transcription
 from ocp.periodic.floquet import shift_time, variational_ode
 from ocp.packing import NamedVector
@@ -276,7 +277,9 @@ class VariationalInterval(ca.Callback):
     and quadratures), not CasADi's sensitivity machinery.
 
     The value is the plain CVODES integrator's. A Python callback: the NLP that embeds it must
-    keep it alive (``Discretized.keep``).
+    keep it alive (``Discretized.keep``). A KeyboardInterrupt raised while it evaluates is
+    counted (:func:`ocp.interrupt.note_interrupt`) before CasADi turns it into an error of
+    the solve, so the caller's :class:`ocp.interrupt.reraise_interrupt` raises it again.
     """
 
     def __init__(self, name: str, dae: ca.Function, tf: float, opts: dict):
@@ -307,6 +310,14 @@ class VariationalInterval(ca.Callback):
         return ca.Sparsity.dense((self.n, self.n_q)[i], 1)
 
     def eval(self, arg):
+        try:
+            return self.evaluate(arg)
+        except KeyboardInterrupt:
+            note_interrupt()  # CasADi makes it a RuntimeError, or a failed Ipopt evaluation
+            raise
+
+    def evaluate(self, arg):
+        """``[xf, qf]`` of the interval from ``arg = [x0, p]`` (what :meth:`eval` returns)."""
         out = self._plain(x0=arg[0], p=arg[1])
         return [out["xf"], out["qf"]]
 

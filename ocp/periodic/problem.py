@@ -56,6 +56,7 @@ from dynamics import Model, build_model
 from dynamics.equations import PARAM_NAMES, STATE_NAMES
 
 from ocp.analysis import Analysis
+from ocp.interrupt import interruptible, reraise_interrupt
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.packing import NamedVector
 from ocp.simulate.shooting import ShootingOptions, Simulator, check_params
@@ -614,6 +615,7 @@ class PeriodicSolver:
         return self._complete_guess(params, x_of_t)
 
     # --- solve --------------------------------------------------------------------------
+    @interruptible  # Ctrl-C in any of its CasADi calls (guess, solve, check) stops the run
     def solve(self, k_s, k_r, k_d, C_in, *, guess="shooting", check=True, bounds=None,
               objective: str | None = None) -> PeriodicResult:
         """Find the periodic wingbeat for these coefficients (free ones: initial values).
@@ -633,6 +635,12 @@ class PeriodicSolver:
             (intersected with the problem's; ``lo == hi`` fixes one), e.g. a trust region.
         objective : str, optional
             Which of the problem's objectives (when ``problem.objective`` is a tuple; required then).
+
+        Raises
+        ------
+        KeyboardInterrupt
+            When Ctrl-C came during the solve, even where CasADi reported it as a failure
+            (:mod:`ocp.interrupt`): an interrupted solve is never returned as a failed result.
         """
         if self.objectives:
             if objective not in self.objectives:
@@ -687,7 +695,8 @@ class PeriodicSolver:
         args["x0"] = np.clip(args["x0"], lbx, ubx)
         tic = time.perf_counter()
         try:
-            sol = self.solver(**args)
+            with reraise_interrupt():  # Ctrl-C during the solve: not a failed solve
+                sol = self.solver(**args)
             err = ""
         except RuntimeError as e:
             sol, err = None, str(e)
@@ -744,7 +753,8 @@ class PeriodicSolver:
             res.periodicity_residual = chk.residual
             res.trajectory_error = float(np.max(np.abs(chk.x - self.disc.trajectory(vals, chk.t))))
             try:
-                res.floquet = self.checker.floquet(x_start, pv, res.t0)
+                with reraise_interrupt():
+                    res.floquet = self.checker.floquet(x_start, pv, res.t0)
             except RuntimeError as e:
                 res.message = f"Floquet failed: {e}"
 

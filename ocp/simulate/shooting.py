@@ -17,6 +17,7 @@ from dynamics import Model, build_model
 from dynamics.equations import PARAM_NAMES
 
 from ocp.analysis import Analysis, coerce
+from ocp.interrupt import reraise_interrupt
 from ocp.fourier import FourierSeries, fit_fourier
 
 INTEGRATORS = ("cvodes", "idas")
@@ -224,7 +225,8 @@ class Simulator:
             args = dict(x0=x0, p=p)
             if o.integrator == "idas":
                 args["z0"] = np.zeros(3)
-            sol = self._integrator(**args)
+            with reraise_interrupt():  # Ctrl-C in CVODES: not an integrator failure
+                sol = self._integrator(**args)
         except RuntimeError as err:
             msg = str(err).strip().splitlines()[-1] if str(err).strip() else "integrator error"
             return SimulationResult(params, f"failed: {msg}", message=str(err),

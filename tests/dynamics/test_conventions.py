@@ -70,6 +70,8 @@ def test_unknown_choice_value_raises_naming_the_field(name):
     (dict(n_blade_elements=2.5), "n_blade_elements"),
     (dict(smoothing=-1e-3), "smoothing"),
     (dict(smoothing=float("nan")), "smoothing"),
+    (dict(smoothing=1e6), "smoothing"),  # far beyond its meaning: accepted before, rows of L = 0.001
+    (dict(n_blade_elements=1_000_000_000), "n_blade_elements"),  # a MemoryError before
     (dict(rotational_coefficient="fitted"), "rotational_coefficient"),
     (dict(rotational_coefficient=0.0), "rotational_coefficient"),
     (dict(rotational_coefficient=float("inf")), "rotational_coefficient"),
@@ -80,6 +82,12 @@ def test_unknown_choice_value_raises_naming_the_field(name):
 def test_bad_numeric_option_raises_naming_the_field(changes, name):
     with pytest.raises(ValueError, match=rf"Conventions\.{name}\b"):
         Conventions(**changes)
+
+
+def test_the_bounds_themselves_are_accepted():
+    from dynamics.conventions import MAX_BLADE_ELEMENTS, MAX_SMOOTHING
+    conv = Conventions(smoothing=MAX_SMOOTHING, n_blade_elements=MAX_BLADE_ELEMENTS)
+    assert (conv.smoothing, conv.n_blade_elements) == (MAX_SMOOTHING, MAX_BLADE_ELEMENTS)
 
 
 def test_unknown_field_name_is_refused():

@@ -64,7 +64,7 @@ def test_reading_then_set_in_order_with_each_fields_type():
     ("include_gravity=yes", "include_gravity must be true or false"),
     ("n_blade_elements=1.5", "n_blade_elements must be an integer"),
     ("smoothing=abc", "smoothing must be a number"),
-    ("smoothing=-1", "smoothing must be >= 0"),
+    ("smoothing=-1", "smoothing must be a finite number in [0, 0.1]"),
     ("chord_side=2", "chord_side must be one of"),
     ("rotational_coefficient=fitted", "rotational_coefficient must be one of ('thin_airfoil',) or a number"),
     ("rotational_coefficient=0", "rotational_coefficient must be 'thin_airfoil' or a nonzero finite number"),

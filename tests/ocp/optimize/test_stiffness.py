@@ -39,6 +39,17 @@ def test_options_validate():
         StiffnessOptions(relaxed_max_iter=0)
 
 
+@pytest.mark.parametrize("c_in", [0.0, -1.0, float("nan")])
+def test_an_undriven_or_bad_c_in_is_refused_before_any_solve(c_in):
+    # lift_threshold(0) grew C_in = 0 by a factor forever; optimize_category reached the optimizer
+    # first. Both checks come before the optimizer is used, so none is built here
+    from ocp.optimize.stiffness import optimize_category
+    with pytest.raises(ValueError, match="c_ins: C_in must be"):
+        optimize_category(None, [21.0, c_in])
+    with pytest.raises(ValueError, match="C_start: C_in must be"):
+        StiffnessOptimizer.__new__(StiffnessOptimizer).lift_threshold(c_in)
+
+
 @pytest.fixture(scope="module")
 def feasible():
     opt = StiffnessOptimizer("A", model=LITERAL, options=StiffnessOptions(scan=SCAN), min_lift=MIN_LIFT)
