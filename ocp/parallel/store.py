@@ -78,7 +78,8 @@ class SweepStore:
     incomplete last line left by a killed writer is cut off, and any row that is not a
     finished case (see :func:`complete_row`: too few fields, an empty or unknown status,
     "ok" with non-finite numbers) is dropped from the file, so that its case is computed
-    again. A file whose header is not :data:`COLUMNS` is refused.
+    again. A file whose header is not :data:`COLUMNS`, that is not UTF-8 text with lines ended by
+    ``\\n`` alone, or that holds two rows of one case is refused (ValueError) and left as it is.
 
     Parameters
     ----------
@@ -118,21 +119,36 @@ class SweepStore:
             raise ValueError(f"{self.path} was computed with another model ({'; '.join(diff) or 'other fields'}); "
                              "use another --out folder or remove the file")
 
+    def _refuse(self, why: str):
+        raise ValueError(f"{self.path} is not a {self.path.name} this study wrote ({why}); it is left as it is: "
+                         "use another --out folder or remove the file")
+
     def _load(self):
         raw = self.path.read_bytes()
-        if not raw.endswith(b"\n"):
-            # a writer killed mid-line: keep only whole rows
-            raw = raw[:raw.rfind(b"\n") + 1]
-            with self.path.open("r+b") as fh:
-                fh.truncate(len(raw))
-        lines = raw.decode(errors="replace").splitlines()
-        if not lines:  # killed while writing the header
-            self.path.write_text(",".join(COLUMNS) + "\n")
+        # only a file this class wrote is resumed, and only a killed writer's last line is ever
+        # cut from it: anything else is refused before a byte of it changes
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            self._refuse("not UTF-8 text")
+        if "\r" in text or "\x00" in text:
+            self._refuse("it holds carriage returns or NUL bytes; this study writes lines ended by \\n alone")
+        header_line = ",".join(COLUMNS)
+        if "\n" not in text:
+            if not header_line.startswith(text):
+                self._refuse("no line of it is the header")
+            self.path.write_text(header_line + "\n")  # killed while writing the header
             return
-        header = tuple(lines[0].split(",")) if lines else ()
+        header = tuple(text.split("\n", 1)[0].split(","))
         if header != COLUMNS:
             raise ValueError(f"{self.path} has columns {','.join(header) or '(none)'}, expected "
                              f"{','.join(COLUMNS)}; use another --out folder or remove the file")
+        if not text.endswith("\n"):
+            # a writer killed mid-line: keep only whole rows
+            text = text[:text.rfind("\n") + 1]
+            with self.path.open("r+b") as fh:
+                fh.truncate(len(text.encode("utf-8")))
+        lines = text.splitlines()
         dropped = 0
         for values in csv.reader(lines[1:]):
             parsed = complete_row(values)
@@ -141,7 +157,11 @@ class SweepStore:
                 # claims success without its numbers: the case is not done, compute it again
                 dropped += 1
                 continue
-            self.done[key_of(parsed)] = parsed
+            key = key_of(parsed)
+            if key in self.done:
+                self.done = {}
+                self._refuse("two rows for the case " + ", ".join(f"{c} = {v:g}" for c, v in zip(KEY_COLUMNS, key)))
+            self.done[key] = parsed
         self.n_dropped = dropped
         if dropped:
             # rewrite without them, so that the recomputed rows are not duplicates of a key

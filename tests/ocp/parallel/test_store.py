@@ -127,3 +127,33 @@ def test_a_model_record_without_an_insect_label_is_the_same_model(tmp_path):
     model_record_path(path).write_text(json.dumps(old))
     rep = run_sweep(GRID, path, FAST, workers=1, progress=False)
     assert (rep.n_resumed, rep.complete) == (2, True)
+
+
+def _finished_row(k_r):
+    return ",".join([f"{k_r:g}", "70", "33.92", "21"] + ["1.0"] * (len(COLUMNS) - 6) + ["1", "ok"])
+
+
+@pytest.mark.parametrize("content, why", [
+    (b"k_r,k_d\r1,2\r3,4\r", "carriage returns"),                      # CR-only line endings
+    (("k_r" + ",".join(COLUMNS)[3:] + "\r\n").encode(), "carriage returns"),  # CRLF
+    (bytes(range(256)) * 4, "not UTF-8"),                               # binary
+    (b"hello, not a sweep", "no line of it is the header"),            # one line of something else
+])
+def test_a_file_that_is_not_ours_is_refused_and_left_as_it_is(tmp_path, content, why):
+    """Issue 24: such files were truncated to the header on resume ("0 resumed")."""
+    path = tmp_path / "sweep.csv"
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=why):
+        SweepStore(path)
+    assert path.read_bytes() == content
+
+
+def test_two_rows_of_one_case_are_refused_and_left_as_they_are(tmp_path):
+    """Issue 24: the later row used to win silently."""
+    assert _finished_row(2).count(",") == len(COLUMNS) - 1
+    path = tmp_path / "sweep.csv"
+    text = ",".join(COLUMNS) + "\n" + _finished_row(2) + "\n" + _finished_row(14) + "\n" + _finished_row(2) + "\n"
+    path.write_text(text)
+    with pytest.raises(ValueError, match="two rows for the case k_r = 2, k_d = 70"):
+        SweepStore(path)
+    assert path.read_text() == text
