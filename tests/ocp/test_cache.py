@@ -52,3 +52,47 @@ def test_cached_collocation_nlp_gives_the_same_orbit_and_another_model_is_not_re
     literal = solver(Conventions.reading("literal"))
     assert literal.cache_hit is False  # another drive: another graph, another key
     assert len(list(tmp_path.glob("periodic-*.casadi"))) == 2
+
+
+def test_an_entry_that_is_not_its_keys_is_rebuilt_and_replaced_never_used(tmp_path):
+    """Issue 24: a valid solver stored under another entry's name used to be loaded and used."""
+    opts = {"print_time": False, "ipopt.print_level": 0}
+    cache = NLPCache(tmp_path)
+    cache.nlpsol("toy", _nlp(1.0), opts)
+    cache.nlpsol("toy", _nlp(2.0), opts)
+    one = cache.path("toy", solver_key("toy", _nlp(1.0), opts))
+    two = cache.path("toy", solver_key("toy", _nlp(2.0), opts))
+    one.write_bytes(two.read_bytes())  # the other NLP's solver under this name
+    solver = cache.nlpsol("toy", _nlp(1.0), opts)
+    assert cache.misses == 3  # rebuilt, not loaded
+    fresh = NLPCache(tmp_path / "fresh").nlpsol("toy", _nlp(1.0), opts)
+    np.testing.assert_allclose(np.array(solver(x0=[0, 0], p=0.5)["x"]), np.array(fresh(x0=[0, 0], p=0.5)["x"]))
+    again = NLPCache(tmp_path)
+    again.nlpsol("toy", _nlp(1.0), opts)
+    assert again.hits == 1  # the entry was replaced by the right one
+
+
+def test_a_damaged_entry_in_a_read_only_folder_is_rebuilt_without_a_traceback(tmp_path, monkeypatch):
+    """Issue 24: the damaged entry used to be deleted, a PermissionError traceback in a read-only
+    folder. The folder is made read-only by refusing every write and delete in it (the tests may
+    run as root, whom file modes do not stop)."""
+    from pathlib import Path
+
+    opts = {"print_time": False, "ipopt.print_level": 0}
+    cache = NLPCache(tmp_path)
+    cache.nlpsol("toy", _nlp(1.0), opts)
+    path = cache.path("toy", solver_key("toy", _nlp(1.0), opts))
+    text = path.read_text()
+    path.write_text(text[: len(text) // 2])  # truncated
+
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    for method in ("unlink", "write_text", "write_bytes", "touch"):
+        monkeypatch.setattr(Path, method, refuse)
+    ro = NLPCache(tmp_path)
+    solver = ro.nlpsol("toy", _nlp(1.0), opts)
+    assert (ro.hits, ro.misses) == (0, 1) and solver.name() == "toy"
+    monkeypatch.undo()
+    assert path.read_text() == text[: len(text) // 2]  # nothing was written, no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([path.name, path.name + ".json"])
