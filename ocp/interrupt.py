@@ -8,7 +8,7 @@ the solve with a failure status (``NonIpopt_Exception_Thrown``, or a retried ste
 raising. A KeyboardInterrupt raised in a Python ``casadi.Callback`` (e.g.
 :class:`ocp.periodic.multiple_shooting.VariationalInterval`) is turned into an error the same
 way. Code that reads a RuntimeError or a solver status as "this solve failed" would swallow
-the interrupt and go on with another trust region, start or case (issue 24).
+the interrupt and go on with another trust region, start or case.
 
 So every interrupt is counted where it happens, before CasADi can hide it: by this module's
 SIGINT handler (installed on import, see :func:`install`) and by :func:`note_interrupt` in a

@@ -55,6 +55,7 @@ from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category  # noqa
 
 from . import paper  # noqa: E402
 from .reproduction import line_fit  # noqa: E402
+from ocp.status import Status  # noqa: E402
 
 METHODS = ("collocation", "ga-nm", "both")
 PAPER_C_IN_THRESHOLD = 16.8
@@ -329,15 +330,15 @@ _METHOD_STYLE = {"collocation": ("o", "-"), "ga-nm": ("s", "--")}
 
 def _status_word(status, method: str = "collocation") -> str:
     """What a row's point is, in words: ``"optimum"`` only for status ``"ok"``."""
-    status = str(status)
-    if status == "ok":
+    kind = Status.parse(str(status))
+    if kind is Status.OK:
         return "optimum"
-    if status.startswith("infeasible"):
+    if kind is Status.INFEASIBLE:
         # the baseline reports its least-violating point, which need not be the max-L one
         return "infeasible, max-L point" if method != "ga-nm" else "infeasible, least-violating point"
-    if status.startswith("failed"):
+    if kind is Status.FAILED:
         return "failed, not an optimum"
-    return status.split(":")[0] or "unknown status"
+    return str(status).split(":")[0] or "unknown status"
 
 
 def _span(lo: float, hi: float, log: bool) -> float:
@@ -438,7 +439,8 @@ def _plot_series(ax, g: pd.DataFrame, q: str, cat: str, method: str) -> list:
     marker, ls = _METHOD_STYLE.get(method, ("D", ":"))
     if fin.sum() >= 2:
         ax.plot(x[fin], y[fin], ls=ls, color=colour, alpha=0.35, lw=1.2, label="_guide")
-    kinds = ((status == "ok").to_numpy(), status.str.startswith("infeasible").to_numpy())
+    kind = status.map(Status.parse)
+    kinds = ((kind == Status.OK).to_numpy(), (kind == Status.INFEASIBLE).to_numpy())
     kinds += (~(kinds[0] | kinds[1]),)
     words = (_status_word("ok"), _status_word("infeasible", method), _status_word("failed"))
     styles = (dict(marker=marker, color=colour), dict(marker=marker, mfc="white", mec=colour, mew=1.5),

@@ -40,7 +40,7 @@ STUDY = "limit_cycles"
 COLUMNS = ("case", "found", "L", "PL", "L_transient", "PL_transient", "periodicity_residual", "residual_ok",
            "max_floquet_modulus", "stable", "mesh", "refined", "refine_note", "solve_s", "status")
 LAND_TOL = 5e-3
-"""Relative L/PL agreement for "the transient lands on the cycle" (issue 3's 0.5 %)."""
+"""Relative L/PL agreement for "the transient lands on the cycle" (0.5 %)."""
 
 
 def trajectory(solver, res, t) -> np.ndarray:

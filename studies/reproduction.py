@@ -25,7 +25,7 @@ parts), read by the claims of ``studies.claims``; the sensitivity table is their
   :func:`beside_readings` into a column per model; :func:`section_iv_measures` gives the
   claims' Section IV numbers, decided under L >= 1 when :func:`lift_one_decides`.
 
-Moved from ``ocp/reproduction.py`` (issue 14): the solver package keeps what solves the model.
+It lives in ``studies`` because it is about the paper: the solver package keeps what solves the model.
 
 Quantities: L lift-to-weight ratio [-], PL power loading [s/m], angles in degrees.
 """

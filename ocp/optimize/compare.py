@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 
 from ocp.optimize.problem import OptimumResult
+from ocp.status import Status
 
 COLLOCATION, BASELINE = "collocation", "ga-nm"
 PL_RTOL = 0.005
@@ -118,7 +119,7 @@ def pair_verdict(coll: OptimumResult | None, base: OptimumResult | None, pl_rtol
     if coll.status == "ok" and base.status == "ok":
         out["compared"] = "PL"
         good = _relative(coll.PL, base.PL) >= -pl_rtol
-    elif coll.status.startswith("infeasible") and base.status.startswith("infeasible"):
+    elif Status.parse(coll.status) is Status.INFEASIBLE and Status.parse(base.status) is Status.INFEASIBLE:
         out["compared"] = "best L (both infeasible)"
         good = _relative(coll.L, base.L) >= -pl_rtol
     if good is not None:

@@ -5,7 +5,7 @@ bounds on the coefficients and the amplitude bounds (``StiffnessOptions.amplitud
 ``Analysis.amplitude_definition``). Category A frees (k_s, k_r) with k_d = 50000 (no
 deviation); category B frees (k_s, k_r, k_d). C_in is a parameter (17, 19, ..., 27).
 
-The collocation optimizer (issue 4) and the GA + Nelder-Mead baseline (issue 5) both take a
+The collocation optimizer and the GA + Nelder-Mead baseline both take a
 :class:`StiffnessProblem` and return an :class:`OptimumResult`, so their rows line up.
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ TABLE_III_BOUNDS = {"k_s": (20.0, 200.0), "k_r": (2.0, 50.0), "k_d": (30.0, 7000
 """Table III bounds on the stiffness coefficients [-]."""
 OPTIMA_COLUMNS = ("case", "C_in", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg",
                   "deviation_amp_deg", "stable", "PL_transient", "L_transient", "starts", "solve_s", "status")
-"""Columns of ``optima.csv`` (issue 4), in order; results add ``method`` and more after them."""
+"""Columns of ``optima.csv``, in order; results add ``method`` and more after them."""
 
 
 @dataclass(frozen=True)

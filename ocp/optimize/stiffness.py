@@ -68,6 +68,7 @@ from ocp.optimize.starts import R3_STIFFNESS, Starts
 from ocp.parallel.workers import SideBySide, resolve_workers
 from ocp.periodic.problem import PeriodicResult, describe_transcription
 from ocp.verification import relative_gap
+from ocp.status import Status
 
 METHOD = "collocation"
 
@@ -699,6 +700,6 @@ def better(new: OptimumResult, old: OptimumResult, rtol: float = 1e-9) -> bool:
     """Whether ``new`` beats ``old``: feasible over not, then higher PL; both infeasible: higher max L."""
     if new.status == "ok":
         return old.status != "ok" or new.PL > old.PL * (1 + rtol)
-    if new.status.startswith("infeasible") and old.status.startswith("infeasible"):
+    if Status.parse(new.status) is Status.INFEASIBLE and Status.parse(old.status) is Status.INFEASIBLE:
         return new.extra.get("max_L", -math.inf) > old.extra.get("max_L", -math.inf) * (1 + rtol)
     return False

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from dynamics import Conventions, ModelSpec, Morphology
 from ocp.parallel.grid import COLUMNS, KEY_COLUMNS, RESULT_COLUMNS
+from ocp.status import Status
 
 
 def _fmt(v) -> str:
@@ -225,9 +226,9 @@ def complete_row(values: Sequence[str]) -> dict | None:
     if len(values) != len(COLUMNS):
         return None
     row = dict(zip(COLUMNS, values))
-    status = row["status"]
-    ok = status == "ok"
-    if not (ok or status.startswith("failed")):
+    kind = Status.parse(row["status"])
+    ok = kind is Status.OK
+    if kind not in (Status.OK, Status.FAILED):
         return None
     if row["region"] != "" and not (row["region"].isdigit() and int(row["region"]) >= 1):
         return None  # blank, or a region number (studies.regions names 1-4)

@@ -23,7 +23,7 @@ how the ODE is discretized, like rockit's ``ocp.method(...)``. ``transcribe`` bu
 solver ONCE: every coefficient that is not ``free`` is an NLP parameter, so sweeps and
 warm starts reuse it.
 
-For the stiffness optimizer (issue 4)::
+For the stiffness optimizer::
 
     problem = PeriodicProblem(model, free=("k_s", "k_r"), bounds={"k_s": (20, 200), "k_r": (2, 50)},
                               objective="max_PL", min_L=1.0,
