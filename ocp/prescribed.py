@@ -28,6 +28,7 @@ from dynamics.equations import PARAM_NAMES
 from ocp.analysis import Analysis
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.simulate.shooting import ShootingOptions, Simulator, SimulationResult, check_params
+from ocp.status import Outcome, Status
 
 
 def _require_prescribed(model: Model, every: bool = False):
@@ -58,12 +59,13 @@ def passive_floquet(model: Model, monodromy) -> FloquetResult:
 
 @dataclass
 class PrescribedOrbit:
-    """A periodic wingbeat with prescribed angles. Use the numbers only when ``status == "ok"``.
+    """A periodic wingbeat with prescribed angles. Use the numbers only when :attr:`success`.
 
     Attributes
     ----------
-    status : str
-        "ok", or "failed: <why>" (the transient, the shooting solve or its check failed).
+    outcome : ocp.status.Outcome
+        ``Status.OK``, or ``Status.FAILED`` with why (the transient, the periodic solve or its
+        check failed); :attr:`status` is its text.
     params : dict
         k_s, k_r, k_d, C_in [-].
     transient : SimulationResult
@@ -89,7 +91,7 @@ class PrescribedOrbit:
         Of the passive angles only (:func:`passive_floquet`).
     """
 
-    status: str
+    outcome: Outcome
     params: dict
     transient: SimulationResult | None = None
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -107,16 +109,21 @@ class PrescribedOrbit:
 
     @property
     def success(self) -> bool:
-        return self.status == "ok"
+        return self.outcome.ok
+
+    @property
+    def status(self) -> str:
+        """The outcome as the results files write it (``"ok"``, ``"failed: ..."``)."""
+        return str(self.outcome)
 
     @property
     def max_floquet_modulus(self) -> float:
         return self.floquet.max_modulus if self.floquet is not None else math.nan
 
 
-def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, transcription=None, n_wingbeats: int = 40,
-                   tol: float = 1e-8, analysis: Analysis | None = None, n_grid: int = 200) -> PrescribedOrbit:
-    """The periodic orbit with prescribed angles, from rest.
+class PrescribedPeriodic:
+    """The periodic orbit with prescribed angles, from rest, for any coefficients: its integrators
+    and NLP built once for ``model`` and reused by every :meth:`solve` (a scan, a calibration).
 
     A transient of ``n_wingbeats`` from :meth:`dynamics.Model.rest_state` (CVODES), then the
     periodic problem (:class:`ocp.periodic.problem.PeriodicProblem`) warm-started from its last
@@ -126,8 +133,6 @@ def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, transcription=None, n_w
     ----------
     model : dynamics.Model
         Built with ``prescribed=`` (some angles may stay passive).
-    k_s, k_r, k_d, C_in : float
-        The coefficients [-] (the stiffness of a prescribed angle does not act).
     transcription : ocp.periodic.base.Transcription, optional
         How the periodic problem is discretized, e.g. ``Collocation(20, 4)``; default single
         shooting by CVODES (:func:`ocp.periodic.problem.shooting_solver`).
@@ -138,45 +143,56 @@ def solve_periodic(model: Model, k_s, k_r, k_d, C_in, *, transcription=None, n_w
     n_grid : int
         Samples of the returned wingbeat.
     """
-    from ocp.periodic.problem import shooting_solver
 
-    _require_prescribed(model)
-    analysis = analysis or Analysis()
-    pv = check_params(k_s, k_r, k_d, C_in)
-    params = dict(zip(PARAM_NAMES, pv.tolist()))
-    sim = Simulator(model, ShootingOptions(n_wingbeats=n_wingbeats, n_average=1, analysis=analysis))
-    tr = sim.run(*pv)
-    if not tr.success:
-        return PrescribedOrbit(f"failed: transient: {tr.status}", params, tr)
-    if transcription is None:
-        solver = shooting_solver(model, tol=tol, analysis=analysis)
-    else:
-        from ocp.periodic.problem import PeriodicProblem
+    def __init__(self, model: Model, *, transcription=None, n_wingbeats: int = 40, tol: float = 1e-8,
+                 analysis: Analysis | None = None, n_grid: int = 200):
+        from ocp.periodic.problem import PeriodicProblem, shooting_solver
 
-        solver = PeriodicProblem(model, analysis=analysis).transcribe(transcription)
-    res = solver.solve(*pv, guess=tr.last_cycles(1))
-    out = PrescribedOrbit(res.status, params, tr)
-    if not res.success:
+        _require_prescribed(model)
+        self.model, self.analysis, self.n_grid = model, analysis or Analysis(), n_grid
+        self.simulator = Simulator(model, ShootingOptions(n_wingbeats=n_wingbeats, n_average=1,
+                                                          analysis=self.analysis))
+        self.solver = (shooting_solver(model, tol=tol, analysis=self.analysis) if transcription is None
+                       else PeriodicProblem(model, analysis=self.analysis).transcribe(transcription))
+        self.checker = OnePeriod(model.ode, 1.0, n_grid=n_grid)
+        self._inverse = model.inverse.map(n_grid + 1)
+        self._outputs = model.outputs.map(n_grid + 1)
+
+    def solve(self, k_s, k_r, k_d, C_in) -> PrescribedOrbit:
+        """The orbit at these coefficients [-] (the stiffness of a prescribed angle does not act)."""
+        model, n_grid = self.model, self.n_grid
+        pv = check_params(k_s, k_r, k_d, C_in)
+        params = dict(zip(PARAM_NAMES, pv.tolist()))
+        tr = self.simulator.run(*pv)
+        if not tr.success:
+            return PrescribedOrbit(Outcome(Status.FAILED, f"transient: {tr.status}"), params, tr)
+        res = self.solver.solve(*pv, guess=tr.last_cycles(1))
+        if not res.success:
+            return PrescribedOrbit(Outcome(Status.FAILED, str(res.status).partition(": ")[2] or str(res.status)),
+                                   params, tr)
+        x0 = self.solver.start_state(res)
+        chk = self.checker.check(x0, pv)
+        if chk.status != "ok":
+            return PrescribedOrbit(Outcome(Status.FAILED, f"check: {chk.status}"), params, tr)
+        out = PrescribedOrbit(Outcome(Status.OK), params, tr, t=chk.t, x=chk.x, periodicity_residual=chk.residual)
+        out.mean_lift, out.mean_power, out.mean_aero_power = (float(v) for v in chk.means[:3])
+        # what the joints deliver: a prescribed joint supplies whatever its angle's motion needs,
+        # so the drive's power (mean_power) is not the motion's input power
+        tau, pj = self._inverse(chk.x, chk.t, pv)
+        out.joint_torque = np.array(tau)
+        out.lift = np.array(self._outputs(chk.x, chk.t, pv)[0]).ravel()
+        out.mean_input_power = float(np.array(pj)[:, :-1].sum(axis=0).mean())
+        out.L = self.analysis.lift_wings * out.mean_lift / model.morphology.weight
+        out.PL = out.mean_lift / out.mean_input_power if out.mean_input_power != 0 else math.nan
+        if model.passive_states:
+            out.floquet = passive_floquet(model, self.checker.monodromy(x0, pv))
         return out
-    checker = OnePeriod(model.ode, 1.0, n_grid=n_grid)
-    x0 = solver.start_state(res)
-    chk = checker.check(x0, pv)
-    if chk.status != "ok":
-        out.status = f"failed: check: {chk.status}"
-        return out
-    out.t, out.x, out.periodicity_residual = chk.t, chk.x, chk.residual
-    out.mean_lift, out.mean_power, out.mean_aero_power = (float(v) for v in chk.means[:3])
-    # what the joints deliver: a prescribed joint supplies whatever its angle's motion needs,
-    # so the drive's power (mean_power) is not the motion's input power
-    tau, pj = model.inverse.map(n_grid + 1)(chk.x, chk.t, pv)
-    out.joint_torque = np.array(tau)
-    out.lift = np.array(model.outputs.map(n_grid + 1)(chk.x, chk.t, pv)[0]).ravel()
-    out.mean_input_power = float(np.array(pj)[:, :-1].sum(axis=0).mean())
-    out.L = analysis.lift_wings * out.mean_lift / model.morphology.weight
-    out.PL = out.mean_lift / out.mean_input_power if out.mean_input_power != 0 else math.nan
-    if model.passive_states:
-        out.floquet = passive_floquet(model, checker.monodromy(x0, pv))
-    return out
+
+
+def solve_periodic(model: Model, k_s, k_r, k_d, C_in, **options) -> PrescribedOrbit:
+    """One orbit of :class:`PrescribedPeriodic` (``options`` are its own); build a
+    :class:`PrescribedPeriodic` once instead to solve several coefficients of one model."""
+    return PrescribedPeriodic(model, **options).solve(k_s, k_r, k_d, C_in)
 
 
 @dataclass(frozen=True)
@@ -284,12 +300,12 @@ def calibrate_stiffness(model: Model, params: dict, name: str, measure, target: 
     """The stiffness ``name`` at which ``measure(orbit)`` equals ``target``, and that orbit.
 
     Illinois regula falsi on ``log(stiffness)`` inside ``bracket``: each step solves the
-    periodic orbit (:func:`solve_periodic`) at the other coefficients of ``params``.
+    periodic orbit (:class:`PrescribedPeriodic`, built once) at the other coefficients of ``params``.
 
     Parameters
     ----------
-    model : dynamics.Model
-        With some angles prescribed.
+    model : dynamics.Model or PrescribedPeriodic
+        With some angles prescribed (or its orbit solver, to reuse one already built).
     params : dict
         k_s, k_r, k_d, C_in [-]; ``params[name]`` is ignored.
     name : {"k_s", "k_r", "k_d"}
@@ -305,7 +321,7 @@ def calibrate_stiffness(model: Model, params: dict, name: str, measure, target: 
     ftol : float
         Tolerance on ``measure - target``.
     **solve
-        Passed to :func:`solve_periodic` (e.g. ``n_wingbeats``).
+        Passed to :class:`PrescribedPeriodic` (e.g. ``n_wingbeats``) when ``model`` is a Model.
 
     Raises
     ------
@@ -319,9 +335,11 @@ def calibrate_stiffness(model: Model, params: dict, name: str, measure, target: 
     if not 0 < lo < hi:
         raise ValueError(f"bracket must satisfy 0 < lo < hi, got {bracket!r}")
 
+    orbits = model if isinstance(model, PrescribedPeriodic) else PrescribedPeriodic(model, **solve)
+
     def g(log_k):
         p = dict(params, **{name: math.exp(log_k)})
-        orbit = solve_periodic(model, **p, **solve)
+        orbit = orbits.solve(**p)
         if not orbit.success:
             raise ValueError(f"calibrating {name}: the orbit at {name} = {math.exp(log_k):.6g} failed ({orbit.status})")
         return measure(orbit) - target, orbit

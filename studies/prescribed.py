@@ -33,6 +33,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from dynamics import build_model  # noqa: E402
 from dynamics.prescribed import ANGLES  # noqa: E402
 from ocp.prescribed import drive_power, inverse_dynamics, solve_periodic  # noqa: E402
+from ocp.status import Outcome, Status  # noqa: E402
 from studies import audit, kinematics, paper  # noqa: E402
 
 STUDY = "prescribed"
@@ -57,7 +58,8 @@ COLUMNS = ("kinematics", "prescribed", "passive", "k_s", "k_r", "k_d", "C_in", "
 
 
 def run(model, params: dict, drive_phase: float, analysis, quick: bool) -> tuple[dict, pd.DataFrame]:
-    """One prescribed wingbeat: the result row (:data:`COLUMNS` but the paper's) and the sampled wingbeat."""
+    """One prescribed wingbeat: the result row (:data:`COLUMNS` but the paper's, and its typed
+    ``outcome``) and the sampled wingbeat."""
     pres = model.prescription
     row = dict.fromkeys(COLUMNS, math.nan)
     row.update(prescribed=" ".join(pres.angles), passive=" ".join(pres.passive) or "none", floquet_multipliers="",
@@ -65,12 +67,12 @@ def run(model, params: dict, drive_phase: float, analysis, quick: bool) -> tuple
     row["drive_power_W"] = drive_power(model, params["C_in"], drive_phase) if "phi" in pres.angles else math.nan
     if not pres.passive:
         inv = inverse_dynamics(model, **params, analysis=analysis, n_samples=400 if quick else 2000)
-        row.update(status="ok", L=inv.L, PL=inv.PL, mean_lift_N=inv.mean_lift, input_power_W=inv.mean_input_power,
+        row.update(outcome=Outcome(Status.OK), status="ok", L=inv.L, PL=inv.PL, mean_lift_N=inv.mean_lift, input_power_W=inv.mean_input_power,
                    aero_power_W=inv.mean_aero_power, energy_balance=inv.energy_balance, periodicity_residual=0.0)
         t, x, tau, lift = inv.t, np.column_stack([pres.state(tk) for tk in inv.t]), inv.joint_torque, inv.lift
     else:
         orbit = solve_periodic(model, **params, analysis=analysis, n_wingbeats=20 if quick else 40)
-        row.update(status=orbit.status, L=orbit.L, PL=orbit.PL, mean_lift_N=orbit.mean_lift,
+        row.update(outcome=orbit.outcome, status=orbit.status, L=orbit.L, PL=orbit.PL, mean_lift_N=orbit.mean_lift,
                    input_power_W=orbit.mean_input_power, aero_power_W=orbit.mean_aero_power,
                    max_floquet_modulus=orbit.max_floquet_modulus, periodicity_residual=orbit.periodicity_residual,
                    L_transient=orbit.transient.L if orbit.transient is not None else math.nan)
@@ -111,7 +113,7 @@ def plot(wb: pd.DataFrame, title: str, path):
 
 def summary(row: dict, name: str) -> list[str]:
     lines = [f"{name}: prescribed {row['prescribed']}, passive {row['passive']}: {row['status']}"]
-    if row["status"] != "ok":
+    if not row["outcome"].ok:
         return lines
 
     def vs(label, ours, theirs, fmt):

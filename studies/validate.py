@@ -46,7 +46,7 @@ COLUMNS = ("table", "quantity", "axis", "form", "added_mass", "rotational_coeffi
 def supported(rows: list[dict], axis: str) -> list[dict]:
     """The measurement rows on ``axis`` whose pitch-reversal timing (mean lead) is within
     :data:`studies.validation.TIMING_TOL_DEG` of the measured, best first."""
-    ok = [r for r in rows if r.get("axis") == axis and r.get("status") == "ok"
+    ok = [r for r in rows if r.get("axis") == axis and r["outcome"].ok
           and abs(r["mean_lead_error_deg"]) <= v.TIMING_TOL_DEG]
     return sorted(ok, key=lambda r: abs(r["mean_lead_error_deg"]))
 
@@ -87,7 +87,7 @@ def report(peer, meas, paper_rows, r3, default_label: str) -> str:
               "| axis | form | k_h [uN um/rad] | delta_psi ours | mean lead ours | dorsal / ventral ours | "
               "timing within 5 deg |", "|---|---|---|---|---|---|---|"]
     for r in meas:
-        if r["status"] != "ok":
+        if not r["outcome"].ok:
             lines.append(f"| {r['axis']} | {r['form']} | {r['status']} | | | | no |")
             continue
         lines.append(f"| {r['axis']} | {r['form']} | {r['k_h_uN_um']:.0f} | {r['delta_psi_deg_ours']:.1f} | "
@@ -131,7 +131,7 @@ def _default_verdict(meas, axis, label) -> str:
     for r in meas:
         if r.get("axis") == axis and r.get("added_mass") == d.added_mass \
                 and r.get("rotational_coefficient") == d.rotational_coefficient:
-            if r["status"] != "ok":
+            if not r["outcome"].ok:
                 return f"not calibrated ({r['status']})."
             return (f"mean lead error {r['mean_lead_error_deg']:+.1f} deg, delta_psi "
                     f"{r['delta_psi_deg_ours'] - r['delta_psi_deg_measured']:+.1f} deg from the measured.")
@@ -202,7 +202,7 @@ def main(argv=None) -> int:
     print(f"peer reproduced ({time.perf_counter() - tic:.0f} s): largest difference "
           f"{max(abs(r['ours_minus_reference']) for r in peer):.2f} deg over {len(peer)} points")
     meas, orbits, scans = v.against_measurement(args.quick)
-    print(f"against the measurement ({time.perf_counter() - tic:.0f} s): {sum(r['status'] == 'ok' for r in meas)} of "
+    print(f"against the measurement ({time.perf_counter() - tic:.0f} s): {sum(r['outcome'].ok for r in meas)} of "
           f"{len(meas)} forms calibrated")
     paper_rows = v.paper_kinematics(args.quick)
     r3 = v.r3_prescribed(args.quick)

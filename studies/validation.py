@@ -26,7 +26,8 @@ import numpy as np
 
 from dynamics import Conventions, build_model, insects
 from dynamics.prescribed import AngleSeries, Prescription
-from ocp.prescribed import calibrate_stiffness, inverse_dynamics, solve_periodic
+from ocp.prescribed import PrescribedPeriodic, calibrate_stiffness, inverse_dynamics, solve_periodic
+from ocp.status import Outcome, Status
 from ocp.timing import first_harmonic, reversal_lead
 from studies import audit, kinematics, paper
 from studies import validation_data as vd
@@ -84,9 +85,9 @@ def measured_pitch_model(conv: Conventions, insect: str):
 
 
 
-def _pitch_orbit(model, k_h: float, **solve):
-    params = dict(k_s=0.0, k_r=k_h / model.morphology.torque_scale, k_d=0.0, C_in=0.0)
-    return solve_periodic(model, **params, **solve)
+def _pitch_orbit(orbits: PrescribedPeriodic, k_h: float):
+    """The passive pitch's orbit at the hinge stiffness ``k_h`` [N m/rad] (no drive, no other spring)."""
+    return orbits.solve(k_s=0.0, k_r=k_h / orbits.model.morphology.torque_scale, k_d=0.0, C_in=0.0)
 
 
 def peak_pitch(orbit) -> float:
@@ -96,18 +97,17 @@ def peak_pitch(orbit) -> float:
 
 def peer_reproduction(quick: bool = False) -> list[dict]:
     """Our peak pitch against Ke et al.'s: their reference run and their Fig. 6a (module docstring)."""
-    model = measured_pitch_model(peer_conventions(), PEER_INSECT)
-    n = 20 if quick else 40
+    orbits = PrescribedPeriodic(measured_pitch_model(peer_conventions(), PEER_INSECT), n_wingbeats=20 if quick else 40)
     rows = []
     k_ref = vd.hinge_stiffness()
-    orbit = _pitch_orbit(model, k_ref, n_wingbeats=n)
+    orbit = _pitch_orbit(orbits, k_ref)
     for what, theirs in (("peak pitch, reported (their comment)", vd.reported_peak_pitch()),
                          ("peak pitch, their saved run", vd.value("psi_max_saved_run"))):
         rows.append(_peer_row(what, k_ref, theirs, orbit))
     k, psi = vd.fig6a()
     picks = range(0, k.size, 4) if quick else range(k.size)
     for i in picks:
-        rows.append(_peer_row(f"Fig. 6a point {i + 1}", k[i], psi[i], _pitch_orbit(model, k[i], n_wingbeats=n)))
+        rows.append(_peer_row(f"Fig. 6a point {i + 1}", k[i], psi[i], _pitch_orbit(orbits, k[i])))
     return rows
 
 
@@ -116,7 +116,7 @@ def _peer_row(what, k_h, theirs, orbit) -> dict:
     return {"table": "peer", "quantity": what, "form": "Ke et al. 2021 as coded", "k_h_uN_um": k_h * 1e12,
             "ours": ours, "reference": theirs, "ours_minus_reference": ours - theirs,
             "within_tolerance": bool(abs(ours - theirs) <= PEER_TOL_DEG), "tolerance": PEER_TOL_DEG,
-            "status": orbit.status}
+            "outcome": orbit.outcome, "status": orbit.status}
 
 
 def measured_timing(n: int = 400) -> dict:
@@ -165,12 +165,12 @@ def _measured_model(conv: Conventions, insect):
     return build_model(conv, morph, prescribed=vd.measured_prescription(free_pitch=True))
 
 
-def stiffness_scan(model, grid_uN_um=SCAN_UN_UM, **solve) -> list:
+def stiffness_scan(orbits: PrescribedPeriodic, grid_uN_um=SCAN_UN_UM) -> list:
     """``(k_h [N m/rad], orbit)`` of the passive pitch from rest at each hinge stiffness of the grid."""
-    return [(k * 1e-12, _pitch_orbit(model, k * 1e-12, **solve)) for k in grid_uN_um]
+    return [(k * 1e-12, _pitch_orbit(orbits, k * 1e-12)) for k in grid_uN_um]
 
 
-def calibrate_on_scan(model, scan, target: float, **solve):
+def calibrate_on_scan(orbits: PrescribedPeriodic, scan, target: float):
     """The hinge stiffness whose stable orbit has the first pitch harmonic ``target`` [deg], and that orbit.
 
     Amplitude is not monotonic in the stiffness everywhere (resonance, and distinct orbits reached
@@ -188,10 +188,10 @@ def calibrate_on_scan(model, scan, target: float, **solve):
                       f"orbit of the measured amplitude (stable orbits' amplitudes "
                       f"{min(amps):.1f}..{max(amps):.1f} deg)" if amps else "no stable orbit in the scan")
     a, b = min(pairs, key=lambda ab: abs(math.log(math.sqrt(ab[0][0] * ab[1][0]) / k_pub)))
-    scale = model.morphology.torque_scale
+    scale = orbits.model.morphology.torque_scale
     try:
-        k_r, orbit = calibrate_stiffness(model, dict(k_s=0.0, k_r=1.0, k_d=0.0, C_in=0.0), "k_r", _psi_amplitude,
-                                         target, (a[0] / scale, b[0] / scale), rtol=1e-4, ftol=1e-2, **solve)
+        k_r, orbit = calibrate_stiffness(orbits, dict(k_s=0.0, k_r=1.0, k_d=0.0, C_in=0.0), "k_r", _psi_amplitude,
+                                         target, (a[0] / scale, b[0] / scale), rtol=1e-4, ftol=1e-2)
     except ValueError as err:
         return None, str(err)
     return k_r * scale, orbit
@@ -206,22 +206,23 @@ def against_measurement(quick: bool = False) -> tuple[list[dict], dict, list[dic
     rows, orbits, scans = [], {}, []
     for axis, insect in AXES[1:] if quick else AXES:
         for label, changes in (forms()[::3] if quick else forms()):
-            model = _measured_model(Conventions(**changes), insect)
-            scan = stiffness_scan(model, grid, **solve)
+            model = PrescribedPeriodic(_measured_model(Conventions(**changes), insect), **solve)
+            scan = stiffness_scan(model, grid)
             for k, o in scan:
                 scans.append({"table": "scan", "axis": axis, "form": label, "k_h_uN_um": k * 1e12, "status": o.status,
                               "A_psi1_deg_ours": _psi_amplitude(o) if o.success else math.nan,
                               "max_floquet_modulus": o.max_floquet_modulus})
             row = {"table": "measurement", "axis": axis, "form": label, **changes,
                    **{f"{key}_measured": v for key, v in meas.items()}}
-            k_h, orbit = calibrate_on_scan(model, scan, meas["A_psi1_deg"], **solve)
+            k_h, orbit = calibrate_on_scan(model, scan, meas["A_psi1_deg"])
             if k_h is None:
-                row.update(status=f"not reached: {orbit}", timing_within_tolerance=False)
+                outcome = Outcome(Status.NOT_REACHED, orbit)
+                row.update(outcome=outcome, status=str(outcome), timing_within_tolerance=False)
                 rows.append(row)
                 continue
             orbits[(axis, label)] = orbit
             pred = _orbit_timing(orbit)
-            row.update(status=orbit.status, k_h_uN_um=k_h * 1e12, max_floquet_modulus=orbit.max_floquet_modulus,
+            row.update(outcome=orbit.outcome, status=orbit.status, k_h_uN_um=k_h * 1e12, max_floquet_modulus=orbit.max_floquet_modulus,
                        **{f"{key}_ours": v for key, v in pred.items()})
             row["mean_lead_error_deg"] = pred["mean_lead_deg"] - meas["mean_lead_deg"]
             row["reversal_error_deg"] = max(abs(pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"]),
@@ -247,7 +248,7 @@ def paper_kinematics(quick: bool = False) -> list[dict]:
                          "L_ours": inv.L, "L_paper": 1.0, "PL_ours": inv.PL, "PL_paper": PL_paper,
                          "input_power_W_ours": inv.mean_input_power,
                          "power_paper_W": audit.paper_power(1.0, PL_paper, model.morphology),
-                         "aero_power_W_ours": inv.mean_aero_power, "status": "ok"})
+                         "aero_power_W_ours": inv.mean_aero_power, "outcome": Outcome(Status.OK), "status": "ok"})
     return rows
 
 
@@ -263,7 +264,7 @@ def r3_prescribed(quick: bool = False) -> list[dict]:
         orbit = solve_periodic(model, k_s=r3.k_s, k_r=r3.k_r, k_d=r3.k_d, C_in=r3.C_in,
                                n_wingbeats=20 if quick else 40)
         ok = orbit.success
-        rows.append({"table": "r3", "form": label, **changes, "status": orbit.status,
+        rows.append({"table": "r3", "form": label, **changes, "outcome": orbit.outcome, "status": orbit.status,
                      "rotation_amp_deg_ours": float(np.degrees(0.5 * np.ptp(orbit.x[2]))) if ok else math.nan,
                      "rotation_amp_deg_paper": paper.R3_KINEMATICS["rotation_amp_deg"],
                      "deviation_max_deg_ours": float(np.degrees(orbit.x[1].max())) if ok else math.nan,
