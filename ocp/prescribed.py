@@ -27,8 +27,8 @@ from dynamics.equations import PARAM_NAMES
 
 from ocp.analysis import Analysis
 from ocp.periodic.floquet import FloquetResult, OnePeriod
-from ocp.simulate.shooting import ShootingOptions, Simulator, SimulationResult, check_params
-from ocp.status import Outcome, Status
+from ocp.simulate.shooting import ShootingOptions, Simulator, SimulationResult, check_params, outside_range
+from ocp.status import Outcome, Status, finite_outcome
 
 
 def _require_prescribed(model: Model, every: bool = False):
@@ -64,8 +64,10 @@ class PrescribedOrbit:
     Attributes
     ----------
     outcome : ocp.status.Outcome
-        ``Status.OK``, or ``Status.FAILED`` with why (the transient, the periodic solve or its
-        check failed); :attr:`status` is its text.
+        ``Status.OK`` (the orbit stays inside ``ocp.simulate.shooting.MOTION_RANGE`` and every
+        number below is finite), or ``Status.FAILED`` with why (the transient, the periodic
+        solve or its check failed, the orbit left the model's range, or a number is not finite,
+        e.g. "PL is not finite (no input power)"); :attr:`status` is its text.
     params : dict
         k_s, k_r, k_d, C_in [-].
     transient : SimulationResult
@@ -159,12 +161,18 @@ class PrescribedPeriodic:
         self._outputs = model.outputs.map(n_grid + 1)
 
     def solve(self, k_s, k_r, k_d, C_in) -> PrescribedOrbit:
-        """The orbit at these coefficients [-] (the stiffness of a prescribed angle does not act)."""
+        """The orbit at these coefficients [-] (the stiffness of a prescribed angle does not act).
+
+        C_in = 0 is valid (no drive: a prescribed joint supplies the input power, so PL is
+        defined); the transient then has no power loading of its own (its PL divides by the
+        drive's power) and serves only as the periodic solve's guess.
+        """
         model, n_grid = self.model, self.n_grid
         pv = check_params(k_s, k_r, k_d, C_in)
         params = dict(zip(PARAM_NAMES, pv.tolist()))
         tr = self.simulator.run(*pv)
-        if not tr.success:
+        # only its motion is used (the guess): a transient whose PL is undefined (C_in = 0) will do
+        if not tr.in_range:
             return PrescribedOrbit(Outcome(Status.FAILED, f"transient: {tr.status}"), params, tr)
         res = self.solver.solve(*pv, guess=tr.last_cycles(1))
         if not res.success:
@@ -186,7 +194,22 @@ class PrescribedPeriodic:
         out.PL = out.mean_lift / out.mean_input_power if out.mean_input_power != 0 else math.nan
         if model.passive_states:
             out.floquet = passive_floquet(model, self.checker.monodromy(x0, pv))
+        out.outcome = self._outcome(out)
         return out
+
+    @staticmethod
+    def _outcome(out: PrescribedOrbit) -> Outcome:
+        """OK only for an orbit inside the model's range whose every reported number is finite."""
+        left = outside_range(out.t, out.x)
+        if left:
+            return Outcome(Status.FAILED, f"left the model's range: {left[0]}")
+        numbers = {name: getattr(out, name) for name in (
+            "L", "PL", "mean_lift", "mean_power", "mean_aero_power", "mean_input_power", "periodicity_residual",
+            "joint_torque", "lift")}
+        if out.floquet is not None:
+            numbers["Floquet multipliers"] = np.abs(out.floquet.multipliers)
+        why = "no input power" if not math.isfinite(out.PL) and out.mean_input_power == 0 else ""
+        return finite_outcome(numbers, why)
 
 
 def solve_periodic(model: Model, k_s, k_r, k_d, C_in, **options) -> PrescribedOrbit:

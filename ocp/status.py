@@ -7,7 +7,10 @@ of the text.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 
 class Status(enum.Enum):
@@ -43,3 +46,39 @@ class Outcome:
 
     def __str__(self) -> str:
         return self.status.value + (f": {self.reason}" if self.reason else "")
+
+
+def _finite(value) -> bool:
+    if isinstance(value, (np.ndarray, list, tuple)):
+        return bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):  # None, or not a number at all
+        return False
+
+
+def finite_outcome(numbers, why: str = "") -> Outcome:
+    """``OK`` when every number a result reports is finite, else ``FAILED`` naming those that are not.
+
+    A result is usable only when all its numbers are: "ok" beside a NaN (PL = lift / 0 of an
+    undriven wing) would be read as a value.
+
+    Parameters
+    ----------
+    numbers : mapping of str to float or array
+        What the result reports, by the name its reason should use (an array counts as finite
+        when every entry is).
+    why : str
+        What made them undefined, when known ("no input power at C_in = 0"): added to the
+        reason in parentheses.
+
+    Returns
+    -------
+    Outcome
+        e.g. ``failed: PL is not finite (no input power at C_in = 0)``.
+    """
+    bad = [name for name, v in numbers.items() if not _finite(v)]
+    if not bad:
+        return Outcome(Status.OK)
+    what = f"{bad[0]} is not finite" if len(bad) == 1 else f"{', '.join(bad)} are not finite"
+    return Outcome(Status.FAILED, what + (f" ({why})" if why else ""))

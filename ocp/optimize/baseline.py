@@ -500,6 +500,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
                      amplitude_bound=amplitude_bound)
     optimize_s = time.perf_counter() - tic
     _judge_orbit(res, full, objective, options)
+    res.confirm_ok()  # the orbit's multipliers are reported now
     res.solve_s = time.perf_counter() - tic
     # the split ocp.optimize.compare makes for the collocation optimizer: finding the optimum, verifying it
     res.extra.update(optimize_s=optimize_s, check_s=res.solve_s - optimize_s)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+import numpy as np
+
 from dynamics.equations import PARAM_NAMES
 
 CATEGORIES = ("A", "B")
@@ -54,7 +56,9 @@ class StiffnessProblem:
         if self.category not in CATEGORIES:
             raise ValueError(f"category must be 'A' or 'B', got {self.category!r}")
         if not (math.isfinite(self.C_in) and self.C_in > 0):
-            raise ValueError(f"C_in must be a positive finite number, got {self.C_in!r}")
+            # refused, not reported: PL = lift / input power, the objective, is undefined at every point
+            raise ValueError(f"C_in must be a finite number > 0: at C_in = 0 the wing is undriven and PL is "
+                             f"undefined; got {self.C_in!r}")
         for name in PARAM_NAMES[:3]:
             lo, hi = self.bounds[name]
             if not (0 <= lo < hi):
@@ -232,9 +236,10 @@ class OptimumDetails:
 class OptimumResult:
     """An optimum (or a failed attempt) of a :class:`StiffnessProblem`.
 
-    ``status`` is "ok" only when the method converged to a point satisfying the constraints;
-    anything else says what went wrong and the numbers must not be used as an optimum.
-    Angles in degrees, PL in s/m.
+    ``status`` is "ok" only when the method converged to a point satisfying the constraints,
+    every number it reports is finite and its orbit stays inside the model's range
+    (:meth:`confirm_ok`); anything else says what went wrong and the numbers must not be used
+    as an optimum. Angles in degrees, PL in s/m.
     """
 
     case: str
@@ -272,6 +277,44 @@ class OptimumResult:
     @property
     def success(self) -> bool:
         return self.status == "ok"
+
+    def reported_numbers(self) -> dict:
+        """The numbers this result gives as its answer, by name (what "ok" requires finite).
+
+        The stiffnesses, PL, L and amplitudes always; the multipliers' ``max_floquet_modulus``
+        once the orbit was assessed (``stable`` set); ``PL_transient`` and ``L_transient`` once
+        a check transient ran (``extra["transient"]``; the GA + Nelder-Mead's are PL and L).
+        """
+        names = ["k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg", "deviation_amp_deg"]
+        if self.stable is not None:
+            names.append("max_floquet_modulus")
+        if self.extra.get("transient") is not None:
+            names += ["PL_transient", "L_transient"]
+        return {n: getattr(self, n) for n in names}
+
+    def confirm_ok(self) -> "OptimumResult":
+        """Hold an "ok" to its numbers: it becomes "failed: ..." when one of
+        :meth:`reported_numbers` is not finite or the reported orbit (the shooting refinement's
+        when refined, else the method's) leaves ``ocp.simulate.shooting.MOTION_RANGE``. Any
+        other status is left as it is. Call it whenever the status or numbers are (re)set to
+        an answer; returns ``self``."""
+        from ocp.simulate.shooting import outside_range
+        from ocp.status import finite_outcome
+
+        if not self.success:
+            return self
+        outcome = finite_outcome(self.reported_numbers())
+        if not outcome.ok:
+            self.status = str(outcome)
+            return self
+        orbit = self.extra.get("refined_periodic") if self.extra.get("refined") else \
+            self.extra.get("periodic", self.extra.get("orbit_result"))
+        t, x = getattr(orbit, "t", None), getattr(orbit, "x", None)
+        if t is not None and x is not None and np.size(x):
+            left = outside_range(np.asarray(t), np.asarray(x))
+            if left:
+                self.status = f"failed: the orbit left the model's range: {left[0]}"
+        return self
 
     def row(self) -> dict:
         """The ``optima.csv`` row: OPTIMA_COLUMNS first, then method, evaluations, message."""

@@ -382,7 +382,7 @@ class StiffnessOptimizer:
         else:
             res.message += "; NOT verified (check=False)"
         res.solve_s = time.perf_counter() - tic
-        return res
+        return res.confirm_ok()
 
     def check_result(self, res: OptimumResult) -> OptimumResult:
         """Verify (stability, transient) and analyse a result made with ``check=False``.
@@ -401,6 +401,7 @@ class StiffnessOptimizer:
         self._fill_checks(res, winner, objective)
         if not winner.verification.accepted and res.status == "ok":
             res.status = f"failed: the optimum did not pass the checks ({winner.verdict})"
+        res.confirm_ok()  # the checks' numbers (transient, multipliers) are reported now
         dt = time.perf_counter() - tic
         res.solve_s += dt
         res.extra["check_s"] = res.extra.get("check_s", 0.0) + dt
@@ -496,6 +497,7 @@ class StiffnessOptimizer:
             res.extra["refine_trust"] = pr.message
             res.message += (f"; refined by shooting ({pr.message}, {pr.iterations} iterations): PL changed by "
                             f"{100 * gap:.2g} %, periodicity residual {v.residual:.2g}")
+            res.confirm_ok()  # the refined orbit's numbers replaced the collocation ones
         return results
 
     # --- where L = min_lift becomes attainable ------------------------------------------

@@ -19,6 +19,7 @@ from dynamics.equations import PARAM_NAMES
 from ocp.analysis import Analysis, coerce
 from ocp.interrupt import reraise_interrupt
 from ocp.fourier import FourierSeries, fit_fourier
+from ocp.status import finite_outcome
 
 INTEGRATORS = ("cvodes", "idas")
 MOTION_RANGE = {"stroke": (0, math.pi), "deviation": (1, math.pi / 2), "rotation": (2, math.pi)}
@@ -115,8 +116,15 @@ class SimulationResult:
     params : dict
         k_s, k_r, k_d, C_in.
     status : str
-        "ok"; "failed: <integrator message>"; or "failed: left the model's range: <angle>
-        <extreme> deg" (or "non-finite state") when the motion left :data:`MOTION_RANGE`.
+        "ok" (the motion stayed inside :data:`MOTION_RANGE` and every number below is finite);
+        "failed: <integrator message>"; "failed: left the model's range: <angle> <extreme> deg"
+        (or "non-finite state") when the motion left :data:`MOTION_RANGE`; or "failed: <names>
+        is not finite" when a cycle mean, amplitude or fit is not a number (at C_in = 0:
+        "failed: PL is not finite (no input power at C_in = 0)").
+    in_range : bool
+        The transient was integrated, finite, and inside :data:`MOTION_RANGE` over the averaged
+        wingbeats: ``t`` and ``x`` describe a flapping wing even when a number derived from
+        them is undefined (PL of an undriven wing), e.g. as the guess of a periodic solve.
     t : ndarray (N,)
         Output grid [wingbeats], from the start.
     x : ndarray (6, N)
@@ -138,6 +146,7 @@ class SimulationResult:
     params: dict
     status: str
     message: str = ""
+    in_range: bool = False
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     x: np.ndarray = field(default_factory=lambda: np.zeros((6, 0)))
     L: float = math.nan
@@ -210,8 +219,11 @@ class Simulator:
         """Integrate from ``x0`` (default: rest, wing vertical at mid-stroke; a prescribed angle
         starts on its series, ``Model.rest_state``).
 
-        Returns a :class:`SimulationResult`; an integrator failure is reported in its
-        ``status``, never raised. Bad coefficients raise ValueError.
+        Returns a :class:`SimulationResult`; an integrator failure, a motion outside
+        :data:`MOTION_RANGE` or a number that is not finite is reported in its ``status``, never
+        raised. Bad coefficients raise ValueError. C_in = 0 is a valid undriven wing (or one
+        whose motion is prescribed): its transient is returned, with status "failed: PL is not
+        finite (no input power at C_in = 0)", as no input power means no power loading.
         """
         p = check_params(k_s, k_r, k_d, C_in)
         params = dict(zip(PARAM_NAMES, p.tolist()))
@@ -241,8 +253,23 @@ class Simulator:
         if left:
             res.status, res.message = f"failed: left the model's range: {left[0]}", left[1]
             return res
+        res.in_range = True
         self._analyse(res, p, quad)
+        res.status = str(self._outcome(res))
         return res
+
+    @staticmethod
+    def _outcome(res: SimulationResult):
+        """OK only when every number the result reports is finite (ocp.status.finite_outcome)."""
+        numbers = {name: getattr(res, name) for name in (
+            "L", "PL", "mean_lift", "mean_power", "mean_aero_power", "stroke_amp", "rotation_amp",
+            "deviation_amp", "deviation_min", "deviation_max")}
+        for name, series in res.fourier.items():
+            numbers[f"Fourier fit of {name}"] = np.r_[series.constant, series.amplitudes, series.phases]
+        why = ""
+        if not math.isfinite(res.PL) and res.mean_power == 0:
+            why = "no input power at C_in = 0" if res.params["C_in"] == 0 else "no input power"
+        return finite_outcome(numbers, why)
 
     def _analyse(self, res: SimulationResult, p, quad):
         o, morph = self.options, self.model.morphology

@@ -51,7 +51,8 @@ def test_energy_is_conserved_without_air_and_input(conservative):
 def test_energy_is_conserved_by_the_shipped_bdf_simulator(conservative):
     sim = Simulator(conservative, ShootingOptions(n_wingbeats=40, n_average=1, rtol=1e-14, atol=1e-14))
     res = sim.run(R3["k_s"], R3["k_r"], R3["k_d"], 0.0, x0=[0.3, 0.05, -0.4, 1.0, -0.5, 2.0])
-    assert res.success, res.status
+    # undriven: the motion is integrated and in range, but no input power means no PL
+    assert res.in_range and res.status == "failed: PL is not finite (no input power at C_in = 0)", res.status
     E = sim.dense_outputs(res)["energy"]
     assert np.max(np.abs(E - E[0])) / abs(E[0]) < 1e-8
 

@@ -178,3 +178,42 @@ def test_idas_and_cvodes_agree_on_a_prescribed_transient():
         assert runs[1].L == pytest.approx(runs[0].L, rel=1e-5)
         # rtol 1e-8 integrators over 6 wingbeats of a ringing deviation: agreement to 1e-4 of the state
         assert np.max(np.abs(runs[1].x - runs[0].x)) < 1e-4 * np.max(np.abs(runs[0].x))
+
+
+# --- "ok" means every reported number is finite and the orbit inside the model's range ----
+def test_an_undriven_prescribed_stroke_is_ok_its_joints_supply_the_power():
+    """C_in = 0 is valid here (studies.validation runs it): the prescribed stroke's joint delivers
+    the input power, so PL is defined, and the drive does not act on a prescribed stroke. Only the
+    transient, whose PL divides by the drive's power, is not "ok"; its motion is the guess."""
+    from ocp.prescribed import PrescribedPeriodic
+
+    model = build_model(prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0)))
+    orbits = PrescribedPeriodic(model, n_wingbeats=6)
+    driven, undriven = orbits.solve(**R3), orbits.solve(**{**R3, "C_in": 0.0})
+    assert driven.status == undriven.status == "ok"
+    assert undriven.transient.status == "failed: PL is not finite (no input power at C_in = 0)"
+    assert undriven.transient.in_range
+    assert undriven.mean_power == 0.0 and undriven.mean_input_power > 0
+    assert undriven.PL == pytest.approx(driven.PL, rel=1e-9) and undriven.L == pytest.approx(driven.L, rel=1e-9)
+
+
+def test_a_prescribed_orbit_is_ok_only_inside_the_range_with_finite_numbers():
+    from ocp.prescribed import PrescribedOrbit, PrescribedPeriodic
+    from ocp.status import Outcome, Status
+
+    t = np.linspace(0.0, 1.0, 5)
+    x = np.zeros((6, 5))
+    x[0] = np.radians(60) * np.sin(2 * np.pi * t)
+
+    def orbit(**numbers):
+        values = dict(L=1.0, PL=0.2, mean_lift=1e-5, mean_power=1e-5, mean_aero_power=-5e-5, mean_input_power=5e-5,
+                      periodicity_residual=1e-9, joint_torque=np.zeros((3, 5)), lift=np.zeros(5))
+        return PrescribedOrbit(Outcome(Status.OK), dict(R3), t=t, x=x.copy(), **{**values, **numbers})
+
+    assert PrescribedPeriodic._outcome(orbit()).ok
+    assert str(PrescribedPeriodic._outcome(orbit(PL=np.nan, mean_input_power=0.0))) == \
+        "failed: PL is not finite (no input power)"
+    assert str(PrescribedPeriodic._outcome(orbit(lift=np.r_[0.0, np.nan, 0, 0, 0]))) == "failed: lift is not finite"
+    wild = orbit()
+    wild.x[0, 2] = np.radians(200)
+    assert str(PrescribedPeriodic._outcome(wild)) == "failed: left the model's range: stroke 200 deg"

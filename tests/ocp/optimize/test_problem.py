@@ -2,6 +2,7 @@
 typed details every method fills."""
 import math
 
+import numpy as np
 import pytest
 
 from ocp.optimize.problem import (OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumDetails, OptimumResult, StiffnessProblem,
@@ -51,3 +52,44 @@ def test_a_result_turns_a_mapping_of_details_into_the_typed_details():
         OptimumResult(case="B3", category="B", C_in=21.0, method="ga-nm", status="ok", extra={"maxL": 0.2})
     with pytest.raises(KeyError, match="no field"):
         as_details({"nope": 1})
+
+
+def test_an_undriven_problem_is_refused_saying_why():
+    # the objective PL = lift / input power is undefined at every point of C_in = 0
+    for c in (0.0, -1.0):
+        with pytest.raises(ValueError, match="C_in must be a finite number > 0: at C_in = 0 the wing is undriven"):
+            StiffnessProblem("B", c)
+
+
+def _ok(**numbers):
+    values = dict(status="ok", k_s=40.0, k_r=8.0, k_d=1000.0, PL=0.3, L=1.0, stroke_amp_deg=70.0,
+                  rotation_amp_deg=60.0, deviation_amp_deg=5.0)
+    return OptimumResult(case="B3", category="B", C_in=21.0, method="collocation", **{**values, **numbers})
+
+
+def test_ok_is_held_to_every_reported_number():
+    assert _ok().confirm_ok().status == "ok"
+    assert _ok(PL=math.nan).confirm_ok().status == "failed: PL is not finite"
+    assert _ok(L=math.inf, k_d=math.nan).confirm_ok().status == "failed: k_d, L are not finite"
+    # the checks' numbers count once they are reported: NaN before the checks ran (check=False) is no answer
+    assert _ok().confirm_ok().success  # stable None, no transient: not assessed
+    assert _ok(stable=True).confirm_ok().status == "failed: max_floquet_modulus is not finite"
+    verified = _ok(stable=True, max_floquet_modulus=0.5, extra={"transient": object()})
+    assert verified.confirm_ok().status == "failed: PL_transient, L_transient are not finite"
+    # any other status is left as it is
+    assert _ok(PL=math.nan, status="infeasible: max L = 0.5 < 1").confirm_ok().status == "infeasible: max L = 0.5 < 1"
+
+
+def test_ok_is_held_to_the_reported_orbit_staying_in_the_models_range():
+    from types import SimpleNamespace
+
+    t = np.linspace(0, 1, 5)
+    x = np.zeros((6, 5))
+    assert _ok(extra={"periodic": SimpleNamespace(t=t, x=x)}).confirm_ok().success
+    x[0, 1] = np.radians(190)
+    assert _ok(extra={"periodic": SimpleNamespace(t=t, x=x)}).confirm_ok().status == \
+        "failed: the orbit left the model's range: stroke 190 deg"
+    # refined: the shooting orbit is the one reported
+    refined = _ok(extra={"periodic": SimpleNamespace(t=t, x=x), "refined": True,
+                         "refined_periodic": SimpleNamespace(t=t, x=np.zeros((6, 5)))})
+    assert refined.confirm_ok().success

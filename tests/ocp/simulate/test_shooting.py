@@ -265,3 +265,35 @@ def test_a_case_outside_the_range_is_a_failed_sweep_row():
     row = case_row(sim, (8.0, 1410.0, 33.92, 1e6))
     assert row["status"].startswith("failed: left the model's range") and math.isnan(row["L"])
     assert classify_regions([row]) == [""]
+
+
+# --- "ok" means every reported number is finite ------------------------------------------
+def test_an_undriven_wing_is_not_ok_its_power_loading_is_undefined(model):
+    """C_in = 0 is a valid wing (undriven): its transient is returned, but PL = lift / 0 is no
+    number, so the result is not "ok" (it was, with PL = nan)."""
+    res = Simulator(model, ShootingOptions(**QUICK)).run(**{**R3, "C_in": 0.0})
+    assert res.status == "failed: PL is not finite (no input power at C_in = 0)"
+    assert not res.success and res.in_range  # the motion itself is fine: at rest
+    assert res.mean_power == 0.0 and math.isnan(res.PL)
+    assert abs(math.degrees(res.stroke_amp)) < 1e-6
+
+
+def test_ok_needs_every_reported_number_finite(model, monkeypatch):
+    sim = Simulator(model, ShootingOptions(**QUICK))
+    good = sim.run(**R3)
+    assert good.status == "ok" and good.in_range
+    analyse = Simulator._analyse
+
+    def nan_rotation(self, res, p, quad):
+        analyse(self, res, p, quad)
+        res.rotation_amp = math.nan
+
+    monkeypatch.setattr(Simulator, "_analyse", nan_rotation)
+    res = sim.run(**R3)
+    assert res.status == "failed: rotation_amp is not finite" and res.in_range
+    assert res.L == good.L  # the other numbers are there, but not to be used
+
+
+def test_a_motion_outside_the_range_is_not_in_range():
+    res = simulate(33.92, 8.0, 1410.0, 1e6, **QUICK)
+    assert not res.in_range and not res.success
