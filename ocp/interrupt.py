@@ -14,6 +14,9 @@ So every interrupt is counted where it happens, before CasADi can hide it: by th
 SIGINT handler (installed on import, see :func:`install`) and by :func:`note_interrupt` in a
 Callback. Code that calls CasADi and then judges the outcome runs the call inside
 :class:`reraise_interrupt`, which raises KeyboardInterrupt when the count grew meanwhile.
+
+The other way round, a block that must not be cut in two (a study's final writes) runs inside
+:class:`deferred_interrupt`: a Ctrl-C there takes effect when the block has ended.
 """
 from __future__ import annotations
 
@@ -81,6 +84,59 @@ class reraise_interrupt:
     def __exit__(self, typ, value, tb):
         if _count > self.start and not (typ is not None and issubclass(typ, KeyboardInterrupt)):
             raise KeyboardInterrupt("interrupted (inside CasADi, which reported it as a failure)") from value
+        return False
+
+
+class deferred_interrupt:
+    """Context manager: a SIGINT inside the block is held, and delivered when the block ends.
+
+    For a block of writes that must all happen or none (a study's final result files, each
+    written atomically: Ctrl-C between two of them would leave new ``optima.csv`` beside an
+    old ``summary.json``). Inside the block this process's SIGINT handler is replaced by one
+    that only notes the signal; on leaving the block the first held SIGINT is handed to the
+    handler that was there before (this module's counts it and raises KeyboardInterrupt, so
+    a study's ``run_main`` exits 130 as for any Ctrl-C), chained to the exception leaving the
+    block, if any. A KeyboardInterrupt already leaving the block passes unchanged. Every
+    further SIGINT is held too: the block runs to its end, so keep it to writing.
+
+    Holds nothing outside the main thread (signals reach only it) or when SIGINT is ignored
+    or at the OS default (``SIG_IGN``/``SIG_DFL``: no Python handler would see it).
+    Re-entrant: an inner block hands its SIGINT to the outer one's holder.
+
+    Attributes
+    ----------
+    held : int
+        SIGINTs received inside the block (so far).
+    """
+
+    def __init__(self):
+        self.held = 0
+        self._previous = None
+
+    def _hold(self, signum, frame):
+        self.held += 1
+
+    def __enter__(self):
+        self.held, self._previous = 0, None
+        if threading.current_thread() is threading.main_thread():
+            current = signal.getsignal(signal.SIGINT)
+            if callable(current):
+                self._previous = current
+                signal.signal(signal.SIGINT, self._hold)
+        return self
+
+    def __exit__(self, typ, value, tb):
+        previous, self._previous = self._previous, None
+        if previous is None:
+            return False
+        if signal.getsignal(signal.SIGINT) == self._hold:
+            signal.signal(signal.SIGINT, previous)
+        if not self.held or (typ is not None and issubclass(typ, KeyboardInterrupt)):
+            return False
+        try:
+            previous(signal.SIGINT, None)  # the held Ctrl-C, to whoever would have had it
+        except KeyboardInterrupt as err:
+            raise err from value
         return False
 
 

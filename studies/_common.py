@@ -515,8 +515,34 @@ def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study
         args.replaced = bool(why)
     check_out(parser, out)
     _refuse_if_locked(parser, out)  # before the fingerprint: the folder is this run's from here
+    if args.replaced:
+        # the new fingerprint must not stand over the old run's results while this one computes
+        # (an interrupted run would leave them under settings that did not make them)
+        _remove_recorded_outputs(out)
     atomic_write_text(path, json.dumps(current, indent=2) + "\n")
     return out
+
+
+def _remove_recorded_outputs(out: Path) -> list[str]:
+    """Delete the files the folder's ``run.json`` records as its run's outputs (``files``),
+    then ``run.json`` itself; returns the names removed. Nothing else is touched: a file the
+    record does not name (a user's, or of a record without ``files``) stays."""
+    record = out / "run.json"
+    try:
+        names = json.loads(record.read_text()).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        names = []
+    removed = []
+    for name in names if isinstance(names, list) else []:
+        p = out / str(name)
+        # only plain names inside the folder: a record must not point elsewhere
+        if Path(str(name)).name == str(name) and p.is_file() and name not in (LOCK, FINGERPRINT):
+            p.unlink()
+            removed.append(str(name))
+    if record.is_file():
+        record.unlink()
+        removed.append(record.name)
+    return removed
 
 
 @contextmanager
@@ -621,7 +647,25 @@ def write_run_record(out: Path, study: str, *, spec: ModelSpec | None = None, co
     }
     if extra:
         record.update(extra)
+    if "files" not in record:
+        # a resumed run keeps the earlier run's files (same settings: prepare_out let it resume)
+        try:
+            before = json.loads((out / "run.json").read_text()).get("files", [])
+        except (OSError, ValueError, AttributeError):
+            before = []
+        kept = [str(n) for n in before if isinstance(before, list) and (out / str(n)).is_file()
+                and Path(str(n)).name == str(n)]
+        record["files"] = sorted(set(kept) | set(written_since(out, started)))
     return atomic_write_text(out / "run.json", strict_json(record) + "\n")
+
+
+def written_since(out: Path, started: float) -> list[str]:
+    """Names of the files in ``out`` modified since ``started`` (a ``time.perf_counter()``
+    reading of this process), the run's records and lock left out: what a run wrote."""
+    since = time.time() - (time.perf_counter() - started) - 1.0  # 1 s: file-system time resolution
+    skip = {LOCK, FINGERPRINT, "run.json"}
+    return sorted(p.name for p in out.iterdir()
+                  if p.is_file() and p.name not in skip and not p.name.startswith(".") and p.stat().st_mtime >= since)
 
 
 def _prog(main) -> str:

@@ -18,6 +18,7 @@ A case whose integration fails is reported in its row and left out of the figure
 from __future__ import annotations
 
 import math
+import textwrap
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,7 @@ from dynamics.equations import PARAM_NAMES
 from dynamics.geometry import chord_snapshots, tip_path
 from ocp import ShootingOptions, SimulationResult, Simulator
 from ocp.analysis import Analysis
+from ocp.interrupt import deferred_interrupt
 from ocp.simulate.shooting import INTEGRATORS
 
 from . import paper
@@ -149,9 +151,32 @@ def _snapshot_indices(options: ShootingOptions) -> np.ndarray:
     return np.arange(0, options.samples_per_wingbeat, int(round(stride)))
 
 
-def _mark_failed(ax, run: CaseRun):
-    ax.text(0.5, 0.5, f"{run.name}: {run.status[:60]}", transform=ax.transAxes, ha="center",
-            va="center", wrap=True, fontsize=8, color="0.3")
+def _failure(run: CaseRun) -> str:
+    """Why ``run`` failed, for a reader: its status without the leading ``"failed: "``."""
+    status = run.status
+    return status[len("failed: "):] if status.startswith("failed: ") else status
+
+
+def _mark_failed(ax, run: CaseRun, title: str | None = None, top: bool = False, **title_kw):
+    """A failed case's panel: the title ``"<case>: failed"`` (or ``title``), the reason once,
+    centred (``top``: right under the title), no axes (an empty 0..1 frame would read as data)."""
+    ax.set_title(title or f"{run.name}: failed", **title_kw)
+    ax.text(0.5, 0.99 if top else 0.5, textwrap.fill(_failure(run), 28), transform=ax.transAxes, ha="center",
+            va="top" if top else "center",
+            fontsize=9, color="0.25", bbox=dict(boxstyle="round", facecolor="0.95", edgecolor="0.6"))
+    ax.set_axis_off()
+
+
+def _label_first_drawn(axes, runs, ylabel: str):
+    """Put ``ylabel`` and the y tick labels on the first panel of ``axes`` that holds a case's data.
+
+    With shared y axes only the first panel carries them; when that case failed (its axes
+    off) they would vanish with it.
+    """
+    first = next((ax for ax, run in zip(axes, runs) if run.success), None)
+    if first is not None:
+        first.set_ylabel(ylabel)
+        first.yaxis.set_tick_params(labelleft=True)
 
 
 def _stroke_halves(ax):
@@ -168,7 +193,10 @@ def _figure_legend(fig, axes):
 
 
 def figure_angles(runs, options, path: Path):
-    """Figure 5: phi, psi, theta [deg] over the last wingbeat, four cases."""
+    """Figure 5: phi, psi, theta [deg] over the last wingbeat, four cases; returns the (closed) figure.
+
+    A failed case is named in the legend and, with its reason, under the title; it draws no line.
+    """
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.5), sharex=True, constrained_layout=True)
@@ -178,7 +206,7 @@ def figure_angles(runs, options, path: Path):
     for ax, (label, i, key) in zip(axes, panels):
         for run in runs:
             if not run.success:
-                ax.plot([], [], color=CASE_COLOURS.get(run.name), label=f"{run.name} (failed)")
+                ax.plot([], [], color=CASE_COLOURS.get(run.name), label=f"{run.name} (failed, not drawn)")
                 continue
             phase, x = _last_cycle(run.result, options.n_wingbeats)
             ax.plot(phase, np.degrees(x[i]), color=CASE_COLOURS.get(run.name), lw=1.6, label=run.name)
@@ -192,29 +220,40 @@ def figure_angles(runs, options, path: Path):
         ax.grid(alpha=0.3)
         _stroke_halves(ax)
     axes[0].legend(ncol=5, fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.06))
-    fig.suptitle(f"Figure 5: wing angles over wingbeat {options.n_wingbeats}", fontsize=10)
+    failed = "".join(f"\n{run.name} failed (not drawn): {_failure(run)}" for run in runs if not run.success)
+    fig.suptitle(f"Figure 5: wing angles over wingbeat {options.n_wingbeats}{failed}", fontsize=10)
     axes[-1].set_xlabel(f"stroke cycle (wingbeat {options.n_wingbeats})")
     axes[-1].set_xlim(0, 1)
     save_figure(fig, path, dpi=130)
     plt.close(fig)
+    return fig
 
 
 def figure_chords(runs, model, options, path: Path, r_hat: float):
-    """Figure 6: chord cross-sections every 0.025 wingbeat; rows full / down / up, columns cases."""
+    """Figure 6: chord cross-sections every 0.025 wingbeat; rows full / down / up, columns cases.
+
+    The rows are named on the first column that draws a case; a failed case's column is one
+    narrower panel titled ``"<case>: failed"`` with its reason once. Returns the (closed) figure.
+    """
     import matplotlib.pyplot as plt
 
     idx = _snapshot_indices(options)
-    fig, axes = plt.subplots(3, len(runs), figsize=(3.4 * len(runs), 8.0), squeeze=False,
-                             constrained_layout=True)
-    row_names = ("full cycle", "downstroke", "upstroke")
+    widths = [1.0 if run.success else 0.6 for run in runs]  # a failed case needs a message, not a panel
+    fig, axes = plt.subplots(3, len(runs), figsize=(3.4 * sum(widths), 8.0), squeeze=False,
+                             constrained_layout=True, gridspec_kw={"width_ratios": widths})
+    row_names = ("full wingbeat", "downstroke", "upstroke")
+    first_drawn = None
     for j, run in enumerate(runs):
         col = axes[:, j]
         col[0].set_title(run.name)
         if not run.success:
+            # one panel spanning the column: the failure said once, beside its title
+            grid = col[0].get_subplotspec().get_gridspec()
             for ax in col:
-                _mark_failed(ax, run)
-                ax.set_axis_off()
+                ax.remove()
+            _mark_failed(fig.add_subplot(grid[:, j]), run, top=True)
             continue
+        first_drawn = j if first_drawn is None else first_drawn
         _, x = _last_cycle(run.result, options.n_wingbeats)
         snap = chord_snapshots(x[:, idx], model, r_hat)
         le, te = snap.leading_edge * 1e3, snap.trailing_edge * 1e3  # mm
@@ -232,16 +271,19 @@ def figure_chords(runs, model, options, path: Path, r_hat: float):
             ax.set_aspect("equal", adjustable="box")
             ax.grid(alpha=0.3)
         col[-1].set_xlabel(f"stroke arc $r\\phi$ at r = {snap.r * 1e3:.2f} mm [mm]")
-    for i, name in enumerate(row_names):
-        axes[i, 0].set_ylabel(f"{name}\nheight Z [mm]")
+    if first_drawn is not None:
+        for i, name in enumerate(row_names):
+            axes[i, first_drawn].set_ylabel(f"{name}\nvertical Z [mm]")
     fig.suptitle(f"Chord cross-sections every {SNAPSHOT_STEP} wingbeat over wingbeat {options.n_wingbeats} "
                  f"(dot: leading edge; blue: downstroke, red: upstroke)", fontsize=10)
     save_figure(fig, path, dpi=130)
     plt.close(fig)
+    return fig
 
 
 def figure_tip_paths(runs, model, options, path: Path):
-    """Wing-tip path over the last wingbeat, seen from the side (body X forward, Z up)."""
+    """Wing-tip path over the last wingbeat, seen from the side (body X forward, Z up); returns the
+    (closed) figure, a failed case's panel holding only its reason."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(runs), figsize=(3.6 * len(runs), 4.0), squeeze=False,
@@ -261,16 +303,18 @@ def figure_tip_paths(runs, model, options, path: Path):
         ax.set_xlim(-1.05 * R, 1.05 * R)
         ax.set_xlabel("tip X (forward) [mm]")
         ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("tip Z (up) [mm]")
+    _label_first_drawn(axes[0], runs, "tip Z (up) [mm]")
     _figure_legend(fig, axes[0])
     fig.suptitle(f"Wing-tip paths over wingbeat {options.n_wingbeats}, side view (wing length {R:.1f} mm)",
                  fontsize=10)
     save_figure(fig, path, dpi=130)
     plt.close(fig)
+    return fig
 
 
 def figure_lift(runs, simulator: Simulator, table: pd.DataFrame, options, path: Path):
-    """Lift of both wings over weight through the last wingbeat, with our and the paper's mean."""
+    """Lift of both wings over weight through the last wingbeat, with our and the paper's mean; returns
+    the (closed) figure, a failed case's panel holding only its reason."""
     import matplotlib.pyplot as plt
 
     model, wings = simulator.model, simulator.options.analysis.lift_wings
@@ -280,10 +324,10 @@ def figure_lift(runs, simulator: Simulator, table: pd.DataFrame, options, path: 
     by_case = table.set_index("case")
     for ax, run in zip(axes[0], runs):
         L, L_p = by_case.loc[run.name, "L"], by_case.loc[run.name, "L_paper"]
-        ax.set_title(f"{run.name}: L = {L:.3g} (paper {L_p:.3g})", pad=14, fontsize=10)
         if not run.success:
-            _mark_failed(ax, run)
+            _mark_failed(ax, run, f"{run.name}: failed (paper L = {L_p:.3g})", pad=14, fontsize=10)
             continue
+        ax.set_title(f"{run.name}: L = {L:.3g} (paper {L_p:.3g})", pad=14, fontsize=10)
         res = run.result
         lift = simulator.dense_outputs(res)["lift"]
         mask = res.t >= res.t[-1] - 1 - 1e-9
@@ -297,9 +341,10 @@ def figure_lift(runs, simulator: Simulator, table: pd.DataFrame, options, path: 
         ax.grid(alpha=0.3)
         _stroke_halves(ax)
     _figure_legend(fig, axes[0])
-    axes[0, 0].set_ylabel(f"{wings} x lift / weight [-]")
+    _label_first_drawn(axes[0], runs, f"{wings} x lift / weight [-]")
     save_figure(fig, path, dpi=130)
     plt.close(fig)
+    return fig
 
 
 # --- the study ----------------------------------------------------------------------------
@@ -321,28 +366,38 @@ def run_study(out: Path, options: ShootingOptions, cases: pd.DataFrame | None = 
     table = table_ii(runs, paper_table)
     kin = kinematics_vs_paper(table)
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(table, out / "table_ii.csv", index=False)
-    write_csv(kin, out / "kinematics_vs_paper.csv", index=False)
-    figure_angles(runs, options, out / FIGURES[0])
-    figure_chords(runs, model, options, out / FIGURES[1], r_hat)
-    figure_tip_paths(runs, model, options, out / FIGURES[2])
-    figure_lift(runs, simulator, table, options, out / FIGURES[3])
-    write_run_record(out, STUDY, spec=ModelSpec.of(model), analysis=options.analysis, solver_options=options.as_dict(),
-                     started=started, extra=dict(
-                         paper_source=paper.SOURCE,
-                         cases={r.name: dict(**r.params, status=r.status) for r in runs},
-                         figure_span_station_r_hat=r_hat, snapshot_step_wingbeats=SNAPSHOT_STEP,
-                         files=["table_ii.csv", "kinematics_vs_paper.csv", *FIGURES]))
+    # every file of this run, or (a Ctrl-C before this block) none of them
+    with deferred_interrupt():
+        write_csv(table, out / "table_ii.csv", index=False)
+        write_csv(kin, out / "kinematics_vs_paper.csv", index=False)
+        figure_angles(runs, options, out / FIGURES[0])
+        figure_chords(runs, model, options, out / FIGURES[1], r_hat)
+        figure_tip_paths(runs, model, options, out / FIGURES[2])
+        figure_lift(runs, simulator, table, options, out / FIGURES[3])
+        write_run_record(out, STUDY, spec=ModelSpec.of(model), analysis=options.analysis, solver_options=options.as_dict(),
+                         started=started, extra=dict(
+                             paper_source=paper.SOURCE,
+                             cases={r.name: dict(**r.params, status=r.status) for r in runs},
+                             figure_span_station_r_hat=r_hat, snapshot_step_wingbeats=SNAPSHOT_STEP,
+                             files=["table_ii.csv", "kinematics_vs_paper.csv", *FIGURES]))
     return table
 
 
+def _number(v) -> str:
+    """A console cell: 4 significant digits, ``"-"`` where there is no number (a failed case's;
+    the CSVs keep NaN, it is data)."""
+    return "-" if pd.isna(v) else f"{v:.4g}"
+
+
 def _print_tables(table: pd.DataFrame, kin: pd.DataFrame):
-    fmt = {c: "{:.4g}".format for c in table.columns if c not in ("case", "status")}
-    print("Table II, ours beside the paper (L: lift/weight, PL: power loading [s/m]; diff = ours - paper)")
-    print(table.to_string(index=False, formatters=fmt))
+    fmt = {c: _number for c in table.columns if c not in ("case", "status")}
+    print("Table II, ours beside the paper (L: lift/weight, PL: power loading [s/m]; diff = ours - paper;"
+          " -: no number, the case failed)")
+    print(table.to_string(index=False, formatters=fmt, na_rep="-"))
     print()
     print("Kinematics quoted in the paper's Section III [deg]")
-    print(kin.to_string(index=False, float_format="{:.4g}".format))
+    print(kin.to_string(index=False, formatters={c: _number for c in ("ours", "paper", "difference")},
+                        na_rep="-"))
 
 
 def main(argv=None) -> int:

@@ -653,12 +653,12 @@ def _chord_panel(ax, case, word, t, x, model):
 def figure_wing(kin: dict, model, path: Path):
     """Figure 9: tip path (stroke vs elevation angle) and chord snapshots of A3 and B3.
 
-    One row per case: A3 and B3 always (a row says so when its result is missing), then any
-    other case in ``kin``. Each panel's title names the case and what its point is
-    (``"optimum"`` only for status ok, e.g. ``"B3: infeasible, max-L point"``); the chord
-    snapshots' title gives their span station (``dynamics.geometry.chord_snapshots``'
-    default, r2_hat R). Downstroke (t_hat mod 1 < 0.5) blue, upstroke red, arrows along the
-    direction of travel.
+    One row per case that has a result: A3, B3, then any other case in ``kin``. A missing A3 or
+    B3 gets no row, only a line under the figure's title naming the study that gives it. Each
+    panel's title names the case and what its point is (``"optimum"`` only for status ok, e.g.
+    ``"B3: infeasible, max-L point"``); the chord snapshots' title gives their span station
+    (``dynamics.geometry.chord_snapshots``' default, r2_hat R). Downstroke (t_hat mod 1 < 0.5)
+    blue, upstroke red, arrows along the direction of travel.
 
     Parameters
     ----------
@@ -674,23 +674,25 @@ def figure_wing(kin: dict, model, path: Path):
     matplotlib.figure.Figure
         The saved (and closed) figure.
     """
-    cases = ["A3", "B3"] + sorted(c for c in kin if c not in ("A3", "B3"))
-    heights = [1.0 if c in kin else 0.2 for c in cases]  # a missing case needs one line, not a panel
-    fig, axes = plt.subplots(len(cases), 2, figsize=(11, 0.6 + 4.2 * sum(heights)), squeeze=False,
-                             constrained_layout=True, gridspec_kw={"height_ratios": heights})
+    cases = [c for c in ("A3", "B3") if c in kin] + sorted(c for c in kin if c not in ("A3", "B3"))
+    # a missing case is one line of text, not a row of empty panels
+    missing = [f"{c}: no result beside this folder (run python -m studies.category_{c[0].lower()} with the "
+               f"same model, C_in = {C_IN_DEFAULT[int(c[1:]) - 1]:g} among its --c-in)"
+               for c in ("A3", "B3") if c not in kin]
+    if cases:
+        fig, axes = plt.subplots(len(cases), 2, figsize=(11, 0.6 + 0.3 * len(missing) + 4.2 * len(cases)),
+                                 squeeze=False, constrained_layout=True)
+    else:
+        fig, axes = plt.figure(figsize=(11, 0.6 + 0.3 * len(missing)), constrained_layout=True), []
     for row, case in zip(axes, cases):
-        if case not in kin:
-            for ax in row:
-                ax.text(0.5, 0.5, f"{case}: no result (run category {case[0]} with the same conventions)",
-                        ha="center", va="center", transform=ax.transAxes, fontsize=9, color="0.3")
-                ax.set_title(f"{case}: missing", fontsize=9)
-                ax.set_axis_off()
-            continue
         t, x, status, info = _case_info(kin[case])
         word = _status_word(status, info.get("method", "collocation"))
         _tip_panel(row[0], case, word, t, x, model, info)
         _chord_panel(row[1], case, word, t, x, model)
-    fig.suptitle("Figure 9: wingbeats of A3 and B3 (an optimum only where the title says so)", fontsize=11)
+    shown = " and ".join(cases[:2]) if len(cases) <= 2 else ", ".join(cases)
+    what = f"wingbeat{'s' if len(cases) > 1 else ''} of {shown}" if cases else "no wingbeat to draw"
+    fig.suptitle("\n".join([f"Figure 9: {what} (an optimum only where the title says so)", *missing]),
+                 fontsize=11)
     save_figure(fig, path, dpi=130)
     plt.close(fig)
     return fig
@@ -960,76 +962,82 @@ def main_for(category: str, argv=None) -> int:
     optimizer.close()
 
     frame = optima_frame(results, options.refine_tol)
-    write_csv(frame, out / "optima.csv", index=False)
     primary = [r for r in results if r.method == ("collocation" if args.method != "ga-nm" else "ga-nm")]
     table, kin = fourier_columns(primary, optimizer.transient, options.analysis, options.n_harmonics)
-    write_csv(table, out / "table_iv.csv")
-    write_csv(pd.DataFrame(kin, columns=list(KINEMATICS_COLUMNS)),
-              out / "kinematics.csv", index=False)
     if args.method == "both":
         gtab, _ = fourier_columns([r for r in results if r.method == "ga-nm"], optimizer.transient,
                                   options.analysis, options.n_harmonics)
-        write_csv(gtab, out / "table_iv_ga_nm.csv")
-    atomic_write_text(out / "table_iv_paper_vs_ours.md", paper_vs_ours(table, primary, category))
+    from ocp.interrupt import deferred_interrupt
 
-    sib = _sibling(out, category, args.other)
-    frames = {category: frame}
-    other_cat = "B" if category == "A" else "A"
-    try:
-        sib_record = json.loads((sib / "run.json").read_text())
-    except (OSError, ValueError):
-        sib_record = None
-    # the other category's results of another model beside ours would fake a comparison
-    sib_same = same_model(sib_record, args.spec)
-    if not sib_same and (sib / "optima.csv").is_file():
-        say(f"not using {sib}: its run.json records another model (conventions or insect, or none); run category "
-            f"{other_cat} with the same --reading/--set/--insect, or name its folder with --other")
-    other = _load_optima(sib) if sib_same else None
-    if other is not None and len(other):
-        frames[other_cat] = other
-    figure_optima(frames, out / FIGURES[0], args.min_lift)
-    kin3 = {}
-    for cat, folder in ((category, out), (other_cat, sib if sib_same else None)):
-        k = _load_kinematics(folder, f"{cat}3") if folder is not None else None
-        if k is not None:
-            kin3[f"{cat}3"] = k
-    figure_wing(kin3, model, out / FIGURES[1])
+    # every result file of this run, or (a Ctrl-C before this block) none: a Ctrl-C between
+    # two writes would leave the new optima.csv beside the last run's summary.json
+    with deferred_interrupt():
+        write_csv(frame, out / "optima.csv", index=False)
+        write_csv(table, out / "table_iv.csv")
+        write_csv(pd.DataFrame(kin, columns=list(KINEMATICS_COLUMNS)),
+                  out / "kinematics.csv", index=False)
+        if args.method == "both":
+            write_csv(gtab, out / "table_iv_ga_nm.csv")
+        atomic_write_text(out / "table_iv_paper_vs_ours.md", paper_vs_ours(table, primary, category))
 
-    if other is not None:
+        sib = _sibling(out, category, args.other)
+        frames = {category: frame}
+        other_cat = "B" if category == "A" else "A"
         try:
-            prev = json.loads((sib / "summary.json").read_text())
-            if other_cat in prev.get("thresholds", {}):
-                thresholds[other_cat] = prev["thresholds"][other_cat]
+            sib_record = json.loads((sib / "run.json").read_text())
         except (OSError, ValueError):
-            pass
-    tables = {category: table}
-    if other is not None and (sib / "table_iv.csv").is_file():
-        tables[other_cat] = pd.read_csv(sib / "table_iv.csv", index_col="row")
-    summ = summarize(frames, thresholds, args.min_lift, tables)
-    summ["thresholds"] = thresholds
-    atomic_write_text(out / "summary.json", strict_json(summ) + "\n")
-    say(final_rows_console(frame))
-    say(table_iv_console(table, primary, category))
-    text = summary_text(summ)
-    say(text)
-    comparison = None
-    if args.method == "both":
-        cframe, comparison = write_comparison(out, coll, base, args.min_lift)
-        say(f"\nMethods (methods.csv; wall_ratio = ga-nm / collocation wall time, optimize_ratio = the same "
-            f"with collocation's optimizing time only (its checks left out), diff = collocation - ga-nm"
-            f"{'' if args.min_lift == 1 else f'; min_lift = {args.min_lift:g} is NOT the paper constraint L >= 1'}):")
-        say(cframe[["case", "method", "status", "PL", "L", "n_evaluations", "evaluation_unit", "wall_s",
-                    "nlp_s", "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff_percent",
-                    "L_diff_percent", "target_met", "target_met_optimize"]].to_string(index=False))
-        comparison += (f" The collocation NLPs were built once in {optimizer.build_s:.1f} s, not included in the "
-                       f"per-C_in wall times.")
-        say("\n" + comparison)
-    write_run_record(out, study, spec=args.spec, analysis=options.analysis, solver_options=options.as_dict(),
-                     started=started,
-                     extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
-                                build_s=optimizer.build_s, summary=summ,
-                                per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
-                                ga_nm_workers=args.workers, comparison=comparison))
+            sib_record = None
+        # the other category's results of another model beside ours would fake a comparison
+        sib_same = same_model(sib_record, args.spec)
+        if not sib_same and (sib / "optima.csv").is_file():
+            say(f"not using {sib}: its run.json records another model (conventions or insect, or none); run category "
+                f"{other_cat} with the same --reading/--set/--insect, or name its folder with --other")
+        other = _load_optima(sib) if sib_same else None
+        if other is not None and len(other):
+            frames[other_cat] = other
+        figure_optima(frames, out / FIGURES[0], args.min_lift)
+        kin3 = {}
+        for cat, folder in ((category, out), (other_cat, sib if sib_same else None)):
+            k = _load_kinematics(folder, f"{cat}3") if folder is not None else None
+            if k is not None:
+                kin3[f"{cat}3"] = k
+        figure_wing(kin3, model, out / FIGURES[1])
+
+        if other is not None:
+            try:
+                prev = json.loads((sib / "summary.json").read_text())
+                if other_cat in prev.get("thresholds", {}):
+                    thresholds[other_cat] = prev["thresholds"][other_cat]
+            except (OSError, ValueError):
+                pass
+        tables = {category: table}
+        if other is not None and (sib / "table_iv.csv").is_file():
+            tables[other_cat] = pd.read_csv(sib / "table_iv.csv", index_col="row")
+        summ = summarize(frames, thresholds, args.min_lift, tables)
+        summ["thresholds"] = thresholds
+        atomic_write_text(out / "summary.json", strict_json(summ) + "\n")
+        say(final_rows_console(frame))
+        say(table_iv_console(table, primary, category))
+        text = summary_text(summ)
+        say(text)
+        comparison = None
+        if args.method == "both":
+            cframe, comparison = write_comparison(out, coll, base, args.min_lift)
+            say(f"\nMethods (methods.csv; wall_ratio = ga-nm / collocation wall time, optimize_ratio = the same "
+                f"with collocation's optimizing time only (its checks left out), diff = collocation - ga-nm"
+                f"{'' if args.min_lift == 1 else f'; min_lift = {args.min_lift:g} is NOT the paper constraint L >= 1'}):")
+            say(cframe[["case", "method", "status", "PL", "L", "n_evaluations", "evaluation_unit", "wall_s",
+                        "nlp_s", "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff_percent",
+                        "L_diff_percent", "target_met", "target_met_optimize"]].to_string(index=False))
+            comparison += (f" The collocation NLPs were built once in {optimizer.build_s:.1f} s, not included in the "
+                           f"per-C_in wall times.")
+            say("\n" + comparison)
+        write_run_record(out, study, spec=args.spec, analysis=options.analysis, solver_options=options.as_dict(),
+                         started=started,
+                         extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
+                                    build_s=optimizer.build_s, summary=summ,
+                                    per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
+                                    ga_nm_workers=args.workers, comparison=comparison))
     # dot-files are not results: the folder's lock (_common.LOCK), a temporary being renamed
     written = sorted(p.name for p in out.iterdir() if p.is_file() and not p.name.startswith("."))
     say(f"wrote {len(written)} files to {out.resolve()}: {', '.join(written)}")

@@ -177,10 +177,9 @@ def main(argv=None) -> int:
     rows, curves, solver = find_cycles(cases, mesh, model, refine_tol=REFINE_TOL, analysis=analysis)
     df = pd.DataFrame(rows)
     cols = list(COLUMNS) + [c for c in df.columns if c not in COLUMNS]
-    write_csv(df[cols], out / "limit_cycles.csv", index=False)
-    plot_cycles(curves, out / "limit_cycles.png")
     extra = dict(mesh=mesh.describe(), build_s=solver.build_s, refine_tol=REFINE_TOL,
                  refine=describe_transcription(shooting_solver(model).transcription.describe()))
+    ref = None
     if not args.quick:
         r3 = cases.loc["R3"]
         meshes = [Collocation(n, 4) for n in (10, 20, 40, 80)] + [Collocation(20, d) for d in (2, 3, 5, 6)]
@@ -189,14 +188,22 @@ def main(argv=None) -> int:
         # drive the first-harmonic guess reaches no orbit (every mesh then lands somewhere else)
         kw = dict(reference=cycle, guess=(cycle.t, cycle.x)) if cycle.success else {}
         ref = mesh_refinement(model, dict(k_s=r3.k_s, k_r=r3.k_r, k_d=r3.k_d, C_in=r3.C_in), meshes, **kw)
-        write_csv(pd.DataFrame(ref), out / "mesh_refinement.csv", index=False)
         orders = [f"{r['order']:.1f}" for r in ref if not math.isnan(r["order"])]
         extra["refinement_orders_degree4"] = orders
         print("mesh refinement (R3, Radau degree 4, intervals doubling): observed orders " + ", ".join(orders))
         for r in ref:
             print(f"  N={r['n_intervals']:3d} d={r['degree']}: L {r['L']:.8f} PL {r['PL']:.8f} rel. error {r['error']:.1e}")
-    write_run_record(out, STUDY, spec=spec, analysis=analysis, solver_options=solver.problem.options.as_dict(),
-                     started=started, extra=extra)
+    from ocp.interrupt import deferred_interrupt
+
+    # every result file, written once everything is computed, or (a Ctrl-C before this block)
+    # none: not this run's limit_cycles.csv beside the last run's mesh_refinement.csv
+    with deferred_interrupt():
+        write_csv(df[cols], out / "limit_cycles.csv", index=False)
+        plot_cycles(curves, out / "limit_cycles.png")
+        if ref is not None:
+            write_csv(pd.DataFrame(ref), out / "mesh_refinement.csv", index=False)
+        write_run_record(out, STUDY, spec=spec, analysis=analysis, solver_options=solver.problem.options.as_dict(),
+                         started=started, extra=extra)
     print("\n".join(summary_lines(df)))
     print(f"wrote {out / 'limit_cycles.csv'}, {out / 'limit_cycles.png'}")
     return 0

@@ -175,11 +175,16 @@ def main(argv=None) -> int:
     model = build_model(spec.conventions, spec.morphology, prescribed=pres)
     row, wb = run(model, params, math.radians(args.drive_phase), analysis, args.quick)
     row.update(kinematics=name, **paper_values(name, spec.morphology))
-    write_csv(pd.DataFrame([row])[list(COLUMNS)], out / "prescribed.csv", index=False)
-    write_csv(wb, out / "wingbeat.csv", index=False)
-    plot(wb, f"{name}: prescribed {row['prescribed']}", out / "wingbeat.png")
-    write_run_record(out, STUDY, spec=spec, analysis=analysis, started=started,
-                     extra={"kinematics": name, "prescription": pres.to_dict()})
+    from ocp.interrupt import deferred_interrupt
+
+    # every result file, or (a Ctrl-C before this block) none: not this run's prescribed.csv
+    # beside the last run's wingbeat.csv
+    with deferred_interrupt():
+        write_csv(pd.DataFrame([row])[list(COLUMNS)], out / "prescribed.csv", index=False)
+        write_csv(wb, out / "wingbeat.csv", index=False)
+        plot(wb, f"{name}: prescribed {row['prescribed']}", out / "wingbeat.png")
+        write_run_record(out, STUDY, spec=spec, analysis=analysis, started=started,
+                         extra={"kinematics": name, "prescription": pres.to_dict()})
     print("\n".join(summary(row, name)))
     print(f"wrote {out / 'prescribed.csv'}, {out / 'wingbeat.csv'}, {out / 'wingbeat.png'}")
     return 0

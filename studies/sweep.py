@@ -178,14 +178,39 @@ def representative(options: SweepOptions, rows: list[dict], k_s: float, C_in: fl
 
 
 def figure(df: pd.DataFrame, reps: pd.DataFrame, shares: pd.DataFrame, path):
-    """Figure 4: contours of L (a) and PL (b) over (k_d, k_r), cubic interpolation."""
+    """Figure 4: contours of L (a) and PL (b) over (k_d, k_r), cubic interpolation.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The map, ``ocp.parallel.grid.COLUMNS`` (one row per case).
+    reps : pandas.DataFrame
+        :func:`representative`'s cases (``case``, ``k_d``, ``k_r``): a starred, labelled marker each,
+        fully inside both panels.
+    shares : pandas.DataFrame
+        ``region`` and ``share`` of every region (the legend's percentages).
+    path : Path
+        The PNG written.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The saved (and closed) figure; the legend (panel b) names every series of both panels.
+    """
     import matplotlib.pyplot as plt
+    from matplotlib import patheffects
+    from matplotlib.lines import Line2D
     from scipy.interpolate import griddata
 
+    halo_pt, star_size = 3.0, 200.0  # white halo [pt] around dark labels and lines; star area [pt^2]
+    halo = [patheffects.withStroke(linewidth=halo_pt, foreground="w")]
+    # the L = 1 line: black in a white halo, visible on the dark and the light map alike
+    l1_style = dict(color="k", lw=1.8, path_effects=[patheffects.withStroke(linewidth=1.8 + halo_pt, foreground="w")])
     ok = df[df.status == "ok"]
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
     colors = {1: "tab:red", 2: "tab:gray", 3: "tab:green", 4: "tab:blue"}
     can_contour = len(ok) >= 4 and ok.k_d.nunique() >= 2 and ok.k_r.nunique() >= 2
+    extra = []  # legend entries drawn on one panel only: (handle, label)
     for ax, col, title in ((axes[0], "L", "(a) lift-to-weight ratio L"), (axes[1], "PL", "(b) mean power loading PL [s/m]")):
         if can_contour:
             kd = np.linspace(ok.k_d.min(), ok.k_d.max(), 300)
@@ -198,8 +223,9 @@ def figure(df: pd.DataFrame, reps: pd.DataFrame, shares: pd.DataFrame, path):
             fig.colorbar(cs, ax=ax, label=col)
             if col == "L":
                 if ok.L.min() <= 1 <= ok.L.max():
-                    ax.contour(KD, KR, Z, levels=[1.0], colors="w", linewidths=2)
-                    ax.plot([], [], "w-", lw=2, label="L = 1")
+                    ax.contour(KD, KR, Z, levels=[1.0], colors=l1_style["color"], linewidths=l1_style["lw"],
+                               zorder=3).set_path_effects(l1_style["path_effects"])
+                    extra.append((Line2D([], [], **l1_style), "L = 1 (panel a)"))
                 else:
                     ax.text(0.98, 0.98, f"L = 1 contour absent: L in [{ok.L.min():.3g}, {ok.L.max():.3g}]",
                             transform=ax.transAxes, color="w", fontsize=9, ha="right", va="top",
@@ -214,19 +240,38 @@ def figure(df: pd.DataFrame, reps: pd.DataFrame, shares: pd.DataFrame, path):
         failed = df[df.status != "ok"]
         if len(failed):
             ax.scatter(failed.k_d, failed.k_r, marker="x", color="k", label="failed")
-        ax.scatter(reps.k_d, reps.k_r, marker="*", s=200, color="w", edgecolors="k", zorder=5)
+        ax.scatter(reps.k_d, reps.k_r, marker="*", s=star_size, color="w", edgecolors="k", zorder=5)
+        # dark text in a white halo: readable on the map and on the blank outside its hull alike
         for _, r in reps.iterrows():
             ax.annotate(r["case"], (r["k_d"], r["k_r"]), xytext=(6, 4), textcoords="offset points",
-                        color="w", fontweight="bold", zorder=6)
+                        color="k", fontweight="bold", zorder=6, path_effects=halo)
         ax.set_xlabel("deviation stiffness k_d")
         ax.set_title(title)
     axes[0].set_ylabel("rotation stiffness k_r")
-    axes[1].legend(loc="upper right", fontsize=8, framealpha=0.8)
+    # the contour's sticky edges pin the view to the grid's edge rows, cutting a star there in
+    # half (R2, k_r = 14): every case and every star gets a margin of 6 % of the span
+    pts = np.r_[df[["k_d", "k_r"]].to_numpy(float), reps[["k_d", "k_r"]].to_numpy(float)]
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts):
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        pad = 0.06 * np.where(hi > lo, hi - lo, np.maximum(np.abs(hi), 1.0))
+        for ax in axes:
+            (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+            ax.set_xlim(min(x0, lo[0] - pad[0]), max(x1, hi[0] + pad[0]))
+            ax.set_ylim(min(y0, lo[1] - pad[1]), max(y1, hi[1] + pad[1]))
+    handles, labels = axes[1].get_legend_handles_labels()
+    for h, lab in extra:
+        handles.append(h)
+        labels.append(lab)
+    # below the panel, not on it: in its corner it hid the map's best cases (high k_r, high k_d)
+    axes[1].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4, fontsize=8,
+                   framealpha=0.8)
     fig.suptitle("Figure 4 (ours): k_s = {:g}, C_in = {:g}; regions by studies.regions.REGION_RULE".format(
         df.k_s.iloc[0], df.C_in.iloc[0]), fontsize=10)
     fig.tight_layout()
     save_figure(fig, path, dpi=120)
     plt.close(fig)
+    return fig
 
 
 def main(argv=None) -> int:
@@ -254,51 +299,60 @@ def main(argv=None) -> int:
         print(f"stopped after {report.n_computed} new cases (--max-cases): {report.n_resumed + report.n_computed}"
               f" of {report.n_cases} done; run again with the same arguments to resume")
         return 0
-    rows = finish_regions(out / "sweep.csv", grid.cases())
-    df = pd.DataFrame(rows, columns=list(COLUMNS))
-    shares = pd.DataFrame(region_shares(df.region.tolist()))
-    stats = []
-    for reg in shares.region:
-        sub = df[df.region == reg] if reg != "none" else df[df.status != "ok"]
-        stats.append({"L_mean": sub.L.mean(), "PL_mean": sub.PL.mean(),
-                      "description": REGION_WORDS.get(reg, "failed integrations")})
-    shares = pd.concat([shares, pd.DataFrame(stats)], axis=1)
-    write_csv(shares, out / "regions.csv", index=False)
-    reps = representative(options, rows, args.k_s, args.c_in, model)
-    write_csv(reps, out / "representative.csv", index=False)
-    figure(df, reps, shares, out / "figure4.png")
+    from ocp.interrupt import deferred_interrupt
 
-    ok = df[df.status == "ok"]
-    print(f"{report.n_cases} cases: {report.n_resumed} resumed, {report.n_computed} computed in "
-          f"{report.wall_time:.1f} s ({report.workers} {args.executor} workers, compiled={report.compiled}); "
-          f"{report.n_failed} failed")
-    if len(ok):
-        print(f"L in [{ok.L.min():.4g}, {ok.L.max():.4g}], PL in [{ok.PL.min():.4g}, {ok.PL.max():.4g}] s/m")
-        r = float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else math.nan
-        best_L, best_PL = ok.loc[ok.L.idxmax()], ok.loc[ok.PL.idxmax()]
-        print(f"L and PL over the map: Pearson r = {r:.2f} (the paper: high L and high PL coincide); "
-              f"max L at (k_r, k_d) = ({best_L.k_r:g}, {best_L.k_d:g}), max PL at ({best_PL.k_r:g}, {best_PL.k_d:g})")
-        if ok.L.max() < 1:
-            print("L = 1 contour absent: no case lifts the weight (the paper's Figure 4 has L up to ~1.6)")
-    print("regions (" + REGION_RULE + "):")
-    print(shares.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    print("representative cases, ours vs Table II (paper region i = case Ri):")
-    cols = ["case", "k_r", "k_d", "on_grid", "L", "L_paper", "L_diff", "PL", "PL_paper", "PL_diff",
-            "region", "region_paper"]
-    print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    angles = ["case"] + [f"{c}{s}" for c in ("stroke_amp_deg", "rotation_amp_deg", "deviation_max_deg")
-                         for s in ("", "_paper")]
-    print("angles [deg], ours vs Section III (R1: rotation beyond 120 deg, deviation 17.3 to 49 deg):")
-    print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-    write_run_record(out, STUDY, spec=args.spec, analysis=options.shooting.analysis, solver_options=options.as_dict(),
-                     started=started, extra={
-                         "grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},
-                         "sweep": report.as_dict(), "region_rule": REGION_RULE,
-                         "region_shares": shares[["region", "n_cases", "share"]].to_dict("records"),
-                         "L_range": [float(ok.L.min()), float(ok.L.max())] if len(ok) else None,
-                         "PL_range": [float(ok.PL.min()), float(ok.PL.max())] if len(ok) else None,
-                         "L_PL_correlation": float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else None,
-                         "L_equals_1_contour": bool(len(ok) and ok.L.min() <= 1 <= ok.L.max())})
+    # the region column, regions.csv, representative.csv, figure4.png and run.json together, or
+    # (a Ctrl-C before this block) none of them: a Ctrl-C between two would mix two runs' files
+    with deferred_interrupt():
+        rows = finish_regions(out / "sweep.csv", grid.cases())
+        df = pd.DataFrame(rows, columns=list(COLUMNS))
+        shares = pd.DataFrame(region_shares(df.region.tolist()))
+        stats = []
+        for reg in shares.region:
+            sub = df[df.region == reg] if reg != "none" else df[df.status != "ok"]
+            stats.append({"L_mean": sub.L.mean(), "PL_mean": sub.PL.mean(),
+                          "description": REGION_WORDS.get(reg, "failed integrations")})
+        shares = pd.concat([shares, pd.DataFrame(stats)], axis=1)
+        write_csv(shares, out / "regions.csv", index=False)
+        reps = representative(options, rows, args.k_s, args.c_in, model)
+        write_csv(reps, out / "representative.csv", index=False)
+        figure(df, reps, shares, out / "figure4.png")
+
+        ok = df[df.status == "ok"]
+        print(f"{report.n_cases} cases: {report.n_resumed} resumed, {report.n_computed} computed in "
+              f"{report.wall_time:.1f} s ({report.workers} {args.executor} workers, compiled={report.compiled}); "
+              f"{report.n_failed} failed")
+        if len(ok):
+            print(f"L in [{ok.L.min():.4g}, {ok.L.max():.4g}], PL in [{ok.PL.min():.4g}, {ok.PL.max():.4g}] s/m")
+            r = float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else math.nan
+            best_L, best_PL = ok.loc[ok.L.idxmax()], ok.loc[ok.PL.idxmax()]
+            print(f"L and PL over the map: Pearson r = {r:.2f} (the paper: high L and high PL coincide); "
+                  f"max L at (k_r, k_d) = ({best_L.k_r:g}, {best_L.k_d:g}), max PL at ({best_PL.k_r:g}, {best_PL.k_d:g})")
+            if ok.L.max() < 1:
+                print("L = 1 contour absent: no case lifts the weight (the paper's Figure 4 has L up to ~1.6)")
+        print("regions (" + REGION_RULE + "):")
+        print(shares.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        print("representative cases, ours vs Table II (paper region i = case Ri):")
+        cols = ["case", "k_r", "k_d", "on_grid", "L", "L_paper", "L_diff", "PL", "PL_paper", "PL_diff",
+                "region", "region_paper"]
+        print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        angles = ["case"] + [f"{c}{s}" for c in ("stroke_amp_deg", "rotation_amp_deg", "deviation_max_deg")
+                             for s in ("", "_paper")]
+        print("angles [deg], ours vs Section III (R1: rotation beyond 120 deg, deviation 17.3 to 49 deg):")
+        print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+        write_run_record(out, STUDY, spec=args.spec, analysis=options.shooting.analysis, solver_options=options.as_dict(),
+                         started=started, extra={
+                             "grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},
+                             "sweep": report.as_dict(), "region_rule": REGION_RULE,
+                             "region_shares": shares[["region", "n_cases", "share"]].to_dict("records"),
+                             "L_range": [float(ok.L.min()), float(ok.L.max())] if len(ok) else None,
+                             "PL_range": [float(ok.PL.min()), float(ok.PL.max())] if len(ok) else None,
+                             "L_PL_correlation": float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else None,
+                             "L_equals_1_contour": bool(len(ok) and ok.L.min() <= 1 <= ok.L.max())})
+    # what this run wrote, in the order written (fingerprint.json, the folder's settings, aside)
+    written = ("sweep.csv", model_record_path(out / "sweep.csv").name, "regions.csv", "representative.csv",
+               "figure4.png", "run.json")
+    print(f"wrote {out}/{', '.join(written)}")
     return 0
 
 

@@ -209,16 +209,21 @@ def main(argv=None) -> int:
     print(f"paper kinematics and R3 ({time.perf_counter() - tic:.0f} s)")
     rows = [dict.fromkeys(COLUMNS, math.nan) | r for r in peer + meas + paper_rows + r3]
     frame = pd.DataFrame(rows)
-    write_csv(frame[list(COLUMNS)], out / "validation.csv", index=False)
-    write_csv(pd.DataFrame(scans), out / "scan.csv", index=False)
-    d = Conventions()
-    label = f"added_mass = {d.added_mass}, rotational_coefficient = {d.rotational_coefficient}"
-    text = report(peer, meas, paper_rows, r3, label)
-    atomic_write_text(out / "validation.md", text)
-    plot_peer(peer, out / "fig_peer.png")
-    plot_scan(scans, meas[0]["A_psi1_deg_measured"], out / "fig_scan.png")
-    plot_measured(orbits, out / "fig_measured.png")
-    write_run_record(out, STUDY, spec=spec, started=started, extra={"peer": v.peer_conventions().as_dict()})
+    from ocp.interrupt import deferred_interrupt
+
+    # every result file, or (a Ctrl-C before this block) none: not this run's validation.csv
+    # beside the last run's validation.md
+    with deferred_interrupt():
+        write_csv(frame[list(COLUMNS)], out / "validation.csv", index=False)
+        write_csv(pd.DataFrame(scans), out / "scan.csv", index=False)
+        d = Conventions()
+        label = f"added_mass = {d.added_mass}, rotational_coefficient = {d.rotational_coefficient}"
+        text = report(peer, meas, paper_rows, r3, label)
+        atomic_write_text(out / "validation.md", text)
+        plot_peer(peer, out / "fig_peer.png")
+        plot_scan(scans, meas[0]["A_psi1_deg_measured"], out / "fig_scan.png")
+        plot_measured(orbits, out / "fig_measured.png")
+        write_run_record(out, STUDY, spec=spec, started=started, extra={"peer": v.peer_conventions().as_dict()})
     good = supported(meas, v.AXES[1][0])
     print("forms within 5 deg of the measured pitch reversal (leading-edge axis): "
           + (", ".join(f"{r['form']} ({r['mean_lead_error_deg']:+.1f})" for r in good) or "none"))

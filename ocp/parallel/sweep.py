@@ -32,16 +32,27 @@ from ocp.parallel.store import SweepStore, model_record
 from ocp.parallel.workers import default_workers, exit_with_parent, single_threaded_blas_env
 from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from ocp.simulate.shooting import SimulationResult, Simulator, check_params
+from ocp.status import Status, finite_outcome
 
 
 def result_row(key: Sequence[float], res: SimulationResult) -> dict:
-    """CSV row of a simulated case; numbers are NaN unless the result succeeded."""
+    """CSV row of a simulated case; numbers are NaN unless the result succeeded.
+
+    "ok" only with every result column finite: a success whose row would hold a NaN (any
+    simulator's) is written as "failed: <column> is not finite", since the store takes an
+    "ok" row with a blank for an unfinished case and would compute it again on every resume.
+    """
     row = dict(zip(KEY_COLUMNS, (float(v) for v in key)))
-    ok = res.success
-    vals = (res.L, res.PL, math.degrees(res.stroke_amp), math.degrees(res.rotation_amp),
-            math.degrees(res.deviation_min), math.degrees(res.deviation_max))
-    row.update({c: (float(v) if ok else math.nan) for c, v in zip(RESULT_COLUMNS, vals)})
-    row.update(region="", status=res.status)
+    vals = dict(zip(RESULT_COLUMNS, (float(v) for v in (
+        res.L, res.PL, math.degrees(res.stroke_amp), math.degrees(res.rotation_amp),
+        math.degrees(res.deviation_min), math.degrees(res.deviation_max)))))
+    status = res.status
+    if res.success:
+        outcome = finite_outcome(vals)
+        status = res.status if outcome.ok else str(outcome)
+    ok = Status.parse(status) is Status.OK
+    row.update({c: (v if ok else math.nan) for c, v in vals.items()})
+    row.update(region="", status=status)
     return row
 
 
@@ -269,15 +280,41 @@ def _pool_run(todo, options, spec, workers, store, bar, chunk_size):
         # wake up often: rows arrive one by one, before their chunk completes
         return wait(fs, timeout=0.2, return_when=FIRST_COMPLETED)[0]
 
+    before = set(multiprocessing.active_children())
     try:
-        with single_threaded_blas_env(), \
-                ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init,
-                                    initargs=(os.getpid(), row_queue)) as pool:
-            return _drain(chunks, lambda c: pool.submit(run_chunk, options, c, spec),
-                          4 * workers, store, bar, first_done, arrived)
+        with single_threaded_blas_env():
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init,
+                                       initargs=(os.getpid(), row_queue))
+            try:
+                compiled = _drain(chunks, lambda c: pool.submit(run_chunk, options, c, spec),
+                                  4 * workers, store, bar, first_done, arrived)
+                pool.shutdown(wait=True)
+            except BaseException:
+                _stop_pool(pool, before)
+                raise
+            return compiled
     finally:
         row_queue.close()
         row_queue.cancel_join_thread()
+
+
+def _stop_pool(pool: ProcessPoolExecutor, before: set):
+    """End ``pool`` now (Ctrl-C, or an error): its queued chunks cancelled, its workers terminated.
+
+    Waiting for the chunks in flight would delay the exit by their cases, whose rows are not
+    stored anyway (they are computed again on resume); and a worker still starting when this
+    process exits fails on its vanished queue, printing a traceback after the study's one-line
+    message. The pool's workers are the children started since ``before``.
+    """
+    pool.shutdown(wait=False, cancel_futures=True)
+    mine = [p for p in multiprocessing.active_children() if p not in before]
+    for p in mine:
+        p.terminate()
+    for p in mine:
+        p.join(timeout=10)
+    # the pool's manager thread, seeing its workers gone, winds down: wait for it here, or its
+    # closing races the interpreter's exit hook (an "OSError: Bad file descriptor" on stderr)
+    pool.shutdown(wait=True)
 
 
 def _dask_run(todo, options, spec, scheduler, store, bar, chunk_size) -> tuple[int, bool]:

@@ -88,3 +88,69 @@ def test_sigint_during_cvodes_is_a_keyboard_interrupt_not_a_failed_simulation(mo
     assert time.perf_counter() - tic < 30
     # raised again from CasADi's RuntimeError: the interrupt arrived inside CVODES
     assert isinstance(info.value.__cause__, RuntimeError)
+
+
+# --- deferred_interrupt: a block of writes runs to its end, then Ctrl-C takes effect --------
+def _signal_self():
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.05)  # Python runs the handler at the next bytecode: it has had every chance
+
+
+def test_a_sigint_outside_deferred_interrupt_raises_at_once(sigint_default):
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        _signal_self()
+        steps.append("after the signal")
+    assert steps == []  # the control of the next test: here nothing after the signal ran
+
+
+def test_deferred_interrupt_completes_the_block_then_raises_keyboard_interrupt(sigint_default):
+    before = interrupt.interrupts()
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with interrupt.deferred_interrupt() as held:
+            _signal_self()
+            steps.append("after the first signal")
+            _signal_self()  # a second Ctrl-C is held too
+            steps.append("end of the block")
+        steps.append("after the block")  # never: the interrupt comes as the block ends
+    assert steps == ["after the first signal", "end of the block"]
+    assert held.held == 2
+    assert interrupt.interrupts() == before + 1  # counted once, by this module's handler, when delivered
+    assert signal.getsignal(signal.SIGINT) is interrupt._on_sigint  # the handler is back
+
+
+def test_deferred_interrupt_without_a_sigint_changes_nothing(sigint_default):
+    before = interrupt.interrupts()
+    with interrupt.deferred_interrupt() as held:
+        assert signal.getsignal(signal.SIGINT) is not interrupt._on_sigint  # holding
+    assert held.held == 0 and interrupt.interrupts() == before
+    assert signal.getsignal(signal.SIGINT) is interrupt._on_sigint
+
+
+def test_deferred_interrupt_chains_an_error_of_the_block_and_nests(sigint_default):
+    with pytest.raises(KeyboardInterrupt) as info:
+        with interrupt.deferred_interrupt():
+            _signal_self()
+            raise OSError("disk full")
+    assert isinstance(info.value.__cause__, OSError)
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with interrupt.deferred_interrupt() as outer:
+            with interrupt.deferred_interrupt() as inner:
+                _signal_self()
+            steps.append("the inner block handed it to the outer one")
+    assert steps == ["the inner block handed it to the outer one"] and inner.held == outer.held == 1
+    assert signal.getsignal(signal.SIGINT) is interrupt._on_sigint
+
+
+def test_deferred_interrupt_holds_nothing_where_sigint_is_ignored():
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a background job's
+    try:
+        with interrupt.deferred_interrupt() as held:
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            _signal_self()
+        assert held.held == 0
+    finally:
+        signal.signal(signal.SIGINT, before)

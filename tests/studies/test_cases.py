@@ -151,3 +151,87 @@ def test_cli_out_pointing_at_a_file_exits_2(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "--out" in lines[0] and "Traceback" not in proc.stderr
     assert target.read_text() == "x"
+
+
+# --- figures and console with a failed case --------------------------------------------------
+
+@pytest.fixture(scope="module")
+def r1_r3_runs():
+    """R1 (fails in the quick run under the default reading: it leaves the model's range) and R3."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    options = cases.shooting_options(quick=True)
+    simulator = Simulator(options=options)
+    runs = cases.run_cases(simulator, paper.table_ii().loc[["R1", "R3"]])
+    assert [r.success for r in runs] == [False, True]
+    assert runs[0].status.startswith("failed: left the model's range")
+    return simulator, options, runs
+
+
+def _texts(fig):
+    """Every non-empty visible text of ``fig``: titles, labels, ticks, annotations, legends."""
+    import matplotlib.text
+
+    return [t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text()]
+
+
+REASON = "left the model's range"
+
+
+def test_chord_figure_names_its_rows_and_shows_a_failure_once(tmp_path, r1_r3_runs):
+    simulator, options, runs = r1_r3_runs
+    model = simulator.model
+    fig = cases.figure_chords(runs, model, options, tmp_path / "f6.png", model.morphology.r2_hat)
+    assert (tmp_path / "f6.png").read_bytes()[:8] == PNG_MAGIC
+    texts = _texts(fig)
+    # the failure: said once, in one panel spanning R1's column, titled with the case
+    assert sum(REASON in t for t in texts) == 1
+    failed = [ax for ax in fig.axes if any(REASON in t.get_text() for t in ax.texts)]
+    assert len(failed) == 1 and failed[0].get_title() == "R1: failed"
+    spec = failed[0].get_subplotspec()
+    assert (spec.rowspan, spec.colspan) == (range(0, 3), range(0, 1))
+    assert not any(t == "R1" for t in texts)  # no second, stray column title
+    # the rows are named on the first column that draws a case (R3's), which is visible
+    drawn = [ax for ax in fig.axes if ax.lines]
+    assert len(drawn) == 3 and all(ax.axison for ax in drawn)
+    assert [ax.get_ylabel() for ax in sorted(drawn, key=lambda a: -a.get_position().y0)] == [
+        "full wingbeat\nvertical Z [mm]", "downstroke\nvertical Z [mm]", "upstroke\nvertical Z [mm]"]
+    assert drawn[0].get_title() == "R3"
+
+
+def test_other_figures_name_the_failure_not_nan(tmp_path, r1_r3_runs):
+    simulator, options, runs = r1_r3_runs
+    table = cases.table_ii(runs, paper.table_ii())
+    figs = {"angles": cases.figure_angles(runs, options, tmp_path / "a.png"),
+            "tips": cases.figure_tip_paths(runs, simulator.model, options, tmp_path / "t.png"),
+            "lift": cases.figure_lift(runs, simulator, table, options, tmp_path / "l.png")}
+    for name, fig in figs.items():
+        texts = _texts(fig)
+        assert not any("nan" in t.lower() for t in texts), name
+        assert sum(REASON in t for t in texts) == 1, name
+    assert f"R1 failed (not drawn): {REASON}" in figs["angles"]._suptitle.get_text()
+    for name in ("tips", "lift"):
+        r1, r3 = figs[name].axes[:2]
+        assert r1.get_title().startswith("R1: failed") and not r1.axison
+        # the y label and its numbers move to the first panel that draws a case
+        assert r3.get_ylabel() and any(t.get_visible() and t.get_text() for t in r3.get_yticklabels())
+    assert figs["lift"].axes[0].get_title() == "R1: failed (paper L = 1.35)"
+
+
+def test_console_tables_show_a_failed_case_without_nan(capsys, table):
+    kin = cases.kinematics_vs_paper(table)
+    cases._print_tables(table, kin)
+    out = capsys.readouterr().out
+    assert "nan" not in out.lower()
+    lines = out.splitlines()
+    header = lines[1].split()
+    assert header == list(cases.COLUMNS)  # the columns kept
+    r1 = next(line for line in lines if line.split()[:1] == ["R1"])
+    assert "failed: left the model's range" in r1
+    cells = r1.split()
+    assert cells[header.index("L")] == "-" and cells[header.index("PL")] == "-"
+    r1_kin = [line.split() for line in lines if line.split()[:1] == ["R1"]][1:]
+    assert len(r1_kin) == 3 and all(c[3] == "-" and c[5] == "-" for c in r1_kin)
+    # the CSV keeps NaN: it is data
+    assert math.isnan(float(table.set_index("case").loc["R1", "L"]))

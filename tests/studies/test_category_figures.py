@@ -210,13 +210,44 @@ def test_figure_9_titles_say_case_status_and_span_station(tmp_path):
     assert hi - lo >= 10.0
 
 
+def _figure_texts(fig):
+    import matplotlib.text
+
+    return [t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text()]
+
+
 def test_figure_9_says_what_is_missing(tmp_path):
     t, x = wingbeat(6.0)
-    fig = category.figure_wing({"B3": (t, x, "failed: the optimum did not pass the checks")}, MODEL,
-                               tmp_path / "f.png")
+    path = tmp_path / "f.png"
+    fig = category.figure_wing({"B3": (t, x, "failed: the optimum did not pass the checks")}, MODEL, path)
+    assert path.read_bytes()[:8] == PNG_MAGIC
+    # only the row that exists: no blank panels for A3
     titles = [ax.get_title() for ax in fig.axes]
-    assert titles[0] == titles[1] == "A3: missing"
-    assert titles[2].startswith("B3: failed, not an optimum")
+    assert len(titles) == 2 and all(t.startswith("B3: failed, not an optimum") for t in titles)
+    assert all(ax.axison and ax.lines for ax in fig.axes)
+    # A3's absence is one line under the title, naming the study that gives it
+    lines = fig._suptitle.get_text().splitlines()
+    assert lines[0].startswith("Figure 9: wingbeat of B3")
+    assert lines[1].startswith("A3: no result beside this folder (run python -m studies.category_a with the same model")
+    assert sum("A3" in text for text in _figure_texts(fig)) == 1
+    assert fig.get_size_inches()[1] < 6.0  # one row high, not two
+
+
+def test_figure_9_with_b3_missing_names_category_b(tmp_path):
+    t, x = wingbeat(1e-7)
+    fig = category.figure_wing({"A3": (t, x, "ok")}, MODEL, tmp_path / "f.png")
+    assert [ax.get_title().split("\n")[0] for ax in fig.axes] == ["A3: optimum"] * 2
+    lines = fig._suptitle.get_text().splitlines()
+    assert len(lines) == 2 and "python -m studies.category_b" in lines[1] and lines[1].startswith("B3: no result")
+
+
+def test_figure_9_with_neither_case_is_only_the_note(tmp_path):
+    path = tmp_path / "f.png"
+    fig = category.figure_wing({}, MODEL, path)
+    assert path.read_bytes()[:8] == PNG_MAGIC
+    assert not fig.axes
+    text = fig._suptitle.get_text()
+    assert "studies.category_a" in text and "studies.category_b" in text
 
 
 def test_load_kinematics_gives_time_order_and_the_optima_row(tmp_path):

@@ -152,6 +152,37 @@ def test_same_settings_may_write_again_other_settings_need_force(tmp_path, capsy
     assert json.loads((out / _common.FINGERPRINT).read_text())["options"] == {"c_in": [19.0]}
 
 
+
+def test_the_run_record_lists_what_the_run_wrote(tmp_path):
+    import time
+    (tmp_path / "old.csv").write_text("x\n")
+    import os
+    os.utime(tmp_path / "old.csv", (time.time() - 3600, time.time() - 3600))  # an hour old: not this run's
+    started = time.perf_counter()
+    _common.write_csv(__import__("pandas").DataFrame({"a": [1]}), tmp_path / "table.csv", index=False)
+    (tmp_path / _common.FINGERPRINT).write_text("{}")
+    _common.write_run_record(tmp_path, "x", conventions=Conventions(), started=started)
+    assert json.loads((tmp_path / "run.json").read_text())["files"] == ["table.csv"]
+
+
+def test_force_over_other_settings_removes_the_earlier_runs_outputs_first(tmp_path):
+    """An interrupted forced run must not leave the old results under the new fingerprint; a
+    file the old record does not name (the user's) stays."""
+    out = tmp_path / "out"
+    parser, args = _parsed("--out", str(out))
+    _common.prepare_out(parser, args, "x", Conventions(), {"c_in": [21.0]})
+    (out / "optima.csv").write_text("old\n")
+    (out / "notes.txt").write_text("mine\n")
+    (out / "run.json").write_text(json.dumps({"files": ["optima.csv", "../escape.csv"]}))
+    (tmp_path / "escape.csv").write_text("outside\n")
+    parser, same = _parsed("--out", str(out))
+    _common.prepare_out(parser, same, "x", Conventions(), {"c_in": [21.0]})  # same settings: kept
+    assert (out / "optima.csv").is_file() and (out / "run.json").is_file()
+    parser, forced = _parsed("--out", str(out), "--force")
+    _common.prepare_out(parser, forced, "x", Conventions(), {"c_in": [19.0]})
+    assert not (out / "optima.csv").exists() and not (out / "run.json").exists()
+    assert (out / "notes.txt").read_text() == "mine\n" and (tmp_path / "escape.csv").is_file()
+
 def test_out_that_cannot_hold_results_is_refused_and_nothing_is_left(tmp_path, capsys):
     a_file = tmp_path / "f"
     a_file.write_text("x")

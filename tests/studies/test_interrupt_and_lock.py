@@ -2,6 +2,7 @@
 one writer per results folder (an OS lock, ``studies._common.lock_out``), a second run into a
 running one's folder is refused with exit 2 naming it and changes nothing there."""
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from ocp import interrupt
@@ -117,3 +119,162 @@ def test_a_run_into_a_locked_folder_is_refused_naming_the_holder_then_goes_throu
     assert proc.returncode == 0, proc.stderr
     assert (out / "table_ii.csv").is_file() and (out / "fingerprint.json").is_file()
     assert "python -m studies.cases --quick --out" in (out / _common.LOCK).read_text()  # the last writer
+
+
+# --- Ctrl-C during the final writes: all of them, then exit 130 -----------------------------
+@pytest.fixture
+def sigint_handled():
+    """Python's own SIGINT handler with ocp.interrupt's over it (a background job has SIGINT ignored)."""
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    interrupt.install()
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_a_sigint_between_two_final_writes_lets_both_happen_then_exits_130(tmp_path, capsys, sigint_handled):
+    def main(argv):
+        with interrupt.deferred_interrupt():
+            (tmp_path / "optima.csv").write_text("new\n")
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler has run: without the block KeyboardInterrupt would be raised here
+            (tmp_path / "summary.json").write_text("new\n")
+        (tmp_path / "after.txt").write_text("never\n")
+        return 0
+
+    assert _common.run_main(main, []) == 130
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["optima.csv", "summary.json"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith("interrupted; the results folder keeps what was finished")
+
+
+def _results(folder: Path) -> dict:
+    """Every result file's bytes; dot-files aside (.lock holds the last writer's pid by design)."""
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if not p.name.startswith(".")}
+
+
+@pytest.mark.slow
+def test_sigint_during_a_rerun_keeps_the_previous_results_byte_for_byte(tmp_path):
+    """A second, identical run into a finished folder recomputes everything (a category study does
+    not resume, and its fingerprint is the same, so nothing is refused); Ctrl-C in its refinement
+    leaves the first run's files exactly, none of the new ones and no temporary. Ctrl-C in a third
+    run's final writes lets them all happen first (ocp.interrupt.deferred_interrupt)."""
+    out = tmp_path / "b"
+    cmd = [sys.executable, "-u", "-m", "studies.category_b", "--quick", "--c-in", "21", "--out", str(out)]
+    first = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=900, preexec_fn=_default_sigint)
+    assert first.returncode == 0, first.stderr
+    before = _results(out)
+    assert {"fingerprint.json", "optima.csv", "summary.json", "table_iv.csv", "kinematics.csv", "run.json",
+            "fig8_optima.png", "fig9_wing.png"} <= set(before)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            preexec_fn=_default_sigint)
+    try:
+        for line in proc.stdout:
+            if line.startswith("refining"):
+                time.sleep(0.3)
+                proc.send_signal(signal.SIGINT)
+                break
+        else:
+            pytest.fail("the second run never reached the refinement")
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert _results(out) == before
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [".lock"]
+    # Ctrl-C as the final writes begin (optima.csv replaced: a new inode, its bytes may be the same):
+    # they all happen, then exit 130, so every result file is this run's
+    inodes = {name: (out / name).stat().st_ino for name in before if name != "fingerprint.json"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            preexec_fn=_default_sigint)
+    try:
+        deadline = time.monotonic() + 600
+        while (out / "optima.csv").stat().st_ino == inodes["optima.csv"] and proc.poll() is None \
+                and time.monotonic() < deadline:
+            time.sleep(0.001)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == \
+        "python -m studies.category_b: interrupted; the results folder keeps what was finished"
+    assert sorted(_results(out)) == sorted(before)
+    assert [name for name, ino in inodes.items() if (out / name).stat().st_ino == ino] == []
+
+
+# --- a sweep interrupted at random points, then resumed, is one uninterrupted sweep ---------
+def _stored_rows(path: Path) -> int:
+    """Whole data lines of a sweep.csv (the store flushes each finished case as one line)."""
+    try:
+        text = path.read_text()
+    except OSError:
+        return 0
+    return max(0, text.count("\n") - 1)
+
+
+def _sweep_frame(folder: Path, name: str = "sweep.csv") -> pd.DataFrame:
+    from ocp.parallel.grid import KEY_COLUMNS
+
+    df = pd.read_csv(folder / name)
+    return df.sort_values(list(KEY_COLUMNS)).reset_index(drop=True) if name == "sweep.csv" else df
+
+
+@pytest.mark.slow
+def test_a_sweep_interrupted_five_times_then_resumed_equals_one_uninterrupted_run(tmp_path):
+    """Five runs into B, each sent SIGINT at a seeded random point: while the workers start (no
+    row yet), mid-sweep (after this run has stored a random number of new rows: they are flushed
+    one by one as cases finish, within ~0.1 s of each other on an idle machine, so the point is
+    found by watching the file rather than by the clock), and once every case is stored (during the
+    final writes, held to their end, or after); then one run to the end. B's rows equal A's."""
+    from ocp.parallel.grid import COLUMNS, KEY_COLUMNS
+
+    def sweep(folder):
+        return subprocess.Popen([sys.executable, "-u", "-m", "studies.sweep", "--quick", "--out", str(folder)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                                preexec_fn=_default_sigint)
+
+    a, b = tmp_path / "A", tmp_path / "B"
+    ref = sweep(a)
+    _, err = ref.communicate(timeout=600)
+    assert ref.returncode == 0, err
+    n_cases = _stored_rows(a / "sweep.csv")
+    assert n_cases == 9
+    rng = random.Random(24)
+    seen = []
+    for attempt in range(5):
+        proc = sweep(b)
+        try:
+            # its first line, "sweep: 9 cases ...", comes just before run_sweep starts computing
+            assert proc.stderr.readline().startswith("sweep: 9 cases"), "the sweep did not start"
+            stored = _stored_rows(b / "sweep.csv")
+            if attempt == 0:
+                time.sleep(rng.uniform(0.0, 1.0))  # the workers take seconds to start: no row yet
+            elif stored < n_cases:
+                target = stored + rng.randint(1, max(1, n_cases - stored - 1))
+                deadline = time.monotonic() + 120
+                while _stored_rows(b / "sweep.csv") < target and proc.poll() is None and time.monotonic() < deadline:
+                    time.sleep(0.001)
+                time.sleep(rng.uniform(0.0, 0.01))
+            else:
+                time.sleep(rng.uniform(0.0, 4.0))  # the final writes (region column, figure, run.json) or after
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=120)
+        finally:
+            proc.kill()
+        assert proc.returncode in (130, 0), err  # 0: it finished before the signal
+        if proc.returncode == 130:
+            assert err.strip().splitlines()[-1] == \
+                "python -m studies.sweep: interrupted; the results folder keeps what was finished"
+        seen.append((proc.returncode, _stored_rows(b / "sweep.csv")))
+    assert seen[0] == (130, 0), seen
+    assert any(rc == 130 and 0 < n < n_cases for rc, n in seen), f"no interrupt landed mid-sweep: {seen}"
+    last = sweep(b)
+    _, err = last.communicate(timeout=600)
+    assert last.returncode == 0, err
+    ra, rb = _sweep_frame(a), _sweep_frame(b)
+    assert list(rb.columns) == list(COLUMNS) and len(rb) == n_cases
+    assert not rb.duplicated(list(KEY_COLUMNS)).any()
+    # the RK4 is deterministic: the same numbers to the last bit, the same statuses and regions
+    pd.testing.assert_frame_equal(rb, ra, check_exact=True)
+    pd.testing.assert_frame_equal(_sweep_frame(b, "regions.csv"), _sweep_frame(a, "regions.csv"), check_exact=True)

@@ -29,6 +29,13 @@ def test_quick_smoke(tmp_path, capsys):
     text = capsys.readouterr().out
     df = pd.read_csv(out / "sweep.csv")
     assert ("L = 1 contour absent" in text) == bool(df.L.max() < 1)
+    # the last line names what was written: every result file there, nothing that is not
+    last = text.strip().splitlines()[-1]
+    assert last.startswith(f"wrote {out}/")
+    named = last[len(f"wrote {out}/"):].split(", ")
+    on_disk = {p.name for p in out.iterdir() if p.is_file() and not p.name.startswith(".")}
+    assert len(named) == len(set(named)) and set(named) == on_disk - {"fingerprint.json"}
+    assert {"sweep.csv", "regions.csv", "representative.csv", "figure4.png", "run.json"} <= set(named)
 
     assert list(df.columns) == list(COLUMNS)
     assert len(df) == 9 and not df.duplicated(["k_r", "k_d", "k_s", "C_in"]).any()
@@ -222,3 +229,101 @@ def test_quick_map_of_every_insect_runs_its_model_and_records_it(tmp_path, name)
     with pytest.raises(SystemExit) as err:
         main(["--quick", "--out", str(out), "--workers", "1", *TWO_CASES])
     assert err.value.code == 2 and (out / "sweep.csv").read_text() == before
+
+
+# --- Figure 4, on a synthetic map ------------------------------------------------------
+
+def synthetic_map(L_offset=0.0):
+    """The quick grid (k_r 2, 8, 14 x k_d 70, 740, 1410), L rising with k_r across 1; one case failed."""
+    from studies.regions import region_shares
+
+    rows = []
+    for k_r in (2.0, 8.0, 14.0):
+        for k_d in (70.0, 740.0, 1410.0):
+            row = {c: np.nan for c in COLUMNS}
+            row.update(k_r=k_r, k_d=k_d, k_s=33.92, C_in=21.0, L=0.6 + 0.06 * k_r + 1e-4 * k_d + L_offset,
+                       PL=0.1 + 0.005 * k_r, status="ok", region=2 if k_r < 8 else 3 if k_d > 1000 else 1)
+            rows.append(row)
+    rows[0].update(L=np.nan, PL=np.nan, status="failed: left the model's range: stroke -251 deg", region=np.nan)
+    df = pd.DataFrame(rows, columns=list(COLUMNS))
+    shares = pd.DataFrame(region_shares([("" if pd.isna(r) else int(r)) for r in df.region]))
+    reps = paper.table_ii().reset_index()[["case", "k_r", "k_d"]]
+    return df, reps, shares
+
+
+@pytest.fixture(scope="module")
+def figure4(tmp_path_factory):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from studies.sweep import figure
+
+    df, reps, shares = synthetic_map()
+    path = tmp_path_factory.mktemp("fig4") / "figure4.png"
+    fig = figure(df, reps, shares, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    return fig, reps
+
+
+def _luminance(colour):
+    from matplotlib.colors import to_rgb
+
+    r, g, b = to_rgb(colour)
+    return 0.2126 * r + 0.7152 * g + 0.0722 * b
+
+
+def test_figure4_case_labels_are_dark_with_a_light_halo(figure4):
+    fig, reps = figure4
+    for ax in fig.axes[:2]:
+        labels = [t for t in ax.texts if t.get_text() in set(reps.case)]
+        assert sorted(t.get_text() for t in labels) == ["R1", "R2", "R3", "R4"]
+        for t in labels:
+            # white text vanished on the blank outside the map's hull; dark text needs a halo (or box)
+            # to stay readable on the map's dark end
+            assert _luminance(t.get_color()) < 0.2, t.get_text()
+            assert t.get_path_effects() or t.get_bbox_patch() is not None, t.get_text()
+
+
+def test_figure4_every_star_is_drawn_whole(figure4):
+    fig, reps = figure4
+    fig.canvas.draw()
+    for ax in fig.axes[:2]:
+        stars = [c for c in ax.collections if len(c.get_offsets()) == len(reps) and np.all(c.get_sizes() >= 100)]
+        assert len(stars) == 1
+        star = stars[0]
+        radius = np.sqrt(star.get_sizes()[0]) / 2 * fig.dpi / 72  # [px]
+        box = ax.get_window_extent()
+        for x, y in ax.transData.transform(star.get_offsets()):
+            assert box.x0 + radius <= x <= box.x1 - radius and box.y0 + radius <= y <= box.y1 - radius
+    # R2 (k_r = 14) is on the grid's top row: the view goes beyond it
+    assert fig.axes[0].get_ylim()[1] > 14.0
+
+
+def test_figure4_legend_shows_the_l1_contour_as_drawn(figure4):
+    from matplotlib.colors import to_rgba
+
+    fig, _ = figure4
+    contours = [c for c in fig.axes[0].collections if list(getattr(c, "levels", [])) == [1.0]]
+    assert len(contours) == 1
+    line = contours[0]
+    legend = fig.axes[1].get_legend()
+    labels = [t.get_text() for t in legend.get_texts()]
+    entries = [h for h, lab in zip(legend.legend_handles, labels) if lab.startswith("L = 1")]
+    assert len(entries) == 1
+    assert to_rgba(entries[0].get_color()) == to_rgba(line.get_edgecolor()[0])
+    # visible on the light end of the map: not white alone
+    assert _luminance(line.get_edgecolor()[0]) < 0.5 or line.get_path_effects()
+    assert {"failed", "region 2 (22 %)", "region 1 (44 %)"} <= set(labels)
+
+
+def test_figure4_without_an_l1_contour_says_so(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from studies.sweep import figure
+
+    df, reps, shares = synthetic_map(L_offset=-0.9)  # L < 1 everywhere
+    fig = figure(df, reps, shares, tmp_path / "f.png")
+    labels = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    assert not any(lab.startswith("L = 1") for lab in labels)
+    assert any(t.get_text().startswith("L = 1 contour absent") for t in fig.axes[0].texts)
