@@ -151,6 +151,22 @@ def build_parser():
     return parser
 
 
+DIMENSIONLESS = ("-", "")
+"""How the unit column of identified.csv and features.csv writes a dimensionless quantity."""
+
+
+def with_unit(value: str, unit: str) -> str:
+    """``value`` followed by ``unit``, or alone when the quantity is dimensionless (:data:`DIMENSIONLESS`):
+    a bare "-" after a number reads as a minus sign (``k_r = 7.99942 -``)."""
+    return value if unit.strip() in DIMENSIONLESS else f"{value} {unit.strip()}"
+
+
+def identified_line(row: dict) -> str:
+    """The console line of one :func:`identified_rows` row: value with its unit, linearized std, verdict."""
+    return (f"{row['quantity']} = {with_unit(format(row['value'], '.6g'), row['unit'])} "
+            f"(linearized std {row['std_linear']:.3g}): {row['verdict']}")
+
+
 def identified_rows(ident: Identifier, fit, idf, profiles: dict) -> list[dict]:
     rows = []
     for n in ident.theta_names:
@@ -306,34 +322,39 @@ def main(argv=None) -> int:
             profiles[n] = ident.profile(fit, n, n=points, std=idf.std[n])
     timing["profiles_s"] = time.perf_counter() - tic
     tic = time.perf_counter()
-    write_csv(pd.DataFrame(identified_rows(ident, fit, idf, profiles), columns=IDENTIFIED_COLUMNS),
-              out / "identified.csv", index=False)
-    write_csv(pd.DataFrame(feature_rows(fit), columns=FEATURE_COLUMNS), out / "features.csv", index=False)
-    write_csv(pd.DataFrame(orbit_rows(fit), columns=ORBIT_COLUMNS), out / "orbits.csv", index=False)
-    prow = [dict(quantity=n, value=g, chi2=c, delta_chi2=c - pr.best, status=s)
-            for n, pr in profiles.items() for g, c, s in zip(pr.grid, pr.chi2, pr.status)]
-    write_csv(pd.DataFrame(prow, columns=PROFILE_COLUMNS), out / "profiles.csv", index=False)
-    smax = float(idf.singular_values.max()) if idf.singular_values.size else math.nan
-    srow = [dict(index=i, singular_value=s, relative=s / smax if smax > 0 else math.nan,
-                 direction="; ".join(f"{n}:{v:+.3f}" for n, v in zip(ident.theta_names, idf.right_vectors[:, i])))
-            for i, s in enumerate(idf.singular_values[:idf.right_vectors.shape[1]])]
-    write_csv(pd.DataFrame(srow, columns=SINGULAR_COLUMNS), out / "singular_values.csv", index=False)
-    plot_wingbeats(fit, targets, out / "wingbeats.png")
-    if profiles:
-        plot_profiles(profiles, out / "profiles.png")
-    timing["outputs_s"] = time.perf_counter() - tic
-    extra = dict(timing=timing, target_file=str(path), targets=[t.name for t in targets], free=list(args.free),
-                 share=list(args.share), mesh=mesh.describe(), f_hz=morph.f, build_s=ident.build_s,
-                 nlp_cache_hit=ident.cache_hit, fit_status=fit.status, chi2=fit.chi2_checked,
-                 chi2_nlp=fit.chi2, corrections=fit.corrections, solve_s=fit.solve_s, check_s=fit.check_s,
-                 values=fit.values, singular_values=idf.singular_values.tolist(), rank=idf.rank,
-                 condition=idf.condition, verdicts={o.target: o.verdict for o in fit.orbits},
-                 starts=[dict(start=a.start, status=a.status, chi2=a.chi2_checked, values=a.values,
-                              verdicts=[o.verdict for o in a.orbits]) for a in attempts])
-    write_run_record(out, STUDY, spec=spec, analysis=analysis, solver_options=dict(tol=options.tol, max_iter=options.max_iter),
-                     started=started, extra=extra)
+    from ocp.interrupt import deferred_interrupt
+
+    # every result file, or (a Ctrl-C before this block) none: not this run's tables beside the
+    # last run's figures and run.json
+    with deferred_interrupt():
+        write_csv(pd.DataFrame(identified_rows(ident, fit, idf, profiles), columns=IDENTIFIED_COLUMNS),
+                  out / "identified.csv", index=False)
+        write_csv(pd.DataFrame(feature_rows(fit), columns=FEATURE_COLUMNS), out / "features.csv", index=False)
+        write_csv(pd.DataFrame(orbit_rows(fit), columns=ORBIT_COLUMNS), out / "orbits.csv", index=False)
+        prow = [dict(quantity=n, value=g, chi2=c, delta_chi2=c - pr.best, status=s)
+                for n, pr in profiles.items() for g, c, s in zip(pr.grid, pr.chi2, pr.status)]
+        write_csv(pd.DataFrame(prow, columns=PROFILE_COLUMNS), out / "profiles.csv", index=False)
+        smax = float(idf.singular_values.max()) if idf.singular_values.size else math.nan
+        srow = [dict(index=i, singular_value=s, relative=s / smax if smax > 0 else math.nan,
+                     direction="; ".join(f"{n}:{v:+.3f}" for n, v in zip(ident.theta_names, idf.right_vectors[:, i])))
+                for i, s in enumerate(idf.singular_values[:idf.right_vectors.shape[1]])]
+        write_csv(pd.DataFrame(srow, columns=SINGULAR_COLUMNS), out / "singular_values.csv", index=False)
+        plot_wingbeats(fit, targets, out / "wingbeats.png")
+        if profiles:
+            plot_profiles(profiles, out / "profiles.png")
+        timing["outputs_s"] = time.perf_counter() - tic
+        extra = dict(timing=timing, target_file=str(path), targets=[t.name for t in targets], free=list(args.free),
+                     share=list(args.share), mesh=mesh.describe(), f_hz=morph.f, build_s=ident.build_s,
+                     nlp_cache_hit=ident.cache_hit, fit_status=fit.status, chi2=fit.chi2_checked,
+                     chi2_nlp=fit.chi2, corrections=fit.corrections, solve_s=fit.solve_s, check_s=fit.check_s,
+                     values=fit.values, singular_values=idf.singular_values.tolist(), rank=idf.rank,
+                     condition=idf.condition, verdicts={o.target: o.verdict for o in fit.orbits},
+                     starts=[dict(start=a.start, status=a.status, chi2=a.chi2_checked, values=a.values,
+                                  verdicts=[o.verdict for o in a.orbits]) for a in attempts])
+        write_run_record(out, STUDY, spec=spec, analysis=analysis, solver_options=dict(tol=options.tol, max_iter=options.max_iter),
+                         started=started, extra=extra)
     for r in identified_rows(ident, fit, idf, profiles):
-        print(f"{r['quantity']} = {r['value']:.6g} {r['unit']} (linearized std {r['std_linear']:.3g}): {r['verdict']}")
+        print(identified_line(r))
     for r in feature_rows(fit):
         print(f"  {r['target']} {r['feature']}: target {r['target_value']:.4g} +- {r['sigma']:.3g}, fitted "
               f"{r['fitted']:.4g} (residual {r['weighted_residual']:+.2f} sigma)")
