@@ -6,11 +6,13 @@ Prints, over a subset of the paper's 1000-case grid (default 20 cases spread ove
 the per-case time of ``scipy.integrate.solve_ivp(method="RK45", rtol=1e-6, atol=1e-8)`` on
 the same model (the CasADi ODE wrapped as a numpy function), the per-case time of each lever
 of ours (CVODES BDF/Adams/functional, looser tolerance, RK4 on CasADi's virtual machine,
-RK4 compiled), each one's L and PL error against CVODES at rtol = atol = 1e-10, the
-baseline/ours ratios, and the wall time of the full 1000-case map with local worker
-processes (1 and N; with --quick, 100 cases extrapolated to 1000, said so).
-Targets: full map < 20 s wall on 2 cores; >= 100x faster per case than the baseline; L, PL
-within 1 % of the baseline.
+RK4 compiled, case by case and batched: ``SweepSimulator.run_many``), each one's L and PL
+error against CVODES at rtol = atol = 1e-10, the baseline/ours ratios, and the wall time of
+the full 1000-case map with local worker processes (1 and N; with --quick, 100 cases
+extrapolated to 1000, said so), whose rows (batched, as the sweep runs them) are compared
+with the same cases run one by one (``case_row``).
+Targets: full map <= 5 s wall on 2 cores; its rows equal to the case-by-case rows; >= 100x
+faster per case than the baseline; L, PL within 1 % of the baseline.
 """
 from __future__ import annotations
 
@@ -35,7 +37,9 @@ from dynamics import build_model  # noqa: E402
 
 from ocp import ShootingOptions, Simulator  # noqa: E402
 from ocp.parallel.grid import SweepGrid  # noqa: E402
-from ocp.parallel.sweep import run_sweep  # noqa: E402
+from ocp.parallel.grid import RESULT_COLUMNS  # noqa: E402
+from ocp.parallel.store import SweepStore  # noqa: E402
+from ocp.parallel.sweep import case_row, run_sweep  # noqa: E402
 from ocp.parallel.workers import default_workers  # noqa: E402
 from ocp.simulate.rk4 import SweepOptions, SweepSimulator  # noqa: E402
 
@@ -70,8 +74,17 @@ def time_simulator(sim, keys) -> tuple[float, list]:
     return (time.perf_counter() - tic) / len(keys), out
 
 
+def time_batched(sim, keys) -> tuple[float, list]:
+    sim.run_many([(33.92, 8, 1410, 21)])  # warm-up: builds the batch function
+    tic = time.perf_counter()
+    out = sim.run_many([(k_s, k_r, k_d, C_in) for k_r, k_d, k_s, C_in in keys])
+    return (time.perf_counter() - tic) / len(keys), out
+
+
 def rel_err(results, ref, attr) -> float:
-    return max(abs(getattr(r, attr) / getattr(q, attr) - 1) for r, q in zip(results, ref))
+    """Largest relative error over the cases where both succeeded (a failed case has no numbers)."""
+    errs = [abs(getattr(r, attr) / getattr(q, attr) - 1) for r, q in zip(results, ref) if r.success and q.success]
+    return max(errs) if errs else float("nan")
 
 
 def main(argv=None):
@@ -96,8 +109,9 @@ def main(argv=None):
 
     base = [baseline_case(model, k, shooting) for k in subset]
     t_base = float(np.mean([b["time"] for b in base]))
-    e_base_L = max(abs(b["L"] / r.L - 1) for b, r in zip(base, ref))
-    e_base_PL = max(abs(b["PL"] / r.PL - 1) for b, r in zip(base, ref))
+    both = [(b, r) for b, r in zip(base, ref) if r.success and b["ok"]]
+    e_base_L = max((abs(b["L"] / r.L - 1) for b, r in both), default=float("nan"))
+    e_base_PL = max((abs(b["PL"] / r.PL - 1) for b, r in both), default=float("nan"))
     print(f"baseline solve_ivp RK45 rtol=1e-6 atol=1e-8: {1e3 * t_base:.1f} ms/case "
           f"(mean {np.mean([b['nfev'] for b in base]):.0f} rhs evaluations); vs CVODES 1e-10: "
           f"L {e_base_L:.1e}, PL {e_base_PL:.1e}\n")
@@ -117,7 +131,8 @@ def main(argv=None):
                                                            shooting=ShootingOptions(**loose))),
         ("RK4 h=1/100, CasADi VM", SweepOptions(compile="never")),
         ("RK4 h=1/200, compiled", SweepOptions(steps_per_sample=2)),
-        ("RK4 h=1/100, compiled (sweep default)", SweepOptions()),
+        ("RK4 h=1/100, compiled, case by case", SweepOptions()),
+        ("RK4 h=1/100, compiled, batched (sweep default)", SweepOptions()),
     ]
     print(f"{'lever (in this process, one core)':42s} {'ms/case':>8s} {'x base':>7s} {'err L':>8s} {'err PL':>8s}"
           "   (errors: max relative vs CVODES 1e-10)")
@@ -127,14 +142,16 @@ def main(argv=None):
             tic = time.perf_counter()
             sim = SweepSimulator(model, replace(opts, cache_dir=cache))
             build = time.perf_counter() - tic
-            t, res = time_simulator(sim, subset)
+            t, res = (time_batched if "batched" in name else time_simulator)(sim, subset)
         extra = f"   (build incl. compile {build:.2f} s)" if sim.compiled else ""
         print(f"{name:42s} {1e3 * t:8.2f} {t_base / t:7.0f} {rel_err(res, ref, 'L'):8.1e} "
               f"{rel_err(res, ref, 'PL'):8.1e}{extra}")
         ours = (t, res)
     t_ours, res_ours = ours
-    agree_L = max(abs(r.L / b["L"] - 1) for r, b in zip(res_ours, base))
-    agree_PL = max(abs(r.PL / b["PL"] - 1) for r, b in zip(res_ours, base))
+    pairs = [(r, b) for r, b in zip(res_ours, base) if r.success and b["ok"]]
+    agree_L = max((abs(r.L / b["L"] - 1) for r, b in pairs), default=float("nan"))
+    agree_PL = max((abs(r.PL / b["PL"] - 1) for r, b in pairs), default=float("nan"))
+    print(f"({len(pairs)} of the {len(base)} subset cases succeed in both; a case out of the model's range has no L)")
     ok = agree_L < 0.01 and agree_PL < 0.01
     print(f"\nsweep default vs baseline on the subset: L within {100 * agree_L:.3f} %, PL within "
           f"{100 * agree_PL:.3f} % -> {'PASS' if ok else 'FAIL'} (target 1 %)")
@@ -142,11 +159,12 @@ def main(argv=None):
           f"{t_base / t_ours:.0f}x (target >= 100x)\n")
 
     full = cases if not args.quick else [cases[i] for i in np.linspace(0, len(cases) - 1, 100).round().astype(int)]
-    walls = {}
+    walls, maps = {}, {}
     for w in sorted({1, args.workers}):
         with tempfile.TemporaryDirectory() as tmp:
             rep = run_sweep(full, Path(tmp) / "sweep.csv", SweepOptions(), workers=w, progress=False)
-            assert rep.complete and rep.n_failed == 0, rep
+            assert rep.complete, rep
+            maps[w] = SweepStore(Path(tmp) / "sweep.csv").rows(full)
             if args.quick:
                 # start-up (spawning workers, building their simulators) is paid once, not per case
                 start = run_sweep(full[:w], Path(tmp) / "startup.csv", SweepOptions(), workers=w,
@@ -161,8 +179,26 @@ def main(argv=None):
               f"{1e3 * walls[w] / len(cases):.1f} ms/case wall, {t_base * len(cases) / walls[w]:.0f}x the "
               f"baseline's serial per-case time)")
     w = args.workers
-    print(f"\ntarget full map < 20 s on 2 cores: {walls[w]:.1f} s with {w} workers -> "
-          f"{'PASS' if walls[w] < 20 else 'FAIL'}; processes lever: {walls[1] / walls[w]:.2f}x from 1 to {w}")
+    print(f"\ntarget full map <= 5 s on 2 cores: {walls[w]:.1f} s with {w} workers -> "
+          f"{'PASS' if walls[w] <= 5 else 'FAIL'}; processes lever: {walls[1] / walls[w]:.2f}x from 1 to {w}")
+    one = SweepSimulator(model, SweepOptions())
+    tic = time.perf_counter()
+    single = [case_row(one, k) for k in full]
+    t_single = time.perf_counter() - tic
+    same = differ = 0
+    worst = 0.0
+    for a, b in zip(maps[w], single):
+        if a["status"] != b["status"]:
+            differ += 1
+            continue
+        for c in RESULT_COLUMNS:
+            x, y = float(a[c]), float(b[c])
+            if not (x == y or (np.isnan(x) and np.isnan(y))):
+                worst = max(worst, abs(x - y) / max(abs(y), 1e-300))
+        same += 1
+    print(f"map rows (batched, {w} workers) vs the same {len(full)} cases one by one in this process "
+          f"({t_single:.1f} s): {same} same status, {differ} different; largest relative difference of a "
+          f"number {worst:.1e} -> {'PASS' if differ == 0 and worst <= 1e-12 else 'FAIL'} (target: equal, 1e-12)")
     print(f"load average {os.getloadavg()[0]:.2f} at end (the machine is shared: times include others' load)")
 
 

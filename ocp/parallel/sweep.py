@@ -103,13 +103,40 @@ def run_chunk(options: SweepOptions, keys: Sequence[Sequence[float]],
         raise TypeError(f"run_chunk: spec must be a dynamics.ModelSpec, got {type(spec).__name__}")
     sim = _worker_simulator(options, spec, threading.get_ident())
     rows = []
-    for k in keys:
-        rows.append(case_row(sim, k))
+    for row in case_rows(sim, keys):
+        rows.append(row)
         if _ROW_QUEUE is not None:
             # each finished case goes to the parent now, not with its chunk: a kill of the
             # sweep then loses only the cases still running
-            _ROW_QUEUE.put(rows[-1])
+            _ROW_QUEUE.put(row)
     return rows, sim.compiled
+
+
+BATCH = 25
+"""Cases per compiled call of a batched simulator (:meth:`SweepSimulator.run_many`): large
+enough that the call, not Python, is the cost; small enough that a killed sweep loses little."""
+
+
+def case_rows(simulator: Simulator, keys: Sequence[Sequence[float]], batch: int = BATCH):
+    """Rows of ``keys`` (:func:`case_row` each), ``batch`` cases per call where the simulator
+    integrates batches in one compiled call (``SweepSimulator.batched``); yields each row.
+
+    Equal to :func:`case_row` case by case (the same samples and formulas; tested). A batch
+    that raises is redone case by case, so a failing case is still only its own row.
+    """
+    if not getattr(simulator, "batched", False):
+        for k in keys:
+            yield case_row(simulator, k)
+        return
+    for i in range(0, len(keys), batch):
+        block = keys[i:i + batch]
+        try:
+            with reraise_interrupt():
+                results = simulator.run_many([(k[2], k[0], k[1], k[3]) for k in block], batch=batch)
+        except Exception:  # noqa: BLE001 - each case then says what failed, in its own row
+            yield from (case_row(simulator, k) for k in block)
+            continue
+        yield from (result_row(k, r) for k, r in zip(block, results))
 
 
 _ROW_QUEUE = None
@@ -239,8 +266,8 @@ def run_sweep(cases: SweepGrid | Sequence[Sequence[float]], path: Path | str,
             # the workers' simulator, so that a run does not depend on the number of workers
             sim = _worker_simulator(options, spec, threading.get_ident())
             compiled = sim.compiled
-            for k in todo:
-                if store.append(case_row(sim, k)):
+            for row in case_rows(sim, todo):
+                if store.append(row):
                     bar.update()
         else:
             compiled = _pool_run(todo, options, spec, workers, store, bar, chunk_size)

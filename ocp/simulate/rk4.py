@@ -9,11 +9,13 @@ Adams) is the error-controlled alternative through the same interface.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import shutil
 import subprocess
 import tempfile
 import threading
+import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -21,7 +23,9 @@ import casadi as ca
 import numpy as np
 
 from dynamics import Model
-from ocp.simulate.shooting import ShootingOptions, Simulator
+from ocp.interrupt import reraise_interrupt
+from ocp.simulate.shooting import (MOTION_RANGE, PARAM_NAMES, ShootingOptions, SimulationResult, Simulator,
+                                   check_params)
 
 SCHEMES = ("rk4", "cvodes", "idas")
 COMPILE = ("auto", "always", "never")
@@ -119,6 +123,114 @@ class SweepSimulator(Simulator):
             return super()._build_integrator(linear_multistep_method=o.linear_multistep_method,
                                              nonlinear_solver_iteration=o.nonlinear_solver_iteration)
         return super()._build_integrator()
+
+
+    @property
+    def batched(self) -> bool:
+        """Whether :meth:`run_many` integrates a whole batch in one compiled call (RK4 with the
+        half-peak-to-peak amplitudes and the ratio-of-means PL); otherwise it runs case by case."""
+        an = self.options.analysis
+        return (self.sweep_options.scheme == "rk4" and an.amplitude_definition == "half_peak_to_peak"
+                and an.power_loading == "ratio_of_means")
+
+    def run_many(self, cases, batch: int = 50) -> list[SimulationResult]:
+        """Cycle means and amplitudes of many transients from rest, ``batch`` cases per call.
+
+        Parameters
+        ----------
+        cases : sequence of (k_s, k_r, k_d, C_in)
+        batch : int
+            Most cases per compiled call.
+
+        Returns
+        -------
+        list of SimulationResult, one per case, in order
+            The numbers of :meth:`run` from rest (L, PL, means, amplitudes, deviation
+            extremes, status) computed from the same RK4 samples by the same formulas. Where
+            :attr:`batched` holds, the results carry no trajectory (``t``, ``x`` empty) and no
+            Fourier fits, and the range check reads each angle's extremes over the averaged
+            wingbeats (a failed case's message gives the extreme, not its time). A case
+            whose samples are not all finite is rerun by :meth:`run`, whose status is the
+            reference. Bad coefficients raise ValueError before anything is integrated.
+        """
+        params = [check_params(*c) for c in cases]
+        if not self.batched:
+            return [self.run(*p) for p in params]
+        if not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise ValueError(f"batch must be a positive integer, got {batch!r}")
+        out = []
+        for i in range(0, len(params), batch):
+            block = params[i:i + batch]
+            tic = time.perf_counter()
+            rows = self._summaries(block, batch)
+            wall = (time.perf_counter() - tic) / len(block)
+            out += [self._from_summary(p, r, wall) for p, r in zip(block, rows)]
+        return out
+
+    def _summaries(self, block: list, batch: int) -> np.ndarray:
+        """``(len(block), N_SUMMARY)`` summaries of the cases of ``block`` by one call."""
+        n = len(block)
+        if getattr(self, "_batch_fns", None) is None:
+            self._batch_fns = {}
+        if n not in self._batch_fns:  # one mapped function per block size (a sweep has one or two)
+            self._batch_fns[n] = self._summary_fn().map(n)
+        x0 = np.repeat(self.model.rest_state()[:, None], n, axis=1)
+        with reraise_interrupt():
+            res = self._batch_fns[n](x0, np.array(block).T)
+        return np.array(res).T
+
+    def _summary_fn(self) -> ca.Function:
+        """``Function (x0[6], p[4]) -> s[N_SUMMARY]``: the transient and what a row reads of it.
+
+        ``s``: the quadratures at the end and at the start of the averaged wingbeats (3 + 3),
+        min and max of phi, theta, psi over the averaged wingbeats without their end point
+        (3 + 3), the angles at the end point (3), and the sum of every state sample (finite
+        exactly when, short of overflow, every sample is).
+        """
+        if getattr(self, "_summary", None) is None:
+            o = self.options
+            n = o.n_wingbeats * o.samples_per_wingbeat
+            i0 = (o.n_wingbeats - o.n_average) * o.samples_per_wingbeat
+            x0, p = ca.MX.sym("x0", 6), ca.MX.sym("p", 4)
+            sol = self._integrator(x0=x0, p=p)
+            x = ca.horzcat(x0, sol["xf"])  # samples 0..n, as Simulator.run's x
+            q = ca.horzcat(ca.MX.zeros(3, 1), sol["qf"])
+            win = x[0:3, i0:n]
+            lo = ca.vertcat(*(ca.mmin(win[r, :]) for r in range(3)))
+            hi = ca.vertcat(*(ca.mmax(win[r, :]) for r in range(3)))
+            s = ca.vertcat(q[:, n], q[:, i0], lo, hi, x[0:3, n], ca.sum1(ca.sum2(x)))
+            self._summary = ca.Function("wb_rk4_summary", [x0, p], [s])
+        return self._summary
+
+    def _from_summary(self, p: np.ndarray, s: np.ndarray, wall: float) -> SimulationResult:
+        params = dict(zip(PARAM_NAMES, p.tolist()))
+        if not np.all(np.isfinite(s)):
+            return self.run(*p)  # the reference path says exactly what went wrong
+        o, morph, an = self.options, self.model.morphology, self.options.analysis
+        q_end, q_i0, lo, hi, last = s[0:3], s[3:6], s[6:9], s[9:12], s[12:15]
+        res = SimulationResult(params, "ok", wall_time=wall, integrator="rk4")
+        for name, (row, limit) in MOTION_RANGE.items():
+            top, bottom = max(hi[row], last[row]), min(lo[row], last[row])
+            if max(abs(top), abs(bottom)) > limit:
+                if abs(top) == abs(bottom):
+                    return self.run(*p)  # which comes first decides the sign: the reference path
+                ext = top if abs(top) > abs(bottom) else bottom
+                deg = math.degrees(float(ext))
+                res.status = f"failed: left the model's range: {name} {deg:.0f} deg"
+                res.message = (f"{name} reaches {deg:.1f} deg over the averaged wingbeats, beyond "
+                               f"+-{math.degrees(limit):.0f} deg (ocp.simulate.shooting.MOTION_RANGE): the Euler "
+                               "angles no longer describe a flapping wing")
+                return res
+        # the formulas of Simulator._analyse, on the same numbers
+        means = (q_end - q_i0) / o.n_average
+        res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in means)
+        res.L = an.lift_wings * res.mean_lift / morph.weight
+        res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
+        res.deviation_min, res.deviation_max = float(lo[1]), float(hi[1])
+        res.stroke_amp, res.deviation_amp, res.rotation_amp = (float(0.5 * (hi[r] - lo[r])) for r in range(3))
+        res.in_range = True
+        res.status = str(self._outcome(res))
+        return res
 
 
 def _rk4_transient(model: Model, o: SweepOptions):

@@ -97,3 +97,60 @@ def test_run_sweep_refuses_two_different_models(tmp_path):
 
     with pytest.raises(ValueError, match="not two different models"):
         run_sweep(GRID, tmp_path / "s.csv", FAST, model=build_model(), spec=ModelSpec.for_insect("robobee"))
+
+
+def test_batched_rows_equal_case_by_case_rows():
+    from ocp.parallel.sweep import case_rows
+    sim = SweepSimulator(options=FAST)
+    keys = [(8.0, 1410.0, 33.92, 21.0), (8.0, 1e9, 33.92, 21.0), (2.0, 70.0, 33.92, 21.0),
+            (14.0, 740.0, 33.92, 21.0), (20.0, 2010.0, 33.92, 21.0)]
+    batched = list(case_rows(sim, keys, batch=2))
+    single = [case_row(sim, k) for k in keys]
+    assert len(batched) == len(keys)
+    for a, b in zip(batched, single):
+        assert a.keys() == b.keys()
+        for c in a:
+            assert a[c] == b[c] or (a[c] != a[c] and b[c] != b[c]), (c, a, b)  # NaN == NaN here
+    assert sum(r["status"] == "ok" for r in batched) >= 2 and any(r["status"] != "ok" for r in batched)
+
+
+def test_a_batch_that_raises_is_redone_case_by_case(monkeypatch):
+    from ocp.parallel.sweep import case_rows
+    sim = SweepSimulator(options=FAST)
+
+    def broken(*a, **k):
+        raise RuntimeError("batch call failed")
+    monkeypatch.setattr(sim, "run_many", broken)
+    keys = [(8.0, 1410.0, 33.92, 21.0), (14.0, 740.0, 33.92, 21.0)]
+    assert list(case_rows(sim, keys, batch=2)) == [case_row(sim, k) for k in keys]
+
+
+def test_an_undriven_case_is_a_finished_failed_row(tmp_path):
+    """C_in = 0: PL is undefined, so the row is "failed: ..." (was "ok" with PL blank, which the
+    store takes for an unfinished case: every resume computed it again)."""
+    import math
+
+    from ocp.parallel.grid import RESULT_COLUMNS
+
+    key = (8.0, 1410.0, 33.92, 0.0)
+    row = case_row(SweepSimulator(build_model(), FAST), key)
+    assert row["status"] == "failed: PL is not finite (no input power at C_in = 0)"
+    assert all(math.isnan(row[c]) for c in RESULT_COLUMNS)
+    rep = run_sweep([key], tmp_path / "s.csv", FAST, workers=1, progress=False)
+    assert rep.complete and rep.n_failed == 1
+    assert run_sweep([key], tmp_path / "s.csv", FAST, workers=1, progress=False).n_computed == 0
+
+
+def test_result_row_holds_any_simulator_to_finite_numbers():
+    import math
+
+    from ocp.parallel.sweep import result_row
+    from ocp.simulate.shooting import SimulationResult
+
+    key = (8.0, 1410.0, 33.92, 21.0)
+    res = SimulationResult({}, "ok", L=1.2, PL=math.inf, stroke_amp=1.0, rotation_amp=1.0, deviation_min=-0.1,
+                           deviation_max=0.1)
+    row = result_row(key, res)
+    assert row["status"] == "failed: PL is not finite" and math.isnan(row["L"])
+    res.PL = 0.2
+    assert result_row(key, res)["status"] == "ok" and result_row(key, res)["L"] == 1.2

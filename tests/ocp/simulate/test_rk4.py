@@ -74,3 +74,49 @@ def test_cvodes_adams_matches_bdf():
     assert bdf.success and adams.success
     assert adams.L == pytest.approx(bdf.L, rel=1e-5)
     assert adams.PL == pytest.approx(bdf.PL, rel=1e-5)
+
+
+BATCH_CASES = [(33.92, 8, 1410, 21), (33.92, 2, 70, 21), (33.92, 20, 2010, 21), (33.92, 8, 1410, 0),
+               (50.0, 14, 210, 17), (33.92, 8, 1410, 1e6), (33.92, 4, 1800, 27)]
+"""An ok case, one over the top (out of range), an undriven one, one driven to non-finite
+numbers, and others: 7 cases, so batches of 3 end padded."""
+NUMBERS = ("L", "PL", "mean_lift", "mean_power", "mean_aero_power", "stroke_amp", "rotation_amp",
+           "deviation_amp", "deviation_min", "deviation_max")
+
+
+def test_run_many_equals_run_case_by_case_to_the_bit():
+    sim = SweepSimulator(options=FAST)
+    assert sim.batched
+    many = sim.run_many(BATCH_CASES, batch=3)
+    assert len(many) == len(BATCH_CASES)
+    statuses = set()
+    for case, a in zip(BATCH_CASES, many):
+        b = sim.run(*case)
+        assert a.params == b.params
+        assert a.status == b.status, case
+        assert a.in_range == b.in_range, case
+        statuses.add(a.status.split(":")[0] + (":range" if "range" in a.status else ""))
+        for name in NUMBERS:
+            x, y = getattr(a, name), getattr(b, name)
+            assert x == y or (np.isnan(x) and np.isnan(y)), (case, name, x, y)
+    # the list covers what it claims: ok, out of range and other failures
+    assert {"ok", "failed:range", "failed"} <= statuses, statuses
+
+
+def test_run_many_without_batching_is_run():
+    from dataclasses import replace
+    from ocp.analysis import Analysis
+    sim = SweepSimulator(options=replace(FAST, shooting=replace(SHORT, analysis=Analysis(
+        amplitude_definition="first_harmonic"))))
+    assert not sim.batched  # a Fourier amplitude needs the trajectory: case by case
+    a, = sim.run_many(BATCH_CASES[:1])
+    b = sim.run(*BATCH_CASES[0])
+    assert a.stroke_amp == b.stroke_amp and a.x.shape == b.x.shape
+
+
+def test_run_many_refuses_bad_input_before_integrating():
+    sim = SweepSimulator(options=FAST)
+    with pytest.raises(ValueError, match="k_r"):
+        sim.run_many([(33.92, -1, 1410, 21)])
+    with pytest.raises(ValueError, match="batch"):
+        sim.run_many(BATCH_CASES[:1], batch=0)
