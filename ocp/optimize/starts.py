@@ -28,6 +28,10 @@ from ocp.periodic.problem import PeriodicResult
 from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
 
+FINER_RK4 = 4
+"""Step refinement of a scan transient that fixed-step RK4 lost: the scan's 100 steps per
+wingbeat blow up at k_d = 5e4, 400 are within 1e-4 of CVODES in L there (tested)."""
+
 R3_STIFFNESS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0}
 """Case R3 of Table II (Section III's insect-like motion): the first start [-]."""
 
@@ -75,6 +79,7 @@ class Starts:
         self.model, self.options, self.template = model, options, template
         self.scanner, self.scheme = self._build_scanner()
         self._fallback = None
+        self._finer = None
 
     def _build_scanner(self):
         """The scan's simulator and the scheme it runs ("rk4", "rk4 (CasADi VM)" or "cvodes")."""
@@ -119,10 +124,19 @@ class Starts:
         return rows
 
     def run(self, params: dict) -> SimulationResult:
-        """One scan transient; where fixed-step RK4 fails (e.g. blows up on category A's stiff
-        k_d = 5e4 at paper-implied amplitudes) it is rerun by CVODES, whose steps adapt."""
+        """One scan transient. Where fixed-step RK4 fails (it blows up on category A's stiff
+        k_d = 5e4, beyond its step's stability limit) it is rerun by RK4 at
+        :data:`FINER_RK4` times more steps, and where that fails too, by CVODES, whose steps
+        adapt; a motion that truly leaves the model's range fails all three."""
         res = self.scanner.run(**params)
         if res.success or self.scheme == "cvodes":
+            return res
+        if self._finer is None:
+            steps = FINER_RK4 * self.options.scan_rk4_steps_per_wingbeat // SCAN_SAMPLES_PER_WINGBEAT
+            self._finer = SweepSimulator(self.model, SweepOptions(scheme="rk4", steps_per_sample=steps,
+                                                                  shooting=self._shooting()))
+        res = self._finer.run(**params)
+        if res.success:
             return res
         if self._fallback is None:
             self._fallback = Simulator(self.model, self._shooting())

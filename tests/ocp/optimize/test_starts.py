@@ -83,3 +83,21 @@ def test_recovery_starts_from_the_transients_of_distinct_rejected_candidates(sta
     names = [s[3] for s in out]
     assert names[:2] == ["stable-branch(a)", "stable-branch(c)"]  # b is a's orbit
     assert names[-1] == "stiff-deviation" and out[-1][1]["k_d"] == 7000.0  # k_d at its Table III bound
+
+
+def test_a_scan_transient_rk4_loses_is_rerun_by_finer_rk4_and_agrees_with_cvodes():
+    """Category A's k_d = 5e4 is beyond the scan step's stability limit: the RK4 transient blows
+    up, the finer RK4 does not and lands on CVODES's cycle means; CVODES is not needed."""
+    from dynamics import build_model
+    from ocp.simulate.shooting import Simulator
+    model = build_model()
+    opts = StiffnessOptions(scan_scheme="rk4", scan_wingbeats=6, scan_average=2)
+    st = Starts(model, opts, StiffnessProblem("A", 21.0))
+    params = st.params({"k_s": 25.0, "k_r": 4.0}, 21.0)
+    assert not st.scanner.run(**params).success  # the scan's step loses it
+    res = st.run(params)
+    ref = Simulator(model, st._shooting()).run(**params)
+    assert res.success and ref.success
+    assert st._fallback is None  # CVODES was not needed
+    assert res.L == pytest.approx(ref.L, rel=1e-3)
+    assert res.PL == pytest.approx(ref.PL, rel=1e-3)
