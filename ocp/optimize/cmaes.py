@@ -1,0 +1,371 @@
+"""CMA-ES on the compiled RK4 transient: the black-box yardstick a user with the map's
+simulator would reach for, on the same :class:`~ocp.optimize.problem.StiffnessProblem`.
+
+:func:`optimize_cmaes` maximizes PL over the free stiffnesses with the covariance matrix
+adaptation evolution strategy of the ``cma`` package (optional extra ``cmaes``) and returns the
+same :class:`~ocp.optimize.problem.OptimumResult` as the collocation optimizer and the GA +
+Nelder-Mead baseline, with ``method="cma-es"``.
+
+What is shared with the GA + Nelder-Mead baseline (imported from :mod:`ocp.optimize.baseline`)
+    The unit coordinates (:class:`~ocp.optimize.baseline.UnitBox`, by name), the reduction of an
+    evaluation to its constraints and total violation ``V``
+    (:func:`~ocp.optimize.baseline.evaluate_constraints`), the feasibility rule that picks the
+    reported point (:meth:`~ocp.optimize.baseline.Evaluation.better_than`, over *every*
+    evaluation), the best-so-far ``history`` and its bookkeeping, the status text and the
+    verification of the reported point (:func:`~ocp.optimize.baseline.check_orbit`: periodic
+    orbit by CVODES single shooting from the CVODES transient's last wingbeat, Floquet
+    multipliers, transient from rest within ``transient_rtol``).
+
+Objective of one evaluation
+    The penalized ``J(u) = -PL + penalty * V`` of Nelder-Mead in the baseline (``-PL`` dropped
+    for a failed evaluation, whose ``V`` is ``FAILED_VIOLATION``), PL and the constraints measured
+    on a transient from rest integrated by :class:`ocp.simulate.rk4.SweepSimulator` (fixed-step
+    RK4, compiled C, built once with the coefficients as parameters; ~10 ms per 40-wingbeat
+    transient at 2 steps per sample, measured in batches). CMA-ES ranks candidates only, so the penalty's weight
+    decides the order of feasible and infeasible points, never the reported point (that is the
+    feasibility rule's).
+
+Why 2 RK4 steps per output sample by default (``SweepOptions(steps_per_sample=2)``)
+    Category A holds k_d at 5e4, a stiff deviation spring. With one step per sample (RK4 step
+    0.01 wingbeat) the explicit scheme leaves its stability region on much of that box: 8, 22
+    and 51 of 200 uniform (k_s, k_r) points went non-finite at C_in = 17, 21 and 27, among them
+    the region of category A's optimum at C_in = 21 (measured on the default model). With two
+    steps 2 of those 600 points failed (both at k_r ~ 2), and PL agreed with CVODES (rtol 1e-8)
+    to better than 1e-5 relative at the points compared. A transient RK4 still fails is rerun
+    by CVODES (``cvodes_fallback``), as the collocation optimizer's coarse scan does.
+
+Bounds and budget
+    cma's ``bounds=[0, 1]`` (its boundary transformation: every candidate lies in the box).
+    The run stops at cma's own termination criteria, at ``max_evaluations`` evaluations or
+    after ``max_wall_s`` of wall time, whichever comes first. Candidates are measured in batches
+    of at most :data:`BATCH` (one compiled call of ``SweepSimulator.run_many`` where the analysis
+    allows it), the budgets checked before each: ``max_evaluations`` is never exceeded, the wall
+    time by at most one batch's (~0.2 s). A generation cut short is not told to cma; its
+    evaluations still count for the reported point. ``restarts > 0``
+    restarts a terminated run (IPOP: population doubled each time, from a uniform random point
+    of the box drawn by the run's generator) while budget is left.
+
+Randomness
+    Every normal sample comes from a local ``numpy.random.Generator`` seeded by
+    ``CMAESOptions.seed`` (cma's ``randn`` option); numpy's global random state is neither
+    seeded nor read, and the same seed repeats a run exactly.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ocp.interrupt import interruptible
+from ocp.optimize.baseline import (GANelderMeadOptions, Measurement, TransientObjective, UnitBox, _as_dict,
+                                   _Evaluations, _judge_orbit, _status)
+from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.problem import OptimumResult, StiffnessProblem
+from ocp.optimize.starts import R3_STIFFNESS
+from ocp.simulate.rk4 import SweepOptions
+
+METHOD = "cma-es"
+BATCH = 16
+"""Most candidates measured per call between two budget checks."""
+
+
+def _require_cma():
+    """The ``cma`` module, or an ImportError naming the extra to install."""
+    try:
+        import cma
+    except ImportError as err:
+        raise ImportError("the CMA-ES method needs cma: pip install 'wingbeat[cmaes]' (or pip install cma); "
+                          f"import failed with: {err}") from err
+    return cma
+
+
+@dataclass(frozen=True)
+class CMAESOptions:
+    """Start, budget and objective of the CMA-ES method.
+
+    Attributes
+    ----------
+    sigma0 : float
+        Initial step size, in unit coordinates (fraction of each stiffness's range) [-].
+    seed : int
+        Seed of the run's random generator; the same seed repeats a run exactly.
+    max_evaluations : int
+        Largest number of model evaluations (transients), restarts included.
+    max_wall_s : float
+        Wall-time budget of the search [s] (``math.inf``: none); the verification of the
+        reported point comes after it and is not counted in it.
+    popsize : int, optional
+        Candidates per generation (default cma's ``4 + floor(3 ln n)``: 6 in category A, 7 in B).
+    restarts : int
+        IPOP restarts after cma's termination while budget is left (0: one run).
+    tolx : float
+        cma's termination on the step size, in unit coordinates [-].
+    tolfun : float
+        cma's termination on the spread of the penalized objective [s/m].
+    penalty : float
+        Weight ``mu`` of the total violation in ``-PL + mu * V`` [s/m] (default the baseline's
+        Nelder-Mead weight, ``GANelderMeadOptions.penalty``).
+    sweep : SweepOptions
+        The transient of one evaluation (default RK4, 2 steps per output sample, compiled C;
+        40 wingbeats, the last 10 averaged; see the module docstring). Its ``shooting`` is
+        also the CVODES transient of the fallback and of the verification.
+    cvodes_fallback : bool
+        Rerun a transient the RK4 scheme failed by CVODES (``sweep.shooting``'s tolerances).
+    orbit_check : bool
+        Verify the reported point (:func:`ocp.optimize.baseline.check_orbit`).
+    stability_margin : float
+        The orbit counts as stable when max |mu| <= 1 - stability_margin [-].
+    transient_rtol : float
+        Largest relative difference of the CVODES transient's L and PL from the orbit's [-].
+    amplitude_bound : float
+        Table III bound on the amplitudes [rad] (default pi/2, the collocation optimizer's).
+    """
+
+    sigma0: float = 0.25
+    seed: int = 0
+    max_evaluations: int = 3000
+    max_wall_s: float = 600.0
+    popsize: int | None = None
+    restarts: int = 0
+    tolx: float = 1e-6
+    tolfun: float = 1e-9
+    penalty: float = GANelderMeadOptions.penalty
+    sweep: SweepOptions = field(default_factory=lambda: SweepOptions(steps_per_sample=2))
+    cvodes_fallback: bool = True
+    orbit_check: bool = True
+    stability_margin: float = StiffnessOptions.stability_margin
+    transient_rtol: float = StiffnessOptions.transient_rtol
+    amplitude_bound: float = StiffnessOptions.amplitude_bound
+
+    def __post_init__(self):
+        if not (math.isfinite(self.sigma0) and 0 < self.sigma0 <= 1):
+            raise ValueError(f"CMAESOptions.sigma0 must lie in (0, 1] (unit coordinates), got {self.sigma0!r}")
+        if not isinstance(self.seed, (int, np.integer)):
+            raise ValueError(f"CMAESOptions.seed must be an integer, got {self.seed!r}")
+        for name, lo in (("max_evaluations", 1), ("restarts", 0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= lo):
+                raise ValueError(f"CMAESOptions.{name} must be an integer >= {lo}, got {v!r}")
+        if self.popsize is not None and not (isinstance(self.popsize, (int, np.integer)) and self.popsize >= 2):
+            raise ValueError(f"CMAESOptions.popsize must be None or an integer >= 2, got {self.popsize!r}")
+        if not (self.max_wall_s > 0):  # inf allowed, nan refused
+            raise ValueError(f"CMAESOptions.max_wall_s must be > 0 [s] (math.inf: no limit), got {self.max_wall_s!r}")
+        for name in ("tolx", "tolfun", "penalty"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"CMAESOptions.{name} must be a positive finite number, got {v!r}")
+        if not isinstance(self.sweep, SweepOptions):
+            raise ValueError("CMAESOptions.sweep must be a SweepOptions")
+        if not (0 < self.amplitude_bound <= math.pi):
+            raise ValueError(f"CMAESOptions.amplitude_bound must lie in (0, pi] [rad], got {self.amplitude_bound!r}")
+        if not 0 <= self.stability_margin < 1:
+            raise ValueError(f"CMAESOptions.stability_margin must lie in [0, 1), got {self.stability_margin!r}")
+        if not (math.isfinite(self.transient_rtol) and self.transient_rtol > 0):
+            raise ValueError(f"CMAESOptions.transient_rtol must be a positive number, got {self.transient_rtol!r}")
+
+    @property
+    def shooting(self):
+        """The CVODES transient of the fallback and of the verification (``sweep.shooting``)."""
+        return self.sweep.shooting
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class SweepObjective:
+    """One evaluation: the compiled RK4 transient from rest, CVODES where RK4 fails.
+
+    Parameters
+    ----------
+    options : CMAESOptions
+    model : dynamics.Model, optional
+        Default ``ModelSpec().build()``; the RK4 and the CVODES transients share it.
+
+    Attributes
+    ----------
+    simulator : ocp.simulate.rk4.SweepSimulator
+        Built once, the coefficients as parameters.
+    cvodes : TransientObjective
+        The CVODES transient (``options.shooting``): the fallback and the verification's
+        (built on first use).
+    n_fallback : int
+        Transients RK4 failed and CVODES reran.
+    """
+
+    def __init__(self, options: CMAESOptions, model=None):
+        from dynamics import ModelSpec
+        from ocp.simulate.rk4 import SweepSimulator
+
+        model = model if model is not None else ModelSpec().build()
+        self.simulator = SweepSimulator(model, options.sweep)
+        self.cvodes = TransientObjective(options.shooting, model)
+        self.fallback = options.cvodes_fallback and options.sweep.scheme == "rk4"
+        self.n_fallback = 0
+        self._ready: dict[tuple, Measurement] = {}
+
+    @staticmethod
+    def _key(params: dict) -> tuple:
+        return tuple(float(params[n]) for n in ("k_s", "k_r", "k_d", "C_in"))
+
+    def _checked(self, params: dict, res) -> Measurement:
+        if res.status == "ok" or not self.fallback:
+            return res
+        self.n_fallback += 1
+        return self.cvodes(params)
+
+    def prefetch(self, params: list[dict]) -> None:
+        """Measure a batch at once, for the next calls with the same params.
+
+        A simulator with a batched path (``SweepSimulator.run_many``: the RK4 transients of
+        the batch in one compiled call, cycle means and amplitudes by the same formulas as
+        :meth:`__call__`'s, no Fourier fits, about half the time per case) uses it; otherwise
+        this does nothing and each call runs its own transient.
+        """
+        self._ready = {}  # what an earlier batch left (a point evaluated before) is not kept
+        if not params or not getattr(self.simulator, "batched", False):
+            return
+        cases = [self._key(p) for p in params]
+        for p, k, res in zip(params, cases, self.simulator.run_many(cases, batch=len(cases))):
+            self._ready[k] = self._checked(p, res)
+
+    def __call__(self, params: dict) -> Measurement:
+        """The transient for ``params`` = k_s, k_r, k_d, C_in (a prefetched one when there is one)."""
+        ready = self._ready.pop(self._key(params), None)
+        if ready is not None:
+            return ready
+        res = self.simulator.run(params["k_s"], params["k_r"], params["k_d"], params["C_in"])
+        return self._checked(params, res)
+
+
+def start_point(problem: StiffnessProblem, box: UnitBox) -> np.ndarray:
+    """Unit coordinates of Table II's R3 stiffnesses (k_d fixed where the problem fixes it), in the box."""
+    return np.clip(box.unit(R3_STIFFNESS), 0.0, 1.0)
+
+
+@interruptible  # Ctrl-C stops the run; the caller reads a RuntimeError as a failed C_in
+def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = None, model=None,
+                   progress: Callable[[str], None] | None = None, *,
+                   objective: Callable[[dict], Measurement] | None = None,
+                   amplitude_bound: float | None = None, case: str | None = None) -> OptimumResult:
+    """Maximize PL by CMA-ES from R3 on the RK4 transient, then verify the reported point.
+
+    Parameters
+    ----------
+    problem : StiffnessProblem
+    options : CMAESOptions, optional
+    model : dynamics.Model, optional
+        Model of the transients (default ``ModelSpec().build()``).
+    progress : callable, optional
+        Called with one line of text after each (re)start's run.
+    objective : callable, optional
+        Hook replacing the transient: ``objective(params) -> Measurement`` with params the
+        dict k_s, k_r, k_d, C_in. Its result is not verified (no model to find the orbit with).
+    amplitude_bound : float, optional
+        Amplitude bound [rad]; default ``options.amplitude_bound``.
+    case : str, optional
+        Row name; default ``problem.default_case``.
+
+    Returns
+    -------
+    OptimumResult
+        ``method="cma-es"``; k_s, k_r, k_d, PL, L and amplitudes of the best evaluation by the
+        feasibility rule (PL and L of its RK4 transient); PL_transient/L_transient those of the
+        verification's CVODES transient (the RK4 ones when not verified); ``n_evaluations``
+        (model evaluations, repeats not counted), ``solve_s`` (wall time [s], the verification
+        included), ``history`` (best-so-far ``(wall_s, n_evaluations, PL, L, feasible)``, wall
+        from this call's start), ``stable`` and ``max_floquet_modulus`` of the verified orbit
+        (None and NaN when not assessed); ``status`` "ok", "infeasible: ..." or "failed: ..."
+        (``ocp.status``); in ``extra`` ``best``, ``n_failed``, ``options``, ``amplitude_bound``,
+        ``orbit`` (:func:`~ocp.optimize.baseline.check_orbit`'s summary), ``orbit_result`` and the
+        split ``optimize_s`` / ``check_s`` [s]; ``message`` says why each run stopped.
+    """
+    cma = _require_cma()
+    tic = time.perf_counter()  # after the import: cma's first import alone can take seconds
+    options = options or CMAESOptions()
+    if amplitude_bound is None:
+        amplitude_bound = options.amplitude_bound
+    box = UnitBox(problem)
+    say = progress or (lambda line: None)
+    case = case or problem.default_case
+    sweep = None
+    if objective is None:
+        objective = sweep = SweepObjective(options, model)
+    evals = _Evaluations(problem, box, objective, amplitude_bound, None, progress)
+    evals.tic = tic  # history times from this call's start, the simulator's build included
+    mu = options.penalty
+    rng = np.random.default_rng(int(options.seed))
+
+    def penalized(ev) -> float:
+        return (0.0 if ev.status != "ok" else -ev.PL) + mu * ev.violation
+
+    def out_of_budget() -> str:
+        if evals.n >= options.max_evaluations:
+            return f"max_evaluations = {options.max_evaluations}"
+        if evals.n and time.perf_counter() - tic >= options.max_wall_s:  # never before the first batch
+            return f"max_wall_s = {options.max_wall_s:g} s"
+        return ""
+
+    x0, popsize, stops, budget = start_point(problem, box), options.popsize, [], ""
+    for run in range(options.restarts + 1):
+        opts = {"bounds": [0.0, 1.0], "randn": lambda *shape: rng.standard_normal(shape), "seed": math.nan,
+                "verbose": -9, "tolx": options.tolx, "tolfun": options.tolfun, "maxfevals": math.inf}
+        if popsize is not None:
+            opts["popsize"] = int(popsize)
+        es = cma.CMAEvolutionStrategy(list(x0), options.sigma0, opts)
+        n0 = evals.n
+        while not es.stop() and not budget:
+            X = es.ask()
+            f = []
+            for i in range(0, len(X), BATCH):
+                budget = out_of_budget()
+                if budget:
+                    break
+                chunk = X[i:i + BATCH][:options.max_evaluations - evals.n]
+                if sweep is not None:
+                    sweep.prefetch([problem.full_params(box.values(x)) for x in chunk])
+                f += [penalized(ev) for ev in evals(np.array(chunk))]
+            if len(f) < len(X):
+                budget = budget or out_of_budget()
+                break  # a generation cut short by the budget is not told: cma needs all of it
+            es.tell(X, f)
+        why = f"budget ({budget})" if budget else ", ".join(f"{k} {v:g}" if isinstance(v, float) else str(k)
+                                                            for k, v in es.stop().items())
+        stops.append(f"run {run} (popsize {es.popsize}, {evals.n - n0} evaluations): {why}")
+        b = evals.best
+        say(f"{case} cma-es run {run}: popsize {es.popsize}, {evals.n - n0} evaluations, stopped on {why}; "
+            f"best PL = {b.PL:.5g}, L = {b.L:.4g}, feasible = {b.feasible}")
+        budget = budget or out_of_budget()
+        if budget:
+            break
+        # IPOP: a larger population from a fresh point of the box
+        popsize, x0 = 2 * es.popsize, rng.uniform(0.0, 1.0, box.n)
+
+    best = evals.best
+    status = _status(best, problem, amplitude_bound)
+    full = problem.full_params(best.values)
+    res = OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
+                        status=status, k_s=full["k_s"], k_r=full["k_r"], k_d=full["k_d"], PL=best.PL, L=best.L,
+                        stroke_amp_deg=math.degrees(best.amplitudes["stroke_amp"]),
+                        rotation_amp_deg=math.degrees(best.amplitudes["rotation_amp"]),
+                        deviation_amp_deg=math.degrees(best.amplitudes["deviation_amp"]),
+                        PL_transient=best.PL, L_transient=best.L,
+                        starts=f"R3, sigma0 {options.sigma0:g} (seed {options.seed})"
+                               + (f", {len(stops) - 1} restart(s)" if len(stops) > 1 else ""),
+                        solve_s=time.perf_counter() - tic, n_evaluations=evals.n, history=list(evals.history))
+    fallback = f", {sweep.n_fallback} rerun by CVODES after RK4 failed" if sweep is not None else ""
+    res.message = f"{evals.n} evaluations ({evals.n_failed} failed{fallback}); " + "; ".join(stops)
+    res.extra = dict(best=_as_dict(best, problem), n_failed=evals.n_failed, options=options.as_dict(),
+                     amplitude_bound=amplitude_bound)
+    optimize_s = time.perf_counter() - tic
+    # verified as the GA's optimum is: the CVODES transient, its orbit by shooting, Floquet
+    _judge_orbit(res, full, sweep.cvodes if sweep is not None else objective, options)
+    orbit = res.extra["orbit"]
+    if orbit.get("accepted") is not None and math.isfinite(orbit.get("PL_transient", math.nan)):
+        res.PL_transient, res.L_transient = float(orbit["PL_transient"]), float(orbit["L_transient"])
+    res.confirm_ok()  # the orbit's multipliers are reported now (as the GA's)
+    res.solve_s = time.perf_counter() - tic
+    res.extra.update(optimize_s=optimize_s, check_s=res.solve_s - optimize_s)
+    return res
