@@ -175,7 +175,9 @@ class PrescribedPeriodic:
         if not tr.in_range:
             return PrescribedOrbit(Outcome(Status.FAILED, f"transient: {tr.status}"), params, tr)
         res = self.solver.solve(*pv, guess=tr.last_cycles(1))
-        if not res.success:
+        # its motion is what counts: PL of the periodic solve divides by the drive's power, which
+        # is 0 at C_in = 0 where a prescribed joint drives the wing (PL is computed below)
+        if not res.in_range:
             return PrescribedOrbit(Outcome(Status.FAILED, str(res.status).partition(": ")[2] or str(res.status)),
                                    params, tr)
         x0 = self.solver.start_state(res)

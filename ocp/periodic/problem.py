@@ -59,7 +59,8 @@ from ocp.analysis import Analysis
 from ocp.interrupt import interruptible, reraise_interrupt
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.packing import NamedVector
-from ocp.simulate.shooting import ShootingOptions, Simulator, check_params
+from ocp.simulate.shooting import ShootingOptions, Simulator, check_params, outside_range
+from ocp.status import finite_outcome
 
 ANGLES = {"phi": 0, "theta": 1, "psi": 2}
 """Angle name -> state row."""
@@ -186,7 +187,13 @@ class PeriodicResult:
         Ipopt's own ``return_status`` ("Solve_Succeeded", "Maximum_Iterations_Exceeded", ...),
         or "" when the solver raised.
     success : bool
-        Ipopt succeeded AND the CVODES check integrated (when checked).
+        Ipopt succeeded, the CVODES check integrated (when checked), the orbit stays inside
+        ``ocp.simulate.shooting.MOTION_RANGE`` and every number below is finite.
+    in_range : bool
+        The orbit is a flapping wing (Ipopt succeeded, finite, checked when asked, inside
+        MOTION_RANGE) even where a number derived from it is undefined: PL at C_in = 0 (the
+        status then says "failed: PL is not finite (no input power at C_in = 0)"), whose
+        motion a prescribed joint may drive (``ocp.prescribed``).
     iterations : int
     solve_s : float
         Wall time of the Ipopt call [s] (the guess and the checks excluded).
@@ -254,6 +261,7 @@ class PeriodicResult:
     transcription: dict = field(default_factory=dict)
     ipopt_success: bool = False
     solver_status: str = ""
+    in_range: bool = False
 
     @property
     def x0(self) -> np.ndarray:
@@ -712,10 +720,28 @@ class PeriodicSolver:
             return res
         self._fill(res, sol, params, check)
         if res.success:
-            res.status = "ok"
+            self._judge_numbers(res, check)
         elif res.ipopt_success and res.status == f"failed: {why}":
             res.status = "failed: non-finite trajectory"
         return res
+
+    @staticmethod
+    def _judge_numbers(res: PeriodicResult, check: bool):
+        """Status of a converged, finite orbit: out of the model's range, a reported number that
+        is not finite, or ok (ocp.status.finite_outcome)."""
+        left = outside_range(res.t, res.x)
+        if left:
+            res.status, res.success = f"failed: left the model's range: {left[0]}", False
+            return
+        res.in_range = True
+        numbers = {n: getattr(res, n) for n in ("L", "PL", "mean_lift", "mean_power", "mean_aero_power")}
+        if check:
+            numbers["periodicity residual"] = res.periodicity_residual
+        why = ""
+        if not math.isfinite(res.PL) and res.mean_power == 0:
+            why = "no input power at C_in = 0" if res.params.get("C_in") == 0 else "no input power"
+        outcome = finite_outcome(numbers, why)
+        res.status, res.success = str(outcome), outcome.ok
 
     def _fill(self, res: PeriodicResult, sol, params, check):
         wv = np.array(sol["x"]).ravel()

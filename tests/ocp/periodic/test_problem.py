@@ -313,3 +313,20 @@ def test_one_nlp_of_several_objectives_solves_each_like_its_own(literal):
         both.view("feasibility")
     with pytest.raises(ValueError, match="distinct objectives"):
         PeriodicProblem(literal, objective=("max_L", "max_L"))
+
+
+def test_an_undriven_orbit_is_in_range_but_not_ok(coarse):
+    """C_in = 0: the orbit is the wing at rest, a motion in range, but with no input power PL is
+    undefined; "ok" beside PL = nan would be read as a value."""
+    res = coarse.solve(k_s=33.92, k_r=8, k_d=1410, C_in=0.0, guess="harmonic")
+    assert res.ipopt_success and res.in_range and not res.success
+    assert res.status == "failed: PL is not finite (no input power at C_in = 0)"
+    assert np.max(np.abs(res.x - res.x[:, :1])) < 1e-6  # at rest (a static deflection under gravity)
+
+
+def test_an_orbit_outside_the_models_range_is_not_ok(coarse, monkeypatch):
+    from ocp.periodic import problem
+    monkeypatch.setattr(problem, "outside_range", lambda t, x: ("stroke 200 deg", "beyond +-180 deg"))
+    res = coarse.solve(**{**R3, "k_s": 33.92})
+    assert res.ipopt_success and not res.in_range and not res.success
+    assert res.status == "failed: left the model's range: stroke 200 deg"
