@@ -47,6 +47,14 @@ class Outcome:
     def __str__(self) -> str:
         return self.status.value + (f": {self.reason}" if self.reason else "")
 
+    @classmethod
+    def parse(cls, text) -> "Outcome | None":
+        """The outcome a status text ``"kind"`` or ``"kind: reason"`` says; None for any other text."""
+        kind = Status.parse(text)
+        if kind is None:
+            return None
+        return cls(kind, text.split(":", 1)[1].strip() if ":" in text else "")
+
 
 def _finite(value) -> bool:
     if isinstance(value, (np.ndarray, list, tuple)):

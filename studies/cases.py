@@ -32,6 +32,7 @@ from dynamics.geometry import chord_snapshots, tip_path
 from ocp import ShootingOptions, SimulationResult, Simulator
 from ocp.analysis import Analysis
 from ocp.interrupt import deferred_interrupt
+from ocp.status import Outcome, Status
 from ocp.simulate.shooting import INTEGRATORS
 
 from . import paper
@@ -153,8 +154,8 @@ def _snapshot_indices(options: ShootingOptions) -> np.ndarray:
 
 def _failure(run: CaseRun) -> str:
     """Why ``run`` failed, for a reader: its status without the leading ``"failed: "``."""
-    status = run.status
-    return status[len("failed: "):] if status.startswith("failed: ") else status
+    outcome = Outcome.parse(run.status)
+    return outcome.reason if outcome is not None and outcome.status is Status.FAILED and outcome.reason else run.status
 
 
 def _mark_failed(ax, run: CaseRun, title: str | None = None, top: bool = False, **title_kw):

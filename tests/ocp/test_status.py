@@ -20,3 +20,11 @@ def test_finite_outcome_names_every_number_that_is_not_finite():
     assert str(finite_outcome({"L": math.inf, "PL": 0.2, "x": np.r_[1.0, np.nan], "y": None})) == \
         "failed: L, x, y are not finite"
     assert Status.parse(str(finite_outcome({"PL": math.nan}))) is Status.FAILED
+
+
+def test_an_outcome_reads_back_from_its_text():
+    from ocp.status import Outcome, Status
+    for o in (Outcome(Status.OK), Outcome(Status.FAILED, "left the model's range: stroke -251 deg"),
+              Outcome(Status.INFEASIBLE, "max L = 0.9 < 1")):
+        assert Outcome.parse(str(o)) == o
+    assert Outcome.parse("Solve_Succeeded") is None and Outcome.parse(None) is None
