@@ -21,6 +21,8 @@ import itertools
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from dynamics import Model
 from ocp.optimize.options import SCAN_SAMPLES_PER_WINGBEAT, StiffnessOptions
 from ocp.optimize.problem import StiffnessProblem
@@ -126,8 +128,9 @@ class Starts:
     def run(self, params: dict) -> SimulationResult:
         """One scan transient. Where fixed-step RK4 fails (it blows up on category A's stiff
         k_d = 5e4, beyond its step's stability limit) it is rerun by RK4 at
-        :data:`FINER_RK4` times more steps, and where that fails too, by CVODES, whose steps
-        adapt; a motion that truly leaves the model's range fails all three."""
+        :data:`FINER_RK4` times more steps. Where that one blows up too (a state not finite), it
+        is rerun by CVODES, whose steps adapt; a finite motion that leaves the model's range at
+        the finer step is reported as it is."""
         res = self.scanner.run(**params)
         if res.success or self.scheme == "cvodes":
             return res
@@ -136,7 +139,9 @@ class Starts:
             self._finer = SweepSimulator(self.model, SweepOptions(scheme="rk4", steps_per_sample=steps,
                                                                   shooting=self._shooting()))
         res = self._finer.run(**params)
-        if res.success:
+        # a finite motion that leaves the model's range at 4x the steps is the motion's, not the
+        # step's (CVODES agreed on all 6 such points of category B's scan at C_in = 21)
+        if res.success or (res.x.size and np.all(np.isfinite(res.x))):
             return res
         if self._fallback is None:
             self._fallback = Simulator(self.model, self._shooting())

@@ -101,3 +101,18 @@ def test_a_scan_transient_rk4_loses_is_rerun_by_finer_rk4_and_agrees_with_cvodes
     assert st._fallback is None  # CVODES was not needed
     assert res.L == pytest.approx(ref.L, rel=1e-3)
     assert res.PL == pytest.approx(ref.PL, rel=1e-3)
+
+
+def test_a_motion_that_leaves_the_range_at_the_finer_step_is_not_rerun_by_cvodes():
+    """k_s = 25, k_r = 4, k_d = 50 strokes over the top (category B, C_in = 21): RK4, the finer
+    RK4 and CVODES all say so; the scan takes the finer RK4's word for it."""
+    from dynamics import build_model
+    from ocp.simulate.shooting import Simulator
+    model = build_model()
+    opts = StiffnessOptions(scan_scheme="rk4", scan_wingbeats=6, scan_average=2)
+    st = Starts(model, opts, StiffnessProblem("B", 21.0))
+    params = st.params({"k_s": 25.0, "k_r": 4.0, "k_d": 50.0}, 21.0)
+    res = st.run(params)
+    assert "left the model's range: stroke" in res.status
+    assert st._fallback is None
+    assert "left the model's range: stroke" in Simulator(model, st._shooting()).run(**params).status
