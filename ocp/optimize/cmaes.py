@@ -20,8 +20,8 @@ Objective of one evaluation
     The penalized ``J(u) = -PL + penalty * V`` of Nelder-Mead in the baseline (``-PL`` dropped
     for a failed evaluation, whose ``V`` is ``FAILED_VIOLATION``), PL and the constraints measured
     on a transient from rest integrated by :class:`ocp.simulate.rk4.SweepSimulator` (fixed-step
-    RK4, compiled C, built once with the coefficients as parameters; ~10 ms per 40-wingbeat
-    transient at 2 steps per sample, measured in batches). CMA-ES ranks candidates only, so the penalty's weight
+    RK4, compiled C, built once with the coefficients as parameters, measured in batches).
+    CMA-ES ranks candidates only, so the penalty's weight
     decides the order of feasible and infeasible points, never the reported point (that is the
     feasibility rule's).
 
@@ -40,7 +40,7 @@ Bounds and budget
     after ``max_wall_s`` of wall time, whichever comes first. Candidates are measured in batches
     of at most :data:`BATCH` (one compiled call of ``SweepSimulator.run_many`` where the analysis
     allows it), the budgets checked before each: ``max_evaluations`` is never exceeded, the wall
-    time by at most one batch's (~0.2 s). A generation cut short is not told to cma; its
+    time by at most one batch's. A generation cut short is not told to cma; its
     evaluations still count for the reported point. ``restarts > 0``
     restarts a terminated run (IPOP: population doubled each time, from a uniform random point
     of the box drawn by the run's generator) while budget is left.
