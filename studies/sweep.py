@@ -331,15 +331,15 @@ def main(argv=None) -> int:
             if ok.L.max() < 1:
                 print("L = 1 contour absent: no case lifts the weight (the paper's Figure 4 has L up to ~1.6)")
         print("regions (" + REGION_RULE + "):")
-        print(shares.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-        print("representative cases, ours vs Table II (paper region i = case Ri):")
+        print(shares.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
+        print("representative cases, ours vs Table II (paper region i = case Ri; '-': no number, e.g. a failed case):")
         cols = ["case", "k_r", "k_d", "on_grid", "L", "L_paper", "L_diff", "PL", "PL_paper", "PL_diff",
                 "region", "region_paper"]
-        print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
         angles = ["case"] + [f"{c}{s}" for c in ("stroke_amp_deg", "rotation_amp_deg", "deviation_max_deg")
                              for s in ("", "_paper")]
         print("angles [deg], ours vs Section III (R1: rotation beyond 120 deg, deviation 17.3 to 49 deg):")
-        print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+        print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}", na_rep="-"))
         write_run_record(out, STUDY, spec=args.spec, analysis=options.shooting.analysis, solver_options=options.as_dict(),
                          started=started, extra={
                              "grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},

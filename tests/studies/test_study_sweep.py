@@ -36,6 +36,8 @@ def test_quick_smoke(tmp_path, capsys):
     on_disk = {p.name for p in out.iterdir() if p.is_file() and not p.name.startswith(".")}
     assert len(named) == len(set(named)) and set(named) == on_disk - {"fingerprint.json"}
     assert {"sweep.csv", "regions.csv", "representative.csv", "figure4.png", "run.json"} <= set(named)
+    # a failed representative case (R1 leaves the model's range) prints '-', not nan
+    assert "NaN" not in text and " nan " not in text
 
     assert list(df.columns) == list(COLUMNS)
     assert len(df) == 9 and not df.duplicated(["k_r", "k_d", "k_s", "C_in"]).any()
