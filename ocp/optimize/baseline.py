@@ -377,7 +377,7 @@ class _Evaluations:
         todo_values = [dict(zip(self.box.names, k)) for k in todo]
         params = [self.problem.full_params(v) for v in todo_values]
         if self.pool is not None and len(params) > 1:
-            measured = self.pool.run([("measure", (p,)) for p in params])
+            measured = self.pool.run([(_Measuring.measure, (p,)) for p in params])
         else:
             measured = [Measured.of(self.objective(p)) for p in params]
         wall = time.perf_counter() - self.tic

@@ -153,7 +153,8 @@ class StartSolvers:
         except (RuntimeError, ValueError) as err:
             return PeriodicResult(status=f"failed: {err}", params=params)
 
-    # what workers are asked for by name (ocp.parallel.workers.SideBySide)
+    # attempt, verify and refine are what the optimizer's SideBySide calls run, in a worker or
+    # here: (StartSolvers.verify, args) calls, the unbound method pickled by its qualified name
     def verify(self, objective: str, result: PeriodicResult) -> Verification:
         """:meth:`ocp.optimize.checks.Checks.verify`."""
         return self.checks.verify(objective, result)

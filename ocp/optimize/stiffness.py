@@ -179,7 +179,7 @@ class StiffnessOptimizer:
 
     def _attempts(self, starts: list[tuple]) -> list[Attempt]:
         """Run ``(objective, params, guess, start name)`` starts side by side (``options.workers``)."""
-        return self._side.run([("attempt", s) for s in starts])
+        return self._side.run([(StartSolvers.attempt, s) for s in starts])
 
     # --- the optimization ---------------------------------------------------------------
     @interruptible  # Ctrl-C anywhere in it stops the run: callers read a RuntimeError as a failed C_in
@@ -316,7 +316,8 @@ class StiffnessOptimizer:
                 else:
                     batch = [b for b in ranked[i:] if b.verification is None][:batch_size]
                     t_verify = time.perf_counter()
-                    for b, v in zip(batch, self._side.run([("verify", (objective, b.result)) for b in batch])):
+                    verdicts = self._side.run([(StartSolvers.verify, (objective, b.result)) for b in batch])
+                    for b, v in zip(batch, verdicts):
                         b.verification = v
                     self._verify_s += time.perf_counter() - t_verify
             if a.verification.accepted:
@@ -460,9 +461,9 @@ class StiffnessOptimizer:
         # has one active, its exact orbit at fixed stiffnesses is tried first, then shooting
         # between the stroke reversals, which carries the stroke's bound (Checks.refine). An
         # optimum of the constrained NLP with every bound inactive is one of the NLP without them.
-        outs = self._side.run([("refine", (r.extra["objective"], r.extra["periodic"],
-                                           (0.0,) if self._bound_active(r) else None,
-                                           r.extra["verification"].transient)) for r in todo])
+        outs = self._side.run([(StartSolvers.refine, (r.extra["objective"], r.extra["periodic"],
+                                                      (0.0,) if self._bound_active(r) else None,
+                                                      r.extra["verification"].transient)) for r in todo])
         share = (time.perf_counter() - tic) / len(todo)
         o = self.options
         for res, (pr, v, why) in zip(todo, outs):

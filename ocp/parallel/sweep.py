@@ -15,7 +15,6 @@ from __future__ import annotations
 import functools
 import math
 import multiprocessing
-import os
 import queue
 import threading
 import time
@@ -29,7 +28,7 @@ from ocp.interrupt import reraise_interrupt
 from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS, SweepGrid
 from ocp.parallel.progress import Progress
 from ocp.parallel.store import SweepStore, model_record
-from ocp.parallel.workers import default_workers, exit_with_parent, single_threaded_blas_env
+from ocp.parallel.workers import call_held, default_workers, single_threaded_blas_env, spawn_holding_pool
 from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from ocp.simulate.shooting import SimulationResult, Simulator, check_params
 from ocp.status import Status, finite_outcome
@@ -90,13 +89,15 @@ def _worker_simulator(options: SweepOptions, spec: ModelSpec, thread: int) -> Sw
 
 
 def run_chunk(options: SweepOptions, keys: Sequence[Sequence[float]],
-              spec: ModelSpec | None = None) -> tuple[list[dict], bool]:
+              spec: ModelSpec | None = None, send=None) -> tuple[list[dict], bool]:
     """Rows of ``keys`` by this worker's simulator (what executors ship to workers),
     and whether the simulator runs compiled code.
 
     The model is ``spec.build()`` (default ``ModelSpec()``: ``Conventions()``, the fruit
     fly): a model travels as its spec, small, frozen and picklable, and is rebuilt once per
-    worker.
+    worker. ``send``, if given, is called with each row as soon as it is computed, before the
+    next case runs (a local pool worker's :meth:`_RowSender.run_chunk`); the rows are returned
+    all the same.
     """
     spec = spec if spec is not None else ModelSpec()
     if not isinstance(spec, ModelSpec):
@@ -105,10 +106,10 @@ def run_chunk(options: SweepOptions, keys: Sequence[Sequence[float]],
     rows = []
     for row in case_rows(sim, keys):
         rows.append(row)
-        if _ROW_QUEUE is not None:
+        if send is not None:
             # each finished case goes to the parent now, not with its chunk: a kill of the
             # sweep then loses only the cases still running
-            _ROW_QUEUE.put(row)
+            send(row)
     return rows, sim.compiled
 
 
@@ -139,17 +140,20 @@ def case_rows(simulator: Simulator, keys: Sequence[Sequence[float]], batch: int 
         yield from (result_row(k, r) for k, r in zip(block, results))
 
 
-_ROW_QUEUE = None
-"""In a local pool worker: the queue on which :func:`run_chunk` sends each finished row."""
+class _RowSender:
+    """What a local pool worker holds (``ocp.parallel.workers.spawn_holding_pool``): the queue
+    on which it sends the parent each row as it finishes."""
 
+    def __init__(self, row_queue):
+        # rows are also returned with their chunk, so an unread row may be lost at exit: never
+        # block a worker's exit on the queue
+        row_queue.cancel_join_thread()
+        self.row_queue = row_queue
 
-def _pool_worker_init(parent_pid: int, row_queue):
-    global _ROW_QUEUE
-    exit_with_parent(parent_pid)
-    # rows are also returned with their chunk, so an unread row may be lost at exit: never
-    # block a worker's exit on the queue
-    row_queue.cancel_join_thread()
-    _ROW_QUEUE = row_queue
+    def run_chunk(self, options: SweepOptions, keys: Sequence[Sequence[float]],
+                  spec: ModelSpec | None = None) -> tuple[list[dict], bool]:
+        """:func:`run_chunk`, each row also sent on the queue as it finishes."""
+        return run_chunk(options, keys, spec, send=self.row_queue.put)
 
 
 
@@ -310,10 +314,9 @@ def _pool_run(todo, options, spec, workers, store, bar, chunk_size):
     before = set(multiprocessing.active_children())
     try:
         with single_threaded_blas_env():
-            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init,
-                                       initargs=(os.getpid(), row_queue))
+            pool, _ = spawn_holding_pool(workers, _RowSender, (row_queue,))
             try:
-                compiled = _drain(chunks, lambda c: pool.submit(run_chunk, options, c, spec),
+                compiled = _drain(chunks, lambda c: pool.submit(call_held, _RowSender.run_chunk, (options, c, spec)),
                                   4 * workers, store, bar, first_done, arrived)
                 pool.shutdown(wait=True)
             except BaseException:

@@ -8,6 +8,10 @@ in the workers, the next call goes to a worker, otherwise this process runs it i
 results come back in the order of the calls, whoever ran them, so a run does not depend on
 the number of workers (the calls are deterministic).
 
+A call is ``(func, args)``: ``func(obj, *args)`` on the object of whichever process runs it,
+``func`` a picklable callable (a module-level function, or an unbound method such as
+``StartSolvers.attempt``, pickled by its qualified name). No call names a method by a string.
+
 Workers are spawned, not forked: forking a process that has loaded CasADi/SUNDIALS is not
 safe. Each worker ends itself when this process is gone (:func:`exit_with_parent`). If a
 worker dies, the calls it had are run here again and the pool is not used any more
@@ -22,7 +26,7 @@ import threading
 import time
 import warnings
 import weakref
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
@@ -78,17 +82,89 @@ def exit_with_parent(parent: int, every: float = 1.0):
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
-def _worker_init(parent: int, factory: Callable, args: tuple):
+class _HeldSlot:
+    """What a pool worker's initializer built, for the tasks that worker runs afterwards.
+
+    This is the one per-process state of the package's worker processes, and it cannot be
+    avoided with :class:`concurrent.futures.ProcessPoolExecutor`: the executor drops the
+    initializer's return value and calls each task as ``fn(*args)`` with only what was pickled
+    for it, so an object built once per worker is reachable by a task only through state of an
+    imported module. Only :func:`_hold` (the initializer of :func:`spawn_holding_pool`) fills it,
+    once per worker; this process, which never runs that initializer, keeps it empty, and its
+    own objects are passed explicitly (``SideBySide.local``).
+    """
+
+    __slots__ = ("_obj", "_full")
+
+    def __init__(self):
+        self._obj, self._full = None, False
+
+    def fill(self, obj):
+        if self._full:
+            raise RuntimeError("a worker process holds one object, built once by its initializer")
+        self._obj, self._full = obj, True
+
+    def get(self):
+        if not self._full:
+            raise RuntimeError("no object held: call_held runs only in a worker of spawn_holding_pool")
+        return self._obj
+
+    @property
+    def full(self) -> bool:
+        return self._full
+
+
+_HELD = _HeldSlot()  # the slot of this process (see _HeldSlot: filled in pool workers only)
+
+
+def _hold(parent: int, factory: Callable, args: tuple):
     exit_with_parent(parent)
-    _worker_init.held = factory(*args)  # per-process slot, set only inside pool workers
+    _HELD.fill(factory(*args))
 
 
-def _worker_call(name: str, args: tuple):
-    return getattr(_worker_init.held, name)(*args)
+def call_held(func: Callable, args: tuple = ()):
+    """Pool task: ``func(obj, *args)`` on the object this worker built (:func:`spawn_holding_pool`).
+
+    ``func`` and ``args`` are pickled with the task; the object never travels.
+    """
+    return func(_HELD.get(), *args)
 
 
 def _ping() -> bool:
-    return hasattr(_worker_init, "held")
+    return _HELD.full
+
+
+def spawn_holding_pool(n: int, factory: Callable, args: tuple) -> tuple[ProcessPoolExecutor, list[Future]]:
+    """``n`` spawned worker processes, each building ``factory(*args)`` once when it starts.
+
+    Tasks reach that object with :func:`call_held`. Workers import numpy with a single-threaded
+    BLAS (:func:`single_threaded_blas_env`) and end themselves when this process is gone
+    (:func:`exit_with_parent`). ``factory`` and ``args`` must be picklable (``args`` may hold
+    multiprocessing queues of the spawn context: they travel when the workers start).
+
+    Returns
+    -------
+    pool : ProcessPoolExecutor
+    starting : list of Future
+        ``n`` futures, done once the workers built their objects (raising BrokenProcessPool if
+        one could not). Every worker is started now, not on demand, so that all of them read
+        the BLAS variables set here and build their objects while the caller goes on.
+    """
+    with single_threaded_blas_env():
+        pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_hold, initargs=(os.getpid(), factory, args))
+        return pool, [pool.submit(_ping) for _ in range(n)]
+
+
+def _check_calls(calls) -> list[tuple[Callable, tuple]]:
+    out = []
+    for c in calls:
+        func, args = c
+        if not callable(func):
+            raise TypeError(f"a SideBySide call is (callable, args), func(obj, *args); got {func!r} "
+                            "(a method is given as Class.method, not by its name)")
+        out.append((func, tuple(args)))
+    return out
 
 
 class SideBySide:
@@ -117,11 +193,8 @@ class SideBySide:
         self._finalizer = None
         self._starting = []
         if n_processes > 1:
-            with single_threaded_blas_env():
-                self._pool = ProcessPoolExecutor(n_processes - 1, mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_worker_init, initargs=(os.getpid(), factory, args))
-                # start every worker now: they build their objects while this process builds ``local``
-                self._starting = [self._pool.submit(_ping) for _ in range(n_processes - 1)]
+            # every worker starts now: they build their objects while this process builds ``local``
+            self._pool, self._starting = spawn_holding_pool(n_processes - 1, factory, args)
             self._finalizer = weakref.finalize(self, self._pool.shutdown, wait=False, cancel_futures=True)
 
     def wait_ready(self):
@@ -147,10 +220,20 @@ class SideBySide:
             self._pool = None
 
     def run(self, calls: list[tuple]) -> list:
-        """Run ``calls`` (each ``(method name, args tuple)``), side by side; results in call order.
+        """Run ``calls``, side by side; results in call order.
 
-        An exception raised by a call is raised here (after the other calls finished).
+        Parameters
+        ----------
+        calls : list of (callable, tuple)
+            ``(func, args)``: ``func(obj, *args)`` with ``obj`` the object of the process that
+            runs the call (its worker's, built once by ``factory``, or ``local``). ``func`` and
+            ``args`` are pickled when a worker runs the call: ``func`` a module-level function
+            or an unbound method (``Class.method``).
+
+        An exception raised by a call is raised here (after the other calls finished). A ``func``
+        that is not callable (e.g. a method's name) is refused (TypeError) before any call runs.
         """
+        calls = _check_calls(calls)
         self.wait_ready()
         results: list = [None] * len(calls)
         errors: list = [None] * len(calls)
@@ -170,7 +253,7 @@ class SideBySide:
             if todo and self._pool is not None and len(inflight) < self.n_workers:
                 i = todo.pop(0)
                 try:
-                    inflight[i] = self._pool.submit(_worker_call, calls[i][0], tuple(calls[i][1]))
+                    inflight[i] = self._pool.submit(call_held, *calls[i])
                 except (BrokenProcessPool, RuntimeError) as err:
                     self._lose_pool(f"worker pool unusable: {err}")
                     todo.insert(0, i)
@@ -178,7 +261,8 @@ class SideBySide:
             if todo:
                 i = todo.pop(0)
                 try:
-                    results[i] = getattr(self.local, calls[i][0])(*calls[i][1])
+                    func, args = calls[i]
+                    results[i] = func(self.local, *args)
                 except Exception as err:
                     errors[i] = err
                 for j, f in list(inflight.items()):

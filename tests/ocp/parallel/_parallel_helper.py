@@ -1,11 +1,16 @@
 """A picklable object for the SideBySide tests (importable by spawned workers)."""
 import os
 import time
+import uuid
 
 
 class Doubler:
     def __init__(self, parent: int):
         self.parent = parent
+        self.token = uuid.uuid4().hex  # a new one each time a Doubler is built
+
+    def who(self, x):
+        return x, os.getpid(), self.token
 
     def double(self, x):
         return 2 * x, os.getpid()
@@ -25,3 +30,9 @@ class Doubler:
 
 def failing_factory():
     raise RuntimeError("this worker cannot build its object")
+
+
+def slow_who(obj: Doubler, x):
+    """A module-level call: ``obj`` is the Doubler of the process that runs it."""
+    time.sleep(0.2)
+    return obj.who(x)

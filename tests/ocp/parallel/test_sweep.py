@@ -154,3 +154,77 @@ def test_result_row_holds_any_simulator_to_finite_numbers():
     assert row["status"] == "failed: PL is not finite" and math.isnan(row["L"])
     res.PL = 0.2
     assert result_row(key, res)["status"] == "ok" and result_row(key, res)["L"] == 1.2
+
+
+# ------------------------------------------------------------ row streaming
+
+class _ListQueue(list):
+    """The part of a multiprocessing queue a pool worker's _RowSender uses; logs each put."""
+
+    def __init__(self, log):
+        super().__init__()
+        self.log, self.joined = log, True
+
+    def cancel_join_thread(self):
+        self.joined = False
+
+    def put(self, row):
+        self.log.append(("sent", row["k_d"]))
+        self.append(row)
+
+
+def test_a_pool_worker_sends_each_row_before_the_next_case_runs(monkeypatch):
+    from ocp.parallel import sweep
+
+    log = []
+    rows_of = sweep.case_rows
+
+    def logged(sim, keys, batch=sweep.BATCH):
+        for row in rows_of(sim, keys, batch=1):
+            log.append(("computed", row["k_d"]))
+            yield row
+
+    monkeypatch.setattr(sweep, "case_rows", logged)
+    sent = _ListQueue(log)
+    sender = sweep._RowSender(sent)
+    assert not sent.joined  # a worker's exit never waits for unread rows
+    keys = [(8.0, 1410.0, 33.92, 21.0), (8.0, 1e9, 33.92, 21.0), (14.0, 740.0, 33.92, 21.0)]
+    rows, _ = sender.run_chunk(FAST, keys)
+    assert rows == list(sent) and [r["k_d"] for r in rows] == [1410.0, 1e9, 740.0]
+    assert log == [(what, k[1]) for k in keys for what in ("computed", "sent")]
+    log.clear()
+    assert sweep.run_chunk(FAST, keys)[0] == rows and "sent" not in {what for what, _ in log}
+
+
+@pytest.mark.slow
+def test_pool_rows_are_stored_while_their_chunk_is_still_running(tmp_path, monkeypatch):
+    """One chunk of three batches on a worker: the first batch's rows reach the store through
+    the worker's queue before the chunk's result exists (a batch here takes ~0.7 s, the parent
+    looks at the queue every 0.2 s)."""
+    from ocp import ShootingOptions
+    from ocp.parallel import sweep
+    from ocp.parallel.store import SweepStore
+    from ocp.simulate.rk4 import SweepOptions
+
+    options = SweepOptions(shooting=ShootingOptions(n_wingbeats=200, n_average=2, samples_per_wingbeat=100))
+    keys = [(k_r, k_d, 33.92, 21.0) for k_r in (8.0, 11.0, 14.0) for k_d in range(700, 1410, 28)][:3 * sweep.BATCH]
+    futures, chunk_done = [], []
+    drain, append = sweep._drain, SweepStore.append
+
+    def spy_drain(chunks, submit, *args, **kw):
+        def recorded(chunk):
+            futures.append(submit(chunk))
+            return futures[-1]
+        return drain(chunks, recorded, *args, **kw)
+
+    def spy_append(self, row):
+        new = append(self, row)
+        if new:
+            chunk_done.append(futures[0].done())
+        return new
+
+    monkeypatch.setattr(sweep, "_drain", spy_drain)
+    monkeypatch.setattr(SweepStore, "append", spy_append)
+    rep = run_sweep(keys, tmp_path / "s.csv", options, workers=2, chunk_size=len(keys), progress=False)
+    assert rep.complete and len(futures) == 1 and len(chunk_done) == len(keys) == 75
+    assert chunk_done[:sweep.BATCH] == [False] * sweep.BATCH

@@ -3,9 +3,9 @@ import os
 
 import pytest
 
-from ocp.parallel.workers import SideBySide, resolve_workers
+from ocp.parallel.workers import SideBySide, call_held, resolve_workers
 
-from tests.ocp.parallel._parallel_helper import Doubler, failing_factory
+from tests.ocp.parallel._parallel_helper import Doubler, failing_factory, slow_who
 
 
 def test_resolve_workers():
@@ -20,9 +20,41 @@ def test_resolve_workers():
 def test_one_process_runs_everything_here():
     side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), 1)
     assert side.n_workers == 0
-    out = side.run([("double", (i,)) for i in range(5)])
+    out = side.run([(Doubler.double, (i,)) for i in range(5)])
     assert [v for v, _ in out] == [0, 2, 4, 6, 8]
     assert {pid for _, pid in out} == {os.getpid()}
+
+
+def test_a_call_is_a_callable_not_a_method_name():
+    side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), 1)
+    local = side.local
+    assert side.run([(slow_who, (7,))]) == [(7, os.getpid(), local.token)]
+    with pytest.raises(TypeError, match="Class.method"):
+        side.run([(Doubler.double, (1,)), ("double", (2,))])
+    # this process holds no worker object: its calls go to ``local`` only
+    with pytest.raises(RuntimeError, match="no object held"):
+        call_held(Doubler.double, (1,))
+
+
+@pytest.mark.slow
+def test_a_worker_builds_its_object_once_and_runs_the_callables_it_is_sent():
+    here = Doubler(os.getpid())
+    side = SideBySide(here, Doubler, (os.getpid(),), 2)
+    try:
+        out = side.run([(slow_who, (i,)) for i in range(6)]) + side.run([(Doubler.who, (i,)) for i in range(6, 8)])
+        out += side.run([(slow_who, (i,)) for i in range(8, 12)])
+    finally:
+        side.close()
+    assert [x for x, _, _ in out] == list(range(12))
+    tokens = {}
+    for _, pid, token in out:
+        tokens.setdefault(pid, set()).add(token)
+    assert tokens.pop(os.getpid()) == {here.token}  # this process's calls ran on ``local``
+    # one worker ran calls of each run, on the one object it built when it started
+    (worker_pid, worker_tokens), = tokens.items()
+    assert worker_pid != os.getpid() and len(worker_tokens) == 1 and worker_tokens != {here.token}
+    assert {r for r, (_, pid, _) in enumerate(out) if pid == worker_pid} & {0, 1, 2, 3, 4, 5}
+    assert {r for r, (_, pid, _) in enumerate(out) if pid == worker_pid} & {8, 9, 10, 11}
 
 
 @pytest.mark.slow
@@ -30,16 +62,16 @@ def test_calls_are_shared_with_a_worker_and_come_back_in_order():
     side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), 2)
     try:
         assert side.n_workers == 1
-        out = side.run([("slow_double", (i,)) for i in range(6)])
+        out = side.run([(Doubler.slow_double, (i,)) for i in range(6)])
         assert [v for v, _ in out] == [0, 2, 4, 6, 8, 10]
         pids = {pid for _, pid in out}
         assert os.getpid() in pids and len(pids) == 2  # both processes did some of the work
         with pytest.raises(ZeroDivisionError):
-            side.run([("double", (1,)), ("divide", (0,)), ("double", (2,))])
-        assert side.run([("double", (4,))])[0][0] == 8  # still usable after a call's own error
+            side.run([(Doubler.double, (1,)), (Doubler.divide, (0,)), (Doubler.double, (2,))])
+        assert side.run([(Doubler.double, (4,))])[0][0] == 8  # still usable after a call's own error
     finally:
         side.close()
-    assert side.n_workers == 0 and side.run([("double", (3,))])[0] == (6, os.getpid())
+    assert side.n_workers == 0 and side.run([(Doubler.double, (3,))])[0] == (6, os.getpid())
 
 
 @pytest.mark.slow
@@ -47,7 +79,7 @@ def test_a_dead_worker_loses_time_not_results():
     side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), 2)
     try:
         with pytest.warns(RuntimeWarning, match="worker processes lost"):
-            out = side.run([("die_in_worker", (i,)) for i in range(4)])
+            out = side.run([(Doubler.die_in_worker, (i,)) for i in range(4)])
         assert [v for v, _ in out] == [0, 2, 4, 6]
         assert {pid for _, pid in out} == {os.getpid()}
         assert side.n_workers == 0 and "died" in side.broken
@@ -61,4 +93,4 @@ def test_workers_that_cannot_start_leave_the_calls_here():
         side = SideBySide(Doubler(os.getpid()), failing_factory, (), 2)
         side.wait_ready()
     assert side.n_workers == 0 and "failed to start" in side.broken
-    assert side.run([("double", (5,))]) == [(10, os.getpid())]
+    assert side.run([(Doubler.double, (5,))]) == [(10, os.getpid())]
