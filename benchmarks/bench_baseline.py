@@ -20,6 +20,8 @@ from ocp.optimize import compare
 from ocp.optimize.baseline import GANelderMeadOptions, optimize_ga_nm
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.simulate.shooting import ShootingOptions
+from studies import paper
+from studies.category import MIN_SPEEDUP, PL_RTOL
 
 COLUMNS = ("case", "method", "status", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg",
            "n_evaluations", "solve_s")
@@ -48,19 +50,19 @@ def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
     bench_head_to_head.py`` plugs it in). Prints both results and, per problem, the rows of
     :func:`ocp.optimize.compare.comparison_rows`: the work (model evaluations / NLP iterations), wall
     times, their ratio baseline / collocation and the PL (or, both infeasible, best-L)
-    difference; the issue's target is collocation PL >= baseline PL (to 0.5 %) at least 50
-    times faster.
+    difference; the target (``studies.category.PL_RTOL``, ``MIN_SPEEDUP``) is collocation PL >=
+    baseline PL (to 0.5 %) at least 50 times faster.
     """
     pairs = []
     for prob in problems:
-        base = optimize_ga_nm(prob, options, progress=progress)
+        base = optimize_ga_nm(prob, options, progress=progress, case=paper.case_name(prob.category, prob.C_in))
         coll = collocation(prob) if collocation is not None else None
         pairs.append((base, coll))
     print_rows([r for pair in pairs for r in pair if r is not None])
     if collocation is not None:
-        rows = compare.comparison_rows([c for _, c in pairs], [b for b, _ in pairs])
-        print(f"\nhead to head (target: collocation >= baseline - {100 * compare.PL_RTOL:g} % at least "
-              f"{compare.MIN_SPEEDUP:g}x faster; PL compared when both are feasible, best L when both are not):")
+        rows = compare.comparison_rows([c for _, c in pairs], [b for b, _ in pairs], PL_RTOL, MIN_SPEEDUP)
+        print(f"\nhead to head (target: collocation >= baseline - {100 * PL_RTOL:g} % at least "
+              f"{MIN_SPEEDUP:g}x faster; PL compared when both are feasible, best L when both are not):")
         for r in rows:
             print(f"  {r['case']} {r['method']:>11}: {r['status']}; PL = {r['PL']:.6g}, L = {r['L']:.5g}, "
                   f"{r['n_evaluations']} {r['evaluation_unit']}"
@@ -101,7 +103,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="6 wingbeats, population 6, 2 generations, 10 NM evaluations")
     args = ap.parse_args(argv)
     opts = baseline_options(args)
-    problems = [StiffnessProblem(c, args.c_in, min_lift=args.min_lift) for c in args.categories]
+    problems = [paper.stiffness_problem(c, args.c_in, min_lift=args.min_lift) for c in args.categories]
     sh = opts.shooting
     print(f"GA + Nelder-Mead baseline: C_in = {args.c_in:g}, L >= {args.min_lift:g}, population {opts.population}, "
           f"{opts.generations} generations, NM <= {opts.nm_max_evaluations} evaluations, {opts.n_workers} worker(s), "

@@ -19,10 +19,9 @@ import sys
 import time
 
 from dynamics import build_model
-from ocp.optimize.problem import C_IN_DEFAULT
 from ocp.simulate.shooting import ShootingOptions, Simulator
-from ocp.optimize.starts import R3_STIFFNESS
 from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
+from studies import paper
 from studies.category import stiffness_options
 
 TARGET_S = 30.0
@@ -31,7 +30,7 @@ TARGET_S = 30.0
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--category", choices=("A", "B"), default="B")
-    ap.add_argument("--c-in", type=float, nargs="+", default=list(C_IN_DEFAULT))
+    ap.add_argument("--c-in", type=float, nargs="+", default=list(paper.TABLE_IV_C_IN))
     ap.add_argument("--min-lift", type=float, default=1.0)
     ap.add_argument("--quick", action="store_true", help="the studies' --quick options (coarse mesh)")
     ap.add_argument("--threshold", action="store_true", help="also time the C_in threshold search")
@@ -42,9 +41,10 @@ def main(argv=None) -> int:
 
     model = build_model()
     sim = Simulator(model, ShootingOptions(n_wingbeats=40, n_average=10))
-    sim.run(**R3_STIFFNESS, C_in=21.0)  # warm-up
+    r3 = paper.r3_stiffness()
+    sim.run(**r3, C_in=21.0)  # warm-up
     tic = time.perf_counter()
-    sim.run(**R3_STIFFNESS, C_in=21.0)
+    sim.run(**r3, C_in=21.0)
     unit = time.perf_counter() - tic
     print(f"baseline: one 40-wingbeat CVODES transient at R3: {unit:.3f} s")
 
@@ -53,20 +53,20 @@ def main(argv=None) -> int:
         import shutil
         shutil.rmtree(args.cache_dir, ignore_errors=True)
         cold = StiffnessOptimizer(args.category, model, stiffness_options(args.quick, args.workers, args.cache_dir),
-                                  min_lift=args.min_lift)
+                                  min_lift=args.min_lift, **paper.problem_args(args.category))
         cold.close()
         t_all = time.perf_counter()
         opt = StiffnessOptimizer(args.category, model, stiffness_options(args.quick, args.workers, args.cache_dir),
-                                 min_lift=args.min_lift)
+                                 min_lift=args.min_lift, **paper.problem_args(args.category))
         print(f"NLP build: cold {cold.build_s:.2f} s (empty cache), warm {opt.build_s:.2f} s (loaded): "
               f"ratio {cold.build_s / opt.build_s:.1f}x")
     else:
         opt = StiffnessOptimizer(args.category, model, stiffness_options(args.quick, args.workers),
-                                 min_lift=args.min_lift)
+                                 min_lift=args.min_lift, **paper.problem_args(args.category))
     print(f"build (the NLP of max PL and max L, {opt.options.collocation.describe()}, {opt.n_workers} worker(s)): "
           f"{opt.build_s:.2f} s "
           f"= {opt.build_s / unit:.1f} transients")
-    results = optimize_category(opt, args.c_in)
+    results = optimize_category(opt, args.c_in, cases=paper.case_names(args.category, args.c_in))
     print(f"{'case':>6} {'C_in':>6} {'wall_s':>8} {'/transient':>10}  status")
     for r in results:
         print(f"{r.case:>6} {r.C_in:>6g} {r.solve_s:>8.2f} {r.solve_s / unit:>10.1f}  {r.status} ({r.starts})")

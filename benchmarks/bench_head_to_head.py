@@ -74,7 +74,8 @@ from ocp.optimize.problem import OptimumResult, StiffnessProblem  # noqa: E402
 from ocp.optimize.stiffness import StiffnessOptimizer  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions  # noqa: E402
 from ocp.status import Status  # noqa: E402
-from studies.category import stiffness_options  # noqa: E402
+from studies import paper  # noqa: E402
+from studies.category import MIN_SPEEDUP, PL_RTOL, stiffness_options  # noqa: E402
 
 METHODS = ("collocation", "ga-nm", "cma-es")
 REACH_RTOL = 1e-4
@@ -192,8 +193,9 @@ def cmaes_options(args, seed: int, wall_s: float):
     from ocp.optimize.cmaes import CMAESOptions
     from ocp.simulate.rk4 import SweepOptions
     shooting = ShootingOptions(n_wingbeats=10, n_average=3) if args.quick else ShootingOptions()
-    return CMAESOptions(seed=seed, max_wall_s=wall_s, max_evaluations=args.cma_max_evals,
-                        restarts=args.cma_restarts, sweep=SweepOptions(steps_per_sample=2, shooting=shooting))
+    return paper.r3_start(CMAESOptions(seed=seed, max_wall_s=wall_s, max_evaluations=args.cma_max_evals,
+                                       restarts=args.cma_restarts,
+                                       sweep=SweepOptions(steps_per_sample=2, shooting=shooting)))
 
 
 def plot_anytime(blocks: list[dict], path: Path) -> Path:
@@ -323,14 +325,15 @@ def main(argv=None) -> int:
             optimizer, build_s = None, 0.0
             if "collocation" in methods:
                 t0 = time.perf_counter()
-                optimizer = StiffnessOptimizer(cat, options=so, min_lift=min_lift)
+                optimizer = StiffnessOptimizer(cat, options=so, min_lift=min_lift, **paper.problem_args(cat))
                 build_s = time.perf_counter() - t0
             try:
                 for c_in in args.c_in:
-                    prob = StiffnessProblem(cat, c_in, min_lift=min_lift)
+                    prob = paper.stiffness_problem(cat, c_in, min_lift=min_lift)
+                    case = paper.case_name(cat, c_in)
                     runs, coll, spread = [], None, []
                     if optimizer is not None:
-                        reps = sorted((optimizer.optimize(prob) for _ in range(args.repeat)),
+                        reps = sorted((optimizer.optimize(prob, case=case) for _ in range(args.repeat)),
                                       key=lambda r: r.extra["optimize_s"])
                         spread = [r.extra["optimize_s"] for r in reps]
                         coll = reps[len(reps) // 2]
@@ -341,14 +344,14 @@ def main(argv=None) -> int:
                                         uniform_check(coll, checker, so.stability_margin, so.transient_rtol)))
                     if "ga-nm" in methods:
                         for seed in seeds:
-                            res = optimize_ga_nm(prob, replace(ga, seed=seed), progress=None)
+                            res = optimize_ga_nm(prob, replace(ga, seed=seed), progress=None, case=case)
                             runs.append(Run("ga-nm", seed, res, stochastic_check(res)))
                     horizon = HORIZON_FACTOR * coll.solve_s if coll is not None else math.inf
                     if "cma-es" in methods:
                         from ocp.optimize.cmaes import optimize_cmaes
                         wall = args.cma_budget * coll.solve_s if coll is not None else args.cma_wall
                         for seed in seeds:
-                            res = optimize_cmaes(prob, cmaes_options(args, seed, wall), progress=None)
+                            res = optimize_cmaes(prob, cmaes_options(args, seed, wall), progress=None, case=case)
                             runs.append(Run("cma-es", seed, res, stochastic_check(res)))
                     block = report_problem(prob, runs, horizon, coll, spread, build_s, args, summary)
                     blocks.append(block)
@@ -379,12 +382,12 @@ def main(argv=None) -> int:
 def report_problem(prob: StiffnessProblem, runs: list[Run], horizon: float, coll: OptimumResult | None,
                    spread: list[float], build_s: float, args, summary: list) -> dict:
     """Print one problem's results, the GA comparison and the time-to-target table; its block for the figure."""
-    case = prob.default_case
+    case = paper.case_name(prob.category, prob.C_in)
     ml = prob.min_lift
     print_rows([r.result for r in runs])
     base = next((r.result for r in runs if r.method == "ga-nm"), None)
     if coll is not None and base is not None:
-        r = next(x for x in compare.comparison_rows([coll], [base]) if x["method"] == compare.COLLOCATION)
+        r = next(x for x in compare.comparison_rows([coll], [base], PL_RTOL, MIN_SPEEDUP) if x["method"] == compare.COLLOCATION)
         with_build = base.solve_s / (coll.solve_s + build_s)
         print(f"  {case}: collocation scan scheme {coll.extra.get('scan_scheme', '?')}; wall "
               f"{coll.solve_s:.2f} s = optimize {r['optimize_s']:.2f} s (Ipopt {r['nlp_s']:.2f} s summed over the "

@@ -25,7 +25,7 @@ import pandas as pd
 
 from dynamics import build_model
 from ocp.simulate.shooting import ShootingOptions, Simulator
-from ocp.optimize.starts import R3_STIFFNESS
+from studies import paper
 from studies.identify import read_targets, target_path
 
 TARGET_S = 10.0
@@ -64,9 +64,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     sim = Simulator(build_model(), ShootingOptions(n_wingbeats=40, n_average=10))
-    sim.run(**R3_STIFFNESS, C_in=21.0)  # warm-up
+    r3 = paper.r3_stiffness()
+    sim.run(**r3, C_in=21.0)  # warm-up
     tic = time.perf_counter()
-    sim.run(**R3_STIFFNESS, C_in=21.0)
+    sim.run(**r3, C_in=21.0)
     unit = time.perf_counter() - tic
     print(f"baseline: one 40-wingbeat CVODES transient at R3: {unit:.3f} s")
 

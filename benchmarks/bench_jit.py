@@ -20,12 +20,13 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from ocp.optimize.compare import nlp_seconds, work  # noqa: E402
 from ocp.optimize.options import StiffnessOptions  # noqa: E402
 from ocp.optimize.stiffness import StiffnessOptimizer  # noqa: E402
+from studies import paper  # noqa: E402
 
 
 def run(jit: bool, category: str, c_in: float) -> dict:
-    opts = StiffnessOptions(jit=jit, refine="none")
+    opts = paper.r3_start(StiffnessOptions(jit=jit, refine="none"))
     tic = time.perf_counter()
-    opt = StiffnessOptimizer(category, options=opts)
+    opt = StiffnessOptimizer(category, options=opts, **paper.problem_args(category))
     build = time.perf_counter() - tic
     problem = opt.problem(c_in)
     tic = time.perf_counter()

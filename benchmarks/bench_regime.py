@@ -27,6 +27,7 @@ import pandas as pd
 from dynamics import Conventions, build_model
 from dynamics.conventions import READINGS
 from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
+from studies import paper
 from studies.category import stiffness_options
 
 C_IN_REGIME = tuple(float(c) for c in range(13, 36, 2))
@@ -71,11 +72,12 @@ def main(argv=None) -> int:
         for cat in args.categories:
             options = stiffness_options(args.quick, args.workers)
             tic = time.perf_counter()
-            opt = StiffnessOptimizer(cat, model, options, min_lift=args.min_lift)
+            opt = StiffnessOptimizer(cat, model, options, min_lift=args.min_lift, **paper.problem_args(cat))
             try:
                 print(f"{reading} {cat}: built in {opt.build_s:.1f} s; C_in {' '.join(f'{c:g}' for c in c_ins)}",
                       flush=True)
-                res = optimize_category(opt, c_ins, progress=lambda line: print("  " + line[:200], flush=True))
+                res = optimize_category(opt, c_ins, progress=lambda line: print("  " + line[:200], flush=True),
+                                        cases=paper.case_names(cat, c_ins))
             finally:
                 opt.close()
             rows += rows_of(res, reading, cat, options.stability_margin, options.transient_rtol, options.refine_tol)

@@ -23,8 +23,8 @@ import pandas as pd
 from dynamics import Conventions, build_model
 from dynamics.conventions import READINGS
 from ocp.optimize.options import AMPLITUDE_CONSTRAINTS
-from ocp.optimize.problem import C_IN_DEFAULT
 from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
+from studies import paper
 from studies.category import QUICK_C_IN, stiffness_options
 
 
@@ -57,17 +57,17 @@ def main(argv=None) -> int:
     ap.add_argument("--amplitude-constraints", default=None, choices=AMPLITUDE_CONSTRAINTS,
                     help="StiffnessOptions.amplitude_constraints (default: the studies')")
     args = ap.parse_args(argv)
-    c_ins = tuple(args.c_in or (QUICK_C_IN if args.quick else C_IN_DEFAULT))
+    c_ins = tuple(args.c_in or (QUICK_C_IN if args.quick else paper.TABLE_IV_C_IN))
     model = build_model(Conventions.reading(args.reading))
     tic = time.perf_counter()
     options = stiffness_options(args.quick, args.workers, "")
     if args.amplitude_constraints:
         options = replace(options, amplitude_constraints=args.amplitude_constraints)
-    opt = StiffnessOptimizer(args.category, model, options, min_lift=args.min_lift)
+    opt = StiffnessOptimizer(args.category, model, options, min_lift=args.min_lift, **paper.problem_args(args.category))
     build = time.perf_counter() - tic
     try:
         tic = time.perf_counter()
-        results = optimize_category(opt, c_ins)
+        results = optimize_category(opt, c_ins, cases=paper.case_names(args.category, c_ins))
         wall = time.perf_counter() - tic
     finally:
         opt.close()

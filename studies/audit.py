@@ -188,12 +188,10 @@ def paper_cases() -> list[AuditCase]:
     The paper's numbers are the package data of ``studies.paper`` (imported here, not at module
     import, so that ``ocp`` does not need ``studies``): Table II's C_in, L, PL; R3's stroke
     amplitude 72.2 deg (Section III; R1, R2, R4 have none); Table IV's ``A_phi1_deg`` and
-    ``gamma_phi_deg`` at C_in = 17..27 (``ocp.optimize.problem.C_IN_DEFAULT``), with L = 1 and the
+    ``gamma_phi_deg`` at C_in = 17..27 (``studies.paper.TABLE_IV_C_IN``), with L = 1 and the
     category mean PL 0.3306 / 0.3541 s/m of Section IV.
     """
     from studies import paper
-
-    from ocp.optimize.problem import C_IN_DEFAULT
 
     cases = []
     for name, r in paper.table_ii().iterrows():
@@ -202,8 +200,8 @@ def paper_cases() -> list[AuditCase]:
                                "half_peak_to_peak" if name == "R3" else "not_given", "Table II"))
     iv = paper.table("table_iv_fourier").set_index("row")
     for cat in ("A", "B"):
-        for i, C_in in enumerate(C_IN_DEFAULT, start=1):
-            name = f"{cat}{i}"
+        for C_in in paper.TABLE_IV_C_IN:
+            name = paper.case_name(cat, C_in)
             cases.append(AuditCase(name, float(C_in), float(iv.loc["A_phi1_deg", name]), 1.0, paper.MEAN_PL[cat],
                                    "first_harmonic",
                                    f"L = 1 (active, Section IV); PL = category {cat} mean (Section IV; "

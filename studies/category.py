@@ -47,7 +47,7 @@ from dynamics.geometry import chord_snapshots, tip_path  # noqa: E402
 from ocp.optimize import compare  # noqa: E402
 from ocp.analysis import Analysis, reading_name  # noqa: E402
 from ocp.periodic.collocation import Collocation  # noqa: E402
-from ocp.optimize.problem import C_IN_DEFAULT, OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumResult  # noqa: E402
+from ocp.optimize.problem import OPTIMA_COLUMNS, OptimumResult  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.fourier import EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, fourier_table  # noqa: E402
 from ocp.optimize.options import StiffnessOptions  # noqa: E402
@@ -68,6 +68,11 @@ QUICK_C_IN = (19.0, 21.0)
 SNAPSHOT_STEP = 0.025
 """Spacing of the chord snapshots of Figure 9 [wingbeats]."""
 CATEGORY_COLOURS = {"A": "tab:blue", "B": "tab:red"}
+PL_RTOL = 0.005
+"""Head-to-head target (the project's, not the paper's; ``ocp.optimize.compare`` judges it): collocation's
+PL, or best L when both are infeasible, at most this much below the baseline's [-] (0.5 %)."""
+MIN_SPEEDUP = 50.0
+"""Head-to-head target: the wall-time ratio ga-nm / collocation it needs [-]."""
 
 
 def stiffness_options(quick: bool, workers: int = 1, nlp_cache: str | None = None,
@@ -78,9 +83,10 @@ def stiffness_options(quick: bool, workers: int = 1, nlp_cache: str | None = Non
     ``workers``: processes running the starts side by side (``StiffnessOptions.workers``);
     ``nlp_cache``: folder of built solvers (``StiffnessOptions.nlp_cache``; "" the default one);
     ``analysis`` (default ``Analysis()``) and ``amplitude_bound`` [rad] as in StiffnessOptions.
+    Every C_in starts from the paper's R3 (``studies.paper.r3_stiffness``).
     """
     common = dict(workers=workers, nlp_cache=nlp_cache, analysis=analysis or Analysis(),
-                  amplitude_bound=amplitude_bound)
+                  amplitude_bound=amplitude_bound, first_start=paper.r3_stiffness(), first_start_name="R3")
     if not quick:
         return StiffnessOptions(**common)
     return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7, **common,
@@ -106,7 +112,8 @@ def ga_nm_options(quick: bool, workers: int = 1, analysis: Analysis | None = Non
 
 
 def _unavailable(problem, err) -> OptimumResult:
-    return OptimumResult(case=problem.default_case, category=problem.category, C_in=float(problem.C_in),
+    return OptimumResult(case=paper.case_name(problem.category, problem.C_in), category=problem.category,
+                         C_in=float(problem.C_in),
                          method="ga-nm", status=f"failed: ga-nm not available ({err})", message=str(err))
 
 
@@ -121,11 +128,11 @@ def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say, workers: i
     for C in c_ins:
         problem = optimizer.problem(C)
         try:
-            res = optimize_ga_nm(problem, options, optimizer.model)
+            res = optimize_ga_nm(problem, options, optimizer.model, case=paper.case_name(problem.category, C))
         except ImportError as err:
             res = _unavailable(problem, err)
         except (RuntimeError, ValueError) as err:
-            res = OptimumResult(case=problem.default_case, category=problem.category, C_in=float(C),
+            res = OptimumResult(case=paper.case_name(problem.category, C), category=problem.category, C_in=float(C),
                                 method="ga-nm", status=f"failed: {err}", message=str(err))
         say(f"{res.case} C_in = {C:g} ga-nm: {res.status}; k_s = {res.k_s:.4g}, k_r = {res.k_r:.4g}, "
             f"k_d = {res.k_d:.4g}, PL = {res.PL:.4g}, L = {res.L:.4g}, {res.n_evaluations} evaluations, "
@@ -298,11 +305,11 @@ def figure_pl_vs_wall_time(collocation: list[OptimumResult], baseline: list[Opti
 def write_comparison(out: Path, collocation: list[OptimumResult], baseline: list[OptimumResult],
                      min_lift: float) -> tuple[pd.DataFrame, str]:
     """methods.csv and pl_vs_wall_time.png; returns the frame and the comparison paragraph."""
-    rows = compare.comparison_rows(collocation, baseline)
+    rows = compare.comparison_rows(collocation, baseline, PL_RTOL, MIN_SPEEDUP)
     frame = pd.DataFrame(rows, columns=list(compare.METHODS_COLUMNS))
     write_csv(frame, out / COMPARISON_FILES[0], index=False)
     figure_pl_vs_wall_time(collocation, baseline, out / COMPARISON_FILES[1], min_lift)
-    return frame, compare.summary_text(rows)
+    return frame, compare.summary_text(rows, PL_RTOL, MIN_SPEEDUP)
 
 
 def _sibling(out: Path, category: str, other: Path | None) -> Path:
@@ -461,9 +468,10 @@ def _methods(df: pd.DataFrame):
 def figure_optima(frames: dict, path: Path, min_lift: float = 1.0):
     """Figure 8: k_s, k_r, k_d, PL of the optima against C_in, one series per category and method.
 
-    The k panels carry the Table III bounds (``ocp.optimize.problem.TABLE_III_BOUNDS``); category A's
-    fixed k_d (50000, outside Table III) is stated on the k_d panel instead of plotted. The PL
-    panel has the paper's mean PL of each category (``studies.paper.MEAN_PL``). Rows with no
+    The k panels carry the Table III bounds (``studies.paper.table_iii_bounds``); category A's
+    fixed k_d (``studies.paper.K_D_CATEGORY_A``, outside Table III) is stated on the k_d panel
+    instead of plotted. The PL panel has the paper's mean PL of each category
+    (``studies.paper.MEAN_PL``). Rows with no
     number (failed) are listed in the title. Every legend entry is a plotted series.
 
     Parameters
@@ -480,8 +488,7 @@ def figure_optima(frames: dict, path: Path, min_lift: float = 1.0):
     matplotlib.figure.Figure
         The saved (and closed) figure.
     """
-    from ocp.optimize.problem import K_D_CATEGORY_A
-
+    bounds = paper.table_iii_bounds()
     frames = {c: df for c, df in sorted(frames.items()) if df is not None and len(df)}
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.2), sharex=True, constrained_layout=True)
     units = {"PL": "PL [s/m]", "k_s": "k_s [-]", "k_r": "k_r [-]", "k_d": "k_d [-]"}
@@ -498,11 +505,11 @@ def figure_optima(frames: dict, path: Path, min_lift: float = 1.0):
                     ax.axhline(paper.MEAN_PL[cat], color=CATEGORY_COLOURS.get(cat, "k"), ls=":", lw=1.3,
                                label=f"paper mean PL {cat} = {paper.MEAN_PL[cat]:g} s/m")
                     refs.append(paper.MEAN_PL[cat])
-        title = _fit_axis(ax, shown, TABLE_III_BOUNDS.get(q), refs)
+        title = _fit_axis(ax, shown, bounds.get(q), refs)
         if q == "k_d" and "A" in frames:
             kd = frames["A"]["k_d"].to_numpy(float)
             kd = kd[np.isfinite(kd)]
-            value = float(np.median(kd)) if kd.size else K_D_CATEGORY_A
+            value = float(np.median(kd)) if kd.size else paper.K_D_CATEGORY_A
             # in the title, where it cannot cover a point
             title += f"\ncategory A: k_d fixed at {value:g} (no deviation), outside Table III: not plotted"
         if title:
@@ -677,7 +684,7 @@ def figure_wing(kin: dict, model, path: Path):
     cases = [c for c in ("A3", "B3") if c in kin] + sorted(c for c in kin if c not in ("A3", "B3"))
     # a missing case is one line of text, not a row of empty panels
     missing = [f"{c}: no result beside this folder (run python -m studies.category_{c[0].lower()} with the "
-               f"same model, C_in = {C_IN_DEFAULT[int(c[1:]) - 1]:g} among its --c-in)"
+               f"same model, C_in = {paper.TABLE_IV_C_IN[int(c[1:]) - 1]:g} among its --c-in)"
                for c in ("A3", "B3") if c not in kin]
     if cases:
         fig, axes = plt.subplots(len(cases), 2, figsize=(11, 0.6 + 0.3 * len(missing) + 4.2 * len(cases)),
@@ -824,7 +831,7 @@ def summary_text(s: dict) -> str:
         which = "optima" if c["n_feasible"] >= 3 else "all reported points"
         if fit.get("constant"):
             lines.append(f"    k_s vs C_in ({which}): constant k_s = {f(fit['intercept'])} (at its bound "
-                         f"{'yes' if fit['intercept'] <= TABLE_III_BOUNDS['k_s'][0] + 1e-3 else 'no'}; paper: grows linearly)")
+                         f"{'yes' if fit['intercept'] <= paper.table_iii_bounds()['k_s'][0] + 1e-3 else 'no'}; paper: grows linearly)")
         else:
             lines.append(f"    k_s vs C_in ({which}): k_s = {f(fit['intercept'])} + {f(fit['slope'])} C_in, "
                          f"R^2 = {f(fit['r2'])} (paper: linear)")
@@ -872,7 +879,7 @@ def parse(category: str, argv):
     study = f"category_{category.lower()}"
     parser = make_parser(study, f"Optimal stiffnesses of category {category} (Section IV, Table IV, Figures 8, 9).")
     parser.add_argument("--c-in", type=float, nargs="+", default=None,
-                        help=f"input torque coefficients (default {' '.join(f'{c:g}' for c in C_IN_DEFAULT)}; "
+                        help=f"input torque coefficients (default Table IV's {' '.join(f'{c:g}' for c in paper.TABLE_IV_C_IN)}; "
                              f"quick: {' '.join(f'{c:g}' for c in QUICK_C_IN)})")
     parser.add_argument("--method", choices=METHODS, default="collocation",
                         help="collocation (ocp.optimize.stiffness), ga-nm (ocp.optimize.baseline) or both")
@@ -907,7 +914,7 @@ def parse(category: str, argv):
     args.conventions = args.spec.conventions
     args.analysis = analysis_from_args(parser, args)
     args.amplitude_bound_rad = math.radians(args.amplitude_bound)
-    args.c_ins = tuple(args.c_in) if args.c_in else (QUICK_C_IN if args.quick else C_IN_DEFAULT)
+    args.c_ins = tuple(args.c_in) if args.c_in else (QUICK_C_IN if args.quick else paper.TABLE_IV_C_IN)
     stiffness = stiffness_options(args.quick, analysis=args.analysis, amplitude_bound=args.amplitude_bound_rad).as_dict()
     stiffness.pop("workers", None)  # how fast, not what comes out
     stiffness.pop("nlp_cache", None)
@@ -941,12 +948,12 @@ def main_for(category: str, argv=None) -> int:
                                 args.amplitude_bound_rad)
     say(f"category {category}, reading {reading_name(model.conventions, args.analysis)}: building the collocation NLPs "
         f"({options.collocation.describe()}) ...")
-    optimizer = StiffnessOptimizer(category, model, options, min_lift=args.min_lift)
+    optimizer = StiffnessOptimizer(category, model, options, min_lift=args.min_lift, **paper.problem_args(category))
     say(f"built in {optimizer.build_s:.1f} s ({optimizer.n_workers} worker process(es) beside this one); "
         f"C_in = {', '.join(f'{c:g}' for c in c_ins)}, method {args.method}")
     results, thresholds, coll, base = [], {}, [], []
     if args.method in ("collocation", "both"):
-        coll = optimize_category(optimizer, c_ins, progress=say)
+        coll = optimize_category(optimizer, c_ins, progress=say, cases=paper.case_names(category, c_ins))
         results += coll
         if not args.no_threshold:
             # from the largest C_in: continuation carries the best basin found upwards

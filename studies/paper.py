@@ -43,3 +43,54 @@ B_DEVIATION_DEG = 6.0
 """Section IV: deviation of category B's figure-of-eight, about 6 deg."""
 SYMMETRIC_DEG = 0.03
 """Section IV: |phi_0|, |psi_0| < 0.03 deg (symmetric motions)."""
+
+
+# The optimization set-up of Section IV, as the studies pass it to ocp.optimize (which has no paper defaults)
+TABLE_IV_C_IN = (17.0, 19.0, 21.0, 23.0, 25.0, 27.0)
+"""Table IV: the input-torque coefficients of columns 1..6 (A1..A6, B1..B6) [-]."""
+K_D_CATEGORY_A = 50000.0
+"""Section IV: the deviation stiffness that suppresses deviation in category A [-] (outside Table III)."""
+STIFFNESS_NAMES = ("k_s", "k_r", "k_d")
+
+
+def table_iii_bounds() -> dict:
+    """Table III's (min, max) of k_s, k_r, k_d [-] (``data/table_iii_bounds.csv``), a new dict each call."""
+    df = table("table_iii_bounds").set_index("symbol")
+    return {n: (float(df.loc[n, "min"]), float(df.loc[n, "max"])) for n in STIFFNESS_NAMES}
+
+
+def r3_stiffness() -> dict:
+    """k_s, k_r, k_d of Table II's case R3 (Section III's insect-like wingbeat) [-]: the optimizers' first start."""
+    r3 = table_ii().loc["R3"]
+    return {n: float(r3[n]) for n in STIFFNESS_NAMES}
+
+
+def case_name(category: str, C_in: float) -> str:
+    """Table IV's column name, ``A1``..``B6``, for one of its C_in; else ocp's default, e.g. ``B@C_in=40``."""
+    for i, c in enumerate(TABLE_IV_C_IN, start=1):
+        if abs(float(C_in) - c) <= 1e-9 * c:
+            return f"{category}{i}"
+    return f"{category}@C_in={float(C_in):g}"
+
+
+def case_names(category: str, c_ins) -> list[str]:
+    """:func:`case_name` of each C_in, in order (``optimize_category(..., cases=)``)."""
+    return [case_name(category, c) for c in c_ins]
+
+
+def problem_args(category: str) -> dict:
+    """The paper's bounds and fixed k_d of a category, as keyword arguments of ``StiffnessProblem`` and
+    ``StiffnessOptimizer``: Table III's bounds; in category A, k_d = K_D_CATEGORY_A (Section IV)."""
+    return dict(bounds=table_iii_bounds(), k_d_fixed=K_D_CATEGORY_A if category == "A" else None)
+
+
+def stiffness_problem(category: str, C_in: float, min_lift: float = 1.0):
+    """The ``ocp.optimize.problem.StiffnessProblem`` of Section IV at ``C_in`` (:func:`problem_args`)."""
+    from ocp.optimize.problem import StiffnessProblem
+    return StiffnessProblem(category, float(C_in), min_lift=float(min_lift), **problem_args(category))
+
+
+def r3_start(options):
+    """``options`` (a ``StiffnessOptions`` or ``CMAESOptions``) starting from R3 (:func:`r3_stiffness`)."""
+    from dataclasses import replace
+    return replace(options, first_start=r3_stiffness(), first_start_name="R3")

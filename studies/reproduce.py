@@ -42,7 +42,6 @@ from ._common import (analysis_from_args, atomic_write_text, check_positive, che
 from dynamics import Conventions, build_model, insects  # noqa: E402
 from ocp.analysis import Analysis, with_analysis  # noqa: E402
 from ocp.periodic.collocation import Collocation  # noqa: E402
-from ocp.optimize.problem import C_IN_DEFAULT  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.fourier import TABLE_IV_ROWS, wrap_deg  # noqa: E402
 from studies.audit import format_cell, markdown_table  # noqa: E402
@@ -134,9 +133,10 @@ def make_plan(mode: str, min_lift: float) -> Plan:
     if mode == "full":
         shoot = shooting_options(False)
         return Plan("full", shoot, Collocation(n_intervals=40, degree=4), PAPER_GRID,
-                    SweepOptions(shooting=ShootingOptions()), StiffnessOptions(), C_IN_DEFAULT, True,
+                    SweepOptions(shooting=ShootingOptions()), paper.r3_start(StiffnessOptions()), paper.TABLE_IV_C_IN,
+                    True,
                     MeasureOptions(shooting=ShootingOptions(n_wingbeats=40, n_average=10),
-                                   stiffness=StiffnessOptions(), c_in_B=(17.0, 21.0, 25.0), c_in_A=(21.0,),
+                                   stiffness=paper.r3_start(StiffnessOptions()), c_in_B=(17.0, 21.0, 25.0), c_in_A=(21.0,),
                                    min_lift=min_lift))
     quick = shooting_options(True)
     if mode == "quick":
@@ -196,8 +196,8 @@ def figure4_map(plan: Plan, out: Path, sweep_csv: Path | None, workers: int, mod
 
 def run_category(cat: str, model, plan: Plan, min_lift: float, threshold: bool, say):
     """Optima over plan.c_in (checked) and, if asked, the C_in threshold of L = min_lift."""
-    with StiffnessOptimizer(cat, model, plan.stiffness, min_lift=min_lift) as opt:
-        results = optimize_category(opt, plan.c_in, progress=say, check=True)
+    with StiffnessOptimizer(cat, model, plan.stiffness, min_lift=min_lift, **paper.problem_args(cat)) as opt:
+        results = optimize_category(opt, plan.c_in, progress=say, check=True, cases=paper.case_names(cat, plan.c_in))
         thr = None
         if threshold:
             thr = opt.lift_threshold(max(plan.c_in), start=results[-1], progress=say)

@@ -44,10 +44,10 @@ from dynamics.morphology import Morphology
 from ocp.periodic.collocation import Collocation
 from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import fourier_table, wrap_deg
-from ocp.optimize.problem import TABLE_III_BOUNDS
 from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
 from studies.regions import classify_regions, region_shares
 
+from . import paper
 from .measurements import (CategoryMeasures, CycleMeasures, MapStatistics, Measurements, OptimumMeasures,
                            TableIIMeasures, TransientMeasures, flatten)
 
@@ -537,9 +537,9 @@ def category_measures(model, options: MeasureOptions) -> dict:
     for cat, c_ins in (("B", options.c_in_B), ("A", options.c_in_A)):
         if not c_ins:
             continue
-        opt = StiffnessOptimizer(cat, model, options.stiffness, min_lift=options.min_lift,
-                                 bounds=dict(TABLE_III_BOUNDS))
-        out[cat] = optima_measures(optimize_category(opt, c_ins, check=False), opt.options.analysis,
+        opt = StiffnessOptimizer(cat, model, options.stiffness, min_lift=options.min_lift, **paper.problem_args(cat))
+        out[cat] = optima_measures(optimize_category(opt, c_ins, check=False, cases=paper.case_names(cat, c_ins)),
+                                   opt.options.analysis,
                                    opt.options.n_harmonics)
     return out
 

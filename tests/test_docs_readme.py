@@ -17,7 +17,6 @@ import pytest
 from tests.studies._columns import NOT_DESCRIBED, dictionary, entries
 
 from dynamics import Conventions, Morphology, build_model, insects
-from ocp.optimize.compare import MIN_SPEEDUP
 from ocp.optimize.options import StiffnessOptions
 from ocp.simulate.shooting import Simulator
 from studies import audit, cases, category, paper
@@ -85,7 +84,7 @@ def test_the_optimizers_checks_are_its_defaults():
          f"(a {o.transient.n_wingbeats}-wingbeat transient gives L and PL within {100 * o.transient_rtol:.0f} %)",
          f"periodic to {sci(o.refine_tol, 0)} after re-integration by CVODES",
          f"has not converged in {o.relaxed_max_iter} iterations hands over",
-         f"short of its {MIN_SPEEDUP:.0f}x wall-time target",
+         f"short of its {category.MIN_SPEEDUP:.0f}x wall-time target",
          f"the CVODES shooting refinement to a {sci(o.refine_tol, 0)} residual")
 
 

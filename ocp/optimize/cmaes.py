@@ -26,7 +26,7 @@ Objective of one evaluation
     feasibility rule's).
 
 Why 2 RK4 steps per output sample by default (``SweepOptions(steps_per_sample=2)``)
-    Category A holds k_d at 5e4, a stiff deviation spring. With one step per sample (RK4 step
+    The studies' category A holds k_d at 5e4, a stiff deviation spring. With one step per sample (RK4 step
     0.01 wingbeat) the explicit scheme leaves its stability region on much of that box: 8, 22
     and 51 of 200 uniform (k_s, k_r) points went non-finite at C_in = 17, 21 and 27, among them
     the region of category A's optimum at C_in = 21 (measured on the default model). With two
@@ -64,7 +64,6 @@ from ocp.optimize.baseline import (GANelderMeadOptions, Measurement, TransientOb
                                    _Evaluations, _judge_orbit, _status)
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
-from ocp.optimize.starts import R3_STIFFNESS
 from ocp.simulate.rk4 import SweepOptions
 
 METHOD = "cma-es"
@@ -88,6 +87,12 @@ class CMAESOptions:
 
     Attributes
     ----------
+    first_start : dict, optional
+        Stiffness name -> value [-] of the first run's mean (only the free ones are read; each
+        must be given), clipped into the bounds. Default None: the geometric middle of the
+        bounds (``StiffnessProblem.middle``). The benchmarks start from the paper's R3 (Table II).
+    first_start_name : str
+        Its name in the result's ``starts`` (default "middle").
     sigma0 : float
         Initial step size, in unit coordinates (fraction of each stiffness's range) [-].
     seed : int
@@ -121,9 +126,11 @@ class CMAESOptions:
     transient_rtol : float
         Largest relative difference of the CVODES transient's L and PL from the orbit's [-].
     amplitude_bound : float
-        Table III bound on the amplitudes [rad] (default pi/2, the collocation optimizer's).
+        Bound on the amplitudes [rad] (default pi/2, the collocation optimizer's).
     """
 
+    first_start: dict | None = None
+    first_start_name: str = "middle"
     sigma0: float = 0.25
     seed: int = 0
     max_evaluations: int = 3000
@@ -240,9 +247,19 @@ class SweepObjective:
         return self._checked(params, res)
 
 
-def start_point(problem: StiffnessProblem, box: UnitBox) -> np.ndarray:
-    """Unit coordinates of Table II's R3 stiffnesses (k_d fixed where the problem fixes it), in the box."""
-    return np.clip(box.unit(R3_STIFFNESS), 0.0, 1.0)
+def start_point(problem: StiffnessProblem, box: UnitBox, first: dict | None = None) -> np.ndarray:
+    """Unit coordinates of the free stiffnesses of ``first`` (default ``problem.middle()``), clipped into the box.
+
+    Raises
+    ------
+    ValueError
+        ``first`` lacks a free stiffness of ``problem``.
+    """
+    first = problem.middle() if first is None else first
+    missing = [n for n in box.names if n not in first]
+    if missing:
+        raise ValueError(f"CMAESOptions.first_start must give every free stiffness, missing {', '.join(missing)}")
+    return np.clip(box.unit(first), 0.0, 1.0)
 
 
 @interruptible  # Ctrl-C stops the run; the caller reads a RuntimeError as a failed C_in
@@ -250,7 +267,7 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
                    progress: Callable[[str], None] | None = None, *,
                    objective: Callable[[dict], Measurement] | None = None,
                    amplitude_bound: float | None = None, case: str | None = None) -> OptimumResult:
-    """Maximize PL by CMA-ES from R3 on the RK4 transient, then verify the reported point.
+    """Maximize PL by CMA-ES from ``options.first_start`` on the RK4 transient, then verify the reported point.
 
     Parameters
     ----------
@@ -308,7 +325,7 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
             return f"max_wall_s = {options.max_wall_s:g} s"
         return ""
 
-    x0, popsize, stops, budget = start_point(problem, box), options.popsize, [], ""
+    x0, popsize, stops, budget = start_point(problem, box, options.first_start), options.popsize, [], ""
     for run in range(options.restarts + 1):
         opts = {"bounds": [0.0, 1.0], "randn": lambda *shape: rng.standard_normal(shape), "seed": math.nan,
                 "verbose": -9, "tolx": options.tolx, "tolfun": options.tolfun, "maxfevals": math.inf}
@@ -352,7 +369,7 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
                         rotation_amp_deg=math.degrees(best.amplitudes["rotation_amp"]),
                         deviation_amp_deg=math.degrees(best.amplitudes["deviation_amp"]),
                         PL_transient=best.PL, L_transient=best.L,
-                        starts=f"R3, sigma0 {options.sigma0:g} (seed {options.seed})"
+                        starts=f"{options.first_start_name}, sigma0 {options.sigma0:g} (seed {options.seed})"
                                + (f", {len(stops) - 1} restart(s)" if len(stops) > 1 else ""),
                         solve_s=time.perf_counter() - tic, n_evaluations=evals.n, history=list(evals.history))
     fallback = f", {sweep.n_fallback} rerun by CVODES after RK4 failed" if sweep is not None else ""

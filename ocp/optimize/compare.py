@@ -6,7 +6,7 @@ work done (:func:`work`), the wall time, and, repeated on both rows of a pair, t
 times (baseline / collocation) and the differences collocation - baseline.
 
 What is compared (``compared`` column)
-    * both feasible ("ok"): PL, the issue's target being PL_collocation >= PL_baseline
+    * both feasible ("ok"): PL, the target being PL_collocation >= PL_baseline
       (1 - ``pl_rtol``) at ``wall_ratio >= min_speedup``;
     * both infeasible (L >= min_lift unattainable): the best attainable L of each (the
       collocation optimizer reports its max-L point, the baseline its least-violating point,
@@ -17,7 +17,8 @@ Two wall-time ratios: ``wall_ratio`` divides by collocation's whole wall time, w
 the verification of its optimum (Floquet stability, a 40-wingbeat CVODES transient, Fourier
 analysis); ``optimize_ratio`` divides by the part spent finding the optimum only (the
 baseline verifies nothing, all its time is optimizing). ``target_met`` is judged with the
-first, ``target_met_optimize`` with the second.
+first, ``target_met_optimize`` with the second. The target's numbers (``pl_rtol``,
+``min_speedup``) are the caller's: this module judges any target and sets none.
 
 The baseline's PL is that of its 40-wingbeat transient; the collocation's PL is the periodic
 orbit's, its transient check in ``PL_transient`` (the like-for-like number).
@@ -30,10 +31,6 @@ from ocp.optimize.problem import OptimumResult
 from ocp.status import Status
 
 COLLOCATION, BASELINE = "collocation", "ga-nm"
-PL_RTOL = 0.005
-"""Relative tolerance of the issue's target on PL (0.5 %)."""
-MIN_SPEEDUP = 50.0
-"""Speed-up of collocation over the baseline required by the issue's target."""
 METHODS_COLUMNS = ("case", "category", "C_in", "method", "status", "PL", "L", "PL_transient", "L_transient",
                    "k_s", "k_r", "k_d", "n_evaluations", "evaluation_unit", "n_solves", "wall_s", "nlp_s",
                    "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff", "PL_diff_percent", "L_diff",
@@ -97,9 +94,10 @@ def _relative(a: float, b: float) -> float:
     return (a - b) / abs(b) if math.isfinite(a) and math.isfinite(b) and b != 0 else math.nan
 
 
-def pair_verdict(coll: OptimumResult | None, base: OptimumResult | None, pl_rtol: float = PL_RTOL,
-                 min_speedup: float = MIN_SPEEDUP) -> dict:
-    """wall_ratio, the differences, what was compared and whether the target is met, for one pair."""
+def pair_verdict(coll: OptimumResult | None, base: OptimumResult | None, pl_rtol: float,
+                 min_speedup: float) -> dict:
+    """wall_ratio, the differences, what was compared and whether the target is met, for one pair
+    (``pl_rtol``, ``min_speedup``: as in :func:`comparison_rows`)."""
     nan = math.nan
     out = dict(wall_ratio=nan, optimize_ratio=nan, PL_diff=nan, PL_diff_percent=nan, L_diff=nan,
                L_diff_percent=nan, compared="none", target_met=False, target_met_optimize=False)
@@ -130,8 +128,8 @@ def pair_verdict(coll: OptimumResult | None, base: OptimumResult | None, pl_rtol
     return out
 
 
-def comparison_rows(collocation: list[OptimumResult], baseline: list[OptimumResult], pl_rtol: float = PL_RTOL,
-                    min_speedup: float = MIN_SPEEDUP) -> list[dict]:
+def comparison_rows(collocation: list[OptimumResult], baseline: list[OptimumResult], pl_rtol: float,
+                    min_speedup: float) -> list[dict]:
     """Rows of ``methods.csv`` (METHODS_COLUMNS): per (category, C_in), the collocation row then the
     baseline row, sorted by category and C_in; a C_in present for one method only gets its row
     alone with nan comparisons.
@@ -186,8 +184,9 @@ def baseline_curve(res: OptimumResult) -> dict:
                 PL=np.array(cols[2], float), L=np.array(cols[3], float), feasible=np.array(cols[4], bool))
 
 
-def summary_text(rows: list[dict], pl_rtol: float = PL_RTOL, min_speedup: float = MIN_SPEEDUP) -> str:
-    """One paragraph comparing the methods over the rows of :func:`comparison_rows`."""
+def summary_text(rows: list[dict], pl_rtol: float, min_speedup: float) -> str:
+    """One paragraph comparing the methods over the rows of :func:`comparison_rows` (made with the
+    same ``pl_rtol`` and ``min_speedup``, which the text quotes)."""
     pairs = {}
     for r in rows:
         pairs.setdefault((r["category"], r["C_in"]), {})[r["method"]] = r

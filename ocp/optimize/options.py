@@ -43,10 +43,17 @@ class StiffnessOptions:
         by the cap still reaches the constrained NLP.
     scan : dict
         Coarse shooting scan: stiffness name -> values [-]; only free ones are used.
+    first_start : dict, optional
+        Stiffness name -> value [-] of the first Ipopt start of each C_in (and of the cold
+        start of :meth:`~ocp.optimize.stiffness.StiffnessOptimizer.lift_threshold`); only the free
+        ones are read (each must be given). Default None: the geometric middle of the bounds
+        (``StiffnessProblem.middle``). The studies start from the paper's case R3 of Table II.
+    first_start_name : str
+        Its name in the records (``starts``, ``best_start``); default "middle" (the studies: "R3").
     scan_wingbeats, scan_average : int
         Wingbeats of each scan transient from rest, and how many are averaged.
     scan_scheme : {"auto", "rk4", "cvodes"}
-        Integrator of the scan transients (and of the R3 start's guess). "rk4": the fixed-step
+        Integrator of the scan transients (and of the first start's guess). "rk4": the fixed-step
         RK4 of :class:`ocp.simulate.rk4.SweepSimulator` (~20x faster than CVODES; compiled C when a
         compiler is found, else CasADi's VM); "cvodes": ``ocp.simulate.shooting.Simulator`` at its
         tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
@@ -115,7 +122,7 @@ class StiffnessOptions:
         When no converged start of a phase passes both tests, up to this many new starts are
         made from the stable orbit the transient from rest reached at each rejected candidate's
         stiffnesses (it lies on the stable branch), plus, in category B, a deviation-suppressed
-        start (R3's k_s, k_r with k_d at its upper bound).
+        start (the first start's k_s, k_r with k_d at its upper bound).
     refine : {"shooting", "none"}
         Accuracy of the reported orbit. "shooting" (default): the accepted collocation optimum
         is re-solved (same objective, constraints and free stiffnesses) by CVODES shooting
@@ -171,6 +178,8 @@ class StiffnessOptions:
     relaxed_max_iter: int = 300
     scan: dict = field(default_factory=lambda: {"k_s": (25.0, 50.0, 100.0), "k_r": (4.0, 12.0),
                                                 "k_d": (50.0, 300.0, 3000.0)})
+    first_start: dict | None = None
+    first_start_name: str = "middle"
     scan_wingbeats: int = 15
     scan_average: int = 3
     scan_scheme: str = "auto"
@@ -217,6 +226,18 @@ class StiffnessOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
+        if self.first_start is not None:
+            try:
+                bad = [k for k, v in dict(self.first_start).items()
+                       if not (math.isfinite(float(v)) and float(v) >= 0)]
+            except (TypeError, ValueError):
+                bad = [self.first_start]
+            if bad:
+                raise ValueError(f"StiffnessOptions.first_start must map stiffness names to finite numbers >= 0, "
+                                 f"got {self.first_start!r}")
+        if not (isinstance(self.first_start_name, str) and self.first_start_name):
+            raise ValueError(f"StiffnessOptions.first_start_name must be a non-empty string, "
+                             f"got {self.first_start_name!r}")
         if self.scan_scheme not in SCAN_SCHEMES:
             raise ValueError(f"StiffnessOptions.scan_scheme must be one of {SCAN_SCHEMES}, got {self.scan_scheme!r}")
         v = self.scan_rk4_steps_per_wingbeat

@@ -1,9 +1,11 @@
 """The stiffness-optimization problem of Section IV, shared by every method that solves it.
 
-Maximize mean power loading PL over the spring stiffnesses, subject to L >= 1, the Table III
-bounds on the coefficients and the amplitude bounds (``StiffnessOptions.amplitude_bound``,
-``Analysis.amplitude_definition``). Category A frees (k_s, k_r) with k_d = 50000 (no
-deviation); category B frees (k_s, k_r, k_d). C_in is a parameter (17, 19, ..., 27).
+Maximize mean power loading PL over the spring stiffnesses, subject to L >= min_lift, the
+caller's bounds on the coefficients and the amplitude bounds (``StiffnessOptions.amplitude_bound``,
+``Analysis.amplitude_definition``). Category A frees (k_s, k_r) with k_d held at the caller's
+``k_d_fixed`` (a stiff value suppresses deviation); category B frees (k_s, k_r, k_d). C_in is a
+parameter. The paper's values (Table III bounds, category A's k_d, Table IV's C_in and case
+names) are the studies' to pass: see ``studies.paper``.
 
 The collocation optimizer and the GA + Nelder-Mead baseline both take a
 :class:`StiffnessProblem` and return an :class:`OptimumResult`, so their rows line up.
@@ -18,12 +20,6 @@ import numpy as np
 from dynamics.equations import PARAM_NAMES
 
 CATEGORIES = ("A", "B")
-C_IN_DEFAULT = (17.0, 19.0, 21.0, 23.0, 25.0, 27.0)
-"""The paper's input-torque coefficients, columns 1..6 of Table IV."""
-K_D_CATEGORY_A = 50000.0
-"""Deviation stiffness that suppresses deviation in category A (Section IV)."""
-TABLE_III_BOUNDS = {"k_s": (20.0, 200.0), "k_r": (2.0, 50.0), "k_d": (30.0, 7000.0)}
-"""Table III bounds on the stiffness coefficients [-]."""
 OPTIMA_COLUMNS = ("case", "C_in", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg",
                   "deviation_amp_deg", "stable", "PL_transient", "L_transient", "starts", "solve_s", "status")
 """Columns of ``optima.csv``, in order; results add ``method`` and more after them."""
@@ -33,28 +29,40 @@ OPTIMA_COLUMNS = ("case", "C_in", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_de
 class StiffnessProblem:
     """One optimization: category, input torque and bounds.
 
+    No stiffness range or fixed k_d is neutral enough to be a default: the caller gives them
+    (the studies pass the paper's, ``studies.paper.problem_args``).
+
     Attributes
     ----------
     category : {"A", "B"}
     C_in : float
         Input torque coefficient [-].
     bounds : dict
-        (min, max) of each stiffness coefficient; Table III by default.
+        (min, max) of each stiffness coefficient k_s, k_r, k_d [-], ``0 <= min < max``
+        (typically Table III of the paper). Required.
     min_lift : float
         Lower bound on the lift-to-weight ratio L [-] (paper: 1).
-    k_d_fixed : float
-        k_d of category A [-].
+    k_d_fixed : float or None
+        k_d of category A [-], > 0; required there (None is refused), unused in category B.
     """
 
     category: str
     C_in: float
-    bounds: dict = field(default_factory=lambda: dict(TABLE_III_BOUNDS))
+    bounds: dict
     min_lift: float = 1.0
-    k_d_fixed: float = K_D_CATEGORY_A
+    k_d_fixed: float | None = None
 
     def __post_init__(self):
         if self.category not in CATEGORIES:
             raise ValueError(f"category must be 'A' or 'B', got {self.category!r}")
+        if self.category == "A":
+            try:
+                kd = float(self.k_d_fixed)
+            except (TypeError, ValueError):
+                kd = math.nan
+            if not (math.isfinite(kd) and kd > 0):
+                raise ValueError(f"category A holds k_d fixed: give k_d_fixed, a finite number > 0, "
+                                 f"got {self.k_d_fixed!r}")
         if not (math.isfinite(self.C_in) and self.C_in > 0):
             # refused, not reported: PL = lift / input power, the objective, is undefined at every point
             raise ValueError(f"C_in must be a finite number > 0: at C_in = 0 the wing is undriven and PL is "
@@ -69,17 +77,19 @@ class StiffnessProblem:
         """Names of the optimized stiffnesses."""
         return PARAM_NAMES[:2] if self.category == "A" else PARAM_NAMES[:3]
 
-    def case_name(self, index: int) -> str:
-        """Table IV column name, e.g. ``A3`` for the third C_in."""
-        return f"{self.category}{index}"
-
     @property
     def default_case(self) -> str:
-        """A1..B6 when C_in is one of the paper's, else e.g. ``B@C_in=40``."""
-        for i, c in enumerate(C_IN_DEFAULT, start=1):
-            if math.isclose(self.C_in, c):
-                return self.case_name(i)
+        """The row name when the caller gives none: category and C_in, e.g. ``B@C_in=21``."""
         return f"{self.category}@C_in={self.C_in:g}"
+
+    def middle(self) -> dict:
+        """The geometric middle of the bounds, ``sqrt(min * max)`` of each free stiffness (the
+        arithmetic one where min = 0) [-]: a start that favours no end of a range spanning decades."""
+        out = {}
+        for n in self.free:
+            lo, hi = (float(v) for v in self.bounds[n])
+            out[n] = math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
+        return out
 
     def full_params(self, values: dict) -> dict:
         """k_s, k_r, k_d, C_in from the free values (k_d fixed in category A)."""

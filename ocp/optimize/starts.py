@@ -4,7 +4,8 @@ A start is ``(objective, params, guess, name)``: the NLP it runs, the coefficien
 from, the wingbeat that guesses the orbit (a ``(t, x)`` pair, a previous ``PeriodicResult`` or
 ``"shooting"``), and its name in the optimizer's records. :class:`Starts` makes them:
 
-- ``R3``: Table II's R3 stiffnesses (the paper's insect-like wingbeat), guessed by a transient;
+- the first start (``StiffnessOptions.first_start``, named ``first_start_name``; default the
+  geometric middle of the bounds, the studies give Table II's R3), guessed by a transient;
 - ``scan``: the best point of a coarse shooting scan over the free stiffnesses
   (``StiffnessOptions.scan``; by L for ``max_L``, by PL among the points with L >= min_lift for
   ``max_PL``). By default the scan runs the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4`:
@@ -13,7 +14,7 @@ from, the wingbeat that guesses the orbit (a ``(t, x)`` pair, a previous ``Perio
 - ``max-L point``: phase 1's best orbit, as a start of phase 2;
 - when no candidate passed the checks, recovery starts: ``stable-branch(...)``, the stable
   orbits the check transients reached at the rejected candidates' stiffnesses, and (k_d free)
-  ``stiff-deviation``, R3 with k_d at its upper bound.
+  ``stiff-deviation``, the first start with k_d at its upper bound.
 """
 from __future__ import annotations
 
@@ -34,27 +35,23 @@ FINER_RK4 = 4
 """Step refinement of a scan transient that fixed-step RK4 lost: the scan's 100 steps per
 wingbeat blow up at k_d = 5e4, 400 are within 1e-4 of CVODES in L there (tested)."""
 
-R3_STIFFNESS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0}
-"""Case R3 of Table II (Section III's insect-like motion): the first start [-]."""
-
-
 @dataclass
 class FreshStarts:
-    """The starts of one C_in that need no earlier result: R3 and the scan's best points.
+    """The starts of one C_in that need no earlier result: the first start and the scan's best points.
 
     Attributes
     ----------
-    r3 : dict
-        R3's stiffnesses at this C_in.
-    r3_run : SimulationResult
+    first : dict
+        The first start's coefficients at this C_in (:meth:`Starts.first_params`).
+    first_run : SimulationResult
         Its scan transient (the guess).
     best_L, best_PL : dict
         The scan points (:meth:`Starts.scan` rows) of the largest L, and of the largest PL
         among those with L >= min_lift (``best_L`` when there is none); amplitudes within bound.
     """
 
-    r3: dict
-    r3_run: SimulationResult
+    first: dict
+    first_run: SimulationResult
     best_L: dict
     best_PL: dict
 
@@ -79,6 +76,12 @@ class Starts:
 
     def __init__(self, model: Model, options: StiffnessOptions, template: StiffnessProblem):
         self.model, self.options, self.template = model, options, template
+        first = options.first_start
+        if first is not None and any(n not in first for n in template.free):
+            raise ValueError(f"StiffnessOptions.first_start must give every free stiffness "
+                             f"({', '.join(template.free)}), got {first!r}")
+        self.first = dict(first) if first is not None else template.middle()
+        self.first_name = options.first_start_name
         self.scanner, self.scheme = self._build_scanner()
         self._fallback = None
         self._finer = None
@@ -102,6 +105,10 @@ class Starts:
         o = self.options
         return ShootingOptions(n_wingbeats=o.scan_wingbeats, n_average=o.scan_average,
                                samples_per_wingbeat=SCAN_SAMPLES_PER_WINGBEAT, analysis=o.analysis)
+
+    def first_params(self, C_in: float, **changes) -> dict:
+        """The four coefficients of the first start at ``C_in``, with ``changes`` to its stiffnesses."""
+        return self.params({**self.first, **changes}, C_in)
 
     def params(self, values: dict, C_in: float) -> dict:
         """The four coefficients of a start: the free stiffnesses of ``values``, the fixed ones, C_in."""
@@ -148,28 +155,28 @@ class Starts:
         return self._fallback.run(**params)
 
     def fresh(self, C_in: float) -> FreshStarts:
-        """R3 and the scan at ``C_in`` (:class:`FreshStarts`)."""
-        r3 = self.params(R3_STIFFNESS, C_in)
+        """The first start and the scan at ``C_in`` (:class:`FreshStarts`)."""
+        first = self.first_params(C_in)
         scan = self.scan(C_in)
         best_l = max(scan, key=lambda r: r["L"] if r["amp_ok"] else -math.inf)
         feas = [r for r in scan if r["amp_ok"] and r["L"] >= self.template.min_lift]
         best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
-        return FreshStarts(r3, self.run(r3), best_l, best_pl)
+        return FreshStarts(first, self.run(first), best_l, best_pl)
 
-    @staticmethod
-    def _fresh(objective: str, fresh: FreshStarts | None, best: str) -> list[tuple]:
-        """R3 and the scan point ``fresh.<best>`` as starts of ``objective`` (those whose transient ran)."""
+    def _fresh(self, objective: str, fresh: FreshStarts | None, best: str) -> list[tuple]:
+        """The first start and the scan point ``fresh.<best>`` as starts of ``objective`` (those whose
+        transient ran)."""
         if fresh is None:
             return []
         row, starts = getattr(fresh, best), []
-        if fresh.r3_run.success:
-            starts.append((objective, fresh.r3, fresh.r3_run.last_cycles(1), "R3"))
+        if fresh.first_run.success:
+            starts.append((objective, fresh.first, fresh.first_run.last_cycles(1), self.first_name))
         if row["result"].success:
             starts.append((objective, row["params"], row["result"].last_cycles(1), "scan"))
         return starts
 
     def max_L(self, fresh: FreshStarts | None, previous, C_in: float) -> list[tuple]:
-        """Phase 1's starts: R3 and the scan's best L (``fresh``), then continuation from
+        """Phase 1's starts: the first start and the scan's best L (``fresh``), then continuation from
         ``previous`` results' max-L orbits."""
         starts = self._fresh("max_L", fresh, "best_L")
         for prev in previous:
@@ -180,7 +187,7 @@ class Starts:
 
     def max_PL(self, fresh: FreshStarts | None, max_l_point: PeriodicResult | None, previous,
                C_in: float) -> list[tuple]:
-        """Phase 2's starts: R3 and the scan's best PL (``fresh``), the max-L point (None: it was
+        """Phase 2's starts: the first start and the scan's best PL (``fresh``), the max-L point (None: it was
         already tried), then continuation from ``previous`` verified optima."""
         starts = self._fresh("max_PL", fresh, "best_PL")
         if max_l_point is not None:
@@ -206,7 +213,7 @@ class Starts:
             if len(starts) >= self.options.recovery_starts:
                 break
         if "k_d" in self.template.free:
-            p = self.params({**R3_STIFFNESS, "k_d": self.template.bounds["k_d"][1]}, C_in)
+            p = self.first_params(C_in, k_d=self.template.bounds["k_d"][1])
             sim = self.run(p)
             if sim.success:
                 starts.append((objective, p, sim.last_cycles(1), "stiff-deviation"))

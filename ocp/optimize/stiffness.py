@@ -2,12 +2,11 @@
 
 API in a few lines::
 
-    from ocp.optimize.problem import StiffnessProblem
-    from ocp.optimize.options import StiffnessOptions
     from ocp.optimize.stiffness import StiffnessOptimizer
-    opt = StiffnessOptimizer("B", min_lift=1.0)             # the NLP built ONCE (C_in a parameter)
-    res = opt.optimize(StiffnessProblem("B", 21.0))         # OptimumResult, method "collocation"
-    res2 = opt.optimize(StiffnessProblem("B", 23.0), previous=res)   # continuation start
+    bounds = {"k_s": (20.0, 200.0), "k_r": (2.0, 50.0), "k_d": (30.0, 7000.0)}   # e.g. the paper's Table III
+    opt = StiffnessOptimizer("B", min_lift=1.0, bounds=bounds)   # the NLP built ONCE (C_in a parameter)
+    res = opt.optimize(opt.problem(21.0))                   # OptimumResult, method "collocation"
+    res2 = opt.optimize(opt.problem(23.0), previous=res)    # continuation start
     res.status            # "ok", "infeasible: max L = 0.115 < 1", or "failed: ..."
     res.extra["fourier"]  # Table IV column of the optimal kinematics
     thr = opt.lift_threshold(21.0)                          # smallest C_in with max L >= min_lift
@@ -15,14 +14,15 @@ API in a few lines::
 The NLP (:class:`ocp.periodic.problem.PeriodicProblem`) has the collocation states of one periodic
 wingbeat and the free stiffnesses as decision variables, the cycle means of lift and power as
 lifted variables tied to their quadratures (so ``PL = mean_lift / mean_power`` stays sparse),
-L >= min_lift, the Table III bounds, and ``(max - min)/2 <= StiffnessOptions.amplitude_bound`` of
+L >= min_lift, the stiffness bounds, and ``(max - min)/2 <= StiffnessOptions.amplitude_bound`` of
 every angle over every collocation point. One solver holds both objectives, chosen per solve
 by an NLP parameter: ``max_PL`` (with the lift constraint) and ``max_L`` (without it; the
 constraint's row is freed). ``max_L`` runs first: if the best attainable L
 over the starts is below ``min_lift`` the problem is reported infeasible with the max-L point's
 numbers, instead of trusting an Ipopt run to prove infeasibility of a nonconvex problem.
 
-Starts: the paper's R3 stiffnesses, the best point of a coarse shooting scan over the free
+Starts: ``StiffnessOptions.first_start`` (default the geometric middle of the bounds; the studies
+give the paper's R3), the best point of a coarse shooting scan over the free
 stiffnesses (by default by the compiled fixed-step RK4 of ``ocp.simulate.rk4``: it only ranks starts,
 see ``StiffnessOptions.scan_scheme``), the previous C_in's optimum (continuation), and for ``max_PL`` the max-L point.
 The best converged start is kept and ``starts`` says how many agree with it. With
@@ -62,9 +62,9 @@ from ocp.fourier import fourier_table
 from ocp.interrupt import interruptible
 from ocp.optimize.checks import amplitude_active
 from ocp.optimize.options import StiffnessOptions
-from ocp.optimize.problem import C_IN_DEFAULT, K_D_CATEGORY_A, TABLE_III_BOUNDS, OptimumResult, StiffnessProblem
+from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
-from ocp.optimize.starts import R3_STIFFNESS, Starts
+from ocp.optimize.starts import Starts
 from ocp.parallel.workers import SideBySide, resolve_workers
 from ocp.periodic.problem import PeriodicResult, describe_transcription
 from ocp.verification import relative_gap
@@ -114,17 +114,18 @@ class StiffnessOptimizer:
     options : StiffnessOptions, optional
     min_lift : float
         Lower bound on L of the ``max_PL`` NLP [-] (paper: 1). Fixed at build time.
-    bounds : dict, optional
-        Stiffness bounds (Table III by default).
-    k_d_fixed : float
-        k_d of category A [-].
+    bounds : dict
+        (min, max) of k_s, k_r, k_d [-] (typically the paper's Table III, ``studies.paper``). Required.
+    k_d_fixed : float, optional
+        k_d of category A [-]; required there (``StiffnessProblem``).
     """
 
     def __init__(self, category: str, model: Model | None = None, options: StiffnessOptions | None = None,
-                 min_lift: float = 1.0, bounds: dict | None = None, k_d_fixed: float = K_D_CATEGORY_A):
+                 min_lift: float = 1.0, *, bounds: dict, k_d_fixed: float | None = None):
         tic = time.perf_counter()
-        self.template = StiffnessProblem(category, C_IN_DEFAULT[0], bounds=dict(bounds or TABLE_III_BOUNDS),
-                                         min_lift=float(min_lift), k_d_fixed=float(k_d_fixed))
+        # C_in is an NLP parameter, set per solve: the template's is a placeholder no solve reads
+        self.template = StiffnessProblem(category, 1.0, bounds=dict(bounds), min_lift=float(min_lift),
+                                         k_d_fixed=None if k_d_fixed is None else float(k_d_fixed))
         self.category = category
         self.model = model or build_model()
         self.options = options or StiffnessOptions()
@@ -194,14 +195,15 @@ class StiffnessOptimizer:
         previous : OptimumResult or sequence of them, optional
             Results of this optimizer at other C_in: their NLP solutions are continuation starts.
         case : str, optional
-            Row name (default A1..B6 for the paper's C_in, else e.g. ``B@C_in=40``).
+            Row name (default ``problem.default_case``, e.g. ``B@C_in=21``; the studies give the paper's A1..B6).
         check : bool
             Verify candidates (stable with ``stability_margin``, reached from rest within
             ``transient_rtol``) and keep the best that passes, with recovery starts when none
             does; then the Fourier analysis. False: the best converged start, unverified
             (its message says so).
         fresh : bool
-            Run the R3 and coarse-scan starts (False: only continuation and ``prior``).
+            Run the first (``StiffnessOptions.first_start``) and coarse-scan starts (False: only
+            continuation and ``prior``).
         prior : sequence of Attempt
             Attempts already made at this C_in (``res.extra["attempts"]``), counted again
             instead of re-run (with their verdicts).
@@ -509,8 +511,8 @@ class StiffnessOptimizer:
         C_in grows by ``threshold_growth`` from ``C_start`` (each max-L solve warm-started
         from the previous one) until max L >= target (or shrinks until max L < target when
         it is reached at ``C_start``), then the bracket is bisected down to
-        ``threshold_rtol``; every solve continues from the bracket's ends (and from a cold R3
-        start when max L would fall below a smaller C_in's). Max L is a local optimum from
+        ``threshold_rtol``; every solve continues from the bracket's ends (and from the cold
+        first start when max L would fall below a smaller C_in's). Max L is a local optimum from
         these starts: the threshold is an upper bound on the true one.
 
         Raises
@@ -527,15 +529,15 @@ class StiffnessOptimizer:
 
         def solve(C, *warms):
             # continue from every neighbour; max L should not fall as C_in grows, so a drop
-            # below a smaller C_in's max L means a lost basin: then also try a cold R3 start
+            # below a smaller C_in's max L means a lost basin: then also try the cold first start
             warms = [w for w in warms if isinstance(w, PeriodicResult) and w.success]
             tries = [a.result for a in self._attempts([("max_L", {**w.params, "C_in": C}, w, "continuation")
                                                         for w in warms])]
             ok = [r for r in tries if r.success]
             floor = max((w.L for w in warms if w.params["C_in"] < C), default=-math.inf)
             if not ok or max(r.L for r in ok) < floor:
-                tries += [a.result for a in self._attempts([("max_L", self.starts.params(R3_STIFFNESS, C), "shooting",
-                                                             "R3")])]
+                tries += [a.result for a in self._attempts([("max_L", self.starts.first_params(C), "shooting",
+                                                             self.starts.first_name)])]
                 ok = [r for r in tries if r.success]
             return max(ok, key=lambda r: r.L) if ok else tries[-1]
 
@@ -615,20 +617,26 @@ def _driven_c_in(value, name: str) -> float:
     return c
 
 
-def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check: bool = True) -> list[OptimumResult]:
+def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check: bool = True,
+                      cases=None) -> list[OptimumResult]:
     """Optimize every C_in in order, each continued from the previous one; failures are kept.
 
     Then a backward pass (a basin found at a larger C_in may be better at a smaller one), and
     finally the shooting refinement of every verified row (``StiffnessOptions.refine``),
     side by side. ``progress(line)`` is called after each C_in and each improvement.
+    ``cases``: the row names, one per C_in (default each problem's ``default_case``).
 
     Raises
     ------
     ValueError
-        Before any solve, when a value of ``c_ins`` is not a finite number > 0.
+        Before any solve, when a value of ``c_ins`` is not a finite number > 0, or ``cases``
+        does not name each C_in once.
     """
     # all checked before the first solve: a bad value late in the list would stop the run hours in
     c_ins = [_driven_c_in(c, "c_ins") for c in c_ins]
+    names = [None] * len(c_ins) if cases is None else [str(c) for c in cases]
+    if len(names) != len(c_ins):
+        raise ValueError(f"cases: {len(names)} name(s) for {len(c_ins)} C_in; give one per C_in")
     say = progress or (lambda line: None)
     out, prev = [], None
 
@@ -639,12 +647,12 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
                 f"PL = {res.PL_transient:.4g}), max |mu| = {res.max_floquet_modulus:.3g}, "
                 f"{n_rej} candidate(s) rejected, starts {res.starts}, {res.solve_s:.1f} s")
 
-    for C in c_ins:
+    for C, case in zip(c_ins, names):
         try:
-            res = optimizer.optimize(optimizer.problem(C), previous=prev, check=check, refine=False)
+            res = optimizer.optimize(optimizer.problem(C), previous=prev, case=case, check=check, refine=False)
         except (RuntimeError, ValueError) as err:
             p = optimizer.problem(C)
-            res = OptimumResult(case=p.default_case, category=p.category, C_in=float(C), method=METHOD,
+            res = OptimumResult(case=case or p.default_case, category=p.category, C_in=float(C), method=METHOD,
                                 status=f"failed: {err}", message=str(err))
         out.append(res)
         say(line(res))

@@ -111,12 +111,13 @@ def test_the_other_category_of_another_model_is_left_out(runs, tmp_path, capsys)
 def test_side_by_side_workers_hold_the_given_model():
     from ocp.optimize.stiffness import StiffnessOptimizer
     options = category.stiffness_options(True, workers=2)
-    optimizer = StiffnessOptimizer("B", build_model(LITERAL), options)
+    optimizer = StiffnessOptimizer("B", build_model(LITERAL), options, **paper.problem_args("B"))
     try:
         assert optimizer.n_workers == 1
         p = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
         # while a worker is free the first call goes to it, the second runs here
-        there, here = optimizer._side.run([("run_transient", (p,)), ("run_transient", (p,))])
+        from ocp.optimize.solvers import StartSolvers
+        there, here = optimizer._side.run([(StartSolvers.run_transient, (p,)), (StartSolvers.run_transient, (p,))])
         assert not optimizer._side.broken
     finally:
         optimizer.close()
@@ -132,7 +133,8 @@ def test_ga_nm_population_workers_run_the_given_model():
     from ocp.optimize.stiffness import StiffnessOptimizer
 
     def optimum(model, workers):
-        optimizer = StiffnessOptimizer("B", model, category.stiffness_options(True), min_lift=0.05)
+        optimizer = StiffnessOptimizer("B", model, category.stiffness_options(True), min_lift=0.05,
+                                       **paper.problem_args("B"))
         try:
             (res,) = category.run_ga_nm(optimizer, (21.0,), True, lambda line: None, workers)
         finally:

@@ -11,7 +11,7 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from dynamics import Conventions, Morphology  # noqa: E402
-from ocp.optimize.problem import OPTIMA_COLUMNS, TABLE_III_BOUNDS  # noqa: E402
+from ocp.optimize.problem import OPTIMA_COLUMNS  # noqa: E402
 from studies import category, paper  # noqa: E402
 
 C_IN = (17.0, 19.0, 21.0, 23.0, 25.0, 27.0)
@@ -80,7 +80,7 @@ def fig8(tmp_path_factory):
 def test_table_iii_bounds_on_the_k_panels(fig8):
     p = panels(fig8)
     for q in ("k_s", "k_r", "k_d"):
-        lo, hi = TABLE_III_BOUNDS[q]
+        lo, hi = paper.table_iii_bounds()[q]
         assert f"Table III: {lo:g} to {hi:g}" in p[q].get_title()
     # where a bound is in view it is a dashed line with the forbidden side shaded
     bound_lines = [ln for ln in p["k_s"].get_lines() if ln.get_label() == "Table III bound"]
@@ -88,7 +88,7 @@ def test_table_iii_bounds_on_the_k_panels(fig8):
     assert all(ln.get_linestyle() == "--" for ln in bound_lines)
     assert any(pt.get_label() == "outside Table III" for pt in p["k_s"].patches)
     kd_lines = {ln.get_ydata()[0] for ln in p["k_d"].get_lines() if ln.get_label() == "Table III bound"}
-    assert kd_lines == set(TABLE_III_BOUNDS["k_d"])
+    assert kd_lines == set(paper.table_iii_bounds()["k_d"])
     # a bound left out of view is named, not silently dropped
     assert "min below this view" in p["k_r"].get_title() and "max above this view" in p["k_r"].get_title()
 

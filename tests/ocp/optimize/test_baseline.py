@@ -13,16 +13,18 @@ pytest.importorskip("pymoo")
 from dynamics import Conventions, build_model  # noqa: E402
 from ocp.optimize.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measured, evaluate_constraints,  # noqa: E402
                           optimize_ga_nm)
-from ocp.optimize.problem import TABLE_III_BOUNDS, StiffnessProblem  # noqa: E402
+from studies import paper  # noqa: E402
+from studies.paper import stiffness_problem  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.optimize.options import StiffnessOptions  # noqa: E402
 
 BOUND = math.pi / 2
+BOUNDS = paper.table_iii_bounds()
 TINY = ShootingOptions(n_wingbeats=6, n_average=2)
 
 
 def unit(name, v):
-    lo, hi = TABLE_III_BOUNDS[name]
+    lo, hi = BOUNDS[name]
     return (v - lo) / (hi - lo)
 
 
@@ -52,7 +54,7 @@ def run(problem, objective, **opts):
 def test_quadratic_maximum_inside_bounds_is_found():
     peak = {"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0}
     q = Quadratic(peak)
-    res = run(StiffnessProblem("B", 21.0), q, population=12, generations=5, nm_max_evaluations=300,
+    res = run(stiffness_problem("B", 21.0), q, population=12, generations=5, nm_max_evaluations=300,
               nm_xatol=1e-5, nm_fatol=1e-10)
     assert res.status == "ok" and res.method == "ga-nm"
     for n, v in peak.items():
@@ -62,7 +64,7 @@ def test_quadratic_maximum_inside_bounds_is_found():
     # every evaluation lies in the Table III box
     for c in q.calls:
         for n in ("k_s", "k_r", "k_d"):
-            lo, hi = TABLE_III_BOUNDS[n]
+            lo, hi = BOUNDS[n]
             assert lo <= c[n] <= hi
         assert c["C_in"] == 21.0
 
@@ -70,17 +72,17 @@ def test_quadratic_maximum_inside_bounds_is_found():
 def test_active_lift_constraint_puts_the_optimum_on_L_equal_min_lift():
     # unconstrained peak at k_s = 40, but L = k_s / 60 >= 1 needs k_s >= 60: the optimum is k_s = 60
     q = Quadratic({"k_s": 40.0, "k_r": 12.0}, lift=lambda p: p["k_s"] / 60.0)
-    res = run(StiffnessProblem("A", 21.0), q, population=12, generations=5, nm_max_evaluations=200,
+    res = run(stiffness_problem("A", 21.0), q, population=12, generations=5, nm_max_evaluations=200,
               nm_xatol=1e-6, nm_fatol=1e-10)
     assert res.status == "ok"
     assert res.L >= 1.0
     assert res.k_s == pytest.approx(60.0, abs=0.2)
     assert res.k_r == pytest.approx(12.0, abs=0.2)
-    assert res.k_d == StiffnessProblem("A", 21.0).k_d_fixed
+    assert res.k_d == stiffness_problem("A", 21.0).k_d_fixed
 
 
 def test_infeasible_lift_is_reported_not_returned_as_an_optimum():
-    res = run(StiffnessProblem("A", 21.0), Quadratic({"k_s": 40.0}, lift=0.12), population=6, generations=2,
+    res = run(stiffness_problem("A", 21.0), Quadratic({"k_s": 40.0}, lift=0.12), population=6, generations=2,
               nm_max_evaluations=5)
     assert not res.success
     assert res.status == "infeasible: best L = 0.12 < 1"
@@ -88,7 +90,7 @@ def test_infeasible_lift_is_reported_not_returned_as_an_optimum():
 
 
 def test_amplitude_bound_violation_is_infeasible():
-    res = run(StiffnessProblem("A", 21.0), Quadratic({"k_s": 40.0}, stroke_amp=2.0), population=6, generations=2,
+    res = run(stiffness_problem("A", 21.0), Quadratic({"k_s": 40.0}, stroke_amp=2.0), population=6, generations=2,
               nm_max_evaluations=5)
     assert not res.success and "stroke_amp" in res.status and "90.0 deg" in res.status
 
@@ -96,7 +98,7 @@ def test_amplitude_bound_violation_is_infeasible():
 def test_failed_integrations_count_as_infeasible():
     # the peak sits where every integration fails: the answer is the best point that did not fail
     q = Quadratic({"k_s": 150.0, "k_r": 12.0}, fail_above_k_s=100.0)
-    res = run(StiffnessProblem("A", 21.0), q, population=12, generations=4, nm_max_evaluations=100,
+    res = run(stiffness_problem("A", 21.0), q, population=12, generations=4, nm_max_evaluations=100,
               nm_xatol=1e-6, nm_fatol=1e-10)
     assert res.success and res.k_s <= 100.0
     assert res.k_s == pytest.approx(100.0, abs=1.0)
@@ -104,7 +106,7 @@ def test_failed_integrations_count_as_infeasible():
 
 
 def test_evaluate_constraints_and_feasibility_rule():
-    prob = StiffnessProblem("B", 21.0, min_lift=0.5)
+    prob = stiffness_problem("B", 21.0, min_lift=0.5)
     vals = {"k_s": 30.0, "k_r": 8.0, "k_d": 100.0}
     ev = evaluate_constraints(Measured("ok", 0.3, 0.25, 1.2 * BOUND, 0.5, 0.1), prob, BOUND, vals)
     assert ev.constraints["lift"] == pytest.approx(0.5)
@@ -133,12 +135,12 @@ def test_options_are_validated():
 def test_missing_pymoo_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "pymoo.algorithms.soo.nonconvex.ga", None)
     with pytest.raises(ImportError, match=r"wingbeat\[baseline\]"):
-        run(StiffnessProblem("A", 21.0), Quadratic({"k_s": 40.0}))
+        run(stiffness_problem("A", 21.0), Quadratic({"k_s": 40.0}))
 
 
 # --- the real model, tiny budget (6 wingbeats, 2 averaged) ---------------------------------------
 
-FEASIBLE_A = StiffnessProblem("A", 21.0, min_lift=0.05)   # L ~ 0.09 at R3 in our model: 0.05 is reachable
+FEASIBLE_A = stiffness_problem("A", 21.0, min_lift=0.05)   # L ~ 0.09 at R3 in our model: 0.05 is reachable
 SMALL = dict(population=6, generations=2, nm_max_evaluations=10, shooting=TINY)
 
 
@@ -158,7 +160,7 @@ def test_real_model_tiny_budget_is_feasible_and_improves_on_the_ga(tiny_real):
     assert max(res.stroke_amp_deg, res.rotation_amp_deg, res.deviation_amp_deg) <= 90.0
     assert res.PL >= res.extra["ga_best"]["PL"]
     for n in ("k_s", "k_r"):
-        lo, hi = TABLE_III_BOUNDS[n]
+        lo, hi = BOUNDS[n]
         assert lo <= getattr(res, n) <= hi
     assert res.n_evaluations == res.extra["n_ga_evaluations"] + res.extra["n_nm_evaluations"]
     assert 0 < res.extra["n_nm_evaluations"] <= SMALL["nm_max_evaluations"]
@@ -166,7 +168,7 @@ def test_real_model_tiny_budget_is_feasible_and_improves_on_the_ga(tiny_real):
     sim = Simulator(options=TINY).run(res.k_s, res.k_r, res.k_d, res.C_in)
     assert (sim.PL, sim.L) == (res.PL, res.L) == (res.PL_transient, res.L_transient)
     row = res.row()
-    assert row["method"] == "ga-nm" and row["case"] == "A3" and row["n_evaluations"] == res.n_evaluations
+    assert row["method"] == "ga-nm" and row["case"] == "A@C_in=21" and row["n_evaluations"] == res.n_evaluations
 
 
 def test_history_is_best_so_far(tiny_real):
@@ -218,7 +220,7 @@ def test_reported_optimum_carries_the_floquet_verdict_of_its_periodic_orbit(tiny
     assert not strict.success
     assert strict.status == "failed: optimum's orbit rejected: unstable (max |mu| = 0.394 > 0.3)"
     # nothing to judge: a custom objective has no model, an infeasible optimum is not reported
-    quad = run(StiffnessProblem("A", 21.0), Quadratic({"k_s": 40.0}), population=6, generations=2,
+    quad = run(stiffness_problem("A", 21.0), Quadratic({"k_s": 40.0}), population=6, generations=2,
                nm_max_evaluations=5)
     assert quad.status == "ok" and quad.stable is None and math.isnan(quad.max_floquet_modulus)
     assert quad.extra["orbit"]["verdict"].startswith("not assessed: a custom objective")
@@ -230,7 +232,7 @@ def test_real_model_infeasible_lift_is_honest():
     # L >= 1 at C_in = 21 is out of reach of the literal reading (tau_0 = C_in I_xx f^2, L ~ 0.1):
     # say so, with the best L
     model = build_model(Conventions.reading("literal"))
-    res = optimize_ga_nm(StiffnessProblem("A", 21.0), GANelderMeadOptions(seed=1, population=6, generations=2,
+    res = optimize_ga_nm(stiffness_problem("A", 21.0), GANelderMeadOptions(seed=1, population=6, generations=2,
                                                                            nm_max_evaluations=5, shooting=TINY),
                          model=model)
     assert res.status.startswith("infeasible: best L = ") and res.status.endswith(" < 1")

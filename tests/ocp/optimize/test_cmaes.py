@@ -13,16 +13,18 @@ pytest.importorskip("cma")
 
 from ocp.optimize.baseline import Measured, UnitBox  # noqa: E402
 from ocp.optimize.cmaes import CMAESOptions, SweepObjective, optimize_cmaes, start_point  # noqa: E402
-from ocp.optimize.problem import TABLE_III_BOUNDS, StiffnessProblem  # noqa: E402
+from studies import paper  # noqa: E402
+from studies.paper import stiffness_problem  # noqa: E402
 from ocp.simulate.rk4 import SweepOptions  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions  # noqa: E402
 from ocp.status import Status  # noqa: E402
 
 BOUND = math.pi / 2
+BOUNDS = paper.table_iii_bounds()
 
 
 def unit(name, v):
-    lo, hi = TABLE_III_BOUNDS[name]
+    lo, hi = BOUNDS[name]
     return (v - lo) / (hi - lo)
 
 
@@ -47,17 +49,18 @@ class Quadratic:
 
 
 def run(problem, objective, **opts):
-    return optimize_cmaes(problem, CMAESOptions(**opts), objective=objective, amplitude_bound=BOUND)
+    """From R3, the start these known answers were found from (the library's default is the middle)."""
+    return optimize_cmaes(problem, paper.r3_start(CMAESOptions(**opts)), objective=objective, amplitude_bound=BOUND)
 
 
 def in_box(calls, free=("k_s", "k_r", "k_d")):
-    return all(TABLE_III_BOUNDS[n][0] <= c[n] <= TABLE_III_BOUNDS[n][1] for c in calls for n in free)
+    return all(BOUNDS[n][0] <= c[n] <= BOUNDS[n][1] for c in calls for n in free)
 
 
 def test_quadratic_maximum_inside_the_box_is_found():
     peak = {"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0}
     q = Quadratic(peak)
-    res = run(StiffnessProblem("B", 21.0), q)
+    res = run(stiffness_problem("B", 21.0), q)
     assert res.status == "ok" and res.method == "cma-es"
     for n, v in peak.items():
         assert unit(n, getattr(res, n)) == pytest.approx(unit(n, v), abs=1e-3)
@@ -70,8 +73,8 @@ def test_quadratic_maximum_inside_the_box_is_found():
 
 
 def test_category_a_keeps_k_d_fixed_and_starts_at_r3():
-    prob = StiffnessProblem("A", 21.0)
-    u0 = start_point(prob, UnitBox(prob))
+    prob = stiffness_problem("A", 21.0)
+    u0 = start_point(prob, UnitBox(prob), paper.r3_stiffness())
     assert u0 == pytest.approx([unit("k_s", 33.92), unit("k_r", 8.0)])
     q = Quadratic({"k_s": 120.0, "k_r": 30.0})
     res = run(prob, q, sigma0=1e-3, max_evaluations=6)
@@ -81,9 +84,24 @@ def test_category_a_keeps_k_d_fixed_and_starts_at_r3():
     assert {c["k_d"] for c in q.calls} == {prob.k_d_fixed} and res.k_d == prob.k_d_fixed
 
 
+def test_the_default_start_is_the_geometric_middle_of_the_box_and_is_named_so():
+    prob = stiffness_problem("B", 21.0)
+    u0 = start_point(prob, UnitBox(prob))
+    assert u0 == pytest.approx([unit("k_s", math.sqrt(20 * 200)), unit("k_r", 10.0), unit("k_d", math.sqrt(30 * 7000))])
+    q = Quadratic({"k_s": 120.0, "k_r": 30.0, "k_d": 100.0})
+    res = optimize_cmaes(prob, CMAESOptions(sigma0=1e-3, max_evaluations=7), objective=q, amplitude_bound=BOUND)
+    assert all(abs(unit("k_s", c["k_s"]) - u0[0]) < 0.01 and abs(unit("k_d", c["k_d"]) - u0[2]) < 0.01
+               for c in q.calls)
+    assert res.starts.startswith("middle, sigma0 0.001")
+    given = CMAESOptions(first_start={"k_s": 50.0, "k_r": 5.0}, first_start_name="mine", max_evaluations=7)
+    assert optimize_cmaes(stiffness_problem("A", 21.0), given, objective=q).starts.startswith("mine, sigma0")
+    with pytest.raises(ValueError, match="missing k_d"):
+        optimize_cmaes(prob, given, objective=q)
+
+
 def test_a_maximum_in_a_corner_is_reached_without_leaving_the_box():
     q = Quadratic({}, slope={"k_s": 0.3, "k_r": 0.1})  # PL grows toward (200, 50)
-    res = run(StiffnessProblem("A", 21.0), q, max_evaluations=1500)
+    res = run(stiffness_problem("A", 21.0), q, max_evaluations=1500)
     assert res.status == "ok"
     assert in_box(q.calls, ("k_s", "k_r"))
     assert unit("k_s", res.k_s) == pytest.approx(1.0, abs=1e-4)
@@ -94,7 +112,7 @@ def test_feasibility_rule_reports_the_best_feasible_point_even_when_the_penalty_
     # the peak (k_s = 40) violates L = k_s / 60 >= 1; with a tiny penalty CMA-ES converges to the
     # infeasible side, yet the reported point is the best feasible evaluation
     q = Quadratic({"k_s": 40.0, "k_r": 12.0}, lift=lambda p: p["k_s"] / 60.0)
-    res = run(StiffnessProblem("A", 21.0), q, penalty=1e-4)
+    res = run(stiffness_problem("A", 21.0), q, penalty=1e-4)
     assert res.status == "ok" and res.L >= 1.0
     feasible = [c for c in q.calls if c["k_s"] / 60.0 >= 1.0]
     infeasible = [c for c in q.calls if c["k_s"] / 60.0 < 1.0]
@@ -108,14 +126,14 @@ def test_feasibility_rule_reports_the_best_feasible_point_even_when_the_penalty_
 
 def test_with_an_exact_penalty_the_optimum_is_on_the_active_lift_constraint():
     q = Quadratic({"k_s": 40.0, "k_r": 12.0}, lift=lambda p: p["k_s"] / 60.0)
-    res = run(StiffnessProblem("A", 21.0), q)
+    res = run(stiffness_problem("A", 21.0), q)
     assert res.status == "ok" and res.L >= 1.0
     assert res.k_s == pytest.approx(60.0, abs=0.05) and res.k_r == pytest.approx(12.0, abs=0.05)
 
 
 def test_nothing_feasible_is_reported_as_infeasible_with_the_least_violating_point():
     q = Quadratic({"k_s": 80.0, "k_r": 12.0}, lift=lambda p: 0.2 + 0.5 * unit("k_r", p["k_r"]))
-    res = run(StiffnessProblem("A", 21.0), q)
+    res = run(stiffness_problem("A", 21.0), q)
     assert Status.parse(res.status) is Status.INFEASIBLE and "best L" in res.status
     assert unit("k_r", res.k_r) == pytest.approx(1.0, abs=1e-3)  # highest L = least violation
     assert res.extra["orbit"]["accepted"] is None
@@ -123,7 +141,7 @@ def test_nothing_feasible_is_reported_as_infeasible_with_the_least_violating_poi
 
 def test_history_is_the_monotone_best_so_far_curve():
     q = Quadratic({"k_s": 40.0, "k_r": 12.0}, lift=lambda p: p["k_s"] / 60.0)
-    res = run(StiffnessProblem("A", 21.0), q, sigma0=0.05)  # from R3 (k_s 33.9): infeasible first
+    res = run(stiffness_problem("A", 21.0), q, sigma0=0.05)  # from R3 (k_s 33.9): infeasible first
     h = res.history
     assert len(h) >= 3
     walls, ns, pls, _, feas = zip(*h)
@@ -137,7 +155,7 @@ def test_history_is_the_monotone_best_so_far_curve():
 
 
 def test_the_same_seed_repeats_a_run_and_leaves_numpy_global_state_alone():
-    prob = StiffnessProblem("B", 21.0)
+    prob = stiffness_problem("B", 21.0)
     state = np.random.get_state()[1].copy()
     runs = [Quadratic({"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0}) for _ in range(3)]
     r0 = run(prob, runs[0], seed=3, max_evaluations=80)
@@ -151,7 +169,7 @@ def test_the_same_seed_repeats_a_run_and_leaves_numpy_global_state_alone():
 
 def test_budgets_stop_the_search():
     q = Quadratic({"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0})
-    res = run(StiffnessProblem("B", 21.0), q, max_evaluations=37)
+    res = run(stiffness_problem("B", 21.0), q, max_evaluations=37)
     assert res.n_evaluations == len(q.calls) == 37
     assert "max_evaluations = 37" in res.message
     slow = Quadratic({"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0})
@@ -161,14 +179,14 @@ def test_budgets_stop_the_search():
         time.sleep(0.01)
         return slow(p)
 
-    res = run(StiffnessProblem("B", 21.0), sleepy, max_wall_s=0.3)
+    res = run(stiffness_problem("B", 21.0), sleepy, max_wall_s=0.3)
     assert "max_wall_s" in res.message and res.extra["optimize_s"] < 0.3 + 16 * 0.01 + 0.2
     assert 0 < res.n_evaluations < 100
 
 
 def test_restarts_double_the_population_while_budget_is_left():
     q = Quadratic({"k_s": 80.0, "k_r": 12.0})
-    res = run(StiffnessProblem("A", 21.0), q, restarts=2, tolx=1e-3, tolfun=1e-6)
+    res = run(stiffness_problem("A", 21.0), q, restarts=2, tolx=1e-3, tolfun=1e-6)
     assert "run 0 (popsize 6" in res.message and "run 1 (popsize 12" in res.message
     assert "run 2 (popsize 24" in res.message and "restart(s)" in res.starts
     assert unit("k_s", res.k_s) == pytest.approx(unit("k_s", 80.0), abs=1e-2)
@@ -182,14 +200,14 @@ def test_options_are_checked_and_a_missing_cma_names_the_extra(monkeypatch):
     assert CMAESOptions(max_wall_s=math.inf).max_wall_s == math.inf
     monkeypatch.setitem(sys.modules, "cma", None)
     with pytest.raises(ImportError, match=r"wingbeat\[cmaes\]"):
-        optimize_cmaes(StiffnessProblem("A", 21.0), objective=Quadratic({"k_s": 80.0}))
+        optimize_cmaes(stiffness_problem("A", 21.0), objective=Quadratic({"k_s": 80.0}))
 
 
 def test_a_short_run_on_the_rk4_transient_reports_what_it_measured():
     # 6-wingbeat transients, 30 evaluations, no orbit check: the wiring, not the optimum
     sweep = SweepOptions(steps_per_sample=2, shooting=ShootingOptions(n_wingbeats=6, n_average=2))
-    opts = CMAESOptions(max_evaluations=30, sweep=sweep, orbit_check=False)
-    prob = StiffnessProblem("B", 21.0, min_lift=0.08)
+    opts = paper.r3_start(CMAESOptions(max_evaluations=30, sweep=sweep, orbit_check=False))
+    prob = stiffness_problem("B", 21.0, min_lift=0.08)
     res = optimize_cmaes(prob, opts)
     assert res.n_evaluations == 30 and Status.parse(res.status) is Status.OK
     assert res.extra["orbit"]["verdict"] == "not assessed: orbit_check=False"
@@ -220,7 +238,8 @@ def test_sweep_objective_reruns_a_failed_rk4_transient_by_cvodes():
 def test_the_reported_point_is_verified_as_the_gas_is():
     # 10-wingbeat transients: the orbit check runs (CVODES transient, shooting, Floquet)
     sweep = SweepOptions(steps_per_sample=2, shooting=ShootingOptions(n_wingbeats=10, n_average=3))
-    res = optimize_cmaes(StiffnessProblem("B", 21.0, min_lift=0.08), CMAESOptions(max_evaluations=60, sweep=sweep))
+    res = optimize_cmaes(stiffness_problem("B", 21.0, min_lift=0.08),
+                         paper.r3_start(CMAESOptions(max_evaluations=60, sweep=sweep)))
     orbit = res.extra["orbit"]
     assert orbit["accepted"] in (True, False) and orbit["verdict"]
     assert math.isfinite(orbit["PL"]) and math.isfinite(res.max_floquet_modulus)

@@ -5,20 +5,46 @@ import math
 import numpy as np
 import pytest
 
-from ocp.optimize.problem import (OPTIMA_COLUMNS, TABLE_III_BOUNDS, OptimumDetails, OptimumResult, StiffnessProblem,
-                         as_details)
+from ocp.optimize.problem import OPTIMA_COLUMNS, OptimumDetails, OptimumResult, StiffnessProblem, as_details
+
+BOUNDS = {"k_s": (10.0, 1000.0), "k_r": (0.0, 4.0), "k_d": (1.0, 100.0)}
+"""Bounds of no paper: the problem has none of its own."""
 
 
 def test_problem_validates_and_names_its_free_stiffnesses():
-    assert StiffnessProblem("A", 21.0).free == ("k_s", "k_r")
-    assert StiffnessProblem("B", 21.0).free == ("k_s", "k_r", "k_d")
-    assert StiffnessProblem("B", 21.0).bounds == TABLE_III_BOUNDS
+    assert StiffnessProblem("A", 21.0, BOUNDS, k_d_fixed=5.0).free == ("k_s", "k_r")
+    assert StiffnessProblem("B", 21.0, BOUNDS).free == ("k_s", "k_r", "k_d")
+    assert StiffnessProblem("B", 21.0, BOUNDS).bounds == BOUNDS
     with pytest.raises(ValueError, match="category"):
-        StiffnessProblem("C", 21.0)
+        StiffnessProblem("C", 21.0, BOUNDS)
     with pytest.raises(ValueError, match="C_in"):
-        StiffnessProblem("A", math.nan)
+        StiffnessProblem("A", math.nan, BOUNDS, k_d_fixed=5.0)
     with pytest.raises(ValueError, match="bounds"):
-        StiffnessProblem("A", 21.0, bounds={**TABLE_III_BOUNDS, "k_s": (50.0, 20.0)})
+        StiffnessProblem("A", 21.0, bounds={**BOUNDS, "k_s": (50.0, 20.0)}, k_d_fixed=5.0)
+
+
+def test_the_bounds_and_category_as_fixed_k_d_are_the_callers():
+    with pytest.raises(TypeError):
+        StiffnessProblem("B", 21.0)  # no default range of stiffnesses
+    for bad in (None, 0.0, -1.0, math.inf, "stiff"):
+        with pytest.raises(ValueError, match="category A holds k_d fixed: give k_d_fixed"):
+            StiffnessProblem("A", 21.0, BOUNDS, k_d_fixed=bad)
+    a = StiffnessProblem("A", 21.0, BOUNDS, k_d_fixed=5.0)
+    assert a.full_params({"k_s": 30.0, "k_r": 2.0}) == {"k_s": 30.0, "k_r": 2.0, "k_d": 5.0, "C_in": 21.0}
+    b = StiffnessProblem("B", 21.0, BOUNDS, k_d_fixed=5.0)  # unused where k_d is free
+    assert b.full_params({"k_s": 30.0, "k_r": 2.0, "k_d": 7.0})["k_d"] == 7.0
+
+
+def test_the_default_case_names_category_and_c_in_only():
+    # the paper's A1..B6 are the studies' names (studies.paper.case_name), not the library's
+    assert StiffnessProblem("B", 21.0, BOUNDS).default_case == "B@C_in=21"
+    assert StiffnessProblem("A", 17.5, BOUNDS, k_d_fixed=5.0).default_case == "A@C_in=17.5"
+
+
+def test_the_middle_of_the_bounds_is_geometric_and_arithmetic_from_zero():
+    m = StiffnessProblem("B", 21.0, BOUNDS).middle()
+    assert m == pytest.approx({"k_s": 100.0, "k_r": 2.0, "k_d": 10.0}, rel=1e-15)
+    assert set(StiffnessProblem("A", 21.0, BOUNDS, k_d_fixed=5.0).middle()) == {"k_s", "k_r"}
 
 
 def test_row_has_the_optima_columns_in_order():
@@ -58,7 +84,7 @@ def test_an_undriven_problem_is_refused_saying_why():
     # the objective PL = lift / input power is undefined at every point of C_in = 0
     for c in (0.0, -1.0):
         with pytest.raises(ValueError, match="C_in must be a finite number > 0: at C_in = 0 the wing is undriven"):
-            StiffnessProblem("B", c)
+            StiffnessProblem("B", c, BOUNDS)
 
 
 def _ok(**numbers):

@@ -7,24 +7,43 @@ import pytest
 from dynamics import Conventions, build_model
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import StiffnessProblem
-from ocp.optimize.starts import R3_STIFFNESS, FreshStarts, Starts
+from ocp.optimize.starts import FreshStarts, Starts
 from ocp.periodic.problem import PeriodicResult
 from ocp.simulate.shooting import SimulationResult
+from studies import paper
+from studies.paper import stiffness_problem
 
 SCAN = {"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (300.0, 1000.0)}
+R3 = paper.r3_stiffness()
 
 
 @pytest.fixture(scope="module")
 def starts():
-    opts = StiffnessOptions(scan=SCAN, scan_scheme="cvodes", scan_wingbeats=6, scan_average=2)
-    return Starts(build_model(Conventions.reading("literal")), opts, StiffnessProblem("B", 21.0, min_lift=0.08))
+    opts = paper.r3_start(StiffnessOptions(scan=SCAN, scan_scheme="cvodes", scan_wingbeats=6, scan_average=2))
+    return Starts(build_model(Conventions.reading("literal")), opts, stiffness_problem("B", 21.0, min_lift=0.08))
 
 
 def test_params_fill_the_fixed_coefficients():
     opts = StiffnessOptions(scan=SCAN, scan_scheme="cvodes")
-    a = Starts(build_model(), opts, StiffnessProblem("A", 21.0))
-    assert a.params(R3_STIFFNESS, 23.0) == {"k_s": 33.92, "k_r": 8.0, "k_d": 50000.0, "C_in": 23.0}
+    a = Starts(build_model(), opts, stiffness_problem("A", 21.0))
+    assert a.params(R3, 23.0) == {"k_s": 33.92, "k_r": 8.0, "k_d": 50000.0, "C_in": 23.0}
     assert a.scheme == "cvodes"
+
+
+def test_the_first_start_is_the_middle_of_the_bounds_unless_given():
+    bounds = {"k_s": (10.0, 1000.0), "k_r": (1.0, 100.0), "k_d": (0.0, 8.0)}
+    st = Starts(build_model(), StiffnessOptions(scan_scheme="cvodes"), StiffnessProblem("B", 21.0, bounds))
+    assert st.first_name == "middle"
+    assert st.first_params(23.0) == pytest.approx({"k_s": 100.0, "k_r": 10.0, "k_d": 4.0, "C_in": 23.0}, rel=1e-15)
+    assert st.first_params(23.0, k_d=8.0)["k_d"] == 8.0
+    given = StiffnessOptions(scan_scheme="cvodes", first_start={"k_s": 50.0, "k_r": 5.0}, first_start_name="mine")
+    a = Starts(build_model(), given, StiffnessProblem("A", 21.0, bounds, k_d_fixed=3.0))
+    assert (a.first_name, a.first_params(21.0)) == ("mine", {"k_s": 50.0, "k_r": 5.0, "k_d": 3.0, "C_in": 21.0})
+    with pytest.raises(ValueError, match="first_start must give every free stiffness"):
+        Starts(build_model(), given, StiffnessProblem("B", 21.0, bounds))  # k_d is free in B
+    for bad in ({"k_s": -1.0}, {"k_s": float("nan")}, {"k_s": "stiff"}, ["k_s"]):
+        with pytest.raises(ValueError, match="first_start must map stiffness names"):
+            StiffnessOptions(first_start=bad)
 
 
 def test_scan_is_the_full_factorial_of_the_free_stiffnesses(starts):
@@ -43,7 +62,7 @@ def test_fresh_starts_pick_the_scans_best_lift_and_best_feasible_power_loading(s
     assert new.best_L["L"] == max(r["L"] for r in rows if r["amp_ok"])
     feasible = [r for r in rows if r["amp_ok"] and r["L"] >= 0.08]
     assert new.best_PL["PL"] == max(r["PL"] for r in feasible)
-    assert new.r3 == {**R3_STIFFNESS, "C_in": 21.0} and new.r3_run.success
+    assert new.first == {**R3, "C_in": 21.0} and new.first_run.success
 
 
 def _orbit(params):
@@ -53,7 +72,7 @@ def _orbit(params):
 
 def test_phase_starts_in_their_order_with_continuation(starts):
     ok = SimulationResult(params={}, status="ok", t=np.linspace(0, 3, 31), x=np.zeros((6, 31)))
-    fresh = FreshStarts({**R3_STIFFNESS, "C_in": 21.0}, ok, dict(params={"k_s": 30.0}, result=ok),
+    fresh = FreshStarts({**R3, "C_in": 21.0}, ok, dict(params={"k_s": 30.0}, result=ok),
                         dict(params={"k_s": 60.0}, result=ok))
     prev = SimpleNamespace(C_in=19.0, status="ok", extra={"max_L_result": _orbit({"k_s": 40.0, "C_in": 19.0}),
                                                            "periodic": _orbit({"k_s": 41.0, "C_in": 19.0})})
@@ -74,7 +93,7 @@ def test_phase_starts_in_their_order_with_continuation(starts):
 def test_recovery_starts_from_the_transients_of_distinct_rejected_candidates(starts):
     def rejected(name, L):
         tr = SimulationResult(params={}, status="ok", t=np.linspace(0, 3, 31), x=np.zeros((6, 31)))
-        return SimpleNamespace(start=name, result=SimpleNamespace(params={**R3_STIFFNESS, "C_in": 21.0}, L=L),
+        return SimpleNamespace(start=name, result=SimpleNamespace(params={**R3, "C_in": 21.0}, L=L),
                                verification=SimpleNamespace(transient=tr))
 
     cands = [rejected("a", 1.0), rejected("b", 1.0), rejected("c", 2.0)]
@@ -92,7 +111,7 @@ def test_a_scan_transient_rk4_loses_is_rerun_by_finer_rk4_and_agrees_with_cvodes
     from ocp.simulate.shooting import Simulator
     model = build_model()
     opts = StiffnessOptions(scan_scheme="rk4", scan_wingbeats=6, scan_average=2)
-    st = Starts(model, opts, StiffnessProblem("A", 21.0))
+    st = Starts(model, opts, stiffness_problem("A", 21.0))
     params = st.params({"k_s": 25.0, "k_r": 4.0}, 21.0)
     assert not st.scanner.run(**params).success  # the scan's step loses it
     res = st.run(params)
@@ -110,7 +129,7 @@ def test_a_motion_that_leaves_the_range_at_the_finer_step_is_not_rerun_by_cvodes
     from ocp.simulate.shooting import Simulator
     model = build_model()
     opts = StiffnessOptions(scan_scheme="rk4", scan_wingbeats=6, scan_average=2)
-    st = Starts(model, opts, StiffnessProblem("B", 21.0))
+    st = Starts(model, opts, stiffness_problem("B", 21.0))
     params = st.params({"k_s": 25.0, "k_r": 4.0, "k_d": 50.0}, 21.0)
     res = st.run(params)
     assert "left the model's range: stroke" in res.status

@@ -13,12 +13,13 @@ from scipy.optimize import brentq
 
 from dynamics import Conventions, build_model
 from ocp.fourier import wrap_deg
-from ocp.optimize.problem import OPTIMA_COLUMNS, StiffnessProblem
+from ocp.optimize.problem import OPTIMA_COLUMNS
 from ocp.simulate.shooting import ShootingOptions, Simulator
 from ocp.analysis import Analysis
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.stiffness import StiffnessOptimizer
 from ocp.verification import relative_gap
+from studies import paper
 
 LITERAL = build_model(Conventions.reading("literal"))
 MIN_LIFT = 0.08
@@ -50,9 +51,21 @@ def test_an_undriven_or_bad_c_in_is_refused_before_any_solve(c_in):
         StiffnessOptimizer.__new__(StiffnessOptimizer).lift_threshold(c_in)
 
 
+def test_the_problem_set_up_is_the_callers_and_cases_name_each_c_in():
+    # no paper bounds, k_d or names inside ocp: each is refused when missing, before anything is built
+    from ocp.optimize.stiffness import optimize_category
+    with pytest.raises(TypeError, match="bounds"):
+        StiffnessOptimizer("B")
+    with pytest.raises(ValueError, match="category A holds k_d fixed"):
+        StiffnessOptimizer("A", bounds=paper.table_iii_bounds())
+    with pytest.raises(ValueError, match="cases: 1 name"):
+        optimize_category(None, [21.0, 23.0], cases=["B3"])
+
+
 @pytest.fixture(scope="module")
 def feasible():
-    opt = StiffnessOptimizer("A", model=LITERAL, options=StiffnessOptions(scan=SCAN), min_lift=MIN_LIFT)
+    opt = StiffnessOptimizer("A", model=LITERAL, options=paper.r3_start(StiffnessOptions(scan=SCAN)), min_lift=MIN_LIFT,
+                             **paper.problem_args("A"))
     res21 = opt.optimize(opt.problem(21.0))
     return opt, res21
 
@@ -61,7 +74,7 @@ def feasible():
 def test_problem_mismatch_is_refused(feasible):
     opt, _ = feasible
     with pytest.raises(ValueError, match="build a StiffnessOptimizer"):
-        opt.optimize(StiffnessProblem("A", 21.0, min_lift=1.0))
+        opt.optimize(paper.stiffness_problem("A", 21.0, min_lift=1.0))
 
 
 @pytest.mark.slow
@@ -123,7 +136,8 @@ def test_continuation_start_gives_the_cold_start_optimum(feasible):
 
 @pytest.mark.slow
 def test_paper_lift_is_reported_infeasible_with_the_max_lift_point():
-    opt = StiffnessOptimizer("A", model=LITERAL, options=StiffnessOptions(scan=SCAN), min_lift=1.0)
+    opt = StiffnessOptimizer("A", model=LITERAL, options=paper.r3_start(StiffnessOptions(scan=SCAN)), min_lift=1.0,
+                             **paper.problem_args("A"))
     res = opt.optimize(opt.problem(21.0))
     assert res.status.startswith("infeasible: max L = ")
     assert not res.success
@@ -167,8 +181,8 @@ def test_scan_schemes_rank_alike_and_give_the_same_optimum(feasible):
     # same optimum (cross-method agreement; the checks of the optimum use CVODES either way)
     opt, res = feasible
     other = "cvodes" if opt.starts.scheme.startswith("rk4") else "rk4"
-    alt = StiffnessOptimizer("A", model=LITERAL, options=StiffnessOptions(scan=SCAN, scan_scheme=other),
-                             min_lift=MIN_LIFT)
+    alt = StiffnessOptimizer("A", model=LITERAL, options=paper.r3_start(StiffnessOptions(scan=SCAN, scan_scheme=other)),
+                             min_lift=MIN_LIFT, **paper.problem_args("A"))
     assert {opt.starts.scheme.split()[0], alt.starts.scheme.split()[0]} == {"rk4", "cvodes"}
     for a, b in zip(opt.starts.scan(21.0), alt.starts.scan(21.0)):
         assert a["params"] == b["params"] and a["amp_ok"] == b["amp_ok"]
@@ -207,7 +221,8 @@ def test_amplitude_bound_is_the_optimizers_bound():
     def max_l_point(bound=StiffnessOptions.amplitude_bound):
         # refine="none": the NLP's bound is under test, not the shooting refinement
         opt = StiffnessOptimizer("A", model=model, min_lift=1.0,
-                                 options=StiffnessOptions(scan=SCAN, refine="none", amplitude_bound=bound))
+                                 options=paper.r3_start(StiffnessOptions(scan=SCAN, refine="none", amplitude_bound=bound)),
+                                 **paper.problem_args("A"))
         res = opt.optimize(opt.problem(21.0))
         assert res.status.startswith("infeasible"), res.status
         return res
@@ -235,10 +250,10 @@ def test_analysis_deviation_phase_reaches_table_iv():
 
     rows = {}
     for mode in ("raw", "per_harmonic"):
-        opts = StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), scan=SCAN,
-                                analysis=Analysis.reading("literal").with_(deviation_phase=mode))
+        opts = paper.r3_start(StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), scan=SCAN,
+                                               analysis=Analysis.reading("literal").with_(deviation_phase=mode)))
         opt = StiffnessOptimizer("B", model=build_model(Conventions.reading("literal")), options=opts,
-                                 min_lift=MIN_LIFT)
+                                 min_lift=MIN_LIFT, **paper.problem_args("B"))
         res = opt.optimize(opt.problem(21.0))
         assert res.status == "ok", res.message
         rows[mode] = res.extra["fourier"]
@@ -267,7 +282,7 @@ def test_amplitude_constraints_when_active_finds_the_always_optimum():
     for mode in ("when_active", "always"):
         opt = StiffnessOptimizer("B", model=LITERAL, options=replace(stiffness_options(True),
                                                                      amplitude_constraints=mode),
-                                 min_lift=MIN_LIFT)
+                                 min_lift=MIN_LIFT, **paper.problem_args("B"))
         out[mode] = opt.optimize(opt.problem(21.0), check=False)
     lazy, always = out["when_active"], out["always"]
     assert lazy.status == always.status == "ok"
@@ -284,7 +299,7 @@ def test_starts_side_by_side_give_the_serial_result():
     results = {}
     for workers in (1, 2):
         with StiffnessOptimizer("B", model=LITERAL, options=stiffness_options(True, workers),
-                                min_lift=MIN_LIFT) as opt:
+                                min_lift=MIN_LIFT, **paper.problem_args("B")) as opt:
             assert opt.n_workers == workers - 1
             results[workers] = opt.optimize(opt.problem(21.0))
     serial, side = results[1], results[2]
@@ -305,7 +320,8 @@ def test_relaxed_nlp_stopped_by_its_cap_still_reaches_the_constrained_optimum():
     base = replace(stiffness_options(True), max_iter=250)
     out = {}
     for cap in (400, 2):  # 400: max_iter (250) is the smaller
-        opt = StiffnessOptimizer("B", model=LITERAL, options=replace(base, relaxed_max_iter=cap), min_lift=MIN_LIFT)
+        opt = StiffnessOptimizer("B", model=LITERAL, options=replace(base, relaxed_max_iter=cap), min_lift=MIN_LIFT,
+                                 **paper.problem_args("B"))
         assert opt.solvers.nlp("max_PL", False).problem.options.max_iter == min(cap, 250)
         assert opt.solvers.nlp("max_PL", True).problem.options.max_iter == 250
         out[cap] = opt.optimize(opt.problem(21.0), check=False)
@@ -329,7 +345,7 @@ def test_an_optimum_of_the_constrained_nlp_with_inactive_bounds_is_refined_like_
     out = {}
     for cap in (300, 2):
         opt = StiffnessOptimizer("B", model=LITERAL, options=replace(stiffness_options(True), relaxed_max_iter=cap),
-                                 min_lift=MIN_LIFT)
+                                 min_lift=MIN_LIFT, **paper.problem_args("B"))
         out[cap] = opt.optimize(opt.problem(21.0))
     free, capped = out[300], out[2]
     assert free.status == capped.status == "ok"

@@ -23,6 +23,7 @@ from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.solvers import Attempt
 from ocp.optimize.stiffness import StiffnessOptimizer
 from ocp.verification import Verification
+from studies import paper
 
 QUICK = dict(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,
              scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)}, scan_wingbeats=8, scan_average=2,
@@ -44,8 +45,8 @@ def test_new_options_validate():
 
 @pytest.fixture(scope="module")
 def quick_a():
-    opt = StiffnessOptimizer("A", build_model(Conventions.reading("literal")), StiffnessOptions(**QUICK),
-                             min_lift=0.08)
+    opt = StiffnessOptimizer("A", build_model(Conventions.reading("literal")),
+                             paper.r3_start(StiffnessOptions(**QUICK)), min_lift=0.08, **paper.problem_args("A"))
     yield opt
     opt.close()
 
@@ -74,7 +75,8 @@ def test_unstable_best_start_is_rejected_and_a_verified_optimum_reported():
     # paper-implied category B at C_in = 21: a max-PL start at these stiffnesses converges to an
     # unstable orbit (PL 0.4186, max |mu| 1.5) that the wing never settles on from rest (its
     # transient reaches L = 0.957); planted as a prior attempt, it ranks first and must lose
-    opt = StiffnessOptimizer("B", build_model(), StiffnessOptions(refine="none"))
+    opt = StiffnessOptimizer("B", build_model(), paper.r3_start(StiffnessOptions(refine="none")),
+                             **paper.problem_args("B"))
     try:
         params = dict(k_s=102.2, k_r=6.891, k_d=62.29, C_in=21.0)
         planted = opt.solvers.attempt("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted")
@@ -98,7 +100,9 @@ def test_unstable_best_start_is_rejected_and_a_verified_optimum_reported():
 
 @pytest.mark.slow
 def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation_optimum():
-    opt = StiffnessOptimizer("A", build_model(), StiffnessOptions(**{**QUICK, "collocation": Collocation(20, 4)}))
+    opt = StiffnessOptimizer("A", build_model(),
+                             paper.r3_start(StiffnessOptions(**{**QUICK, "collocation": Collocation(20, 4)})),
+                             **paper.problem_args("A"))
     try:
         res = opt.optimize(opt.problem(21.0))
     finally:
@@ -132,8 +136,8 @@ def test_optimum_on_the_stroke_bound_is_refined_by_shooting_between_reversals():
     # k_s 53.74, k_r 8.774, k_d 55.59) lies on L >= 1 and on (max phi - min phi) / 2 <= pi/2. The
     # exact orbit at these stiffnesses misses L >= 1 by the discretization error; shooting with
     # the stroke's extremes as nodes carries the bound and must meet every check
-    opt = StiffnessOptimizer("B", build_model(Conventions.reading("paper-implied")), StiffnessOptions(),
-                             min_lift=1.0)  # the full study's options
+    opt = StiffnessOptimizer("B", build_model(Conventions.reading("paper-implied")), paper.r3_start(StiffnessOptions()),
+                             min_lift=1.0, **paper.problem_args("B"))  # the full study's options
     try:
         params = dict(k_s=53.74, k_r=8.774, k_d=55.59, C_in=15.0)
         start = opt.solvers.attempt("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted")
