@@ -222,15 +222,18 @@ def _sweep_frame(folder: Path, name: str = "sweep.csv") -> pd.DataFrame:
 
 @pytest.mark.slow
 def test_a_sweep_interrupted_five_times_then_resumed_equals_one_uninterrupted_run(tmp_path):
-    """Five runs into B, each sent SIGINT at a seeded random point: while the workers start (no
-    row yet), mid-sweep (after this run has stored a random number of new rows: they are flushed
-    one by one as cases finish, within ~0.1 s of each other on an idle machine, so the point is
-    found by watching the file rather than by the clock), and once every case is stored (during the
-    final writes, held to their end, or after); then one run to the end. B's rows equal A's."""
+    """Five runs into B, each sent SIGINT at a seeded random point: as the sweep starts, mid-sweep
+    (after this run has stored a random number of new rows, up to half of those missing: rows are
+    flushed as their batch of cases finishes, a few ms apart, so the point is found by watching
+    the file rather than by the clock), and once every case is stored (during the final writes,
+    held to their end, or after); then one run to the end. B's rows equal A's. A 437-case grid:
+    the batched RK4 runs the 9 cases of --quick's own grid in one go, too fast to interrupt
+    in the middle."""
     from ocp.parallel.grid import COLUMNS, KEY_COLUMNS
 
     def sweep(folder):
-        return subprocess.Popen([sys.executable, "-u", "-m", "studies.sweep", "--quick", "--out", str(folder)],
+        return subprocess.Popen([sys.executable, "-u", "-m", "studies.sweep", "--quick", "--k-r", "2", "20", "1",
+                                 "--k-d", "30", "2010", "90", "--out", str(folder)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
                                 preexec_fn=_default_sigint)
 
@@ -239,19 +242,19 @@ def test_a_sweep_interrupted_five_times_then_resumed_equals_one_uninterrupted_ru
     _, err = ref.communicate(timeout=600)
     assert ref.returncode == 0, err
     n_cases = _stored_rows(a / "sweep.csv")
-    assert n_cases == 9
+    assert n_cases == 19 * 23
     rng = random.Random(24)
     seen = []
     for attempt in range(5):
         proc = sweep(b)
         try:
             # its first line, "sweep: 9 cases ...", comes just before run_sweep starts computing
-            assert proc.stderr.readline().startswith("sweep: 9 cases"), "the sweep did not start"
+            assert proc.stderr.readline().startswith(f"sweep: {n_cases} cases"), "the sweep did not start"
             stored = _stored_rows(b / "sweep.csv")
             if attempt == 0:
-                time.sleep(rng.uniform(0.0, 1.0))  # the workers take seconds to start: no row yet
+                pass  # as it starts: its workers are spawning
             elif stored < n_cases:
-                target = stored + rng.randint(1, max(1, n_cases - stored - 1))
+                target = stored + rng.randint(1, max(1, (n_cases - stored) // 2))
                 deadline = time.monotonic() + 120
                 while _stored_rows(b / "sweep.csv") < target and proc.poll() is None and time.monotonic() < deadline:
                     time.sleep(0.001)
@@ -267,7 +270,7 @@ def test_a_sweep_interrupted_five_times_then_resumed_equals_one_uninterrupted_ru
             assert err.strip().splitlines()[-1] == \
                 "python -m studies.sweep: interrupted; the results folder keeps what was finished"
         seen.append((proc.returncode, _stored_rows(b / "sweep.csv")))
-    assert seen[0] == (130, 0), seen
+    assert seen[0][0] == 130 and seen[0][1] < n_cases, seen
     assert any(rc == 130 and 0 < n < n_cases for rc, n in seen), f"no interrupt landed mid-sweep: {seen}"
     last = sweep(b)
     _, err = last.communicate(timeout=600)
