@@ -27,7 +27,8 @@ from dynamics.equations import PARAM_NAMES
 
 from ocp.analysis import Analysis
 from ocp.periodic.floquet import FloquetResult, OnePeriod
-from ocp.simulate.shooting import ShootingOptions, Simulator, SimulationResult, check_params, outside_range
+from ocp.simulate.shooting import (ShootingOptions, Simulator, SimulationResult, check_params, outside_range,
+                                   undefined_pl_reason)
 from ocp.status import Outcome, Status, finite_outcome
 
 
@@ -210,8 +211,8 @@ class PrescribedPeriodic:
             "joint_torque", "lift")}
         if out.floquet is not None:
             numbers["Floquet multipliers"] = np.abs(out.floquet.multipliers)
-        why = "no input power" if not math.isfinite(out.PL) and out.mean_input_power == 0 else ""
-        return finite_outcome(numbers, why)
+        # the joints' power, whatever drives them: C_in = 0 is not the reason here
+        return finite_outcome(numbers, undefined_pl_reason(out.PL, out.mean_input_power))
 
 
 def solve_periodic(model: Model, k_s, k_r, k_d, C_in, **options) -> PrescribedOrbit:

@@ -59,7 +59,7 @@ from ocp.analysis import Analysis
 from ocp.interrupt import interruptible, reraise_interrupt
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.packing import NamedVector
-from ocp.simulate.shooting import ShootingOptions, Simulator, check_params, outside_range
+from ocp.simulate.shooting import ShootingOptions, Simulator, check_params, outside_range, undefined_pl_reason
 from ocp.status import finite_outcome
 
 ANGLES = {"phi": 0, "theta": 1, "psi": 2}
@@ -737,10 +737,7 @@ class PeriodicSolver:
         numbers = {n: getattr(res, n) for n in ("L", "PL", "mean_lift", "mean_power", "mean_aero_power")}
         if check:
             numbers["periodicity residual"] = res.periodicity_residual
-        why = ""
-        if not math.isfinite(res.PL) and res.mean_power == 0:
-            why = "no input power at C_in = 0" if res.params.get("C_in") == 0 else "no input power"
-        outcome = finite_outcome(numbers, why)
+        outcome = finite_outcome(numbers, undefined_pl_reason(res.PL, res.mean_power, res.params.get("C_in")))
         res.status, res.success = str(outcome), outcome.ok
 
     def _fill(self, res: PeriodicResult, sol, params, check):

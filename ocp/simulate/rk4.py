@@ -111,6 +111,8 @@ class SweepSimulator(Simulator):
     def __init__(self, model: Model | None = None, options: SweepOptions | None = None):
         self.sweep_options = o = options or SweepOptions()
         self.compiled = False
+        self._summary = None  # run_many's per-case summary Function, built on first use
+        self._batch_fns = {}  # and its map over a block of each size
         integrator = "idas" if o.scheme == "idas" else "cvodes"
         super().__init__(model, replace(o.shooting, integrator=integrator))
 
@@ -170,8 +172,6 @@ class SweepSimulator(Simulator):
     def _summaries(self, block: list, batch: int) -> np.ndarray:
         """``(len(block), N_SUMMARY)`` summaries of the cases of ``block`` by one call."""
         n = len(block)
-        if getattr(self, "_batch_fns", None) is None:
-            self._batch_fns = {}
         if n not in self._batch_fns:  # one mapped function per block size (a sweep has one or two)
             self._batch_fns[n] = self._summary_fn().map(n)
         x0 = np.repeat(self.model.rest_state()[:, None], n, axis=1)
@@ -187,7 +187,7 @@ class SweepSimulator(Simulator):
         (3 + 3), the angles at the end point (3), and the sum of every state sample (finite
         exactly when, short of overflow, every sample is).
         """
-        if getattr(self, "_summary", None) is None:
+        if self._summary is None:
             o = self.options
             n = o.n_wingbeats * o.samples_per_wingbeat
             i0 = (o.n_wingbeats - o.n_average) * o.samples_per_wingbeat

@@ -266,10 +266,7 @@ class Simulator:
             "deviation_amp", "deviation_min", "deviation_max")}
         for name, series in res.fourier.items():
             numbers[f"Fourier fit of {name}"] = np.r_[series.constant, series.amplitudes, series.phases]
-        why = ""
-        if not math.isfinite(res.PL) and res.mean_power == 0:
-            why = "no input power at C_in = 0" if res.params["C_in"] == 0 else "no input power"
-        return finite_outcome(numbers, why)
+        return finite_outcome(numbers, undefined_pl_reason(res.PL, res.mean_power, res.params["C_in"]))
 
     def _analyse(self, res: SimulationResult, p, quad):
         o, morph = self.options, self.model.morphology
@@ -299,6 +296,15 @@ class Simulator:
         out = self._outputs_map(res.x, res.t, p)
         names = self.model.outputs.name_out()
         return {n: np.array(v).squeeze() for n, v in zip(names, out)}
+
+
+def undefined_pl_reason(PL: float, input_power: float, C_in: float | None = None) -> str:
+    """Why PL is undefined, as the reason ``ocp.status.finite_outcome`` adds: "no input power"
+    ("... at C_in = 0" when the drive is off) where PL is not finite because the mean input
+    power [W] is 0; "" otherwise."""
+    if math.isfinite(PL) or input_power != 0:
+        return ""
+    return "no input power at C_in = 0" if C_in == 0 else "no input power"
 
 
 def outside_range(t, x, start: int = 0) -> tuple[str, str] | None:

@@ -49,16 +49,14 @@ def _snapshot(folder: Path) -> dict:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
-@pytest.mark.slow
-def test_sigint_during_the_shooting_refinement_exits_130_and_writes_no_optima(tmp_path):
-    out = tmp_path / "b"
-    proc = subprocess.Popen([sys.executable, "-u", "-m", "studies.category_b", "--quick", "--c-in", "21",
-                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+def _interrupted_at_refinement(cmd) -> tuple[int, str]:
+    """Run ``cmd`` (a category study), send SIGINT 0.3 s after it prints that the CVODES shooting
+    refinement starts; its exit code and stderr."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
                             preexec_fn=_default_sigint)
-    tic = time.perf_counter()
     try:
         for line in proc.stdout:
-            if line.startswith("refining"):  # the CVODES shooting refinement starts
+            if line.startswith("refining"):
                 time.sleep(0.3)
                 proc.send_signal(signal.SIGINT)
                 break
@@ -67,7 +65,16 @@ def test_sigint_during_the_shooting_refinement_exits_130_and_writes_no_optima(tm
         _, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
-    assert proc.returncode == 130, err
+    return proc.returncode, err
+
+
+@pytest.mark.slow
+def test_sigint_during_the_shooting_refinement_exits_130_and_writes_no_optima(tmp_path):
+    out = tmp_path / "b"
+    tic = time.perf_counter()
+    code, err = _interrupted_at_refinement([sys.executable, "-u", "-m", "studies.category_b", "--quick", "--c-in",
+                                            "21", "--out", str(out)])
+    assert code == 130, err
     assert err.strip().splitlines()[-1] == \
         "python -m studies.category_b: interrupted; the results folder keeps what was finished"
     assert time.perf_counter() - tic < 30
@@ -166,20 +173,8 @@ def test_sigint_during_a_rerun_keeps_the_previous_results_byte_for_byte(tmp_path
     before = _results(out)
     assert {"fingerprint.json", "optima.csv", "summary.json", "table_iv.csv", "kinematics.csv", "run.json",
             "fig8_optima.png", "fig9_wing.png"} <= set(before)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                            preexec_fn=_default_sigint)
-    try:
-        for line in proc.stdout:
-            if line.startswith("refining"):
-                time.sleep(0.3)
-                proc.send_signal(signal.SIGINT)
-                break
-        else:
-            pytest.fail("the second run never reached the refinement")
-        _, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, err
+    code, err = _interrupted_at_refinement(cmd)
+    assert code == 130, err
     assert _results(out) == before
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [".lock"]
     # Ctrl-C as the final writes begin (optima.csv replaced: a new inode, its bytes may be the same):

@@ -13,19 +13,12 @@ pytest.importorskip("pymoo")
 from dynamics import Conventions, build_model  # noqa: E402
 from ocp.optimize.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measured, evaluate_constraints,  # noqa: E402
                           optimize_ga_nm)
-from studies import paper  # noqa: E402
 from studies.paper import stiffness_problem  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.optimize.options import StiffnessOptions  # noqa: E402
+from tests.ocp.optimize._synthetic import BOUND, BOUNDS, unit  # noqa: E402
 
-BOUND = math.pi / 2
-BOUNDS = paper.table_iii_bounds()
 TINY = ShootingOptions(n_wingbeats=6, n_average=2)
-
-
-def unit(name, v):
-    lo, hi = BOUNDS[name]
-    return (v - lo) / (hi - lo)
 
 
 @dataclass

@@ -18,14 +18,7 @@ from studies.paper import stiffness_problem  # noqa: E402
 from ocp.simulate.rk4 import SweepOptions  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions  # noqa: E402
 from ocp.status import Status  # noqa: E402
-
-BOUND = math.pi / 2
-BOUNDS = paper.table_iii_bounds()
-
-
-def unit(name, v):
-    lo, hi = BOUNDS[name]
-    return (v - lo) / (hi - lo)
+from tests.ocp.optimize._synthetic import BOUND, BOUNDS, unit  # noqa: E402
 
 
 @dataclass
