@@ -20,6 +20,10 @@ by an NLP parameter: ``max_PL`` (with the lift constraint) and ``max_L`` (withou
 constraint's row is freed). ``max_L`` runs first: if the best attainable L
 over the starts is below ``min_lift`` the problem is reported infeasible with the max-L point's
 numbers, instead of trusting an Ipopt run to prove infeasibility of a nonconvex problem.
+Infeasible is reported only from a verified max-L orbit: when every max-L orbit fails the checks
+(the best attainable L can sit on an unstable orbit while stable wingbeats with L >= min_lift
+exist) and the best converged one has L >= min_lift, phase 2 runs all the same, its verified
+max-PL orbit is the result, and the message says that max L is unverified.
 
 Starts: ``StiffnessOptions.first_start`` (default the geometric middle of the bounds; the studies
 give the paper's R3), the best point of a coarse shooting scan over the free
@@ -232,9 +236,19 @@ class StiffnessOptimizer:
             return self._failed(problem, case, "failed: no max-L start converged: "
                                 + "; ".join(f"{a.start}: {a.result.status}" for a in attempts), attempts, tic)
         best_lift, attempts = self._best("max_L", attempts, C, check)
+        lift_note = ""
         if best_lift is None:
-            return self._failed(problem, case, "failed: no max-L orbit passed the checks: "
-                                + self._verdicts(attempts, "max_L"), attempts, tic)
+            # the best attainable L may sit on an unstable orbit (with added mass it does) while
+            # stable wingbeats with L >= min_lift exist: phase 2 still runs, and only a verified
+            # max-PL orbit counts; max L is then the unverified NLP's
+            ranked = sorted((a for a in attempts if a.objective == "max_L" and a.success),
+                            key=lambda a: -a.result.L)
+            if not ranked or ranked[0].result.L < self.min_lift:
+                return self._failed(problem, case, "failed: no max-L orbit passed the checks: "
+                                    + self._verdicts(attempts, "max_L"), attempts, tic)
+            best_lift = ranked[0]
+            lift_note = (f"; no max-L orbit passed the checks ({self._verdicts(attempts, 'max_L')}), so max L "
+                         f"= {best_lift.result.L:.4g} is unverified")
         max_L = best_lift.result.L
 
         if max_L < self.min_lift:
@@ -265,9 +279,11 @@ class StiffnessOptimizer:
                 why = "no max-PL orbit passed the checks"
             res.status = f"failed: {why} although max L = {max_L:.4g} >= {self.min_lift:g}: " + \
                 self._verdicts(attempts, "max_PL")
+            res.message += lift_note
             res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
             return res
         res = self._result(problem, case, best, attempts, "max_PL", tic, check)
+        res.message += lift_note
         res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
         if refine:
             self.refine([res])

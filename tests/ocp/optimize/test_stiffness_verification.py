@@ -99,6 +99,30 @@ def test_unstable_best_start_is_rejected_and_a_verified_optimum_reported():
 
 
 @pytest.mark.slow
+def test_unstable_max_lift_orbits_do_not_stop_the_search_for_a_stable_optimum():
+    # with Ke et al.'s added mass (the load from the pitch axis's acceleration) every max-L orbit of
+    # category B at C_in = 21 is unstable (max |mu| 1.9 at the scan's point, its transient from rest
+    # lands on L 1.63 instead of 2.12): max L cannot be verified, yet stable wingbeats with L >= 1
+    # exist, so phase 2 must still run and report its verified max-PL orbit
+    model = build_model(Conventions(added_mass="flat_plate_axis_acceleration"))
+    opt = StiffnessOptimizer("B", model, paper.r3_start(StiffnessOptions()), **paper.problem_args("B"))
+    try:
+        res = opt.optimize(opt.problem(21.0))
+    finally:
+        opt.close()
+    max_l = [r for r in res.extra["rejected"] if r["objective"] == "max_L"]
+    assert max_l and all("unstable" in r["why"] or "lands elsewhere" in r["why"] for r in max_l)
+    assert not any(a.verification is not None and a.verification.accepted
+                   for a in res.extra["attempts"] if a.objective == "max_L")
+    assert res.status == "ok", res.message
+    assert "max L = " in res.message and "is unverified" in res.message
+    assert res.extra["objective"] == "max_PL" and res.L >= 1 - 1e-6
+    assert res.max_floquet_modulus <= 1 - opt.options.stability_margin
+    assert res.L_transient == pytest.approx(res.L, rel=0.01) and res.PL_transient == pytest.approx(res.PL, rel=0.01)
+    assert res.extra["max_L"] >= res.L
+
+
+@pytest.mark.slow
 def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation_optimum():
     opt = StiffnessOptimizer("A", build_model(),
                              paper.r3_start(StiffnessOptions(**{**QUICK, "collocation": Collocation(20, 4)})),
