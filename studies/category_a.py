@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import sys
 
-from ._common import run_main
 from .category import main_for
+from .cli import run_main
 
 CATEGORY = "A"
 

@@ -23,17 +23,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-# studies._common first: it sets the Agg backend before pyplot is imported
-from studies._common import (analysis_from_args, check_c_in, make_parser, prepare_out, run_main,  # noqa: I001
-                             save_figure, spec_from_args, write_csv, write_run_record)
-
-import matplotlib.pyplot as plt  # noqa: E402
-
-from dynamics import ModelSpec  # noqa: E402
-from dynamics.equations import PARAM_NAMES  # noqa: E402
-from ocp.periodic.collocation import Collocation  # noqa: E402
-from ocp.identify import (FEATURES, SHARED_QUANTITIES, Feature, Identifier, IdentifyOptions,  # noqa: E402
+from dynamics import ModelSpec
+from dynamics.equations import PARAM_NAMES
+from ocp.identify import (FEATURES, SHARED_QUANTITIES, Feature, Identifier, IdentifyOptions,
                           Target, quantity_unit)
+from ocp.periodic.collocation import Collocation
+from studies.atomic import write_csv
+from studies.cli import analysis_from_args, check_c_in, make_parser, run_main, spec_from_args
+from studies.plots.identify import plot_profiles, plot_wingbeats
+from studies.records import prepare_out, write_run_record
 
 STUDY = "identify"
 TARGET_COLUMNS = ("target", "feature", "value", "sigma")
@@ -202,55 +200,6 @@ def orbit_rows(fit) -> list[dict]:
                  max_floquet_modulus=o.max_floquet_modulus, stable=o.stable,
                  periodicity_residual=o.periodicity_residual, verdict=o.verdict, refine_note=o.refine_note)
             for o in fit.orbits]
-
-
-def plot_wingbeats(fit, targets, path):
-    n = max(1, len(fit.orbits))
-    fig, axes = plt.subplots(3, n, figsize=(3.6 * n, 7), sharex=True, squeeze=False)
-    rows = (("phi", 0, "stroke"), ("theta", 1, "deviation"), ("psi", 2, "rotation"))
-    for j, o in enumerate(fit.orbits):
-        t = next(tt for tt in targets if tt.name == o.target)
-        tt = o.t - o.t[0]
-        for i, (name, row, word) in enumerate(rows):
-            ax = axes[i, j]
-            y = np.degrees(o.x[row])
-            ax.plot(tt, y, lw=1.8, label="fitted orbit")
-            mid = 0.5 * (y.max() + y.min())
-            amp = t.feature(f"{word}_amp_deg")
-            if amp is not None:
-                for s in (1, -1):
-                    ax.axhline(mid + s * amp.value, color="k", ls="--", lw=0.9,
-                               label="target amplitude (about the mean)" if s == 1 else None)
-                    ax.axhspan(mid + s * amp.value - amp.sigma, mid + s * amp.value + amp.sigma, color="k", alpha=0.08)
-            for key, style in (("deviation_max_deg", ":"), ("deviation_min_deg", ":")):
-                ft = t.feature(key)
-                if ft is not None and name == "theta":
-                    ax.axhline(ft.value, color="r", ls=style, lw=0.9, label=key.replace("_deg", ""))
-            if i == 0:
-                ax.set_title(f"{o.target}: L {o.L:.3g}, PL {o.PL:.3g}\n{o.verdict[:40]}", fontsize=8)
-            if j == 0:
-                ax.set_ylabel(f"{name} [deg]")
-            if i == 2:
-                ax.set_xlabel("t - t0 [wingbeats]")
-            ax.legend(fontsize=6)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-
-
-def plot_profiles(profiles: dict, path):
-    n = max(1, len(profiles))
-    fig, axes = plt.subplots(1, n, figsize=(3.4 * n, 3.2), squeeze=False)
-    for ax, (name, pr) in zip(axes[0], profiles.items()):
-        ax.plot(pr.grid, pr.chi2 - pr.best, "o-")
-        ax.axhline(3.84, color="k", ls="--", lw=0.8, label="95 % (3.84)")
-        ax.set_xlabel(name)
-        ax.set_ylabel("Delta chi^2")
-        ax.set_title(pr.verdict[:45], fontsize=7)
-        ax.legend(fontsize=6)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
 
 
 def main(argv=None) -> int:

@@ -21,20 +21,19 @@ import time
 import numpy as np
 import pandas as pd
 
-# studies._common first: it sets the Agg backend before pyplot is imported
-from studies._common import (analysis_from_args, make_parser, prepare_out, run_main, save_figure,  # noqa: I001
-                             spec_from_args, write_csv, write_run_record)
+from matplotlib.figure import Figure
 
-import matplotlib.pyplot as plt  # noqa: E402
-
-from dynamics import build_model  # noqa: E402
-from dynamics.equations import PARAM_NAMES  # noqa: E402
-from ocp.analysis import Analysis  # noqa: E402
-from ocp.periodic.collocation import Collocation  # noqa: E402
-from ocp.periodic.problem import (REFINE_TOL, PeriodicProblem, SolverOptions, describe_transcription,  # noqa: E402
-                          mesh_refinement, refine_by_shooting, shooting_solver)
-from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
-from studies import paper  # noqa: E402
+from dynamics import build_model
+from dynamics.equations import PARAM_NAMES
+from ocp.analysis import Analysis
+from ocp.periodic.collocation import Collocation
+from ocp.periodic.problem import (REFINE_TOL, PeriodicProblem, SolverOptions, describe_transcription,
+                                  mesh_refinement, refine_by_shooting, shooting_solver)
+from ocp.simulate.shooting import ShootingOptions, Simulator
+from studies import paper
+from studies.atomic import save_figure, write_csv
+from studies.cli import analysis_from_args, make_parser, run_main, spec_from_args
+from studies.records import prepare_out, write_run_record
 
 STUDY = "limit_cycles"
 COLUMNS = ("case", "found", "L", "PL", "L_transient", "PL_transient", "periodicity_residual", "residual_ok",
@@ -117,8 +116,14 @@ def find_cycles(cases: pd.DataFrame, mesh: Collocation, model=None, n_wingbeats:
 
 
 def plot_cycles(curves: dict, path):
+    """phi, theta, psi [deg] of each case's periodic cycle beside its transient's last wingbeat.
+
+    ``curves`` maps a case to ``(result, t, x)`` of :func:`find_cycles` (the cycle, and the
+    transient's last wingbeat: t [wingbeats], x [rad]). Returns the saved figure.
+    """
     names = (("phi", 0), ("theta", 1), ("psi", 2))
-    fig, axes = plt.subplots(3, len(curves), figsize=(3.2 * len(curves), 7), sharex=True, squeeze=False)
+    fig = Figure(figsize=(3.2 * len(curves), 7))
+    axes = fig.subplots(3, len(curves), sharex=True, squeeze=False)
     for j, (case, (res, t_tr, x_tr)) in enumerate(curves.items()):
         for i, (name, row) in enumerate(names):
             ax = axes[i, j]
@@ -144,7 +149,7 @@ def plot_cycles(curves: dict, path):
                     fontsize=8, color="0.4")
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def summary_lines(df: pd.DataFrame) -> list[str]:

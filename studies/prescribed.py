@@ -24,17 +24,16 @@ import time
 import numpy as np
 import pandas as pd
 
-# studies._common first: it sets the Agg backend before pyplot is imported
-from studies._common import (analysis_from_args, check_positive, make_parser, prepare_out,  # noqa: I001
-                             run_main, save_figure, spec_from_args, write_csv, write_run_record)
+from matplotlib.figure import Figure
 
-import matplotlib.pyplot as plt  # noqa: E402
-
-from dynamics import build_model  # noqa: E402
-from dynamics.prescribed import ANGLES  # noqa: E402
-from ocp.prescribed import drive_power, inverse_dynamics, solve_periodic  # noqa: E402
-from ocp.status import Outcome, Status  # noqa: E402
-from studies import audit, kinematics, paper  # noqa: E402
+from dynamics import build_model
+from dynamics.prescribed import ANGLES
+from ocp.prescribed import drive_power, inverse_dynamics, solve_periodic
+from ocp.status import Outcome, Status
+from studies import audit, kinematics, paper
+from studies.atomic import save_figure, write_csv
+from studies.cli import analysis_from_args, check_positive, make_parser, run_main, spec_from_args
+from studies.records import prepare_out, write_run_record
 
 STUDY = "prescribed"
 R3 = paper.table_ii().loc["R3"]
@@ -91,8 +90,12 @@ def run(model, params: dict, drive_phase: float, analysis, quick: bool) -> tuple
 
 
 def plot(wb: pd.DataFrame, title: str, path):
+    """The angles [deg] of one wingbeat and, where ``wb`` has ``torque_*`` columns [N m], the joint
+    torques [nN m] below them (``wb``: wingbeat.csv's frame, ``t`` in wingbeats). Returns the saved figure.
+    """
     torques = [c for c in wb.columns if c.startswith("torque_")]
-    fig, axes = plt.subplots(2 if torques else 1, 1, figsize=(7, 6 if torques else 3.5), sharex=True, squeeze=False)
+    fig = Figure(figsize=(7, 6 if torques else 3.5))
+    axes = fig.subplots(2 if torques else 1, 1, sharex=True, squeeze=False)
     ax = axes[0, 0]
     for a in ANGLES:
         ax.plot(wb.t, wb[f"{a}_deg"], label={"phi": "stroke phi", "theta": "deviation theta", "psi": "rotation psi"}[a])
@@ -108,7 +111,7 @@ def plot(wb: pd.DataFrame, title: str, path):
     axes[-1, 0].set_xlabel("t [wingbeats]")
     fig.tight_layout()
     save_figure(fig, path)
-    plt.close(fig)
+    return fig
 
 
 def summary(row: dict, name: str) -> list[str]:

@@ -35,29 +35,27 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._common import (analysis_from_args, atomic_write_text, check_positive, check_workers,  # noqa: I001
-                      conventions_from_args, make_parser, prepare_out, run_main, write_csv,
-                      write_run_record)  # sets the headless backend first
+from dynamics import Conventions, build_model, insects
+from ocp.analysis import Analysis, with_analysis
+from ocp.fourier import TABLE_IV_ROWS, wrap_deg
+from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
+from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS, SweepGrid, axis_values
+from ocp.parallel.store import model_record, recorded_model, same_model
+from ocp.parallel.sweep import run_sweep
+from ocp.periodic.collocation import Collocation
+from ocp.simulate.rk4 import SweepOptions
+from ocp.simulate.shooting import ShootingOptions, Simulator
+from studies.audit import format_cell, markdown_table
 
-from dynamics import Conventions, build_model, insects  # noqa: E402
-from ocp.analysis import Analysis, with_analysis  # noqa: E402
-from ocp.periodic.collocation import Collocation  # noqa: E402
-from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
-from ocp.fourier import TABLE_IV_ROWS, wrap_deg  # noqa: E402
-from studies.audit import format_cell, markdown_table  # noqa: E402
-from ocp.optimize.options import StiffnessOptions  # noqa: E402
-from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category  # noqa: E402
-from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS  # noqa: E402
-from ocp.parallel.grid import axis_values, SweepGrid  # noqa: E402
-from ocp.parallel.store import model_record, recorded_model, same_model  # noqa: E402
-from ocp.parallel.sweep import run_sweep  # noqa: E402
-from ocp.simulate.rk4 import SweepOptions  # noqa: E402
-
-from . import claims, paper  # noqa: E402
-from .cases import kinematics_vs_paper, run_cases, shooting_options, table_ii  # noqa: E402
-from .category import QUICK_C_IN, stiffness_options  # noqa: E402
-from .measurements import CycleMeasures, MapStatistics, Measurements, TableIIMeasures, as_float  # noqa: E402
-from .reproduction import (SCALE_VARIANTS, MeasureOptions, SensitivityRow, beside, beside_readings,  # noqa: E402
+from . import claims, paper
+from .atomic import atomic_write_text, write_csv
+from .cases import kinematics_vs_paper, run_cases, shooting_options, table_ii
+from .category import QUICK_C_IN, stiffness_options
+from .cli import analysis_from_args, check_positive, check_workers, conventions_from_args, make_parser, run_main
+from .measurements import CycleMeasures, MapStatistics, Measurements, TableIIMeasures, as_float
+from .records import prepare_out, write_run_record
+from .reproduction import (SCALE_VARIANTS, MeasureOptions, SensitivityRow, beside, beside_readings,
                            fit_log_scale, is_verified, lift_one_decides, map_statistics, measure_conventions,
                            one_at_a_time, readings_beside, rms_log_error, run_sensitivity, scaled_table_ii,
                            section_iv_measures, section_iv_rows, table_ii_max_change, table_ii_rows, table_ii_shift,

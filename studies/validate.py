@@ -17,19 +17,16 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
 import pandas as pd
 
-# studies._common first: it sets the Agg backend before pyplot is imported
-from studies._common import (atomic_write_text, make_parser, prepare_out, run_main, save_figure,  # noqa: I001
-                             write_csv, write_run_record)
-
-import matplotlib.pyplot as plt  # noqa: E402
-
-from dynamics import Conventions, insects  # noqa: E402
-from dynamics.spec import ModelSpec  # noqa: E402
-from studies import validation as v  # noqa: E402
-from studies import validation_data as vd  # noqa: E402
+from dynamics import Conventions, insects
+from dynamics.spec import ModelSpec
+from studies import validation as v
+from studies import validation_data as vd
+from studies.atomic import atomic_write_text, write_csv
+from studies.cli import make_parser, run_main
+from studies.plots.validate import plot_measured, plot_peer, plot_scan
+from studies.records import prepare_out, write_run_record
 
 STUDY = "validate"
 COLUMNS = ("table", "quantity", "axis", "form", "added_mass", "rotational_coefficient", "case", "status",
@@ -136,55 +133,6 @@ def _default_verdict(meas, axis, label) -> str:
             return (f"mean lead error {r['mean_lead_error_deg']:+.1f} deg, delta_psi "
                     f"{r['delta_psi_deg_ours'] - r['delta_psi_deg_measured']:+.1f} deg from the measured.")
     return "not among the forms compared."
-
-
-def plot_peer(peer, path):
-    fig, ax = plt.subplots(figsize=(6, 4))
-    pts = [r for r in peer if r["quantity"].startswith("Fig. 6a")]
-    ax.plot([r["k_h_uN_um"] for r in pts], [r["reference"] for r in pts], "ko", label="Ke et al. 2021, Fig. 6a")
-    ax.plot([r["k_h_uN_um"] for r in pts], [r["ours"] for r in pts], "r.-", label="ours, configured like Ke et al.")
-    ax.set_xlabel("hinge stiffness [uN um/rad]")
-    ax.set_ylabel("peak pitch [deg]")
-    ax.legend()
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
-
-
-def plot_scan(scans, target, path):
-    df = pd.DataFrame(scans)
-    axes_names = list(dict.fromkeys(df.axis))
-    fig, axs = plt.subplots(1, len(axes_names), figsize=(6 * len(axes_names), 4.5), squeeze=False, sharey=True)
-    for ax, name in zip(axs[0], axes_names):
-        for form, g in df[df.axis == name].groupby("form", sort=False):
-            ax.semilogx(g.k_h_uN_um, g.A_psi1_deg_ours, ".-", label=form)
-        ax.axhline(target, color="k", ls="--", label="measured")
-        ax.axvline(vd.hinge_stiffness() * 1e12, color="0.6", ls=":", label="Ke et al.'s hinge")
-        ax.set_title(f"pitch axis: {name}", fontsize=9)
-        ax.set_xlabel("hinge stiffness [uN um/rad]")
-    axs[0, 0].set_ylabel("first pitch harmonic [deg]")
-    axs[0, -1].legend(fontsize=7)
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
-
-
-def plot_measured(orbits, path):
-    m = vd.measured_series()
-    t = np.linspace(0, 1, 401)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(t, np.degrees(m["phi"](t)), color="0.5", lw=1, label="stroke (measured)")
-    ax.plot(t, np.degrees(m["psi"](t)), "k", lw=2.5, label="pitch (measured)")
-    for (axis, form), o in orbits.items():
-        if axis == v.AXES[1][0]:
-            ax.plot(o.t, np.degrees(o.x[2]), lw=1, label=form)
-    ax.set_xlabel("t [wingbeats]")
-    ax.set_ylabel("angle [deg]")
-    ax.set_title("Ke et al.'s wing about its leading edge, each form calibrated to the measured amplitude", fontsize=9)
-    ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
 
 
 def main(argv=None) -> int:

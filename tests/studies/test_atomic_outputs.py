@@ -1,16 +1,19 @@
-"""Every file a study writes goes through studies._common's atomic writers.
+"""Every file a study writes goes through the atomic writers of studies.atomic.
 
-A crash mid-write then leaves the previous results whole (issue 15). This reads the studies'
-sources: a direct ``to_csv``, ``savefig``, ``write_text`` or ``open(..., "w")`` outside
-``_common.py`` would write in place.
+A crash mid-write then leaves the previous results whole (issue 15). This reads the sources of
+studies/ and its subpackages (studies/plots/): a direct ``to_csv``, ``savefig``, ``write_text``
+or ``open(..., "w")`` outside ``atomic.py`` would write in place.
 """
 import ast
 from importlib import resources
+from pathlib import Path
 
 import pytest
 
-STUDIES = sorted(p.name for p in resources.files("studies").iterdir()
-                 if p.name.endswith(".py") and p.name != "_common.py")
+ROOT = Path(str(resources.files("studies")))
+WRITERS = "atomic.py"
+"""The one module that writes files itself (to a temporary beside the target, then renames it)."""
+STUDIES = sorted(name for name in (p.relative_to(ROOT).as_posix() for p in ROOT.rglob("*.py")) if name != WRITERS)
 DIRECT = {"to_csv", "savefig", "write_text", "write_bytes"}
 
 
@@ -34,5 +37,10 @@ def test_the_checker_finds_direct_writes():
 
 @pytest.mark.parametrize("name", STUDIES)
 def test_study_writes_only_through_the_atomic_writers(name):
-    source = resources.files("studies").joinpath(name).read_text()
-    assert direct_writes(source) == [], f"studies/{name} writes in place; use studies._common's writers"
+    source = (ROOT / name).read_text()
+    assert direct_writes(source) == [], f"studies/{name} writes in place; use studies.atomic's writers"
+
+
+def test_the_figure_modules_are_checked_too():
+    # a scan of studies/*.py alone would miss every figure, now in studies/plots/
+    assert {"plots/category.py", "_common.py", "records.py"} <= set(STUDIES) and WRITERS not in STUDIES

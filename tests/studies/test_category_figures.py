@@ -1,18 +1,16 @@
-"""Figures 8 and 9 of the stiffness studies, on synthetic results: what the plots must not hide or fake."""
+"""Figures 8 and 9 of the stiffness studies (``studies.plots.category``), on synthetic results: what the
+plots must not hide or fake."""
 import math
 import types
 
-import matplotlib
+import numpy as np
+import pandas as pd
+import pytest
 
-matplotlib.use("Agg")
-
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-import pytest  # noqa: E402
-
-from dynamics import Conventions, Morphology  # noqa: E402
-from ocp.optimize.problem import OPTIMA_COLUMNS  # noqa: E402
-from studies import category, paper  # noqa: E402
+from dynamics import Conventions, Morphology
+from ocp.optimize.problem import OPTIMA_COLUMNS
+from studies import category, paper
+from studies.plots import category as plots
 
 C_IN = (17.0, 19.0, 21.0, 23.0, 25.0, 27.0)
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -72,7 +70,7 @@ def drawn_labels(fig):
 def fig8(tmp_path_factory):
     path = tmp_path_factory.mktemp("fig8") / "fig8_optima.png"
     status = ["ok", "ok", "infeasible: max L = 0.9 < 1", "ok", "ok", "ok"]
-    fig = category.figure_optima({"A": category_a(), "B": category_b(status)}, path)
+    fig = plots.figure_optima({"A": category_a(), "B": category_b(status)}, path)
     assert path.read_bytes()[:8] == PNG_MAGIC
     return fig
 
@@ -109,7 +107,7 @@ def test_legend_is_exactly_the_plotted_series(fig8):
 
 
 def test_no_legend_entry_without_points(tmp_path):
-    fig = category.figure_optima({"A": category_a(), "B": category_b()}, tmp_path / "f.png")
+    fig = plots.figure_optima({"A": category_a(), "B": category_b()}, tmp_path / "f.png")
     labels = legend_labels(fig)
     assert not any("infeasible" in lab or "failed" in lab for lab in labels)
     assert set(labels) == drawn_labels(fig)
@@ -118,25 +116,25 @@ def test_no_legend_entry_without_points(tmp_path):
 def test_failed_rows_without_numbers_are_named_not_plotted(tmp_path):
     b = category_b(["ok"] * 4 + ["failed: no max-L start converged"] * 2)
     b.loc[4:, ["k_s", "k_r", "k_d", "PL", "L"]] = math.nan
-    fig = category.figure_optima({"B": b}, tmp_path / "f.png")
+    fig = plots.figure_optima({"B": b}, tmp_path / "f.png")
     assert "no point (failed): B collocation at C_in = 25, 27" in fig._suptitle.get_text()
     assert not any("failed" in lab for lab in legend_labels(fig))
 
 
 def test_constant_series_keeps_a_minimum_span(fig8, tmp_path):
     # k_s of A is 20 + 2e-7 of noise: alone, nothing else widens its axis
-    for fig in (fig8, category.figure_optima({"A": category_a()}, tmp_path / "a.png")):
+    for fig in (fig8, plots.figure_optima({"A": category_a()}, tmp_path / "a.png")):
         ax = panels(fig)["k_s"]
         lo, hi = ax.get_ylim()
         assert hi - lo >= 2 * 0.05 * 20.0
-        fig.canvas.draw()
+        fig.draw_without_rendering()
         assert not ax.yaxis.get_major_formatter().get_offset()
 
 
 def test_constant_pl_keeps_a_minimum_span(tmp_path):
     a = category_a()
     a["PL"] = 0.4 + 1e-9 * np.arange(6)
-    fig = category.figure_optima({"A": a}, tmp_path / "f.png")
+    fig = plots.figure_optima({"A": a}, tmp_path / "f.png")
     lo, hi = panels(fig)["PL"].get_ylim()
     assert hi - lo >= 2 * 0.05 * 0.4
     # the paper's mean PL of A stays in view
@@ -147,7 +145,7 @@ def test_constant_pl_keeps_a_minimum_span(tmp_path):
 def test_log_axis_has_readable_labels(fig8):
     ax = panels(fig8)["k_d"]
     assert ax.get_yscale() == "log"
-    fig8.canvas.draw()
+    fig8.draw_without_rendering()
     lo, hi = ax.get_ylim()
     shown = [t for t in ax.get_yticklabels() if lo <= t.get_position()[1] <= hi]
     texts = [t.get_text() for t in shown]
@@ -185,7 +183,7 @@ def test_figure_9_titles_say_case_status_and_span_station(tmp_path):
                                  "k_d": 50000.0, "L": 1.0, "PL": 0.33}),
            "B3": (tB, xB, "infeasible: max L = 0.9 < 1")}
     path = tmp_path / "fig9_wing.png"
-    fig = category.figure_wing(kin, MODEL, path)
+    fig = plots.figure_wing(kin, MODEL, path)
     assert path.read_bytes()[:8] == PNG_MAGIC
     station = f"r = {MODEL.morphology.r2_hat:.2f} R"
     titles = [ax.get_title() for ax in fig.axes]
@@ -205,7 +203,7 @@ def test_figure_9_titles_say_case_status_and_span_station(tmp_path):
         labels = [t.get_text() for t in ax.get_legend().get_texts()]
         assert labels[0].startswith("downstroke") and "upstroke" in labels
     # a flat tip path stays flat: its elevation axis is not stretched over the noise
-    fig.canvas.draw()
+    fig.draw_without_rendering()
     lo, hi = fig.axes[0].get_ylim()
     assert hi - lo >= 10.0
 
@@ -219,7 +217,7 @@ def _figure_texts(fig):
 def test_figure_9_says_what_is_missing(tmp_path):
     t, x = wingbeat(6.0)
     path = tmp_path / "f.png"
-    fig = category.figure_wing({"B3": (t, x, "failed: the optimum did not pass the checks")}, MODEL, path)
+    fig = plots.figure_wing({"B3": (t, x, "failed: the optimum did not pass the checks")}, MODEL, path)
     assert path.read_bytes()[:8] == PNG_MAGIC
     # only the row that exists: no blank panels for A3
     titles = [ax.get_title() for ax in fig.axes]
@@ -235,7 +233,7 @@ def test_figure_9_says_what_is_missing(tmp_path):
 
 def test_figure_9_with_b3_missing_names_category_b(tmp_path):
     t, x = wingbeat(1e-7)
-    fig = category.figure_wing({"A3": (t, x, "ok")}, MODEL, tmp_path / "f.png")
+    fig = plots.figure_wing({"A3": (t, x, "ok")}, MODEL, tmp_path / "f.png")
     assert [ax.get_title().split("\n")[0] for ax in fig.axes] == ["A3: optimum"] * 2
     lines = fig._suptitle.get_text().splitlines()
     assert len(lines) == 2 and "python -m studies.category_b" in lines[1] and lines[1].startswith("B3: no result")
@@ -243,7 +241,7 @@ def test_figure_9_with_b3_missing_names_category_b(tmp_path):
 
 def test_figure_9_with_neither_case_is_only_the_note(tmp_path):
     path = tmp_path / "f.png"
-    fig = category.figure_wing({}, MODEL, path)
+    fig = plots.figure_wing({}, MODEL, path)
     assert path.read_bytes()[:8] == PNG_MAGIC
     assert not fig.axes
     text = fig._suptitle.get_text()

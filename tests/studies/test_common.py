@@ -3,6 +3,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -126,9 +127,9 @@ def _parsed(*argv, study="x"):
 
 
 def test_a_quick_run_defaults_to_its_own_folder():
-    assert _parsed()[1].out == _common.Path("results/x")
-    assert _parsed("--quick")[1].out == _common.Path("results/x-quick")
-    assert _parsed("--quick", "--out", "elsewhere")[1].out == _common.Path("elsewhere")
+    assert _parsed()[1].out == Path("results/x")
+    assert _parsed("--quick")[1].out == Path("results/x-quick")
+    assert _parsed("--quick", "--out", "elsewhere")[1].out == Path("elsewhere")
 
 
 def test_same_settings_may_write_again_other_settings_need_force(tmp_path, capsys):
@@ -187,7 +188,7 @@ def test_out_that_cannot_hold_results_is_refused_and_nothing_is_left(tmp_path, c
     a_file = tmp_path / "f"
     a_file.write_text("x")
     for out, words in ((a_file, "existing file"), (a_file / "a" / "b", "under the file"),
-                       (_common.Path("/proc/wingbeat-x/y"), "cannot write")):
+                       (Path("/proc/wingbeat-x/y"), "cannot write")):
         parser, args = _parsed("--out", str(out))
         with pytest.raises(SystemExit):
             _common.prepare_out(parser, args, "x", None, {})
@@ -195,9 +196,34 @@ def test_out_that_cannot_hold_results_is_refused_and_nothing_is_left(tmp_path, c
     assert a_file.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["f"]
 
 
+BEFORE_THE_SPLIT = {
+    "atomic": ("atomic_path", "atomic_write_text", "save_figure", "strict_json", "write_csv"),
+    "cli": ("C_IN_MAX", "DEFAULT_READING", "INTERRUPTED", "StudyParser", "analysis_from_args", "check_c_in",
+            "check_positive", "check_workers", "conventions_from_args", "default_out", "make_parser", "out_folder",
+            "run_main", "spec_from_args"),
+    "records": ("FINGERPRINT", "LOCK", "RESULT_MARKERS", "check_out", "fingerprint", "fingerprint_differences",
+                "legacy_model_fields", "lock_out", "model_fields", "package_version", "prepare_out", "same_model",
+                "write_run_record", "written_since"),
+}
+"""The public names of studies/_common.py before it was split (issue 23), by the module that holds each now."""
+
+
+def test_common_still_gives_every_name_it_had_as_the_new_modules_object():
+    import importlib
+
+    assert sorted(_common.__all__) == sorted(n for names in BEFORE_THE_SPLIT.values() for n in names)
+    for module, names in BEFORE_THE_SPLIT.items():
+        home = importlib.import_module(f"studies.{module}")
+        for name in names:
+            # the same object, not a copy: a lock taken through one is held through the other
+            assert getattr(_common, name) is getattr(home, name), name
+            if callable(getattr(home, name)):
+                assert getattr(home, name).__module__ == home.__name__, name
+
+
 def test_atomic_writes_replace_whole_or_leave_the_old_file(tmp_path):
-    import matplotlib.pyplot as plt
     import pandas as pd
+    from matplotlib.figure import Figure
 
     path = tmp_path / "a.json"
     _common.atomic_write_text(path, "old")
@@ -209,9 +235,7 @@ def test_atomic_writes_replace_whole_or_leave_the_old_file(tmp_path):
     assert path.read_text() == "new"
     _common.write_csv(pd.DataFrame({"a": [1]}), tmp_path / "t.csv", index=False)
     assert (tmp_path / "t.csv").read_text() == "a\n1\n"
-    fig = plt.figure()
-    _common.save_figure(fig, tmp_path / "f.png")
-    plt.close(fig)
+    _common.save_figure(Figure(), tmp_path / "f.png")  # no pyplot, no backend chosen
     assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
