@@ -8,6 +8,7 @@ model travels as its ``dynamics.ModelSpec`` and is rebuilt there).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 from dynamics import Model, ModelSpec
 from ocp.fourier import ANGLE_ROWS
@@ -17,6 +18,9 @@ from ocp.optimize.problem import StiffnessProblem
 from ocp.periodic.problem import ObjectiveView, PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
 from ocp.simulate.shooting import Simulator
 from ocp.verification import Verification
+
+if TYPE_CHECKING:  # starts.py imports OBJECTIVES from here
+    from ocp.optimize.starts import Start
 
 OBJECTIVES = ("max_L", "max_PL")
 """The optimizer's two objectives (phase 1 and phase 2), held by one NLP per amplitude mode."""
@@ -116,8 +120,10 @@ class StartSolvers:
         return all(0.5 * (ext[a][1] - ext[a][0]) <= b for a, b in self.amplitude_bounds.items()) and \
             all(max(-ext[a][0], ext[a][1]) < (1.0 - 1e-6) * b for a, b in self.box.items())
 
-    def attempt(self, objective: str, params: dict, guess, start: str) -> Attempt:
-        """One Ipopt start of the ``objective`` NLP (a failure is an Attempt, never raised).
+    def attempt(self, start: "Start") -> Attempt:
+        """One Ipopt start: the ``start.objective`` NLP from ``start.params`` and ``start.guess``
+        (:class:`ocp.optimize.starts.Start`), recorded as ``start.name``; a failure is an
+        Attempt, never raised.
 
         With ``amplitude_constraints="when_active"`` the NLP without the amplitude constraints
         (angles boxed by 2 x bound) is solved first; its optimum is kept when it satisfies them at
@@ -125,12 +131,13 @@ class StartSolvers:
         NLP too, the constraints inactive with zero multipliers); otherwise, or if it failed,
         the constrained NLP is solved from the same guess.
         """
+        objective, params, guess, name = start.objective, start.params, start.guess, start.name
         tried, discarded = "", []
         if self.options.amplitude_constraints == "when_active":
             relaxed = self.nlp(objective, False)
             res = self._solve(relaxed, params, guess)
             if res.success and self.within_bounds(relaxed, res):
-                return Attempt(start, objective, res, "inactive")
+                return Attempt(name, objective, res, "inactive")
             discarded.append(res)
             if res.success:
                 # the relaxed optimum is a periodic orbit beyond the bound: a consistent start
@@ -138,12 +145,12 @@ class StartSolvers:
                 # whose amplitudes may break the bound badly (paper-implied R3: 113 deg stroke)
                 warm = self._solve(self.nlp(objective, True), res.params, res)
                 if warm.success:
-                    return Attempt(start, objective, warm, "enforced (violated; from the relaxed optimum)",
+                    return Attempt(name, objective, warm, "enforced (violated; from the relaxed optimum)",
                                    discarded=tuple(discarded))
                 discarded.append(warm)
             tried = "violated" if res.success else f"relaxed NLP {res.status}"
         res = self._solve(self.nlp(objective, True), params, guess)
-        return Attempt(start, objective, res, "enforced" + (f" ({tried})" if tried else ""),
+        return Attempt(name, objective, res, "enforced" + (f" ({tried})" if tried else ""),
                        discarded=tuple(discarded))
 
     @staticmethod

@@ -1,8 +1,9 @@
 """Where the stiffness optimizer's Ipopt runs start (the start strategies).
 
-A start is ``(objective, params, guess, name)``: the NLP it runs, the coefficients it starts
-from, the wingbeat that guesses the orbit (a ``(t, x)`` pair, a previous ``PeriodicResult`` or
-``"shooting"``), and its name in the optimizer's records. :class:`Starts` makes them:
+A start is a :class:`Start` record (objective, params, guess, name): the NLP it runs, the
+coefficients it starts from, the wingbeat that guesses the orbit (a ``(t, x)`` pair, a previous
+``PeriodicResult`` or ``"shooting"``), and its name in the optimizer's records. :class:`Starts`
+makes them:
 
 - the first start (``StiffnessOptions.first_start``, named ``first_start_name``; default the
   geometric middle of the bounds, the studies give Table II's R3), guessed by a transient;
@@ -27,6 +28,7 @@ import numpy as np
 from dynamics import Model
 from ocp.optimize.options import SCAN_SAMPLES_PER_WINGBEAT, StiffnessOptions
 from ocp.optimize.problem import StiffnessProblem
+from ocp.optimize.solvers import OBJECTIVES
 from ocp.periodic.problem import PeriodicResult
 from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
@@ -34,6 +36,43 @@ from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
 FINER_RK4 = 4
 """Step refinement of a scan transient that fixed-step RK4 lost: the scan's 100 steps per
 wingbeat blow up at k_d = 5e4, 400 are within 1e-4 of CVODES in L there (tested)."""
+
+
+# eq=False: params and guess hold dicts and arrays, which have no truthful value equality (a
+# Start equals only itself, and hashes by identity)
+@dataclass(frozen=True, eq=False)
+class Start:
+    """One Ipopt start of the stiffness optimizer (:meth:`ocp.optimize.solvers.StartSolvers.attempt`).
+
+    Picklable: it travels to the optimizer's spawned workers.
+
+    Attributes
+    ----------
+    objective : {"max_L", "max_PL"}
+        The NLP it runs (phase 1 or phase 2); anything else raises ValueError.
+    params : dict
+        The coefficients it starts from: k_s, k_r, k_d [-] and C_in [-] (C_in is the problem's,
+        the stiffnesses the start's; fixed ones filled, :meth:`Starts.params`). A copy of the
+        mapping given.
+    guess : (t, x) pair, PeriodicResult or "shooting"
+        The wingbeat that guesses the orbit: times t [wingbeats], shape (n,), and states x
+        (angles [rad], rates [rad per wingbeat]), shape (6, n), over one wingbeat (a transient's
+        last); a previous periodic orbit; or "shooting" (the NLP runs its own transient from rest).
+    name : str
+        What the optimizer's records call it (``Attempt.start``; ``starts``, ``rejected``).
+    """
+
+    objective: str
+    params: dict
+    guess: object
+    name: str
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"Start.objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        # the producers share coefficient dicts between the starts of both phases
+        object.__setattr__(self, "params", dict(self.params))
+
 
 @dataclass
 class FreshStarts:
@@ -163,43 +202,44 @@ class Starts:
         best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
         return FreshStarts(first, self.run(first), best_l, best_pl)
 
-    def _fresh(self, objective: str, fresh: FreshStarts | None, best: str) -> list[tuple]:
+    def _fresh(self, objective: str, fresh: FreshStarts | None, best: str) -> list[Start]:
         """The first start and the scan point ``fresh.<best>`` as starts of ``objective`` (those whose
         transient ran)."""
         if fresh is None:
             return []
         row, starts = getattr(fresh, best), []
         if fresh.first_run.success:
-            starts.append((objective, fresh.first, fresh.first_run.last_cycles(1), self.first_name))
+            starts.append(Start(objective, fresh.first, fresh.first_run.last_cycles(1), self.first_name))
         if row["result"].success:
-            starts.append((objective, row["params"], row["result"].last_cycles(1), "scan"))
+            starts.append(Start(objective, row["params"], row["result"].last_cycles(1), "scan"))
         return starts
 
-    def max_L(self, fresh: FreshStarts | None, previous, C_in: float) -> list[tuple]:
+    def max_L(self, fresh: FreshStarts | None, previous, C_in: float) -> list[Start]:
         """Phase 1's starts: the first start and the scan's best L (``fresh``), then continuation from
         ``previous`` results' max-L orbits."""
         starts = self._fresh("max_L", fresh, "best_L")
         for prev in previous:
             prev_l = prev.extra.get("max_L_result")
             if isinstance(prev_l, PeriodicResult) and prev_l.success:
-                starts.append(("max_L", {**prev_l.params, "C_in": C_in}, prev_l, f"continuation({prev.C_in:g})"))
+                starts.append(Start("max_L", {**prev_l.params, "C_in": C_in}, prev_l, f"continuation({prev.C_in:g})"))
         return starts
 
     def max_PL(self, fresh: FreshStarts | None, max_l_point: PeriodicResult | None, previous,
-               C_in: float) -> list[tuple]:
+               C_in: float) -> list[Start]:
         """Phase 2's starts: the first start and the scan's best PL (``fresh``), the max-L point (None: it was
         already tried), then continuation from ``previous`` verified optima."""
         starts = self._fresh("max_PL", fresh, "best_PL")
         if max_l_point is not None:
             lr = max_l_point
-            starts.append(("max_PL", lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point"))
+            starts.append(Start("max_PL", lr.params, (lr.t[:-1], lr.x[:, :-1]), "max-L point"))
         for prev in previous:
             prev_pl = prev.extra.get("periodic")
             if isinstance(prev_pl, PeriodicResult) and prev_pl.success and prev.status == "ok":
-                starts.append(("max_PL", {**prev_pl.params, "C_in": C_in}, prev_pl, f"continuation({prev.C_in:g})"))
+                starts.append(Start("max_PL", {**prev_pl.params, "C_in": C_in}, prev_pl,
+                                    f"continuation({prev.C_in:g})"))
         return starts
 
-    def recovery(self, objective: str, rejected: list, C_in: float, same) -> list[tuple]:
+    def recovery(self, objective: str, rejected: list, C_in: float, same) -> list[Start]:
         """New starts when no candidate passed: the stable orbits the transients reached at the
         rejected candidates' stiffnesses (one per distinct orbit, ``same(a, b, "L")`` deciding,
         at most ``recovery_starts``), and (k_d free) a deviation-suppressed start."""
@@ -209,12 +249,12 @@ class Starts:
             if tr is None or not tr.success or any(same(a, b, "L") for b in seen):
                 continue
             seen.append(a)
-            starts.append((objective, dict(a.result.params), tr.last_cycles(1), f"stable-branch({a.start})"))
+            starts.append(Start(objective, a.result.params, tr.last_cycles(1), f"stable-branch({a.start})"))
             if len(starts) >= self.options.recovery_starts:
                 break
         if "k_d" in self.template.free:
             p = self.first_params(C_in, k_d=self.template.bounds["k_d"][1])
             sim = self.run(p)
             if sim.success:
-                starts.append((objective, p, sim.last_cycles(1), "stiff-deviation"))
+                starts.append(Start(objective, p, sim.last_cycles(1), "stiff-deviation"))
         return starts

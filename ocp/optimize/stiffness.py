@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -68,7 +68,7 @@ from ocp.optimize.checks import amplitude_active
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
-from ocp.optimize.starts import Starts
+from ocp.optimize.starts import Start, Starts
 from ocp.parallel.workers import SideBySide, resolve_workers
 from ocp.periodic.problem import PeriodicResult, describe_transcription
 from ocp.verification import relative_gap
@@ -182,9 +182,10 @@ class StiffnessOptimizer:
             raise ValueError("the problem's category, min_lift, bounds or k_d_fixed differ from the optimizer's; "
                              "build a StiffnessOptimizer for it (they are fixed when the NLP is built)")
 
-    def _attempts(self, starts: list[tuple]) -> list[Attempt]:
-        """Run ``(objective, params, guess, start name)`` starts side by side (``options.workers``)."""
-        return self._side.run([(StartSolvers.attempt, s) for s in starts])
+    def _attempts(self, starts: list[Start]) -> list[Attempt]:
+        """Run :class:`ocp.optimize.starts.Start` records side by side (``options.workers``), one
+        Attempt each, in order."""
+        return self._side.run([(StartSolvers.attempt, (s,)) for s in starts])
 
     # --- the optimization ---------------------------------------------------------------
     @interruptible  # Ctrl-C anywhere in it stops the run: callers read a RuntimeError as a failed C_in
@@ -261,7 +262,7 @@ class StiffnessOptimizer:
             res.extra["max_L_result"] = best_lift.result
             res.extra["max_L"] = max_L
             if refine:
-                self.refine([res])
+                res = self.refine([res])[0]
             return res
 
         # phase 2: max PL subject to L >= min_lift, from every start and from the max-L point
@@ -286,7 +287,7 @@ class StiffnessOptimizer:
         res.message += lift_note
         res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
         if refine:
-            self.refine([res])
+            res = self.refine([res])[0]
         return res
 
     def _feasible(self, objective: str, a: Attempt) -> bool:
@@ -406,25 +407,32 @@ class StiffnessOptimizer:
     def check_result(self, res: OptimumResult) -> OptimumResult:
         """Verify (stability, transient) and analyse a result made with ``check=False``.
 
-        A result that fails the checks gets status "failed: ..." with the verdict.
+        Returns a new record (its own ``extra``; ``extra["attempts"]`` holds the winning attempt
+        with its verification) and leaves ``res`` and its attempts untouched; ``res`` itself
+        when it has no orbit to check. A result that fails the checks gets status "failed: ..."
+        with the verdict.
         """
         best = res.extra.get("periodic")
         if best is None:
             return res
         tic = time.perf_counter()
         objective = res.extra.get("objective")
-        winner = next((a for a in res.extra.get("attempts", ()) if a.result is best), None) \
-            or Attempt("given", objective, best)
+        attempts = res.extra.get("attempts")
+        given = next((a for a in attempts or () if a.result is best), None)
+        winner = given or Attempt("given", objective, best)
         if winner.verification is None:
-            winner.verification = self.solvers.verify(objective, best)
-        self._fill_checks(res, winner, objective)
-        if not winner.verification.accepted and res.status == "ok":
-            res.status = f"failed: the optimum did not pass the checks ({winner.verdict})"
-        res.confirm_ok()  # the checks' numbers (transient, multipliers) are reported now
+            winner = replace(winner, verification=self.solvers.verify(objective, best))
+        new = replace(res, extra=replace(res.extra))
+        if given is not None and winner is not given:
+            new.extra["attempts"] = [winner if a is given else a for a in attempts]
+        self._fill_checks(new, winner, objective)
+        if not winner.verification.accepted and new.status == "ok":
+            new.status = f"failed: the optimum did not pass the checks ({winner.verdict})"
+        new.confirm_ok()  # the checks' numbers (transient, multipliers) are reported now
         dt = time.perf_counter() - tic
-        res.solve_s += dt
-        res.extra["check_s"] = res.extra.get("check_s", 0.0) + dt
-        return res
+        new.solve_s += dt
+        new.extra["check_s"] = new.extra.get("check_s", 0.0) + dt
+        return new
 
     def _fill_checks(self, res: OptimumResult, winner: Attempt, objective: str):
         """The winner's verification (Floquet, transient, residual) and its Fourier analysis, into ``res``."""
@@ -467,9 +475,21 @@ class StiffnessOptimizer:
         otherwise it keeps the collocation numbers and its message says why. Side by side
         over ``workers``. ``extra["refined"]``, ``extra["mesh"]`` and
         ``extra["periodicity_residual"]`` say which orbit is reported.
+
+        Parameters
+        ----------
+        results : iterable of OptimumResult
+            Left untouched.
+
+        Returns
+        -------
+        list of OptimumResult
+            One per result, in order: a new record (its own ``extra``) for each that was
+            refined or tried, the given one itself for each that needs no refinement (not
+            verified, or already refined).
         """
         results = list(results)
-        todo = [r for r in results if isinstance(r.extra.get("periodic"), PeriodicResult)
+        todo = [i for i, r in enumerate(results) if isinstance(r.extra.get("periodic"), PeriodicResult)
                 and r.extra.get("verification") is not None and r.extra["verification"].accepted
                 and not r.extra.get("refined")]
         if not todo:
@@ -481,43 +501,50 @@ class StiffnessOptimizer:
         # optimum of the constrained NLP with every bound inactive is one of the NLP without them.
         outs = self._side.run([(StartSolvers.refine, (r.extra["objective"], r.extra["periodic"],
                                                       (0.0,) if self._bound_active(r) else None,
-                                                      r.extra["verification"].transient)) for r in todo])
+                                                      r.extra["verification"].transient))
+                               for r in (results[i] for i in todo)])
         share = (time.perf_counter() - tic) / len(todo)
+        out = list(results)
+        for i, out_i in zip(todo, outs):
+            out[i] = self._refined(results[i], *out_i, share)
+        return out
+
+    def _refined(self, res: OptimumResult, pr: PeriodicResult | None, v, why: str, share: float) -> OptimumResult:
+        """A new record of ``res`` after its shooting refinement (``pr``, its checks ``v``, or
+        ``why`` not), ``share`` [s] of the refinement's wall time added; ``res`` is not changed."""
         o = self.options
-        for res, (pr, v, why) in zip(todo, outs):
-            res.solve_s += share
-            res.extra["refine_s"] = share
-            res.extra["check_s"] = res.extra.get("check_s", 0.0) + share  # accuracy work, not optimizing
-            if pr is None or v is None or not v.accepted:
-                res.message += (f"; shooting refinement not used ({why}): collocation orbit reported, periodicity "
-                                f"residual {res.extra.get('periodicity_residual', math.nan):.2g}"
-                                f"{'' if res.extra.get('periodicity_residual', math.inf) <= o.refine_tol else f' > {o.refine_tol:g}'}")
-                continue
-            old = res.extra["periodic"]
-            res.extra["collocation"] = dict(PL=res.PL, L=res.L, k_s=res.k_s, k_r=res.k_r, k_d=res.k_d,
-                                            residual=res.extra.get("periodicity_residual"), result=old)
-            p = pr.params
-            res.k_s, res.k_r, res.k_d, res.PL, res.L = p["k_s"], p["k_r"], p["k_d"], pr.PL, pr.L
-            res.stroke_amp_deg = math.degrees(pr.amplitudes["phi"])
-            res.rotation_amp_deg = math.degrees(pr.amplitudes["psi"])
-            res.deviation_amp_deg = math.degrees(pr.amplitudes["theta"])
-            res.stable, res.max_floquet_modulus = bool(v.floquet.stable), float(v.floquet.max_modulus)
-            res.L_transient, res.PL_transient = v.transient.L, v.transient.PL
-            # "periodic" stays the collocation orbit: continuation starts warm-start from it
-            res.extra.update(refined_periodic=pr, verification=v, floquet=v.floquet, transient=v.transient,
-                             periodicity_residual=v.residual, refined=True, mesh=describe_transcription(pr.transcription),
-                             lift_active=res.extra.get("objective") == "max_PL"
-                             and pr.L - self.min_lift <= o.lift_active_tol)
-            if res.extra.get("objective") == "max_L" and "max_L" in res.extra:
-                res.extra["max_L"] = pr.L
-            res.extra["fourier"] = fourier_table(pr.t[:-1], pr.x[:, :-1], o.analysis.fourier_basis,
-                                                 o.analysis.deviation_phase, o.n_harmonics)
-            gap = relative_gap(pr.PL, res.extra["collocation"]["PL"])
-            res.extra["refine_trust"] = pr.message
-            res.message += (f"; refined by shooting ({pr.message}, {pr.iterations} iterations): PL changed by "
-                            f"{100 * gap:.2g} %, periodicity residual {v.residual:.2g}")
-            res.confirm_ok()  # the refined orbit's numbers replaced the collocation ones
-        return results
+        extra = replace(res.extra)  # shallow: the orbits, attempts and checks it holds are shared, not changed
+        extra["refine_s"] = share
+        extra["check_s"] = res.extra.get("check_s", 0.0) + share  # accuracy work, not optimizing
+        solve_s = res.solve_s + share
+        if pr is None or v is None or not v.accepted:
+            residual = res.extra.get("periodicity_residual", math.nan)
+            over = "" if res.extra.get("periodicity_residual", math.inf) <= o.refine_tol else f" > {o.refine_tol:g}"
+            return replace(res, solve_s=solve_s, extra=extra,
+                           message=res.message + f"; shooting refinement not used ({why}): collocation orbit "
+                           f"reported, periodicity residual {residual:.2g}{over}")
+        extra["collocation"] = dict(PL=res.PL, L=res.L, k_s=res.k_s, k_r=res.k_r, k_d=res.k_d,
+                                    residual=res.extra.get("periodicity_residual"), result=res.extra["periodic"])
+        # "periodic" stays the collocation orbit: continuation starts warm-start from it
+        extra.update(refined_periodic=pr, verification=v, floquet=v.floquet, transient=v.transient,
+                     periodicity_residual=v.residual, refined=True, mesh=describe_transcription(pr.transcription),
+                     lift_active=res.extra.get("objective") == "max_PL" and pr.L - self.min_lift <= o.lift_active_tol)
+        if res.extra.get("objective") == "max_L" and "max_L" in res.extra:
+            extra["max_L"] = pr.L
+        extra["fourier"] = fourier_table(pr.t[:-1], pr.x[:, :-1], o.analysis.fourier_basis,
+                                         o.analysis.deviation_phase, o.n_harmonics)
+        extra["refine_trust"] = pr.message
+        gap = relative_gap(pr.PL, res.PL)
+        p = pr.params
+        new = replace(res, k_s=p["k_s"], k_r=p["k_r"], k_d=p["k_d"], PL=pr.PL, L=pr.L,
+                      stroke_amp_deg=math.degrees(pr.amplitudes["phi"]),
+                      rotation_amp_deg=math.degrees(pr.amplitudes["psi"]),
+                      deviation_amp_deg=math.degrees(pr.amplitudes["theta"]),
+                      stable=bool(v.floquet.stable), max_floquet_modulus=float(v.floquet.max_modulus),
+                      L_transient=v.transient.L, PL_transient=v.transient.PL, solve_s=solve_s, extra=extra,
+                      message=res.message + f"; refined by shooting ({pr.message}, {pr.iterations} iterations): "
+                      f"PL changed by {100 * gap:.2g} %, periodicity residual {v.residual:.2g}")
+        return new.confirm_ok()  # the refined orbit's numbers replaced the collocation ones
 
     # --- where L = min_lift becomes attainable ------------------------------------------
     def lift_threshold(self, C_start: float, target: float | None = None, start: OptimumResult | None = None,
@@ -547,13 +574,13 @@ class StiffnessOptimizer:
             # continue from every neighbour; max L should not fall as C_in grows, so a drop
             # below a smaller C_in's max L means a lost basin: then also try the cold first start
             warms = [w for w in warms if isinstance(w, PeriodicResult) and w.success]
-            tries = [a.result for a in self._attempts([("max_L", {**w.params, "C_in": C}, w, "continuation")
+            tries = [a.result for a in self._attempts([Start("max_L", {**w.params, "C_in": C}, w, "continuation")
                                                         for w in warms])]
             ok = [r for r in tries if r.success]
             floor = max((w.L for w in warms if w.params["C_in"] < C), default=-math.inf)
             if not ok or max(r.L for r in ok) < floor:
-                tries += [a.result for a in self._attempts([("max_L", self.starts.first_params(C), "shooting",
-                                                             self.starts.first_name)])]
+                tries += [a.result for a in self._attempts([Start("max_L", self.starts.first_params(C), "shooting",
+                                                                  self.starts.first_name)])]
                 ok = [r for r in tries if r.success]
             return max(ok, key=lambda r: r.L) if ok else tries[-1]
 
@@ -700,7 +727,7 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
                 cur.starts = cand.starts  # the same best, with the backward start counted
     if check and optimizer.options.refine != "none":
         say(f"refining {sum(r.extra.get('periodic') is not None for r in out)} orbit(s) by CVODES shooting ...")
-        optimizer.refine(out)
+        out = optimizer.refine(out)
         for r in out:
             if r.extra.get("refined"):
                 say(f"{r.case}: refined: PL = {r.PL:.6g}, L = {r.L:.6g}, periodicity residual "

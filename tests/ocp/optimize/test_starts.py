@@ -1,4 +1,6 @@
 """ocp.optimize.starts: the start strategies of the stiffness optimizer, without any NLP."""
+import dataclasses
+import pickle
 from types import SimpleNamespace
 
 import numpy as np
@@ -7,7 +9,7 @@ import pytest
 from dynamics import Conventions, build_model
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import StiffnessProblem
-from ocp.optimize.starts import FreshStarts, Starts
+from ocp.optimize.starts import FreshStarts, Start, Starts
 from ocp.periodic.problem import PeriodicResult
 from ocp.simulate.shooting import SimulationResult
 from studies import paper
@@ -76,18 +78,58 @@ def test_phase_starts_in_their_order_with_continuation(starts):
                         dict(params={"k_s": 60.0}, result=ok))
     prev = SimpleNamespace(C_in=19.0, status="ok", extra={"max_L_result": _orbit({"k_s": 40.0, "C_in": 19.0}),
                                                            "periodic": _orbit({"k_s": 41.0, "C_in": 19.0})})
-    names = [s[3] for s in starts.max_L(fresh, [prev], 21.0)]
-    assert names == ["R3", "scan", "continuation(19)"]
+    phase1 = starts.max_L(fresh, [prev], 21.0)
+    assert all(isinstance(s, Start) for s in phase1)
+    assert [s.name for s in phase1] == ["R3", "scan", "continuation(19)"]
+    assert all(s.objective == "max_L" for s in phase1)
+    assert phase1[2].guess is prev.extra["max_L_result"]  # continuation warm-starts from the orbit itself
     phase2 = starts.max_PL(fresh, _orbit({"k_s": 50.0, "C_in": 21.0}), [prev], 21.0)
-    assert [s[3] for s in phase2] == ["R3", "scan", "max-L point", "continuation(19)"]
-    assert phase2[1][1] == {"k_s": 60.0}  # the scan's best PL, not its best L
-    assert phase2[3][1]["C_in"] == 21.0 and phase2[3][1]["k_s"] == 41.0  # continued to this C_in
-    assert all(s[0] == "max_PL" for s in phase2)
+    assert [s.name for s in phase2] == ["R3", "scan", "max-L point", "continuation(19)"]
+    assert phase2[1].params == {"k_s": 60.0}  # the scan's best PL, not its best L
+    assert phase2[3].params["C_in"] == 21.0 and phase2[3].params["k_s"] == 41.0  # continued to this C_in
+    assert all(s.objective == "max_PL" for s in phase2)
+    t, x = phase2[2].guess  # the max-L orbit without its repeated end point
+    assert t.shape == (4,) and x.shape == (6, 4)
     # no fresh starts and the max-L point already tried: continuation only
-    assert [s[3] for s in starts.max_PL(None, None, [prev], 21.0)] == ["continuation(19)"]
+    assert [s.name for s in starts.max_PL(None, None, [prev], 21.0)] == ["continuation(19)"]
     # a previous row that is not a verified optimum does not continue phase 2
     prev.status = "failed: x"
     assert starts.max_PL(None, None, [prev], 21.0) == []
+
+
+def test_a_start_refuses_an_objective_the_optimizer_has_not():
+    for bad in ("feasibility", "max_pl", "", None):
+        with pytest.raises(ValueError, match="Start.objective must be one of"):
+            Start(bad, {"k_s": 30.0}, "shooting", "x")
+    assert Start("max_L", {"k_s": 30.0}, "shooting", "x").objective == "max_L"
+
+
+def test_a_start_is_frozen_and_holds_its_own_params():
+    params = {"k_s": 30.0, "k_r": 6.0, "k_d": 300.0, "C_in": 21.0}
+    s = Start("max_PL", params, "shooting", "scan")
+    for name, value in (("objective", "max_L"), ("params", {}), ("guess", None), ("name", "other")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(s, name, value)
+    params["k_s"] = 99.0  # the producer's dict changes later: the start does not
+    assert s.params == {"k_s": 30.0, "k_r": 6.0, "k_d": 300.0, "C_in": 21.0}
+
+
+def test_a_start_pickles_with_each_kind_of_guess():
+    # starts travel to the optimizer's spawned workers, pickled with their call
+    t = np.linspace(0.0, 1.0, 5)
+    x = np.arange(30.0).reshape(6, 5)
+    params = {"k_s": 30.0, "k_r": 6.0, "k_d": 300.0, "C_in": 21.0}
+    for guess in ((t[:-1], x[:, :-1]), _orbit(params), "shooting"):
+        s = pickle.loads(pickle.dumps(Start("max_L", params, guess, "R3"), protocol=pickle.HIGHEST_PROTOCOL))
+        assert isinstance(s, Start) and (s.objective, s.params, s.name) == ("max_L", params, "R3")
+        if isinstance(guess, tuple):
+            assert np.array_equal(s.guess[0], t[:-1]) and np.array_equal(s.guess[1], x[:, :-1])
+        elif isinstance(guess, PeriodicResult):
+            assert s.guess.params == params and np.array_equal(s.guess.x, guess.x)
+        else:
+            assert s.guess == "shooting"
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            s.name = "other"  # still frozen after the trip
 
 
 def test_recovery_starts_from_the_transients_of_distinct_rejected_candidates(starts):
@@ -99,9 +141,10 @@ def test_recovery_starts_from_the_transients_of_distinct_rejected_candidates(sta
     cands = [rejected("a", 1.0), rejected("b", 1.0), rejected("c", 2.0)]
     same = lambda a, b, key: a.result.L == b.result.L  # noqa: E731
     out = starts.recovery("max_PL", cands, 21.0, same)
-    names = [s[3] for s in out]
+    names = [s.name for s in out]
     assert names[:2] == ["stable-branch(a)", "stable-branch(c)"]  # b is a's orbit
-    assert names[-1] == "stiff-deviation" and out[-1][1]["k_d"] == 7000.0  # k_d at its Table III bound
+    assert names[-1] == "stiff-deviation" and out[-1].params["k_d"] == 7000.0  # k_d at its Table III bound
+    assert all(s.objective == "max_PL" for s in out)
 
 
 def test_a_scan_transient_rk4_loses_is_rerun_by_finer_rk4_and_agrees_with_cvodes():

@@ -206,9 +206,12 @@ def test_time_split_into_optimizing_and_checking(feasible):
     r = opt.optimize(opt.problem(21.0), check=False)
     assert r.extra["check_s"] == 0 and 0 < r.extra["optimize_s"] <= r.solve_s
     before = r.solve_s
-    opt.check_result(r)
-    assert r.extra["check_s"] > 0 and r.solve_s == pytest.approx(before + r.extra["check_s"])
-    assert r.extra["optimize_s"] + r.extra["check_s"] <= r.solve_s * (1 + 1e-12)
+    checked = opt.check_result(r)
+    assert checked.extra["check_s"] > 0 and checked.solve_s == pytest.approx(before + checked.extra["check_s"])
+    assert checked.extra["optimize_s"] + checked.extra["check_s"] <= checked.solve_s * (1 + 1e-12)
+    # a new record: the unchecked one is as it was
+    assert (r.solve_s, r.extra["check_s"]) == (before, 0) and "verification" not in r.extra
+    assert checked.extra["verification"] is not None and checked.stable is not None
 
 
 @pytest.mark.slow

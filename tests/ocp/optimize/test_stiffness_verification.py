@@ -17,10 +17,12 @@ from dynamics.equations import PARAM_NAMES
 from ocp.periodic.collocation import Collocation
 from ocp.fourier import fourier_table
 from ocp.periodic.problem import PeriodicResult
-from ocp.periodic.floquet import OnePeriod
-from ocp.simulate.shooting import ShootingOptions
+from ocp.periodic.floquet import FloquetResult, OnePeriod
+from ocp.simulate.shooting import ShootingOptions, SimulationResult
 from ocp.optimize.options import StiffnessOptions
-from ocp.optimize.solvers import Attempt
+from ocp.optimize.problem import OptimumResult
+from ocp.optimize.solvers import Attempt, StartSolvers
+from ocp.optimize.starts import Start
 from ocp.optimize.stiffness import StiffnessOptimizer
 from ocp.verification import Verification
 from studies import paper
@@ -79,7 +81,7 @@ def test_unstable_best_start_is_rejected_and_a_verified_optimum_reported():
                              **paper.problem_args("B"))
     try:
         params = dict(k_s=102.2, k_r=6.891, k_d=62.29, C_in=21.0)
-        planted = opt.solvers.attempt("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted")
+        planted = opt.solvers.attempt(Start("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted"))
         assert planted.success and planted.result.PL > 0.415
         res = opt.optimize(opt.problem(21.0), prior=[planted])
     finally:
@@ -128,11 +130,18 @@ def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation
                              paper.r3_start(StiffnessOptions(**{**QUICK, "collocation": Collocation(20, 4)})),
                              **paper.problem_args("A"))
     try:
-        res = opt.optimize(opt.problem(21.0))
+        found = opt.optimize(opt.problem(21.0), refine=False)
+        before = (found.PL, found.k_s, found.message, found.solve_s, found.extra.keys(), found.extra["fourier"])
+        (res,) = opt.refine([found])
     finally:
         opt.close()
     assert res.status == "ok" and res.extra["refined"]
     coll = res.extra["collocation"]
+    # refine made a new record and left the one it was given as it was (the collocation optimum)
+    assert res is not found and res.extra is not found.extra and not found.extra["refined"]
+    assert (found.PL, found.k_s, found.message, found.solve_s, found.extra.keys(), found.extra["fourier"]) == before
+    assert (coll["PL"], coll["k_s"], coll["result"]) == (found.PL, found.k_s, found.extra["periodic"])
+    assert res.message.startswith(found.message + "; refined by shooting")
     # the same orbit two ways: collocation (20 x 4 Radau) against CVODES shooting (rtol 1e-10)
     assert coll["residual"] > 1e-6  # the collocation orbit alone misses the target ...
     assert res.extra["periodicity_residual"] <= 1e-6  # ... the shooting one meets it
@@ -145,6 +154,91 @@ def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation
     # the Fourier column is that of the refined orbit
     pr = res.extra["refined_periodic"]
     assert res.extra["fourier"] == fourier_table(pr.t[:-1], pr.x[:, :-1], opt.options.analysis.fourier_basis)
+
+
+def _wingbeat(n=40, stroke=1.2):
+    """A synthetic periodic wingbeat: ``(t, x)`` on n + 1 points of [0, 1] wingbeats, angles in rad."""
+    t = np.linspace(0.0, 1.0, n + 1)
+    x = np.zeros((6, n + 1))
+    x[0], x[2] = stroke * np.sin(2 * np.pi * t), 0.5 * np.cos(2 * np.pi * t)
+    x[3], x[5] = 2 * np.pi * stroke * np.cos(2 * np.pi * t), -np.pi * np.sin(2 * np.pi * t)
+    return t, x
+
+
+def _orbit(k_s, PL, L, transcription, **kw):
+    t, x = _wingbeat()
+    return PeriodicResult(status="ok", success=True, params=dict(k_s=k_s, k_r=6.0, k_d=5e4, C_in=21.0), PL=PL, L=L,
+                          t=t, x=x, amplitudes={"phi": 1.2, "theta": 0.0, "psi": 0.5}, transcription=transcription, **kw)
+
+
+def _checks(L, PL, mu, residual):
+    t, x = _wingbeat()
+    tr = SimulationResult(params={}, status="ok", t=t, x=x, L=L, PL=PL)
+    return Verification(True, "accepted", residual, FloquetResult(np.array([mu]), np.eye(1), mu, True), tr)
+
+
+def _verified_row(k_s=40.0, PL=0.40, L=0.09):
+    """A collocation optimum as ``StiffnessOptimizer.optimize(..., refine=False)`` leaves it: verified, unrefined."""
+    coll = _orbit(k_s, PL, L, {"method": "collocation", "scheme": "radau", "n_intervals": 10, "degree": 3,
+                                "events": "omega_z+omega_z"})
+    v = _checks(L, PL, 0.5, 1e-3)
+    return OptimumResult(case="A@C_in=21", category="A", C_in=21.0, method="collocation", status="ok", k_s=k_s,
+                         k_r=6.0, k_d=5e4, PL=PL, L=L, stroke_amp_deg=68.75, rotation_amp_deg=28.65,
+                         deviation_amp_deg=0.0, stable=True, max_floquet_modulus=0.5, PL_transient=PL,
+                         L_transient=L, solve_s=2.0, message="max_PL: best from start 'R3'",
+                         extra=dict(periodic=coll, objective="max_PL", verification=v, floquet=v.floquet,
+                                    transient=v.transient, periodicity_residual=1e-3, check_s=1.0, optimize_s=0.5,
+                                    refined=False, mesh="radau 10x3 (omega_z+omega_z)", fourier={"old": 1.0},
+                                    lift_active=False))
+
+
+def test_refine_returns_new_records_and_leaves_its_inputs_untouched(quick_a, monkeypatch):
+    """The shooting solves faked (one refined orbit, one refusal): refine builds new records from them."""
+    refined = _orbit(41.0, 0.41, 0.0905, {"method": "single_shooting", "n_intervals": 1, "rtol": 1e-10},
+                     message="trust region 1", iterations=3)
+    planned = [(refined, _checks(0.0905, 0.41, 0.6, 1e-9), ""), (None, None, "no convergence")]
+    calls = []
+
+    def run(batch):
+        calls.extend(batch)
+        return planned[:len(batch)]
+
+    monkeypatch.setattr(quick_a._side, "run", run)
+    monkeypatch.setattr(quick_a, "_bound_active", lambda res: False)
+    ok, refused, unverified = _verified_row(), _verified_row(k_s=50.0), _verified_row()
+    unverified.extra["verification"] = Verification(False, "rejected: unstable")
+
+    def snapshot(r):
+        return (r.k_s, r.PL, r.L, r.stable, r.max_floquet_modulus, r.solve_s, r.message, r.status, r.extra.keys(),
+                r.extra["refined"], r.extra["check_s"], r.extra["fourier"], r.extra["periodic"], r.extra["mesh"])
+
+    given = [ok, refused, unverified]
+    before = [snapshot(r) for r in given]
+    extras = [r.extra for r in given]
+    out = quick_a.refine(given)
+    assert [snapshot(r) for r in given] == before and [r.extra for r in given] == extras
+    assert all(r.extra is e for r, e in zip(given, extras))  # not even replaced
+    assert [(c[0], c[1][0], c[1][1]) for c in calls] == [(StartSolvers.refine, "max_PL", ok.extra["periodic"]),
+                                                         (StartSolvers.refine, "max_PL", refused.extra["periodic"])]
+    new, kept, same = out
+    assert new is not ok and new.extra is not ok.extra and kept is not refused and same is unverified
+    # the refined one carries the shooting orbit's numbers, the collocation ones kept aside
+    assert (new.k_s, new.PL, new.L, new.max_floquet_modulus, new.status) == (41.0, 0.41, 0.0905, 0.6, "ok")
+    assert new.extra["refined"] and new.extra["refined_periodic"] is refined
+    assert new.extra["periodic"] is ok.extra["periodic"]  # continuation warm-starts from the collocation orbit
+    assert new.extra["collocation"]["PL"] == 0.40 and new.extra["collocation"]["k_s"] == 40.0
+    assert new.extra["periodicity_residual"] == 1e-9 and new.extra["mesh"].startswith("single_shooting")
+    assert new.extra["fourier"] != {"old": 1.0}
+    assert new.message.startswith(ok.message + "; refined by shooting (trust region 1, 3 iterations)")
+    share = new.extra["refine_s"]
+    assert share > 0 and new.solve_s == 2.0 + share and new.extra["check_s"] == 1.0 + share
+    # the refused one: a new record with the collocation numbers and why
+    assert (kept.k_s, kept.PL, kept.extra["refined"]) == (50.0, 0.40, False)
+    assert kept.message == refused.message + ("; shooting refinement not used (no convergence): collocation orbit "
+                                              "reported, periodicity residual 0.001 > 1e-06")
+    # a refined record is not refined again
+    calls.clear()
+    assert quick_a.refine([new])[0] is new and calls == []
 
 
 def test_only_results_solved_with_the_amplitude_constraints_count_as_bounded(quick_a):
@@ -164,7 +258,7 @@ def test_optimum_on_the_stroke_bound_is_refined_by_shooting_between_reversals():
                              min_lift=1.0, **paper.problem_args("B"))  # the full study's options
     try:
         params = dict(k_s=53.74, k_r=8.774, k_d=55.59, C_in=15.0)
-        start = opt.solvers.attempt("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted")
+        start = opt.solvers.attempt(Start("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted"))
         assert start.success and start.amplitude_constraints.startswith("enforced")
         v0 = opt.solvers.verify("max_PL", start.result)
         assert v0.accepted and v0.residual > 1e-3  # collocation alone: first order
