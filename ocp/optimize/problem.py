@@ -97,7 +97,31 @@ class StiffnessProblem:
         return {k: out[k] for k in PARAM_NAMES}
 
 
-_UNSET = object()
+class _Unset:
+    """The marker of an :class:`OptimumDetails` field never set: one instance, kept one by pickling
+    and copying (a bare ``object()`` would come back as another object, every field then set)."""
+
+    _instance = None
+
+    def __new__(cls):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __reduce__(self):
+        return (_Unset, ())
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __repr__(self):
+        return "<unset>"
+
+
+_UNSET = _Unset()
 
 
 @dataclass

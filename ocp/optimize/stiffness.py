@@ -733,7 +733,9 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
                 say(f"{r.case}: refined: PL = {r.PL:.6g}, L = {r.L:.6g}, periodicity residual "
                     f"{r.extra['periodicity_residual']:.2g}, max |mu| = {r.max_floquet_modulus:.3g}")
             elif r.extra.get("periodic") is not None:
-                say(f"{r.case}: not refined ({r.message.rsplit('; ', 1)[-1]})")
+                v = r.extra.get("verification")
+                why = r.message.rsplit('; ', 1)[-1] if v is not None and v.accepted else "its orbit is not verified"
+                say(f"{r.case}: not refined ({why})")
     return out
 
 

@@ -119,3 +119,14 @@ def test_ok_is_held_to_the_reported_orbit_staying_in_the_models_range():
     refined = _ok(extra={"periodic": SimpleNamespace(t=t, x=x), "refined": True,
                          "refined_periodic": SimpleNamespace(t=t, x=np.zeros((6, 5)))})
     assert refined.confirm_ok().success
+
+
+def test_unset_details_stay_unset_through_pickling_and_copying():
+    import copy
+    import pickle
+    d = OptimumDetails(lift_active=True)
+    for twin in (pickle.loads(pickle.dumps(d)), copy.deepcopy(d), copy.copy(d)):
+        assert "lift_active" in twin and twin["lift_active"] is True
+        assert "periodic" not in twin and twin.get("attempts", "none") == "none"
+    res = OptimumResult(case="x", category="A", C_in=21.0, method="collocation", status="ok")
+    assert "periodic" not in pickle.loads(pickle.dumps(res)).extra
