@@ -1,6 +1,6 @@
 """Every file a study writes goes through the atomic writers of studies.atomic.
 
-A crash mid-write then leaves the previous results whole (issue 15). This reads the sources of
+A crash mid-write then leaves the previous results whole. This reads the sources of
 studies/ and its subpackages (studies/plots/): a direct ``to_csv``, ``savefig``, ``write_text``
 or ``open(..., "w")`` outside ``atomic.py`` would write in place.
 """

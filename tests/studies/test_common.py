@@ -205,7 +205,7 @@ BEFORE_THE_SPLIT = {
                 "legacy_model_fields", "lock_out", "model_fields", "package_version", "prepare_out", "same_model",
                 "write_run_record", "written_since"),
 }
-"""The public names of studies/_common.py before it was split (issue 23), by the module that holds each now."""
+"""The public names of studies/_common.py before it was split, by the module that holds each now."""
 
 
 def test_common_still_gives_every_name_it_had_as_the_new_modules_object():

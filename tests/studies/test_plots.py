@@ -2,7 +2,7 @@
 
 The studies draw with matplotlib's object API (``matplotlib.figure.Figure``), which renders with
 the Agg canvas on savefig whatever the backend: a study imported into a notebook or a GUI
-session must not change that session's backend, and a headless run needs none (issue 23).
+session must not change that session's backend, and a headless run needs none.
 """
 import ast
 import os
