@@ -254,6 +254,10 @@ class Evaluation:
     def feasible(self) -> bool:
         return self.violation == 0.0
 
+    def penalized(self, penalty: float) -> float:
+        """The search's objective ``-PL + penalty * V`` [s/m] (``-PL`` dropped for a failed evaluation)."""
+        return (0.0 if self.status != "ok" else -self.PL) + penalty * self.violation
+
     def better_than(self, other: "Evaluation | None") -> bool:
         """Deb's feasibility rule: feasible first, then lower violation, then higher PL."""
         if other is None:
@@ -468,8 +472,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
         mu = options.penalty
 
         def penalized(u):
-            ev = evals(u)[0]
-            return (0.0 if ev.status != "ok" else -ev.PL) + mu * ev.violation
+            return evals(u)[0].penalized(mu)
 
         u0 = box.unit(ga_best.values)
         sol = minimize(penalized, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * box.n,
@@ -481,28 +484,55 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
             f"best PL = {b.PL:.5g}, L = {b.L:.4g}, feasible = {b.feasible}")
 
     best = evals.best
-    status = _status(best, problem, amplitude_bound)
-    full = problem.full_params(best.values)
-    res = OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
-                        status=status, k_s=full["k_s"], k_r=full["k_r"], k_d=full["k_d"], PL=best.PL, L=best.L,
-                        stroke_amp_deg=math.degrees(best.amplitudes["stroke_amp"]),
-                        rotation_amp_deg=math.degrees(best.amplitudes["rotation_amp"]),
-                        deviation_amp_deg=math.degrees(best.amplitudes["deviation_amp"]),
-                        PL_transient=best.PL, L_transient=best.L,
-                        starts=f"ga {options.population}x{options.generations} (seed {options.seed}) + nm",
-                        solve_s=time.perf_counter() - tic, n_evaluations=evals.n,
-                        history=list(evals.history))
+    res = reported_result(problem, evals, METHOD, case, amplitude_bound, tic,
+                          starts=f"ga {options.population}x{options.generations} (seed {options.seed}) + nm")
     res.message = (f"{evals.n} evaluations ({n_ga} GA, {evals.n - n_ga} Nelder-Mead, {evals.n_failed} failed); "
                    f"Nelder-Mead: {nm_message}")
     res.extra = dict(ga_best=_as_dict(ga_best, problem), best=_as_dict(best, problem),
                      n_ga_evaluations=n_ga, n_nm_evaluations=evals.n - n_ga, n_failed=evals.n_failed,
                      nm_message=nm_message, nm_iterations=nm_nit, options=options.as_dict(),
                      amplitude_bound=amplitude_bound)
+    return verify_reported(res, problem.full_params(best.values), objective, options, tic)
+
+
+def reported_result(problem: StiffnessProblem, evals: "_Evaluations", method: str, case: str,
+                    amplitude_bound: float, tic: float, starts: str) -> OptimumResult:
+    """The row of a black-box search's reported point: its best evaluation by the feasibility rule.
+
+    PL, L and the amplitudes are the evaluation's (``PL_transient``/``L_transient`` too, until
+    :func:`verify_reported`), the status from the feasibility of that point, ``solve_s`` [s]
+    the wall time since ``tic`` (a ``time.perf_counter()`` value).
+    """
+    best = evals.best
+    full = problem.full_params(best.values)
+    return OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=method,
+                         status=_status(best, problem, amplitude_bound), k_s=full["k_s"], k_r=full["k_r"],
+                         k_d=full["k_d"], PL=best.PL, L=best.L,
+                         stroke_amp_deg=math.degrees(best.amplitudes["stroke_amp"]),
+                         rotation_amp_deg=math.degrees(best.amplitudes["rotation_amp"]),
+                         deviation_amp_deg=math.degrees(best.amplitudes["deviation_amp"]),
+                         PL_transient=best.PL, L_transient=best.L, starts=starts,
+                         solve_s=time.perf_counter() - tic, n_evaluations=evals.n, history=list(evals.history))
+
+
+def verify_reported(res: OptimumResult, full: dict, objective, options, tic: float,
+                    orbit_transient: bool = False) -> OptimumResult:
+    """Verify a black-box search's reported point ``full`` (k_s, k_r, k_d, C_in) by
+    :func:`check_orbit` (``objective``'s CVODES
+    transient), hold "ok" to its numbers and split its time into ``extra["optimize_s"]`` (until
+    now) and ``extra["check_s"]`` [s], as :mod:`ocp.optimize.compare` does for collocation.
+
+    ``options`` carries ``orbit_check``, ``stability_margin`` and ``transient_rtol``;
+    ``orbit_transient``: report the verification's CVODES transient as ``PL_transient`` /
+    ``L_transient`` (for a search whose evaluations ran another transient). Returns ``res``.
+    """
     optimize_s = time.perf_counter() - tic
     _judge_orbit(res, full, objective, options)
+    orbit = res.extra["orbit"]
+    if orbit_transient and orbit.get("accepted") is not None and math.isfinite(orbit.get("PL_transient", math.nan)):
+        res.PL_transient, res.L_transient = float(orbit["PL_transient"]), float(orbit["L_transient"])
     res.confirm_ok()  # the orbit's multipliers are reported now
     res.solve_s = time.perf_counter() - tic
-    # the split ocp.optimize.compare makes for the collocation optimizer: finding the optimum, verifying it
     res.extra.update(optimize_s=optimize_s, check_s=res.solve_s - optimize_s)
     return res
 

@@ -61,7 +61,7 @@ import numpy as np
 
 from ocp.interrupt import interruptible
 from ocp.optimize.baseline import (GANelderMeadOptions, Measurement, TransientObjective, UnitBox, _as_dict,
-                                   _Evaluations, _judge_orbit, _status)
+                                   _Evaluations, reported_result, verify_reported)
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.simulate.rk4 import SweepOptions
@@ -315,9 +315,6 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
     mu = options.penalty
     rng = np.random.default_rng(int(options.seed))
 
-    def penalized(ev) -> float:
-        return (0.0 if ev.status != "ok" else -ev.PL) + mu * ev.violation
-
     def out_of_budget() -> str:
         if evals.n >= options.max_evaluations:
             return f"max_evaluations = {options.max_evaluations}"
@@ -343,7 +340,7 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
                 chunk = X[i:i + BATCH][:options.max_evaluations - evals.n]
                 if sweep is not None:
                     sweep.prefetch([problem.full_params(box.values(x)) for x in chunk])
-                f += [penalized(ev) for ev in evals(np.array(chunk))]
+                f += [ev.penalized(mu) for ev in evals(np.array(chunk))]
             if len(f) < len(X):
                 budget = budget or out_of_budget()
                 break  # a generation cut short by the budget is not told: cma needs all of it
@@ -361,28 +358,14 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
         popsize, x0 = 2 * es.popsize, rng.uniform(0.0, 1.0, box.n)
 
     best = evals.best
-    status = _status(best, problem, amplitude_bound)
-    full = problem.full_params(best.values)
-    res = OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
-                        status=status, k_s=full["k_s"], k_r=full["k_r"], k_d=full["k_d"], PL=best.PL, L=best.L,
-                        stroke_amp_deg=math.degrees(best.amplitudes["stroke_amp"]),
-                        rotation_amp_deg=math.degrees(best.amplitudes["rotation_amp"]),
-                        deviation_amp_deg=math.degrees(best.amplitudes["deviation_amp"]),
-                        PL_transient=best.PL, L_transient=best.L,
-                        starts=f"{options.first_start_name}, sigma0 {options.sigma0:g} (seed {options.seed})"
-                               + (f", {len(stops) - 1} restart(s)" if len(stops) > 1 else ""),
-                        solve_s=time.perf_counter() - tic, n_evaluations=evals.n, history=list(evals.history))
+    res = reported_result(problem, evals, METHOD, case, amplitude_bound, tic,
+                          starts=f"{options.first_start_name}, sigma0 {options.sigma0:g} (seed {options.seed})"
+                                 + (f", {len(stops) - 1} restart(s)" if len(stops) > 1 else ""))
     fallback = f", {sweep.n_fallback} rerun by CVODES after RK4 failed" if sweep is not None else ""
     res.message = f"{evals.n} evaluations ({evals.n_failed} failed{fallback}); " + "; ".join(stops)
     res.extra = dict(best=_as_dict(best, problem), n_failed=evals.n_failed, options=options.as_dict(),
                      amplitude_bound=amplitude_bound)
-    optimize_s = time.perf_counter() - tic
-    # verified as the GA's optimum is: the CVODES transient, its orbit by shooting, Floquet
-    _judge_orbit(res, full, sweep.cvodes if sweep is not None else objective, options)
-    orbit = res.extra["orbit"]
-    if orbit.get("accepted") is not None and math.isfinite(orbit.get("PL_transient", math.nan)):
-        res.PL_transient, res.L_transient = float(orbit["PL_transient"]), float(orbit["L_transient"])
-    res.confirm_ok()  # the orbit's multipliers are reported now (as the GA's)
-    res.solve_s = time.perf_counter() - tic
-    res.extra.update(optimize_s=optimize_s, check_s=res.solve_s - optimize_s)
-    return res
+    # verified as the GA's optimum is (the CVODES transient, its orbit by shooting, Floquet); the
+    # verification's CVODES transient, not the RK4 one, is reported as the transient
+    return verify_reported(res, problem.full_params(best.values), sweep.cvodes if sweep is not None else objective,
+                           options, tic, orbit_transient=True)
