@@ -179,7 +179,8 @@ class PrescribedPeriodic:
         # its motion is what counts: PL of the periodic solve divides by the drive's power, which
         # is 0 at C_in = 0 where a prescribed joint drives the wing (PL is computed below)
         if not res.in_range:
-            return PrescribedOrbit(Outcome(Status.FAILED, str(res.status).partition(": ")[2] or str(res.status)),
+            said = Outcome.parse(str(res.status))
+            return PrescribedOrbit(Outcome(Status.FAILED, said.reason if said and said.reason else str(res.status)),
                                    params, tr)
         x0 = self.solver.start_state(res)
         chk = self.checker.check(x0, pv)

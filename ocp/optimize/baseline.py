@@ -515,21 +515,20 @@ def reported_result(problem: StiffnessProblem, evals: "_Evaluations", method: st
                          solve_s=time.perf_counter() - tic, n_evaluations=evals.n, history=list(evals.history))
 
 
-def verify_reported(res: OptimumResult, full: dict, objective, options, tic: float,
-                    orbit_transient: bool = False) -> OptimumResult:
+def verify_reported(res: OptimumResult, full: dict, objective, options, tic: float) -> OptimumResult:
     """Verify a black-box search's reported point ``full`` (k_s, k_r, k_d, C_in) by
     :func:`check_orbit` (``objective``'s CVODES
     transient), hold "ok" to its numbers and split its time into ``extra["optimize_s"]`` (until
     now) and ``extra["check_s"]`` [s], as :mod:`ocp.optimize.compare` does for collocation.
 
-    ``options`` carries ``orbit_check``, ``stability_margin`` and ``transient_rtol``;
-    ``orbit_transient``: report the verification's CVODES transient as ``PL_transient`` /
-    ``L_transient`` (for a search whose evaluations ran another transient). Returns ``res``.
+    ``options`` carries ``orbit_check``, ``stability_margin`` and ``transient_rtol``. Where the
+    orbit was assessed, ``PL_transient`` / ``L_transient`` are the verification's CVODES transient
+    (for the GA + Nelder-Mead baseline the same run as its evaluation's). Returns ``res``.
     """
     optimize_s = time.perf_counter() - tic
     _judge_orbit(res, full, objective, options)
     orbit = res.extra["orbit"]
-    if orbit_transient and orbit.get("accepted") is not None and math.isfinite(orbit.get("PL_transient", math.nan)):
+    if orbit.get("accepted") is not None and math.isfinite(orbit.get("PL_transient", math.nan)):
         res.PL_transient, res.L_transient = float(orbit["PL_transient"]), float(orbit["L_transient"])
     res.confirm_ok()  # the orbit's multipliers are reported now
     res.solve_s = time.perf_counter() - tic

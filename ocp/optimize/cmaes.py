@@ -368,4 +368,4 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
     # verified as the GA's optimum is (the CVODES transient, its orbit by shooting, Floquet); the
     # verification's CVODES transient, not the RK4 one, is reported as the transient
     return verify_reported(res, problem.full_params(best.values), sweep.cvodes if sweep is not None else objective,
-                           options, tic, orbit_transient=True)
+                           options, tic)

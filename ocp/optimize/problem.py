@@ -12,6 +12,7 @@ The collocation optimizer and the GA + Nelder-Mead baseline both take a
 """
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field, fields
 
@@ -97,31 +98,15 @@ class StiffnessProblem:
         return {k: out[k] for k in PARAM_NAMES}
 
 
-class _Unset:
-    """The marker of an :class:`OptimumDetails` field never set: one instance, kept one by pickling
-    and copying (a bare ``object()`` would come back as another object, every field then set)."""
+class _Unset(enum.Enum):
+    """The marker of an :class:`OptimumDetails` field never set. An enum member stays itself
+    through pickling and copying (a bare ``object()`` would come back as another object, every
+    field then read as set)."""
 
-    _instance = None
-
-    def __new__(cls):
-        if cls._instance is None:
-            cls._instance = super().__new__(cls)
-        return cls._instance
-
-    def __reduce__(self):
-        return (_Unset, ())
-
-    def __copy__(self):
-        return self
-
-    def __deepcopy__(self, memo):
-        return self
-
-    def __repr__(self):
-        return "<unset>"
+    UNSET = "unset"
 
 
-_UNSET = _Unset()
+_UNSET = _Unset.UNSET
 
 
 @dataclass

@@ -242,8 +242,7 @@ class StiffnessOptimizer:
             # the best attainable L may sit on an unstable orbit (with added mass it does) while
             # stable wingbeats with L >= min_lift exist: phase 2 still runs, and only a verified
             # max-PL orbit counts; max L is then the unverified NLP's
-            ranked = sorted((a for a in attempts if a.objective == "max_L" and a.success),
-                            key=lambda a: -a.result.L)
+            ranked = self._ranked("max_L", attempts)
             if not ranked or ranked[0].result.L < self.min_lift:
                 return self._failed(problem, case, "failed: no max-L orbit passed the checks: "
                                     + self._verdicts(attempts, "max_L"), attempts, tic)
@@ -255,7 +254,8 @@ class StiffnessOptimizer:
         if max_L < self.min_lift:
             res = self._result(problem, case, best_lift, attempts, "max_L", tic, check)
             verified = " verified" if check else ""
-            res.status = f"infeasible: max L = {max_L:.4g} < {self.min_lift:g}"
+            if res.success:  # a failure confirm_ok found in its numbers stands
+                res.status = f"infeasible: max L = {max_L:.4g} < {self.min_lift:g}"
             res.message = (f"best attainable L over the{verified} max-L orbits is {max_L:.6g} (stiffnesses and "
                            f"kinematics of that point reported); L >= {self.min_lift:g} needs a larger C_in; "
                            + res.message)
@@ -300,11 +300,8 @@ class StiffnessOptimizer:
         ``recovery_starts`` new starts are run (``Starts.recovery``) and verified in turn. Without
         ``check`` the best converged one, unverified.
         """
-        key = "PL" if objective == "max_PL" else "L"
-
         def ranked():
-            c = [a for a in attempts if a.objective == objective and self._feasible(objective, a)]
-            return sorted(c, key=lambda a: -getattr(a.result, key))
+            return self._ranked(objective, attempts)
 
         if not check:
             r = ranked()
@@ -316,6 +313,12 @@ class StiffnessOptimizer:
                 attempts = attempts + self._attempts(starts)
                 best = self._pick(objective, ranked())
         return best, attempts
+
+    def _ranked(self, objective: str, attempts: list[Attempt]) -> list[Attempt]:
+        """The converged, feasible ``objective`` attempts, best first (by PL for max_PL, by L for max_L)."""
+        key = "PL" if objective == "max_PL" else "L"
+        c = [a for a in attempts if a.objective == objective and self._feasible(objective, a)]
+        return sorted(c, key=lambda a: -getattr(a.result, key))
 
     def _same(self, a: Attempt, b: Attempt, key: str) -> bool:
         gaps = [relative_gap(getattr(a.result, key), getattr(b.result, key))]
