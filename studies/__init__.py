@@ -1,15 +1,21 @@
 """wingbeat.studies: one runnable module per table or figure of the paper.
 
-Only the modules of :data:`STUDIES` run (``python -m studies.category_b``). The others hold what
+Only the studies (:func:`runnable`) run (``python -m studies.category_b``). The others hold what
 the studies share (``studies.cli``, ``studies.records``, ``studies.paper``, ``studies.plots``...);
 ``python -m`` on one of them would run nothing and exit 0 whatever its arguments, so it is
 refused here, before the module runs, with one line and exit status 2.
 """
+import re
 import sys
+from pathlib import Path
 
-STUDIES = ("cases", "category_a", "category_b", "identify", "limit_cycles", "prescribed", "reproduce", "sweep",
-           "validate")
-"""The runnable studies: ``python -m studies.<name> [--quick] --out DIR``."""
+_MAIN_GUARD = re.compile(r"^if __name__ == ['\"]__main__['\"]:", re.MULTILINE)
+
+
+def runnable() -> tuple:
+    """The studies: the package's top-level modules that run as ``python -m studies.<name>``
+    (those with a ``__main__`` guard), sorted."""
+    return tuple(sorted(p.stem for p in Path(__file__).parent.glob("*.py") if _MAIN_GUARD.search(p.read_text())))
 
 
 def _refuse_non_study(argv) -> None:
@@ -27,11 +33,12 @@ def _refuse_non_study(argv) -> None:
     if target is None or (target != "studies" and not target.startswith("studies.")):
         return
     name = target.partition(".")[2]
-    if name in STUDIES:
+    studies = runnable()
+    if name in studies:
         return
     what = f"python -m {target}" if name else "python -m studies"
     print(f"{what}: not a study (it holds what the studies share); run one of "
-          + ", ".join(f"studies.{s}" for s in STUDIES), file=sys.stderr)
+          + ", ".join(f"studies.{s}" for s in studies), file=sys.stderr)
     sys.exit(2)
 
 

@@ -21,8 +21,10 @@ def _has_main_guard(path: Path) -> bool:
 
 
 def test_the_studies_are_exactly_the_modules_that_run():
-    runnable = sorted(p.stem for p in ROOT.glob("*.py") if _has_main_guard(p))
-    assert sorted(studies.STUDIES) == runnable
+    by_ast = tuple(sorted(p.stem for p in ROOT.glob("*.py") if _has_main_guard(p)))
+    assert studies.runnable() == by_ast
+    assert {"category_a", "category_b", "sweep", "validate"} <= set(by_ast)
+    assert not {"cli", "records", "atomic", "paper", "category"} & set(by_ast)
     assert not any(_has_main_guard(p) for p in (ROOT / "plots").glob("*.py"))
 
 
