@@ -27,9 +27,9 @@ from dynamics.equations import PARAM_NAMES
 
 from ocp.analysis import Analysis
 from ocp.periodic.floquet import FloquetResult, OnePeriod
-from ocp.simulate.shooting import (ShootingOptions, Simulator, SimulationResult, check_params, outside_range,
-                                   undefined_pl_reason)
-from ocp.status import Outcome, Status, finite_outcome
+from ocp.simulate.shooting import (ShootingOptions, Simulator, SimulationResult, check_params, motion_outcome,
+                                   outside_range, undefined_pl_reason)
+from ocp.status import Outcome, Status
 
 
 def _require_prescribed(model: Model, every: bool = False):
@@ -204,16 +204,13 @@ class PrescribedPeriodic:
     @staticmethod
     def _outcome(out: PrescribedOrbit) -> Outcome:
         """OK only for an orbit inside the model's range whose every reported number is finite."""
-        left = outside_range(out.t, out.x)
-        if left:
-            return Outcome(Status.FAILED, f"left the model's range: {left[0]}")
         numbers = {name: getattr(out, name) for name in (
             "L", "PL", "mean_lift", "mean_power", "mean_aero_power", "mean_input_power", "periodicity_residual",
             "joint_torque", "lift")}
         if out.floquet is not None:
             numbers["Floquet multipliers"] = np.abs(out.floquet.multipliers)
         # the joints' power, whatever drives them: C_in = 0 is not the reason here
-        return finite_outcome(numbers, undefined_pl_reason(out.PL, out.mean_input_power))
+        return motion_outcome(outside_range(out.t, out.x), numbers, undefined_pl_reason(out.PL, out.mean_input_power))
 
 
 def solve_periodic(model: Model, k_s, k_r, k_d, C_in, **options) -> PrescribedOrbit:

@@ -361,10 +361,22 @@ class _Measuring:
         return Measured.of(self.objective(params))
 
 
-class _Evaluations:
-    """Evaluates batches of unit points (in a pool or in-process), keeps count and the incumbent."""
+class Evaluations:
+    """Evaluates batches of unit points, keeps count and the incumbent.
 
-    def __init__(self, problem, box, objective, amplitude_bound, pool, progress):
+    A point evaluated before is not measured again. The new points of a batch are measured by
+    ``pool`` (an ``ocp.parallel.workers.SideBySide`` of :class:`_Measuring`) when there are
+    several, else by ``objective.measure_many(list of params) -> list of Measurement`` where the
+    objective has it (all of them in one call, e.g. CMA-ES's batched RK4), else one by one by
+    ``objective(params)``.
+
+    Parameters
+    ----------
+    tic : float, optional
+        ``time.perf_counter()`` value the ``history`` times count from (default: now).
+    """
+
+    def __init__(self, problem, box, objective, amplitude_bound, pool=None, progress=None, tic: float | None = None):
         self.problem, self.box, self.objective = problem, box, objective
         self.amplitude_bound, self.pool, self.progress = amplitude_bound, pool, progress
         self.cache: dict[tuple, Evaluation] = {}
@@ -372,7 +384,7 @@ class _Evaluations:
         self.n_failed = 0
         self.best: Evaluation | None = None
         self.history: list[tuple] = []
-        self.tic = time.perf_counter()
+        self.tic = time.perf_counter() if tic is None else tic
 
     def __call__(self, U) -> list[Evaluation]:
         values = [self.box.values(u) for u in np.atleast_2d(U)]
@@ -382,6 +394,8 @@ class _Evaluations:
         params = [self.problem.full_params(v) for v in todo_values]
         if self.pool is not None and len(params) > 1:
             measured = self.pool.run([(_Measuring.measure, (p,)) for p in params])
+        elif params and hasattr(self.objective, "measure_many"):
+            measured = [Measured.of(m) for m in self.objective.measure_many(params)]
         else:
             measured = [Measured.of(self.objective(p)) for p in params]
         wall = time.perf_counter() - self.tic
@@ -460,7 +474,7 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
         # process evaluates its share beside the n_workers - 1 spawned workers
         pool = SideBySide(_Measuring(objective), _Measuring, (objective,), options.n_workers)
     try:
-        evals = _Evaluations(problem, box, objective, amplitude_bound, pool, progress)
+        evals = Evaluations(problem, box, objective, amplitude_bound, pool, progress)
         ga_best = _run_ga(pm, options, box, evals, say)
         n_ga = evals.n
     finally:
@@ -488,14 +502,14 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
                           starts=f"ga {options.population}x{options.generations} (seed {options.seed}) + nm")
     res.message = (f"{evals.n} evaluations ({n_ga} GA, {evals.n - n_ga} Nelder-Mead, {evals.n_failed} failed); "
                    f"Nelder-Mead: {nm_message}")
-    res.extra = dict(ga_best=_as_dict(ga_best, problem), best=_as_dict(best, problem),
+    res.extra = dict(ga_best=evaluation_dict(ga_best, problem), best=evaluation_dict(best, problem),
                      n_ga_evaluations=n_ga, n_nm_evaluations=evals.n - n_ga, n_failed=evals.n_failed,
                      nm_message=nm_message, nm_iterations=nm_nit, options=options.as_dict(),
                      amplitude_bound=amplitude_bound)
     return verify_reported(res, problem.full_params(best.values), objective, options, tic)
 
 
-def reported_result(problem: StiffnessProblem, evals: "_Evaluations", method: str, case: str,
+def reported_result(problem: StiffnessProblem, evals: "Evaluations", method: str, case: str,
                     amplitude_bound: float, tic: float, starts: str) -> OptimumResult:
     """The row of a black-box search's reported point: its best evaluation by the feasibility rule.
 
@@ -618,7 +632,7 @@ def _judge_orbit(res: OptimumResult, full: dict, objective, options: GANelderMea
         res.status = "failed: optimum's orbit " + chk["verdict"]
 
 
-def _run_ga(pm, options: GANelderMeadOptions, box: UnitBox, evals: _Evaluations, say) -> Evaluation:
+def _run_ga(pm, options: GANelderMeadOptions, box: UnitBox, evals: Evaluations, say) -> Evaluation:
     """pymoo GA by ask/tell; returns its best individual (feasibility rule)."""
     pproblem = pm["Problem"](n_var=box.n, n_obj=1, n_ieq_constr=1 + len(AMPLITUDES), xl=0.0, xu=1.0)
     algorithm = pm["GA"](pop_size=options.population,
@@ -652,6 +666,8 @@ def _simplex(u0: np.ndarray, step: float) -> np.ndarray:
     return np.array(simplex)
 
 
-def _as_dict(ev: Evaluation, problem: StiffnessProblem) -> dict:
+def evaluation_dict(ev: Evaluation, problem: StiffnessProblem) -> dict:
+    """An evaluation as the results' ``extra`` keep it: k_s, k_r, k_d, C_in, PL, L, feasible,
+    violation, status and the amplitudes [rad]."""
     return dict(**problem.full_params(ev.values), PL=ev.PL, L=ev.L, feasible=ev.feasible,
                 violation=ev.violation, status=ev.status, **ev.amplitudes)

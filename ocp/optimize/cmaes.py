@@ -26,13 +26,11 @@ Objective of one evaluation
     feasibility rule's).
 
 Why 2 RK4 steps per output sample by default (``SweepOptions(steps_per_sample=2)``)
-    The studies' category A holds k_d at 5e4, a stiff deviation spring. With one step per sample (RK4 step
-    0.01 wingbeat) the explicit scheme leaves its stability region on much of that box: 8, 22
-    and 51 of 200 uniform (k_s, k_r) points went non-finite at C_in = 17, 21 and 27, among them
-    the region of category A's optimum at C_in = 21 (measured on the default model). With two
-    steps 2 of those 600 points failed (both at k_r ~ 2), and PL agreed with CVODES (rtol 1e-8)
-    to better than 1e-5 relative at the points compared. A transient RK4 still fails is rerun
-    by CVODES (``cvodes_fallback``), as the collocation optimizer's coarse scan does.
+    The studies' category A holds k_d at 5e4, a stiff deviation spring. With one step per sample
+    (RK4 step 0.01 wingbeat) the explicit scheme leaves its stability region on part of that
+    box, the region of category A's optimum among it; with two steps it fails at few points
+    (the counts and the agreement with CVODES: docs/performance.md). A transient RK4 still fails
+    is rerun by CVODES (``cvodes_fallback``), as the collocation optimizer's coarse scan does.
 
 Bounds and budget
     cma's ``bounds=[0, 1]`` (its boundary transformation: every candidate lies in the box).
@@ -59,9 +57,11 @@ from typing import Callable
 
 import numpy as np
 
+from dynamics.equations import PARAM_NAMES
+
 from ocp.interrupt import interruptible
-from ocp.optimize.baseline import (GANelderMeadOptions, Measurement, TransientObjective, UnitBox, _as_dict,
-                                   _Evaluations, reported_result, verify_reported)
+from ocp.optimize.baseline import (Evaluations, GANelderMeadOptions, Measurement, TransientObjective, UnitBox,
+                                   evaluation_dict, reported_result, verify_reported)
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.simulate.rk4 import SweepOptions
@@ -211,40 +211,28 @@ class SweepObjective:
         self.cvodes = TransientObjective(options.shooting, model)
         self.fallback = options.cvodes_fallback and options.sweep.scheme == "rk4"
         self.n_fallback = 0
-        self._ready: dict[tuple, Measurement] = {}
 
-    @staticmethod
-    def _key(params: dict) -> tuple:
-        return tuple(float(params[n]) for n in ("k_s", "k_r", "k_d", "C_in"))
+    def measure_many(self, params: list[dict]) -> list[Measurement]:
+        """The transients for ``params`` (dicts k_s, k_r, k_d, C_in), in order.
 
-    def _checked(self, params: dict, res) -> Measurement:
-        if res.status == "ok" or not self.fallback:
-            return res
-        self.n_fallback += 1
-        return self.cvodes(params)
-
-    def prefetch(self, params: list[dict]) -> None:
-        """Measure a batch at once, for the next calls with the same params.
-
-        A simulator with a batched path (``SweepSimulator.run_many``: the RK4 transients of
-        the batch in one compiled call, cycle means and amplitudes by the same formulas as
-        :meth:`__call__`'s, no Fourier fits, about half the time per case) uses it; otherwise
-        this does nothing and each call runs its own transient.
+        All of them by one ``SweepSimulator.run_many`` (where it is batched: the RK4 transients
+        in one compiled call, cycle means and amplitudes by :meth:`ocp.Simulator.run`'s formulas,
+        no trajectory nor Fourier fits), each failed one rerun by CVODES when ``cvodes_fallback``
+        (a case the batch cannot read is then not rerun by RK4 first: it fails either way).
         """
-        self._ready = {}  # what an earlier batch left (a point evaluated before) is not kept
-        if not params or not getattr(self.simulator, "batched", False):
-            return
-        cases = [self._key(p) for p in params]
-        for p, k, res in zip(params, cases, self.simulator.run_many(cases, batch=len(cases))):
-            self._ready[k] = self._checked(p, res)
+        cases = [tuple(float(p[n]) for n in PARAM_NAMES) for p in params]
+        results = self.simulator.run_many(cases, batch=max(len(cases), 1), rerun=not self.fallback)
+        out = []
+        for p, res in zip(params, results):
+            if res.status != "ok" and self.fallback:
+                self.n_fallback += 1
+                res = self.cvodes(p)
+            out.append(res)
+        return out
 
     def __call__(self, params: dict) -> Measurement:
-        """The transient for ``params`` = k_s, k_r, k_d, C_in (a prefetched one when there is one)."""
-        ready = self._ready.pop(self._key(params), None)
-        if ready is not None:
-            return ready
-        res = self.simulator.run(params["k_s"], params["k_r"], params["k_d"], params["C_in"])
-        return self._checked(params, res)
+        """The transient for ``params`` = k_s, k_r, k_d, C_in (:meth:`measure_many` of one)."""
+        return self.measure_many([params])[0]
 
 
 def start_point(problem: StiffnessProblem, box: UnitBox, first: dict | None = None) -> np.ndarray:
@@ -279,7 +267,9 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
         Called with one line of text after each (re)start's run.
     objective : callable, optional
         Hook replacing the transient: ``objective(params) -> Measurement`` with params the
-        dict k_s, k_r, k_d, C_in. Its result is not verified (no model to find the orbit with).
+        dict k_s, k_r, k_d, C_in; one with ``measure_many(list of params)`` is given each batch's
+        new points in one call (:class:`~ocp.optimize.baseline.Evaluations`). Its result is not
+        verified (no model to find the orbit with).
     amplitude_bound : float, optional
         Amplitude bound [rad]; default ``options.amplitude_bound``.
     case : str, optional
@@ -310,8 +300,8 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
     sweep = None
     if objective is None:
         objective = sweep = SweepObjective(options, model)
-    evals = _Evaluations(problem, box, objective, amplitude_bound, None, progress)
-    evals.tic = tic  # history times from this call's start, the simulator's build included
+    # history times from this call's start, the simulator's build included
+    evals = Evaluations(problem, box, objective, amplitude_bound, progress=progress, tic=tic)
     mu = options.penalty
     rng = np.random.default_rng(int(options.seed))
 
@@ -338,8 +328,6 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
                 if budget:
                     break
                 chunk = X[i:i + BATCH][:options.max_evaluations - evals.n]
-                if sweep is not None:
-                    sweep.prefetch([problem.full_params(box.values(x)) for x in chunk])
                 f += [ev.penalized(mu) for ev in evals(np.array(chunk))]
             if len(f) < len(X):
                 budget = budget or out_of_budget()
@@ -363,7 +351,7 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
                                  + (f", {len(stops) - 1} restart(s)" if len(stops) > 1 else ""))
     fallback = f", {sweep.n_fallback} rerun by CVODES after RK4 failed" if sweep is not None else ""
     res.message = f"{evals.n} evaluations ({evals.n_failed} failed{fallback}); " + "; ".join(stops)
-    res.extra = dict(best=_as_dict(best, problem), n_failed=evals.n_failed, options=options.as_dict(),
+    res.extra = dict(best=evaluation_dict(best, problem), n_failed=evals.n_failed, options=options.as_dict(),
                      amplitude_bound=amplitude_bound)
     # verified as the GA's optimum is (the CVODES transient, its orbit by shooting, Floquet); the
     # verification's CVODES transient, not the RK4 one, is reported as the transient

@@ -317,22 +317,19 @@ class OptimumResult:
         when refined, else the method's) leaves ``ocp.simulate.shooting.MOTION_RANGE``. Any
         other status is left as it is. Call it whenever the status or numbers are (re)set to
         an answer; returns ``self``."""
-        from ocp.simulate.shooting import outside_range
+        from ocp.simulate.shooting import motion_outcome, outside_range
         from ocp.status import finite_outcome
 
         if not self.success:
             return self
         outcome = finite_outcome(self.reported_numbers())
-        if not outcome.ok:
-            self.status = str(outcome)
-            return self
         orbit = self.extra.get("refined_periodic") if self.extra.get("refined") else \
             self.extra.get("periodic", self.extra.get("orbit_result"))
         t, x = getattr(orbit, "t", None), getattr(orbit, "x", None)
-        if t is not None and x is not None and np.size(x):
-            left = outside_range(np.asarray(t), np.asarray(x))
-            if left:
-                self.status = f"failed: the orbit left the model's range: {left[0]}"
+        if outcome.ok and t is not None and x is not None and np.size(x):  # a number not finite is named first
+            outcome = motion_outcome(outside_range(np.asarray(t), np.asarray(x)), {},
+                                     what="the orbit left the model's range")
+        self.status = str(outcome)
         return self
 
     def row(self) -> dict:

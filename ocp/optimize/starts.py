@@ -34,8 +34,9 @@ from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
 
 FINER_RK4 = 4
-"""Step refinement of a scan transient that fixed-step RK4 lost: the scan's 100 steps per
-wingbeat blow up at k_d = 5e4, 400 are within 1e-4 of CVODES in L there (tested)."""
+"""Step refinement of a scan transient that fixed-step RK4 lost (the scan's step is beyond the
+scheme's stability limit at category A's k_d = 5e4; 4x the steps are within it there and land on
+CVODES's cycle means, tests/ocp/optimize/test_starts.py; figures in docs/performance.md)."""
 
 
 # eq=False: params and guess hold dicts and arrays, which have no truthful value equality (a
@@ -186,7 +187,7 @@ class Starts:
                                                                   shooting=self._shooting()))
         res = self._finer.run(**params)
         # a finite motion that leaves the model's range at 4x the steps is the motion's, not the
-        # step's (CVODES agreed on all 6 such points of category B's scan at C_in = 21)
+        # step's: CVODES agreed where it was compared (docs/performance.md)
         if res.success or (res.x.size and np.all(np.isfinite(res.x))):
             return res
         if self._fallback is None:

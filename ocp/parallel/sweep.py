@@ -28,7 +28,7 @@ from ocp.interrupt import reraise_interrupt
 from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS, SweepGrid
 from ocp.parallel.progress import Progress
 from ocp.parallel.store import SweepStore, model_record
-from ocp.parallel.workers import call_held, default_workers, single_threaded_blas_env, spawn_holding_pool
+from ocp.parallel.workers import call_held, default_workers, spawn_holding_pool
 from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from ocp.simulate.shooting import SimulationResult, Simulator, check_params
 from ocp.status import Status, finite_outcome
@@ -291,8 +291,9 @@ def _chunks(todo: list, slots: int, chunk_size: int | None, cap: int = 50) -> li
 def _pool_run(todo, options, spec, workers, store, bar, chunk_size):
     """Local processes, one simulator each; a bounded number of chunks in flight.
 
-    Workers are spawned, not forked, so that they import numpy with a single-threaded
-    BLAS (see :func:`single_threaded_blas_env`) whatever the parent imported.
+    Workers are spawned, not forked, so that they import numpy with a single-threaded BLAS
+    whatever the parent imported (``spawn_holding_pool`` starts them under
+    :func:`ocp.parallel.workers.single_threaded_blas_env`).
     """
     chunks = _chunks(todo, workers, chunk_size)
     ctx = multiprocessing.get_context("spawn")
@@ -313,16 +314,15 @@ def _pool_run(todo, options, spec, workers, store, bar, chunk_size):
 
     before = set(multiprocessing.active_children())
     try:
-        with single_threaded_blas_env():
-            pool, _ = spawn_holding_pool(workers, _RowSender, (row_queue,))
-            try:
-                compiled = _drain(chunks, lambda c: pool.submit(call_held, _RowSender.run_chunk, (options, c, spec)),
-                                  4 * workers, store, bar, first_done, arrived)
-                pool.shutdown(wait=True)
-            except BaseException:
-                _stop_pool(pool, before)
-                raise
-            return compiled
+        pool, _ = spawn_holding_pool(workers, _RowSender, (row_queue,))  # each worker started single-threaded
+        try:
+            compiled = _drain(chunks, lambda c: pool.submit(call_held, _RowSender.run_chunk, (options, c, spec)),
+                              4 * workers, store, bar, first_done, arrived)
+            pool.shutdown(wait=True)
+        except BaseException:
+            _stop_pool(pool, before)
+            raise
+        return compiled
     finally:
         row_queue.close()
         row_queue.cancel_join_thread()

@@ -59,8 +59,8 @@ from ocp.analysis import Analysis
 from ocp.interrupt import interruptible, reraise_interrupt
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.packing import NamedVector
-from ocp.simulate.shooting import ShootingOptions, Simulator, check_params, outside_range, undefined_pl_reason
-from ocp.status import finite_outcome
+from ocp.simulate.shooting import (ShootingOptions, Simulator, check_params, motion_outcome, outside_range,
+                                   undefined_pl_reason)
 
 ANGLES = {"phi": 0, "theta": 1, "psi": 2}
 """Angle name -> state row."""
@@ -728,16 +728,13 @@ class PeriodicSolver:
     @staticmethod
     def _judge_numbers(res: PeriodicResult, check: bool):
         """Status of a converged, finite orbit: out of the model's range, a reported number that
-        is not finite, or ok (ocp.status.finite_outcome)."""
+        is not finite, or ok (ocp.simulate.shooting.motion_outcome)."""
         left = outside_range(res.t, res.x)
-        if left:
-            res.status, res.success = f"failed: left the model's range: {left[0]}", False
-            return
-        res.in_range = True
+        res.in_range = not left
         numbers = {n: getattr(res, n) for n in ("L", "PL", "mean_lift", "mean_power", "mean_aero_power")}
         if check:
             numbers["periodicity residual"] = res.periodicity_residual
-        outcome = finite_outcome(numbers, undefined_pl_reason(res.PL, res.mean_power, res.params.get("C_in")))
+        outcome = motion_outcome(left, numbers, undefined_pl_reason(res.PL, res.mean_power, res.params.get("C_in")))
         res.status, res.success = str(outcome), outcome.ok
 
     def _fill(self, res: PeriodicResult, sol, params, check):

@@ -9,7 +9,6 @@ Adams) is the error-controlled alternative through the same interface.
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 import shutil
 import subprocess
@@ -25,10 +24,14 @@ import numpy as np
 from dynamics import Model
 from ocp.interrupt import reraise_interrupt
 from ocp.simulate.shooting import (MOTION_RANGE, PARAM_NAMES, ShootingOptions, SimulationResult, Simulator,
-                                   check_params)
+                                   check_params, range_reason)
 
 SCHEMES = ("rk4", "cvodes", "idas")
 COMPILE = ("auto", "always", "never")
+N_SUMMARY = 16
+"""Numbers the batched path reads of one transient (:func:`_read_summary`)."""
+UNREAD = "failed: not read from the batch (rerun=False)"
+"""Status of a case :meth:`SweepSimulator.run_many` could not read and did not rerun."""
 
 
 
@@ -135,7 +138,7 @@ class SweepSimulator(Simulator):
         return (self.sweep_options.scheme == "rk4" and an.amplitude_definition == "half_peak_to_peak"
                 and an.power_loading == "ratio_of_means")
 
-    def run_many(self, cases, batch: int = 50) -> list[SimulationResult]:
+    def run_many(self, cases, batch: int = 50, *, rerun: bool = True) -> list[SimulationResult]:
         """Cycle means and amplitudes of many transients from rest, ``batch`` cases per call.
 
         Parameters
@@ -143,6 +146,12 @@ class SweepSimulator(Simulator):
         cases : sequence of (k_s, k_r, k_d, C_in)
         batch : int
             Most cases per compiled call.
+        rerun : bool
+            Where :attr:`batched` holds: rerun by :meth:`run` a case the batch cannot read (see
+            below), for its status. False returns such a case failed with the status
+            :data:`UNREAD` instead, for a caller that reruns every failed case by another
+            integrator anyway. Either way the case fails: its summary is not finite (a sample, a
+            quadrature, or short of overflow their sum) or an angle leaves the range.
 
         Returns
         -------
@@ -152,8 +161,10 @@ class SweepSimulator(Simulator):
             :attr:`batched` holds, the results carry no trajectory (``t``, ``x`` empty) and no
             Fourier fits, and the range check reads each angle's extremes over the averaged
             wingbeats (a failed case's message gives the extreme, not its time). A case
-            whose samples are not all finite is rerun by :meth:`run`, whose status is the
-            reference. Bad coefficients raise ValueError before anything is integrated.
+            whose samples are not all finite, or whose angle leaves the range by equal and
+            opposite extremes (its sign needs the trajectory), is rerun by :meth:`run`, whose
+            status is the reference (``rerun``). Bad coefficients raise ValueError before
+            anything is integrated.
         """
         params = [check_params(*c) for c in cases]
         if not self.batched:
@@ -164,13 +175,13 @@ class SweepSimulator(Simulator):
         for i in range(0, len(params), batch):
             block = params[i:i + batch]
             tic = time.perf_counter()
-            rows = self._summaries(block, batch)
+            rows = self._summaries(block)
             wall = (time.perf_counter() - tic) / len(block)
-            out += [self._from_summary(p, r, wall) for p, r in zip(block, rows)]
+            out += [self._from_summary(p, r, wall, rerun) for p, r in zip(block, rows)]
         return out
 
-    def _summaries(self, block: list, batch: int) -> np.ndarray:
-        """``(len(block), N_SUMMARY)`` summaries of the cases of ``block`` by one call."""
+    def _summaries(self, block: list) -> np.ndarray:
+        """``(len(block), N_SUMMARY)`` summaries (:meth:`_summary_fn`) of the cases of ``block`` by one call."""
         n = len(block)
         if n not in self._batch_fns:  # one mapped function per block size (a sweep has one or two)
             self._batch_fns[n] = self._summary_fn().map(n)
@@ -180,13 +191,8 @@ class SweepSimulator(Simulator):
         return np.array(res).T
 
     def _summary_fn(self) -> ca.Function:
-        """``Function (x0[6], p[4]) -> s[N_SUMMARY]``: the transient and what a row reads of it.
-
-        ``s``: the quadratures at the end and at the start of the averaged wingbeats (3 + 3),
-        min and max of phi, theta, psi over the averaged wingbeats without their end point
-        (3 + 3), the angles at the end point (3), and the sum of every state sample (finite
-        exactly when, short of overflow, every sample is).
-        """
+        """``Function (x0[6], p[4]) -> s[N_SUMMARY]``: the transient and what a row reads of it
+        (:func:`_read_summary`)."""
         if self._summary is None:
             o = self.options
             n = o.n_wingbeats * o.samples_per_wingbeat
@@ -198,39 +204,47 @@ class SweepSimulator(Simulator):
             win = x[0:3, i0:n]
             lo = ca.vertcat(*(ca.mmin(win[r, :]) for r in range(3)))
             hi = ca.vertcat(*(ca.mmax(win[r, :]) for r in range(3)))
-            s = ca.vertcat(q[:, n], q[:, i0], lo, hi, x[0:3, n], ca.sum1(ca.sum2(x)))
+            s = ca.vertcat(q[:, n], q[:, i0], lo, hi, x[0:3, n], ca.sum1(ca.sum2(x)))  # _read_summary's order
             self._summary = ca.Function("wb_rk4_summary", [x0, p], [s])
         return self._summary
 
-    def _from_summary(self, p: np.ndarray, s: np.ndarray, wall: float) -> SimulationResult:
+    def _from_summary(self, p: np.ndarray, s: np.ndarray, wall: float, rerun: bool) -> SimulationResult:
         params = dict(zip(PARAM_NAMES, p.tolist()))
+
+        def unread():  # the reference path says exactly what went wrong
+            return self.run(*p) if rerun else SimulationResult(params, UNREAD, wall_time=wall, integrator="rk4")
+
         if not np.all(np.isfinite(s)):
-            return self.run(*p)  # the reference path says exactly what went wrong
-        o, morph, an = self.options, self.model.morphology, self.options.analysis
-        q_end, q_i0, lo, hi, last = s[0:3], s[3:6], s[6:9], s[9:12], s[12:15]
+            return unread()
+        q_end, q_start, lo, hi, last = _read_summary(s)
         res = SimulationResult(params, "ok", wall_time=wall, integrator="rk4")
+        left = None
         for name, (row, limit) in MOTION_RANGE.items():
             top, bottom = max(hi[row], last[row]), min(lo[row], last[row])
             if max(abs(top), abs(bottom)) > limit:
                 if abs(top) == abs(bottom):
-                    return self.run(*p)  # which comes first decides the sign: the reference path
-                ext = top if abs(top) > abs(bottom) else bottom
-                deg = math.degrees(float(ext))
-                res.status = f"failed: left the model's range: {name} {deg:.0f} deg"
-                res.message = (f"{name} reaches {deg:.1f} deg over the averaged wingbeats, beyond "
-                               f"+-{math.degrees(limit):.0f} deg (ocp.simulate.shooting.MOTION_RANGE): the Euler "
-                               "angles no longer describe a flapping wing")
-                return res
-        # the formulas of Simulator._analyse, on the same numbers
-        means = (q_end - q_i0) / o.n_average
-        res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in means)
-        res.L = an.lift_wings * res.mean_lift / morph.weight
-        res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
-        res.deviation_min, res.deviation_max = float(lo[1]), float(hi[1])
-        res.stroke_amp, res.deviation_amp, res.rotation_amp = (float(0.5 * (hi[r] - lo[r])) for r in range(3))
-        res.in_range = True
-        res.status = str(self._outcome(res))
+                    return unread()  # which comes first decides the sign
+                left = range_reason(name, top if abs(top) > abs(bottom) else bottom, "over the averaged wingbeats")
+                break
+        if left:
+            res.message = left[1]
+        else:  # Simulator._analyse's formulas, on the same numbers
+            res.in_range = True
+            self._cycle_means(res, q_end, q_start)
+            res.deviation_min, res.deviation_max = float(lo[1]), float(hi[1])
+            res.stroke_amp, res.deviation_amp, res.rotation_amp = (float(0.5 * (hi[r] - lo[r])) for r in range(3))
+        res.status = str(self._outcome(res, left))
         return res
+
+
+def _read_summary(s: np.ndarray):
+    """The parts of one summary ``s`` (N_SUMMARY,) of :meth:`SweepSimulator._summary_fn`, in its order:
+    the quadratures (lift, power, aerodynamic power) at the end and at the start of the averaged
+    wingbeats, the min and the max of phi, theta, psi [rad] over the averaged wingbeats without
+    their end point, and the angles at the end point, (3,) each; after them (not returned) the sum
+    of every state sample, finite exactly when, short of overflow, every sample is."""
+    q_end, q_start, lo, hi, last = s[:N_SUMMARY - 1].reshape(5, 3)
+    return q_end, q_start, lo, hi, last
 
 
 def _rk4_transient(model: Model, o: SweepOptions):

@@ -19,7 +19,7 @@ from dynamics.equations import PARAM_NAMES
 from ocp.analysis import Analysis, coerce
 from ocp.interrupt import reraise_interrupt
 from ocp.fourier import FourierSeries, fit_fourier
-from ocp.status import finite_outcome
+from ocp.status import Outcome, Status, finite_outcome
 
 INTEGRATORS = ("cvodes", "idas")
 MOTION_RANGE = {"stroke": (0, math.pi), "deviation": (1, math.pi / 2), "rotation": (2, math.pi)}
@@ -251,34 +251,42 @@ class Simulator:
         i0 = (o.n_wingbeats - o.n_average) * o.samples_per_wingbeat
         left = outside_range(self.t, x, i0)
         if left:
-            res.status, res.message = f"failed: left the model's range: {left[0]}", left[1]
-            return res
-        res.in_range = True
-        self._analyse(res, p, quad)
-        res.status = str(self._outcome(res))
+            res.message = left[1]
+        else:
+            res.in_range = True
+            self._analyse(res, p, quad)
+        res.status = str(self._outcome(res, left))
         return res
 
     @staticmethod
-    def _outcome(res: SimulationResult):
-        """OK only when every number the result reports is finite (ocp.status.finite_outcome)."""
+    def _outcome(res: SimulationResult, left: tuple[str, str] | None) -> Outcome:
+        """OK only for a motion inside the model's range (``left``: what :func:`outside_range` said)
+        whose every reported number is finite (:func:`motion_outcome`)."""
         numbers = {name: getattr(res, name) for name in (
             "L", "PL", "mean_lift", "mean_power", "mean_aero_power", "stroke_amp", "rotation_amp",
             "deviation_amp", "deviation_min", "deviation_max")}
         for name, series in res.fourier.items():
             numbers[f"Fourier fit of {name}"] = np.r_[series.constant, series.amplitudes, series.phases]
-        return finite_outcome(numbers, undefined_pl_reason(res.PL, res.mean_power, res.params["C_in"]))
+        return motion_outcome(left, numbers, undefined_pl_reason(res.PL, res.mean_power, res.params["C_in"]))
+
+    def _cycle_means(self, res: SimulationResult, q_end, q_start):
+        """Set the cycle means of ``res``, L and (``power_loading="ratio_of_means"``) PL from the
+        quadratures of lift [N wingbeats], input and aerodynamic power [W wingbeats] (3,) at the
+        end and at the start of the averaged wingbeats."""
+        o, an = self.options, self.options.analysis
+        means = (q_end - q_start) / o.n_average
+        res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in means)
+        res.L = an.lift_wings * res.mean_lift / self.model.morphology.weight
+        if an.power_loading == "ratio_of_means":
+            res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
 
     def _analyse(self, res: SimulationResult, p, quad):
-        o, morph = self.options, self.model.morphology
+        o = self.options
         an = o.analysis
         spw = o.samples_per_wingbeat
         i0 = (o.n_wingbeats - o.n_average) * spw
-        means = (quad[:, -1] - quad[:, i0]) / o.n_average
-        res.mean_lift, res.mean_power, res.mean_aero_power = (float(v) for v in means)
-        res.L = an.lift_wings * res.mean_lift / morph.weight
-        if an.power_loading == "ratio_of_means":
-            res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
-        else:
+        self._cycle_means(res, quad[:, -1], quad[:, i0])
+        if an.power_loading != "ratio_of_means":
             out = self._outputs_map(res.x, self.t, p)
             lift, power = np.array(out[0]).ravel()[i0:-1], np.array(out[1]).ravel()[i0:-1]
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -332,11 +340,47 @@ def outside_range(t, x, start: int = 0) -> tuple[str, str] | None:
         angle = np.abs(x[row, start:])
         if angle.size and angle.max() > limit:
             i = start + int(np.argmax(angle))
-            deg = math.degrees(float(x[row, i]))
-            return (f"{name} {deg:.0f} deg",
-                    f"{name} reaches {deg:.1f} deg at wingbeat {t[i]:.4g}, beyond +-{math.degrees(limit):.0f} deg "
-                    "(ocp.simulate.shooting.MOTION_RANGE): the Euler angles no longer describe a flapping wing")
+            return range_reason(name, x[row, i], f"at wingbeat {t[i]:.4g}")
     return None
+
+
+def range_reason(name: str, angle: float, when: str) -> tuple[str, str]:
+    """:func:`outside_range`'s answer for the angle ``name`` of :data:`MOTION_RANGE` reaching
+    ``angle`` [rad] beyond its limit ``when`` ("at wingbeat 31.2", "over the averaged wingbeats")."""
+    deg = math.degrees(float(angle))
+    limit = MOTION_RANGE[name][1]
+    return (f"{name} {deg:.0f} deg",
+            f"{name} reaches {deg:.1f} deg {when}, beyond +-{math.degrees(limit):.0f} deg "
+            "(ocp.simulate.shooting.MOTION_RANGE): the Euler angles no longer describe a flapping wing")
+
+
+def motion_outcome(left: tuple[str, str] | None, numbers, why: str = "", *,
+                   what: str = "left the model's range") -> Outcome:
+    """The verdict on a motion and the numbers a result reports of it.
+
+    Parameters
+    ----------
+    left : (str, str) or None
+        What :func:`outside_range` (or :func:`range_reason`) said of the motion; None when it
+        stayed inside :data:`MOTION_RANGE` or there is no motion to hold to it.
+    numbers : mapping of str to float or array
+        What the result reports, by name (``ocp.status.finite_outcome``); not read when the
+        motion left the range.
+    why : str
+        What made the numbers undefined, when known (:func:`undefined_pl_reason`).
+    what : str
+        How the reason of a motion outside the range starts.
+
+    Returns
+    -------
+    ocp.status.Outcome
+        FAILED ``"<what>: <left[0]>"`` (``failed: left the model's range: stroke 251 deg``)
+        when the motion left the range, else ``finite_outcome(numbers, why)``: OK only when
+        every number is finite.
+    """
+    if left:
+        return Outcome(Status.FAILED, f"{what}: {left[0]}")
+    return finite_outcome(numbers, why)
 
 
 def amplitude(samples, series: FourierSeries, definition: str) -> float:

@@ -55,7 +55,7 @@ def test_cached_collocation_nlp_gives_the_same_orbit_and_another_model_is_not_re
 
 
 def test_an_entry_that_is_not_its_keys_is_rebuilt_and_replaced_never_used(tmp_path):
-    """Issue 24: a valid solver stored under another entry's name used to be loaded and used."""
+    """A valid solver stored under another entry's name used to be loaded and used."""
     opts = {"print_time": False, "ipopt.print_level": 0}
     cache = NLPCache(tmp_path)
     cache.nlpsol("toy", _nlp(1.0), opts)
@@ -73,7 +73,7 @@ def test_an_entry_that_is_not_its_keys_is_rebuilt_and_replaced_never_used(tmp_pa
 
 
 def test_a_damaged_entry_in_a_read_only_folder_is_rebuilt_without_a_traceback(tmp_path, monkeypatch):
-    """Issue 24: the damaged entry used to be deleted, a PermissionError traceback in a read-only
+    """The damaged entry used to be deleted, a PermissionError traceback in a read-only
     folder. The folder is made read-only by refusing every write and delete in it (the tests may
     run as root, whom file modes do not stop)."""
     from pathlib import Path

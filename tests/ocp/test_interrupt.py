@@ -1,4 +1,4 @@
-"""Ctrl-C inside CasADi stops the run (issue 24): a KeyboardInterrupt that CasADi turns into a
+"""Ctrl-C inside CasADi stops the run: a KeyboardInterrupt that CasADi turns into a
 solver or integrator error is raised again as KeyboardInterrupt (:mod:`ocp.interrupt`), never
 reported as a failed solve, check or simulation."""
 import os
@@ -41,18 +41,7 @@ def test_reraise_interrupt_raises_only_for_an_interrupt_counted_inside_it():
             interrupt.note_interrupt()  # a solver that returned a failure status instead of raising
 
 
-@pytest.fixture
-def sigint_default():
-    """Python's own SIGINT handler, then this module's over it: a process started in the
-    background by a non-interactive shell has SIGINT ignored, and Python then keeps it ignored."""
-    before = signal.getsignal(signal.SIGINT)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    interrupt.install()
-    yield
-    signal.signal(signal.SIGINT, before)
-
-
-def test_the_sigint_handler_is_installed(sigint_default):
+def test_the_sigint_handler_is_installed(sigint_handled):
     assert signal.getsignal(signal.SIGINT) is interrupt._on_sigint
     assert interrupt.install()
 
@@ -74,7 +63,7 @@ def test_interrupt_in_the_shooting_callback_leaves_the_refinement_as_keyboard_in
         refine_by_shooting(model, cycle, tol=1e-300, solver=solver)  # no cycle is within tol: it re-solves
 
 
-def test_sigint_during_cvodes_is_a_keyboard_interrupt_not_a_failed_simulation(model, sigint_default):
+def test_sigint_during_cvodes_is_a_keyboard_interrupt_not_a_failed_simulation(model, sigint_handled):
     sim = Simulator(model, ShootingOptions(n_wingbeats=4000, n_average=10, rtol=1e-12, atol=1e-12,
                                            max_num_steps=10**8))
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
@@ -91,27 +80,22 @@ def test_sigint_during_cvodes_is_a_keyboard_interrupt_not_a_failed_simulation(mo
 
 
 # --- deferred_interrupt: a block of writes runs to its end, then Ctrl-C takes effect --------
-def _signal_self():
-    os.kill(os.getpid(), signal.SIGINT)
-    time.sleep(0.05)  # Python runs the handler at the next bytecode: it has had every chance
-
-
-def test_a_sigint_outside_deferred_interrupt_raises_at_once(sigint_default):
+def test_a_sigint_outside_deferred_interrupt_raises_at_once(sigint_handled, signal_self):
     steps = []
     with pytest.raises(KeyboardInterrupt):
-        _signal_self()
+        signal_self()
         steps.append("after the signal")
     assert steps == []  # the control of the next test: here nothing after the signal ran
 
 
-def test_deferred_interrupt_completes_the_block_then_raises_keyboard_interrupt(sigint_default):
+def test_deferred_interrupt_completes_the_block_then_raises_keyboard_interrupt(sigint_handled, signal_self):
     before = interrupt.interrupts()
     steps = []
     with pytest.raises(KeyboardInterrupt):
         with interrupt.deferred_interrupt() as held:
-            _signal_self()
+            signal_self()
             steps.append("after the first signal")
-            _signal_self()  # a second Ctrl-C is held too
+            signal_self()  # a second Ctrl-C is held too
             steps.append("end of the block")
         steps.append("after the block")  # never: the interrupt comes as the block ends
     assert steps == ["after the first signal", "end of the block"]
@@ -120,7 +104,7 @@ def test_deferred_interrupt_completes_the_block_then_raises_keyboard_interrupt(s
     assert signal.getsignal(signal.SIGINT) is interrupt._on_sigint  # the handler is back
 
 
-def test_deferred_interrupt_without_a_sigint_changes_nothing(sigint_default):
+def test_deferred_interrupt_without_a_sigint_changes_nothing(sigint_handled):
     before = interrupt.interrupts()
     with interrupt.deferred_interrupt() as held:
         assert signal.getsignal(signal.SIGINT) is not interrupt._on_sigint  # holding
@@ -128,29 +112,29 @@ def test_deferred_interrupt_without_a_sigint_changes_nothing(sigint_default):
     assert signal.getsignal(signal.SIGINT) is interrupt._on_sigint
 
 
-def test_deferred_interrupt_chains_an_error_of_the_block_and_nests(sigint_default):
+def test_deferred_interrupt_chains_an_error_of_the_block_and_nests(sigint_handled, signal_self):
     with pytest.raises(KeyboardInterrupt) as info:
         with interrupt.deferred_interrupt():
-            _signal_self()
+            signal_self()
             raise OSError("disk full")
     assert isinstance(info.value.__cause__, OSError)
     steps = []
     with pytest.raises(KeyboardInterrupt):
         with interrupt.deferred_interrupt() as outer:
             with interrupt.deferred_interrupt() as inner:
-                _signal_self()
+                signal_self()
             steps.append("the inner block handed it to the outer one")
     assert steps == ["the inner block handed it to the outer one"] and inner.held == outer.held == 1
     assert signal.getsignal(signal.SIGINT) is interrupt._on_sigint
 
 
-def test_deferred_interrupt_holds_nothing_where_sigint_is_ignored():
+def test_deferred_interrupt_holds_nothing_where_sigint_is_ignored(signal_self):
     before = signal.getsignal(signal.SIGINT)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a background job's
     try:
         with interrupt.deferred_interrupt() as held:
             assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
-            _signal_self()
+            signal_self()
         assert held.held == 0
     finally:
         signal.signal(signal.SIGINT, before)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field
 
 import pytest
 
@@ -16,28 +15,9 @@ from ocp.optimize.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measur
 from studies.paper import stiffness_problem  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.optimize.options import StiffnessOptions  # noqa: E402
-from tests.ocp.optimize._synthetic import BOUND, BOUNDS, unit  # noqa: E402
+from tests.ocp.optimize._synthetic import BOUND, BOUNDS, Quadratic, unit  # noqa: E402
 
 TINY = ShootingOptions(n_wingbeats=6, n_average=2)
-
-
-@dataclass
-class Quadratic:
-    """PL = PL_max - sum of squared unit offsets from ``peak``; L and amplitudes set by hand."""
-
-    peak: dict
-    PL_max: float = 0.4
-    lift: object = 2.0          # number, or callable of the params
-    stroke_amp: float = 0.5
-    fail_above_k_s: float = math.inf
-    calls: list = field(default_factory=list)
-
-    def __call__(self, p):
-        self.calls.append(dict(p))
-        status = "failed: synthetic" if p["k_s"] > self.fail_above_k_s else "ok"
-        PL = self.PL_max - sum((unit(n, p[n]) - unit(n, v)) ** 2 for n, v in self.peak.items())
-        L = self.lift(p) if callable(self.lift) else self.lift
-        return Measured(status, PL, L, self.stroke_amp, 0.3, 0.0)
 
 
 def run(problem, objective, **opts):

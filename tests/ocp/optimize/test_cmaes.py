@@ -4,41 +4,21 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
 
 pytest.importorskip("cma")
 
-from ocp.optimize.baseline import Measured, UnitBox  # noqa: E402
+from ocp.optimize.baseline import UnitBox  # noqa: E402
+from ocp.optimize import cmaes  # noqa: E402
 from ocp.optimize.cmaes import CMAESOptions, SweepObjective, optimize_cmaes, start_point  # noqa: E402
 from studies import paper  # noqa: E402
 from studies.paper import stiffness_problem  # noqa: E402
 from ocp.simulate.rk4 import SweepOptions  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions  # noqa: E402
 from ocp.status import Status  # noqa: E402
-from tests.ocp.optimize._synthetic import BOUND, BOUNDS, unit  # noqa: E402
-
-
-@dataclass
-class Quadratic:
-    """PL = PL_max - sum of squared unit offsets from ``peak`` (``slope``: a linear PL instead)."""
-
-    peak: dict
-    PL_max: float = 0.4
-    lift: object = 2.0  # number, or callable of the params
-    slope: dict | None = None
-    calls: list = field(default_factory=list)
-
-    def __call__(self, p):
-        self.calls.append(dict(p))
-        if self.slope is not None:
-            PL = sum(s * unit(n, p[n]) for n, s in self.slope.items())
-        else:
-            PL = self.PL_max - sum((unit(n, p[n]) - unit(n, v)) ** 2 for n, v in self.peak.items())
-        L = self.lift(p) if callable(self.lift) else self.lift
-        return Measured("ok", PL, L, 0.5, 0.3, 0.0)
+from tests.ocp.optimize._synthetic import BOUND, BOUNDS, Quadratic, unit  # noqa: E402
 
 
 def run(problem, objective, **opts):
@@ -160,21 +140,38 @@ def test_the_same_seed_repeats_a_run_and_leaves_numpy_global_state_alone():
     assert np.array_equal(np.random.get_state()[1], state)
 
 
-def test_budgets_stop_the_search():
+class FakeClock:
+    """A ``time`` module for ``ocp.optimize.cmaes`` whose ``perf_counter`` [s] advances only when
+    the wrapped objective evaluates: ``step`` per evaluation, from the real clock's reading at
+    construction (so the wall times the real clock measures elsewhere stay non-negative)."""
+
+    def __init__(self, objective, step: float):
+        import time
+
+        self.objective, self.step, self.start, self.n = objective, step, time.perf_counter(), 0
+
+    def perf_counter(self) -> float:
+        return self.start + self.n * self.step
+
+    def __call__(self, p):
+        self.n += 1
+        return self.objective(p)
+
+
+def test_budgets_stop_the_search(monkeypatch):
     q = Quadratic({"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0})
     res = run(stiffness_problem("B", 21.0), q, max_evaluations=37)
     assert res.n_evaluations == len(q.calls) == 37
     assert "max_evaluations = 37" in res.message
+    # 0.01 s per evaluation against 0.295 s: the budget is spent at the 30th evaluation, and the
+    # search stops at the next budget check, before the next batch of at most BATCH candidates
     slow = Quadratic({"k_s": 80.0, "k_r": 12.0, "k_d": 2000.0})
-
-    def sleepy(p):
-        import time
-        time.sleep(0.01)
-        return slow(p)
-
-    res = run(stiffness_problem("B", 21.0), sleepy, max_wall_s=0.3)
-    assert "max_wall_s" in res.message and res.extra["optimize_s"] < 0.3 + 16 * 0.01 + 0.2
-    assert 0 < res.n_evaluations < 100
+    clock = FakeClock(slow, step=0.01)
+    monkeypatch.setattr(cmaes, "time", clock)
+    res = run(stiffness_problem("B", 21.0), clock, max_wall_s=0.295)
+    assert "max_wall_s = 0.295 s" in res.message
+    assert res.n_evaluations == len(slow.calls) == clock.n
+    assert 30 <= res.n_evaluations < 30 + cmaes.BATCH
 
 
 def test_restarts_double_the_population_while_budget_is_left():
@@ -216,8 +213,7 @@ def test_sweep_objective_reruns_a_failed_rk4_transient_by_cvodes():
     params = dict(k_s=38.87, k_r=7.477, k_d=5e4, C_in=21.0)
     coarse = SweepObjective(CMAESOptions(sweep=SweepOptions(steps_per_sample=1, shooting=sh)))
     raw = coarse.simulator.run(**params)
-    if raw.success:
-        pytest.skip("RK4 at one step per sample did not fail here on this model")
+    assert not raw.success, "RK4 at one step per sample no longer fails here: the fallback is not exercised"
     res = coarse(params)
     assert res.status == "ok" and coarse.n_fallback == 1
     ref = coarse.cvodes(params)

@@ -36,3 +36,8 @@ def slow_who(obj: Doubler, x):
     """A module-level call: ``obj`` is the Doubler of the process that runs it."""
     time.sleep(0.2)
     return obj.who(x)
+
+
+def environment(obj, names):
+    """The values of the environment variables ``names`` in the process that runs it (None: unset)."""
+    return {n: os.environ.get(n) for n in names}

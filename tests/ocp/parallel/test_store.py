@@ -140,7 +140,7 @@ def _finished_row(k_r):
     (b"hello, not a sweep", "no line of it is the header"),            # one line of something else
 ])
 def test_a_file_that_is_not_ours_is_refused_and_left_as_it_is(tmp_path, content, why):
-    """Issue 24: such files were truncated to the header on resume ("0 resumed")."""
+    """Such files were truncated to the header on resume ("0 resumed")."""
     path = tmp_path / "sweep.csv"
     path.write_bytes(content)
     with pytest.raises(ValueError, match=why):
@@ -149,7 +149,7 @@ def test_a_file_that_is_not_ours_is_refused_and_left_as_it_is(tmp_path, content,
 
 
 def test_two_rows_of_one_case_are_refused_and_left_as_they_are(tmp_path):
-    """Issue 24: the later row used to win silently."""
+    """The later row used to win silently."""
     assert _finished_row(2).count(",") == len(COLUMNS) - 1
     path = tmp_path / "sweep.csv"
     text = ",".join(COLUMNS) + "\n" + _finished_row(2) + "\n" + _finished_row(14) + "\n" + _finished_row(2) + "\n"

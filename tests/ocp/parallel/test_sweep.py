@@ -199,8 +199,8 @@ def test_a_pool_worker_sends_each_row_before_the_next_case_runs(monkeypatch):
 @pytest.mark.slow
 def test_pool_rows_are_stored_while_their_chunk_is_still_running(tmp_path, monkeypatch):
     """One chunk of three batches on a worker: the first batch's rows reach the store through
-    the worker's queue before the chunk's result exists (a batch here takes ~0.7 s, the parent
-    looks at the queue every 0.2 s)."""
+    the worker's queue before the chunk's result exists. The transients are 200 wingbeats long so
+    that the chunk's later batches outlast the 0.2 s between the parent's looks at the queue."""
     from ocp import ShootingOptions
     from ocp.parallel import sweep
     from ocp.parallel.store import SweepStore

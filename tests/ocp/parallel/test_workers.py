@@ -5,7 +5,7 @@ import pytest
 
 from ocp.parallel.workers import SideBySide, call_held, resolve_workers
 
-from tests.ocp.parallel._parallel_helper import Doubler, failing_factory, slow_who
+from tests.ocp.parallel._parallel_helper import Doubler, environment, failing_factory, slow_who
 
 
 def test_resolve_workers():
@@ -94,3 +94,18 @@ def test_workers_that_cannot_start_leave_the_calls_here():
         side.wait_ready()
     assert side.n_workers == 0 and "failed to start" in side.broken
     assert side.run([(Doubler.double, (5,))]) == [(10, os.getpid())]
+
+
+def test_held_workers_start_with_a_single_threaded_blas(monkeypatch):
+    """spawn_holding_pool sets the BLAS thread variables itself while its workers start (the
+    sweep's pool relies on it) and leaves this process's as they were."""
+    from ocp.parallel.workers import BLAS_THREAD_VARIABLES, spawn_holding_pool
+    for v in BLAS_THREAD_VARIABLES:
+        monkeypatch.delenv(v, raising=False)
+    pool, starting = spawn_holding_pool(1, Doubler, (os.getpid(),))
+    try:
+        env = pool.submit(call_held, environment, (BLAS_THREAD_VARIABLES,)).result(timeout=300)
+    finally:
+        pool.shutdown(wait=True)
+    assert env == {v: "1" for v in BLAS_THREAD_VARIABLES}
+    assert not any(v in os.environ for v in BLAS_THREAD_VARIABLES)

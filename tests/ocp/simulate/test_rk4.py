@@ -114,6 +114,25 @@ def test_run_many_without_batching_is_run():
     assert a.stroke_amp == b.stroke_amp and a.x.shape == b.x.shape
 
 
+def test_run_many_leaves_a_case_it_cannot_read_to_its_caller_when_told(monkeypatch):
+    """rerun=False: a transient that blows up comes back failed with UNREAD, not rerun case by
+    case (its caller reruns every failed case by CVODES); by default run's status is the answer."""
+    from ocp.simulate.rk4 import UNREAD
+    sim = SweepSimulator(options=FAST)
+    blown, ok = (33.92, 8, 1410, 1e6), BATCH_CASES[0]
+    reference = sim.run(*blown)
+    assert reference.status == "failed: left the model's range: non-finite state"
+    runs = []
+    real_run = sim.run
+    monkeypatch.setattr(sim, "run", lambda *p: runs.append(p) or real_run(*p))
+    a, b = sim.run_many([blown, ok], rerun=False)
+    assert runs == [] and a.status == UNREAD and not a.success and not a.in_range
+    assert b.status == "ok" and b.L == real_run(*ok).L
+    runs.clear()
+    c, = sim.run_many([blown])
+    assert len(runs) == 1 and c.status == reference.status
+
+
 def test_run_many_refuses_bad_input_before_integrating():
     sim = SweepSimulator(options=FAST)
     with pytest.raises(ValueError, match="k_r"):

@@ -257,6 +257,21 @@ def test_outside_range_names_the_angle_and_its_extreme():
     assert outside_range(t, x, start=4)[0] == "non-finite state"  # every sample must be finite
 
 
+def test_motion_outcome_fails_a_motion_outside_the_range_before_reading_its_numbers():
+    from ocp.simulate.shooting import motion_outcome, range_reason
+    from ocp.status import Outcome, Status
+    left = range_reason("stroke", math.radians(200.4), "at wingbeat 3.5")
+    assert left == ("stroke 200 deg", "stroke reaches 200.4 deg at wingbeat 3.5, beyond +-180 deg "
+                    "(ocp.simulate.shooting.MOTION_RANGE): the Euler angles no longer describe a flapping wing")
+    nan = {"L": math.nan}
+    assert str(motion_outcome(left, nan, "no input power")) == "failed: left the model's range: stroke 200 deg"
+    assert str(motion_outcome(left, nan, what="the orbit left the model's range")) == \
+        "failed: the orbit left the model's range: stroke 200 deg"
+    assert motion_outcome(None, {"L": 1.0, "x": np.ones(3)}) == Outcome(Status.OK)
+    assert str(motion_outcome(None, {"L": 1.0, "PL": math.nan}, "no input power")) == \
+        "failed: PL is not finite (no input power)"
+
+
 def test_a_case_outside_the_range_is_a_failed_sweep_row():
     from ocp.parallel.sweep import case_row
     from ocp.simulate.rk4 import SweepOptions, SweepSimulator
