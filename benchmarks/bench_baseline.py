@@ -4,10 +4,9 @@
         [--generations 5] [--nm-evals 100] [--workers 0] [--seed 0] [--quick]
 
 Prints, per category: best PL, its L, the amplitudes, the number of model evaluations, the wall
-time and the status (an infeasible best is reported as such, never as an optimum). The
-collocation optimizer (issue 4) plugs into :func:`head_to_head`, which runs both methods on the
-same problems in one run and prints the ratio of wall times and the PL difference
-(``benchmarks/bench_head_to_head.py`` does that).
+time and the status (an infeasible best is reported as such, never as an optimum).
+``benchmarks/bench_head_to_head.py`` runs the collocation optimizer and CMA-ES against it on the
+same problems.
 """
 from __future__ import annotations
 
@@ -16,12 +15,10 @@ import sys
 import time
 from typing import Callable
 
-from ocp.optimize import compare
 from ocp.optimize.baseline import GANelderMeadOptions, optimize_ga_nm
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.simulate.shooting import ShootingOptions
 from studies import paper
-from studies.category import MIN_SPEEDUP, PL_RTOL
 
 COLUMNS = ("case", "method", "status", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg",
            "n_evaluations", "solve_s")
@@ -41,39 +38,13 @@ def print_rows(results: list[OptimumResult]) -> None:
             print(f"    -> {r.case} {r.method}: {r.status} (numbers above are the least-violating point, not an optimum)")
 
 
-def head_to_head(problems: list[StiffnessProblem], options: GANelderMeadOptions,
-                 collocation: Callable[[StiffnessProblem], OptimumResult] | None = None,
-                 progress: Callable[[str], None] | None = print) -> list[tuple[OptimumResult, OptimumResult | None]]:
-    """Run the baseline and, when given, the collocation optimizer on each problem, in one run.
-
-    ``collocation(problem) -> OptimumResult`` is the issue-4 optimizer (``benchmarks/
-    bench_head_to_head.py`` plugs it in). Prints both results and, per problem, the rows of
-    :func:`ocp.optimize.compare.comparison_rows`: the work (model evaluations / NLP iterations), wall
-    times, their ratio baseline / collocation and the PL (or, both infeasible, best-L)
-    difference; the target (``studies.category.PL_RTOL``, ``MIN_SPEEDUP``) is collocation PL >=
-    baseline PL (to 0.5 %) at least 50 times faster.
-    """
-    pairs = []
-    for prob in problems:
-        base = optimize_ga_nm(prob, options, progress=progress, case=paper.case_name(prob.category, prob.C_in))
-        coll = collocation(prob) if collocation is not None else None
-        pairs.append((base, coll))
-    print_rows([r for pair in pairs for r in pair if r is not None])
-    if collocation is not None:
-        rows = compare.comparison_rows([c for _, c in pairs], [b for b, _ in pairs], PL_RTOL, MIN_SPEEDUP)
-        print(f"\nhead to head (target: collocation >= baseline - {100 * PL_RTOL:g} % at least "
-              f"{MIN_SPEEDUP:g}x faster; PL compared when both are feasible, best L when both are not):")
-        for r in rows:
-            print(f"  {r['case']} {r['method']:>11}: {r['status']}; PL = {r['PL']:.6g}, L = {r['L']:.5g}, "
-                  f"{r['n_evaluations']} {r['evaluation_unit']}"
-                  + (f" over {r['n_solves']} NLP solves" if r["method"] == compare.COLLOCATION else "")
-                  + f", wall {r['wall_s']:.2f} s"
-                  + (f" ({r['nlp_s']:.2f} s in Ipopt, summed over the starts)" if r["method"] == compare.COLLOCATION else ""))
-            if r["method"] == compare.BASELINE:
-                print(f"  {r['case']}: wall ratio ga-nm/collocation = {r['wall_ratio']:.1f}x, collocation - ga-nm: "
-                      f"PL {r['PL_diff_percent']:+.2f} %, L {r['L_diff_percent']:+.2f} %; compared: {r['compared']}; "
-                      f"target met: {r['target_met']}")
-    return pairs
+def run_baseline(problems: list[StiffnessProblem], options: GANelderMeadOptions,
+                 progress: Callable[[str], None] | None = print) -> list[OptimumResult]:
+    """The baseline's result on each problem, in order; prints them (:func:`print_rows`)."""
+    results = [optimize_ga_nm(prob, options, progress=progress, case=paper.case_name(prob.category, prob.C_in))
+               for prob in problems]
+    print_rows(results)
+    return results
 
 
 def add_baseline_arguments(ap: argparse.ArgumentParser) -> None:
@@ -109,9 +80,9 @@ def main(argv=None) -> int:
           f"{opts.generations} generations, NM <= {opts.nm_max_evaluations} evaluations, {opts.n_workers} worker(s), "
           f"{sh.n_wingbeats} wingbeats (last {sh.n_average} averaged), seed {opts.seed}")
     tic = time.perf_counter()
-    pairs = head_to_head(problems, opts, collocation=None)
+    results = run_baseline(problems, opts)
     print(f"\ntotal wall time {time.perf_counter() - tic:.1f} s")
-    for base, _ in pairs:
+    for base in results:
         print(f"  {base.case}: {base.message}")
     return 0
 

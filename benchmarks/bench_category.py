@@ -1,4 +1,4 @@
-"""Benchmark: the full six-C_in category B optimization by collocation (issues 4 and 12).
+"""Benchmark: the full six-C_in category B optimization by collocation.
 
     python benchmarks/bench_category.py [--category B] [--c-in 17 19 21 23 25 27] [--min-lift 1]
         [--quick] [--threshold] [--workers 1] [--cache-dir DIR]
@@ -10,7 +10,7 @@ the study's total with the warm build. Without it, one optimizer, no cache.
 Prints the NLP build time, the wall time of every C_in (scan, starts, Floquet and transient
 checks included) and of the whole study, each also as a ratio to a baseline measured in
 the same run: one 40-wingbeat CVODES transient at R3 (the cost unit of the GA + NM baseline,
-which needs hundreds of them per C_in). Target (issue 4): under 30 s for all six on 2 cores.
+which needs hundreds of them per C_in). Target: under 30 s for all six on 2 cores.
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 ``python benchmarks/bench_collocation.py [--repeat N] [--intervals N] [--degree D]`` prints the
 NLP build time, a cold collocation solve (harmonic guess, and shooting guess with its
 transient included), warm-started re-solves (same coefficients; k_r + 1 %), and the
-40-wingbeat transient that reaches the same L and PL, with ratios. Targets (issue 3, 2 cores):
+40-wingbeat transient that reaches the same L and PL, with ratios. Targets (2 cores):
 cold < 0.5 s, warm < 0.15 s, build < 2 s. Times are medians of ``--repeat`` runs.
 """
 from __future__ import annotations

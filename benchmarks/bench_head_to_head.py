@@ -9,7 +9,8 @@
 optimizer's side-by-side starts and checks (``StiffnessOptions.workers``); CMA-ES evaluates in
 this process. ``--seed N`` is ``--seeds N``. BLAS runs single-threaded unless the environment
 says otherwise (``OPENBLAS_NUM_THREADS`` ...): every transient ends in a small least-squares
-Fourier fit that a multithreaded BLAS on a shared, loaded machine slows ~10x, for every method.
+Fourier fit, and one thread per process keeps a BLAS thread pool from competing with the
+methods' own processes for the cores, for every method alike.
 
 Collocation vs GA + Nelder-Mead (the GA's first seed), per (min_lift, category, C_in): best PL,
 its L, the model evaluations (GA + NM) or NLP iterations (collocation, summed over its starts),
@@ -18,11 +19,12 @@ optimizer alone (scan + start guesses + Ipopt, ``extra["optimize_s"]``; the base
 verification, all its time is optimizing), with the checks of its optimum (Floquet stability,
 40-wingbeat CVODES transient, Fourier analysis: ``solve_s``, the ``wall_ratio`` of
 methods.csv), and with building the collocation NLPs too (built once per category and
-min_lift, then reused for every C_in, as a study amortizes it over six C_in). Target (issue
-5): collocation's PL at least the baseline's (to 0.5 %) at least 50x faster.
+min_lift, then reused for every C_in, as a study amortizes it over six C_in). Target
+(``studies.category.PL_RTOL``, ``MIN_SPEEDUP``): collocation's PL at least the baseline's (to
+0.5 %) at least 50x faster.
 
 CMA-ES (``ocp.optimize.cmaes``: sigma0 0.25 on the unit box from R3, the compiled RK4 transient
-as the objective) is the stronger yardstick (issue 25). Its wall-time budget is ``--cma-budget``
+as the objective) is the stronger yardstick. Its wall-time budget is ``--cma-budget``
 (10) times collocation's wall time on the same problem, used by IPOP restarts
 (``--cma-restarts``). Every method's reported point gets the same verification
 (``ocp.optimize.baseline.check_orbit``: the periodic orbit by CVODES single shooting from the
@@ -35,13 +37,13 @@ found, and verify it. Collocation: its wall time (its checks included) when its 
 that close. GA / CMA-ES: the wall time at which its best-so-far history first reached that PL
 (or its reported point, whose transient PL may sit just below the orbit's), plus the time of
 its reported point's verification, when that point passed and its verified PL is that close;
-"never" otherwise or when later than 10x collocation's wall time. Targets of issue 25:
-category A, collocation reaches the best verified PL at least 2x sooner than CMA-ES reaches
-and verifies it (median over the seeds; a higher PL found by CMA-ES alone fails it); category
-B, collocation's verified PL at least 20 % above the best CMA-ES verifies in its 10x budget,
-or, where CMA-ES's best lies less than 20 % below it (the same basin), collocation at least 2x
-sooner as in A (a higher PL verified by CMA-ES fails it). What was measured is printed, met or
-not.
+"never" otherwise or when later than 10x collocation's wall time. The CMA-ES targets
+(``SPEEDUP``, ``PL_MARGIN``): category A, collocation reaches the best verified PL at least 2x
+sooner than CMA-ES reaches and verifies it (median over the seeds; a higher PL found by CMA-ES
+alone fails it); category B, collocation's verified PL at least 20 % above the best CMA-ES
+verifies in its 10x budget, or, where CMA-ES's best lies less than 20 % below it (the same
+basin), collocation at least 2x sooner as in A (a higher PL verified by CMA-ES fails it). What
+was measured is printed, met or not.
 
 Where L >= min_lift is out of reach (the paper's L >= 1 is with some readings of the model) no
 method has a verified feasible point: the CMA-ES targets are not assessed and the GA comparison
@@ -66,6 +68,8 @@ import time  # noqa: E402
 from dataclasses import dataclass, replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 from bench_baseline import add_baseline_arguments, baseline_options, print_rows  # noqa: E402
 
 from ocp.optimize import compare  # noqa: E402
@@ -83,9 +87,9 @@ REACH_RTOL = 1e-4
 HORIZON_FACTOR = 10.0
 """Beyond this multiple of collocation's wall time a method "never" reaches the target."""
 SPEEDUP = 2.0
-"""Issue 25: collocation at least this many times sooner than CMA-ES."""
+"""The CMA-ES target: collocation reaches the best verified PL at least this many times sooner than CMA-ES."""
 PL_MARGIN = 0.20
-"""Issue 25, category B: collocation's verified PL at least this fraction above CMA-ES's."""
+"""The CMA-ES target in category B: collocation's verified PL at least this fraction above CMA-ES's."""
 
 
 @dataclass
@@ -135,7 +139,7 @@ def _median(values) -> float:
 
 
 def targets(cat: str, runs: list[Run], target: float, horizon: float) -> tuple[bool | None, str]:
-    """Issue 25's target for one problem: (met, or None when not assessed; the measured numbers)."""
+    """The CMA-ES target for one problem (module docstring): (met, or None when not assessed; the measured numbers)."""
     coll = [r for r in runs if r.method == "collocation"]
     cmas = [r for r in runs if r.method == "cma-es"]
     if not coll or not cmas:
@@ -171,12 +175,13 @@ def targets(cat: str, runs: list[Run], target: float, horizon: float) -> tuple[b
     return met_sooner, f"{margin}; same basin: {sooner}"
 
 
-def uniform_check(res: OptimumResult, simulator, margin: float, rtol: float) -> dict:
-    """``check_orbit`` at collocation's reported point (not assessed when its status is not ok)."""
+def uniform_check(res: OptimumResult, simulator, solver, margin: float, rtol: float) -> dict:
+    """``check_orbit`` at collocation's reported point (not assessed when its status is not ok),
+    ``solver`` its shooting NLP (built once for every check)."""
     if Status.parse(res.status) is not Status.OK:
         return dict(accepted=None, verdict=f"not assessed: {res.status[:80]}", PL=math.nan, check_s=0.0)
     params = dict(k_s=res.k_s, k_r=res.k_r, k_d=res.k_d, C_in=res.C_in)
-    chk = check_orbit(params, simulator, margin, rtol)
+    chk = check_orbit(params, simulator, margin, rtol, solver=solver)
     chk.pop("result", None)
     return chk
 
@@ -188,27 +193,31 @@ def stochastic_check(res: OptimumResult) -> dict:
     return chk
 
 
+def transient_options(quick: bool) -> ShootingOptions:
+    """The transient of CMA-ES's evaluations and of every method's verification: 10 wingbeats
+    (the last 3 averaged) for ``--quick``, else ``ShootingOptions()``'s 40 (the last 10)."""
+    return ShootingOptions(n_wingbeats=10, n_average=3) if quick else ShootingOptions()
+
+
 def cmaes_options(args, seed: int, wall_s: float):
-    """The CMA-ES options of this run: quick or full transients, ``wall_s`` of budget."""
+    """The CMA-ES options of this run: :func:`transient_options`, ``wall_s`` of budget."""
     from ocp.optimize.cmaes import CMAESOptions
     from ocp.simulate.rk4 import SweepOptions
-    shooting = ShootingOptions(n_wingbeats=10, n_average=3) if args.quick else ShootingOptions()
     return paper.r3_start(CMAESOptions(seed=seed, max_wall_s=wall_s, max_evaluations=args.cma_max_evals,
                                        restarts=args.cma_restarts,
-                                       sweep=SweepOptions(steps_per_sample=2, shooting=shooting)))
+                                       sweep=SweepOptions(steps_per_sample=2, shooting=transient_options(args.quick))))
 
 
 def plot_anytime(blocks: list[dict], path: Path) -> Path:
     """One PNG: per (min_lift, category) row and C_in column, best feasible PL so far against wall time."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    from studies._common import save_figure
+    from studies.atomic import save_figure
 
     rows = list(dict.fromkeys((b["min_lift"], b["category"]) for b in blocks))
     cols = list(dict.fromkeys(b["C_in"] for b in blocks))
-    fig, axes = plt.subplots(len(rows), len(cols), figsize=(max(6.0, 4.6 * len(cols)), 3.8 * len(rows)), squeeze=False)
+    fig = Figure(figsize=(max(6.0, 4.6 * len(cols)), 3.8 * len(rows)))
+    axes = fig.subplots(len(rows), len(cols), squeeze=False)
     colors = {"collocation": "k", "ga-nm": "tab:blue", "cma-es": "tab:red"}
     styles = ("-", "--", ":", "-.")
     for b in blocks:
@@ -218,10 +227,10 @@ def plot_anytime(blocks: list[dict], path: Path) -> Path:
             ls = styles[(run.seed or 0) % len(styles)]
             y_end = run.verified_PL if run.verified else res.PL
             if run.method != "collocation":
-                pts = [(w, pl) for w, _, pl, _, feasible in res.history if feasible and math.isfinite(pl)]
-                if pts:
-                    xs, ys = zip(*pts)
-                    ax.step([*xs, res.solve_s], [*ys, ys[-1]], where="post", color=color, ls=ls, lw=1.2,
+                curve = compare.baseline_curve(res)  # the best-so-far history, carried to solve_s
+                shown = curve["feasible"] & np.isfinite(curve["PL"])
+                if shown.any():
+                    ax.step(curve["wall_s"][shown], curve["PL"][shown], where="post", color=color, ls=ls, lw=1.2,
                             label=run.label)
             if math.isfinite(y_end):
                 ax.plot([res.solve_s], [y_end], "o" if run.verified else "x", color=color,
@@ -238,9 +247,7 @@ def plot_anytime(blocks: list[dict], path: Path) -> Path:
         ax.legend(fontsize=6, loc="lower right")
     fig.suptitle("anytime PL; o: reported point verified, x: not;\ndotted: 10x collocation's wall time", fontsize=9)
     fig.tight_layout()
-    out = save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> int:
@@ -299,7 +306,7 @@ def main(argv=None) -> int:
               f"Fourier) timed apart: ratio 'opt' = optimizer alone, 'all' = checks included")
     if "cma-es" in methods:
         from ocp.optimize.cmaes import _require_cma
-        _require_cma()  # imported once here, untimed (the first import of cma alone takes seconds)
+        _require_cma()  # imported here, before any clock starts: no method's wall time includes cma's first import
     cma_probe = cmaes_options(args, seeds[0], 1.0) if "cma-es" in methods else None
     if cma_probe is not None:
         sw = cma_probe.sweep
@@ -309,15 +316,14 @@ def main(argv=None) -> int:
               f"compiled when a C compiler is found) {sw.shooting.n_wingbeats}-wingbeat transients (last "
               f"{sw.shooting.n_average} averaged), CVODES where RK4 fails; budget {budget}, "
               f"{args.cma_restarts} IPOP restart(s), <= {args.cma_max_evals} evaluations; 1 process")
-    verify_sh = cma_probe.shooting if cma_probe is not None else (
-        ShootingOptions(n_wingbeats=10, n_average=3) if args.quick else ShootingOptions())
+    verify_sh = transient_options(args.quick)
     print(f"  every reported point verified by check_orbit ({verify_sh.n_wingbeats}-wingbeat CVODES transient, "
           f"single-shooting orbit, Floquet margin {so.stability_margin:g}, transient rtol {so.transient_rtol:g}); "
           f"time to target: within {REACH_RTOL:g} of the best verified PL, 'never' beyond "
           f"{HORIZON_FACTOR:g}x collocation's wall time")
     tic = time.perf_counter()
     summary, blocks = [], []
-    checker = None
+    checker = shooter = None
     for min_lift in args.min_lift:
         note = "the paper's constraint" if min_lift == 1 else "NOT the paper's constraint L >= 1"
         print(f"\n=== min_lift = {min_lift:g} ({note}) ===", flush=True)
@@ -338,10 +344,13 @@ def main(argv=None) -> int:
                         spread = [r.extra["optimize_s"] for r in reps]
                         coll = reps[len(reps) // 2]
                         if checker is None:
+                            from ocp.periodic.problem import shooting_solver
                             from ocp.simulate.shooting import Simulator
                             checker = Simulator(optimizer.model, verify_sh)
-                        runs.append(Run("collocation", None, coll,
-                                        uniform_check(coll, checker, so.stability_margin, so.transient_rtol)))
+                            shooter = shooting_solver(checker.model, analysis=checker.options.analysis)
+                        runs.append(Run("collocation", None, coll, uniform_check(coll, checker, shooter,
+                                                                                 so.stability_margin,
+                                                                                 so.transient_rtol)))
                     if "ga-nm" in methods:
                         for seed in seeds:
                             res = optimize_ga_nm(prob, replace(ga, seed=seed), progress=None, case=case)
@@ -364,7 +373,7 @@ def main(argv=None) -> int:
         for kind, line in summary:
             if kind == "ga":
                 print(line)
-    print(f"\ntargets of issue 25 (collocation vs CMA-ES; A: collocation >= {SPEEDUP:g}x sooner to the verified "
+    print(f"\nCMA-ES targets (collocation vs CMA-ES; A: collocation >= {SPEEDUP:g}x sooner to the verified "
           f"optimum; B: verified PL >= +{100 * PL_MARGIN:g} % over CMA-ES's best in its budget, or in the same "
           f"basin >= {SPEEDUP:g}x sooner):")
     for b in blocks:
@@ -436,7 +445,7 @@ def report_problem(prob: StiffnessProblem, runs: list[Run], horizon: float, coll
               f"{_median([r.result.solve_s for r in rs]):.2f} s, time to target "
               f"{', '.join(_s(t) for t in ts) if ts else 'n/a'}")
     met, why = targets(prob.category, runs, target, horizon)
-    print(f"    target (issue 25): {({True: 'met', False: 'NOT met', None: 'not assessed'})[met]}: {why}", flush=True)
+    print(f"    CMA-ES target: {({True: 'met', False: 'NOT met', None: 'not assessed'})[met]}: {why}", flush=True)
     return dict(min_lift=ml, category=prob.category, C_in=float(prob.C_in), case=case, runs=runs, target=target,
                 horizon=horizon, met=met, why=why)
 

@@ -1,4 +1,4 @@
-"""Benchmark: ``python -m studies.identify`` on a 3-feature target with 2 free coefficients (issue 13).
+"""Benchmark: ``python -m studies.identify`` on a 3-feature target with 2 free coefficients.
 
     python benchmarks/bench_identify.py [--profile-points 7] [--repeat 1] [--cache-dir DIR]
 
@@ -7,7 +7,7 @@ target), then runs the study as a subprocess twice with ``WINGBEAT_CACHE`` point
 folder: cold (the NLP is built and saved) and warm (loaded), ``--free k_r k_d``. Prints each wall
 time (the interpreter's start and imports included, as a user sees it), the parts run.json
 records (NLP build or load, fit, checks), and each as a ratio to a baseline measured in the same
-run: one 40-wingbeat CVODES transient at R3. Target (issue 13): warm <= 10 s on 2 cores.
+run: one 40-wingbeat CVODES transient at R3. Target: warm <= 10 s on 2 cores.
 """
 from __future__ import annotations
 

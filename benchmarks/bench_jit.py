@@ -1,4 +1,4 @@
-"""JIT-compiled NLP functions against CasADi's virtual machine (issue 12).
+"""JIT-compiled NLP functions against CasADi's virtual machine.
 
 The collocation optimizer of category B at one C_in, built twice in this run: once with its
 NLP functions evaluated by CasADi's virtual machine (the default), once generated as C and

@@ -7,7 +7,7 @@ For every (reading, category) the optimizer is built once and runs ``optimize_ca
 the C_in (paper units; default 13, 15, ..., 35) at L >= min_lift, as the studies do: forward
 continuation, backward pass, shooting refinement. One row per C_in: status, PL, L, max |mu|,
 the reported orbit's periodicity residual, the mesh, the starts tried and the candidates the
-checks rejected. The closing lines count what issue 12 asks to be zero: failures (no verified
+checks rejected. The closing lines count what should be zero: failures (no verified
 optimum and no verified max-L point proving infeasibility), reported optima whose orbit is
 unstable beyond the margin or whose transient from rest misses them, and rows whose residual
 exceeds ``StiffnessOptions.refine_tol``.

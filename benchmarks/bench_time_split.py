@@ -9,7 +9,7 @@ wall time: the Ipopt solves whose result was kept (``Attempt.result``), those th
 the bound or failed, and a failed warm constrained solve), the checks (``extra["check_s"]``:
 Floquet, transients, the shooting refinement) and the rest (scan, guesses, bookkeeping). The
 closing lines give the shares of the whole run, measured in this run: what a faster optimizer
-would have to remove (issue 12's six-C_in target is 15 s).
+would have to remove (the six-C_in target is 15 s).
 """
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def main(argv=None) -> int:
         print(f"  {k:18s} {v:7.1f} s  {100 * v / per_c:5.1f} %")
     n_fail, it_fail = int(df["relaxed_failed"].sum()), int(df["relaxed_failed_iterations"].sum())
     print(f"  relaxed NLP solves that failed: {n_fail} ({it_fail} Ipopt iterations)")
-    print(f"  the six-C_in target of issue 12 is 15 s: {wall / 15.0:.1f}x that")
+    print(f"  the six-C_in target is 15 s: {wall / 15.0:.1f}x that")
     return 0
 
 

@@ -35,7 +35,8 @@ from ocp.simulate.shooting import INTEGRATORS
 from . import paper
 from .atomic import write_csv
 from .cli import analysis_from_args, make_parser, run_main, spec_from_args
-from .plots.cases import SNAPSHOT_STEP, figure_angles, figure_chords, figure_lift, figure_tip_paths
+from .plots import SNAPSHOT_STEP
+from .plots.cases import figure_angles, figure_chords, figure_lift, figure_tip_paths
 from .records import prepare_out, write_run_record
 
 STUDY = "cases"
@@ -162,8 +163,7 @@ def run_study(out: Path, options: ShootingOptions, cases: pd.DataFrame | None = 
                          started=started, extra=dict(
                              paper_source=paper.SOURCE,
                              cases={r.name: dict(**r.params, status=r.status) for r in runs},
-                             figure_span_station_r_hat=r_hat, snapshot_step_wingbeats=SNAPSHOT_STEP,
-                             files=["table_ii.csv", "kinematics_vs_paper.csv", *FIGURES]))
+                             figure_span_station_r_hat=r_hat, snapshot_step_wingbeats=SNAPSHOT_STEP))
     return table
 
 

@@ -39,6 +39,7 @@ import pandas as pd
 
 from ocp.analysis import Analysis, reading_name
 from ocp.fourier import EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, fourier_table
+from ocp.interrupt import deferred_interrupt
 from ocp.optimize import compare
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OPTIMA_COLUMNS, OptimumResult
@@ -76,17 +77,18 @@ def stiffness_options(quick: bool, workers: int = 1, nlp_cache: str | None = Non
     ``workers``: processes running the starts side by side (``StiffnessOptions.workers``);
     ``nlp_cache``: folder of built solvers (``StiffnessOptions.nlp_cache``; "" the default one);
     ``analysis`` (default ``Analysis()``) and ``amplitude_bound`` [rad] as in StiffnessOptions.
-    Every C_in starts from the paper's R3 (``studies.paper.r3_stiffness``).
+    Every C_in starts from the paper's R3 (``studies.paper.r3_start``).
     """
     common = dict(workers=workers, nlp_cache=nlp_cache, analysis=analysis or Analysis(),
-                  amplitude_bound=amplitude_bound, first_start=paper.r3_stiffness(), first_start_name="R3")
+                  amplitude_bound=amplitude_bound)
     if not quick:
-        return StiffnessOptions(**common)
-    return StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7, **common,
-                            scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)},
-                            scan_wingbeats=8, scan_average=2,
-                            transient=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50),
-                            threshold_growth=1.6, threshold_rtol=5e-2)
+        return paper.r3_start(StiffnessOptions(**common))
+    return paper.r3_start(StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7, **common,
+                                           scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)},
+                                           scan_wingbeats=8, scan_average=2,
+                                           transient=ShootingOptions(n_wingbeats=10, n_average=3,
+                                                                     samples_per_wingbeat=50),
+                                           threshold_growth=1.6, threshold_rtol=5e-2))
 
 
 def ga_nm_options(quick: bool, workers: int = 1, analysis: Analysis | None = None,
@@ -104,29 +106,29 @@ def ga_nm_options(quick: bool, workers: int = 1, analysis: Analysis | None = Non
                                amplitude_bound=amplitude_bound)
 
 
-def _unavailable(problem, err) -> OptimumResult:
-    return OptimumResult(case=paper.case_name(problem.category, problem.C_in), category=problem.category,
-                         C_in=float(problem.C_in),
-                         method="ga-nm", status=f"failed: ga-nm not available ({err})", message=str(err))
+def _ga_nm_failed(problem, case: str, err: Exception) -> OptimumResult:
+    """The baseline's row of a C_in it could not optimize, the error as its message: status
+    ``failed: ga-nm not available (...)`` when it is not installed (ImportError), else ``failed: <err>``."""
+    why = f"ga-nm not available ({err})" if isinstance(err, ImportError) else str(err)
+    return OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method="ga-nm",
+                         status=f"failed: {why}", message=str(err))
 
 
 def run_ga_nm(optimizer: StiffnessOptimizer, c_ins, quick: bool, say, workers: int = 1) -> list[OptimumResult]:
     """The GA + Nelder-Mead baseline at every C_in (a clear failed row if it is not installed)."""
+    problems = [optimizer.problem(C) for C in c_ins]
+    cases = [paper.case_name(p.category, p.C_in) for p in problems]
     try:
         from ocp.optimize.baseline import optimize_ga_nm
         options = ga_nm_options(quick, workers, optimizer.options.analysis, optimizer.options.amplitude_bound)
     except ImportError as err:
-        return [_unavailable(optimizer.problem(C), err) for C in c_ins]
+        return [_ga_nm_failed(p, case, err) for p, case in zip(problems, cases)]
     out = []
-    for C in c_ins:
-        problem = optimizer.problem(C)
+    for C, problem, case in zip(c_ins, problems, cases):
         try:
-            res = optimize_ga_nm(problem, options, optimizer.model, case=paper.case_name(problem.category, C))
-        except ImportError as err:
-            res = _unavailable(problem, err)
-        except (RuntimeError, ValueError) as err:
-            res = OptimumResult(case=paper.case_name(problem.category, C), category=problem.category, C_in=float(C),
-                                method="ga-nm", status=f"failed: {err}", message=str(err))
+            res = optimize_ga_nm(problem, options, optimizer.model, case=case)
+        except (ImportError, RuntimeError, ValueError) as err:
+            res = _ga_nm_failed(problem, case, err)
         say(f"{res.case} C_in = {C:g} ga-nm: {res.status}; k_s = {res.k_s:.4g}, k_r = {res.k_r:.4g}, "
             f"k_d = {res.k_d:.4g}, PL = {res.PL:.4g}, L = {res.L:.4g}, {res.n_evaluations} evaluations, "
             f"{res.solve_s:.1f} s")
@@ -250,13 +252,10 @@ def table_iv_console(table: pd.DataFrame, results: list[OptimumResult], category
     return "\n".join(lines)
 
 
-def write_comparison(out: Path, collocation: list[OptimumResult], baseline: list[OptimumResult],
-                     min_lift: float) -> tuple[pd.DataFrame, str]:
-    """methods.csv and pl_vs_wall_time.png; returns the frame and the comparison paragraph."""
+def methods_comparison(collocation: list[OptimumResult], baseline: list[OptimumResult]) -> tuple[pd.DataFrame, str]:
+    """methods.csv's frame (``ocp.optimize.compare.METHODS_COLUMNS``) and the comparison paragraph."""
     rows = compare.comparison_rows(collocation, baseline, PL_RTOL, MIN_SPEEDUP)
     frame = pd.DataFrame(rows, columns=list(compare.METHODS_COLUMNS))
-    write_csv(frame, out / COMPARISON_FILES[0], index=False)
-    figure_pl_vs_wall_time(collocation, baseline, out / COMPARISON_FILES[1], min_lift)
     return frame, compare.summary_text(rows, PL_RTOL, MIN_SPEEDUP)
 
 
@@ -539,7 +538,50 @@ def main_for(category: str, argv=None) -> int:
     if args.method == "both":
         gtab, _ = fourier_columns([r for r in results if r.method == "ga-nm"], optimizer.transient,
                                   options.analysis, options.n_harmonics)
-    from ocp.interrupt import deferred_interrupt
+    # the other category's results, read before the final writes
+    sib = _sibling(out, category, args.other)
+    frames = {category: frame}
+    other_cat = "B" if category == "A" else "A"
+    try:
+        sib_record = json.loads((sib / "run.json").read_text())
+    except (OSError, ValueError):
+        sib_record = None
+    # the other category's results of another model beside ours would fake a comparison
+    sib_same = same_model(sib_record, args.spec)
+    if not sib_same and (sib / "optima.csv").is_file():
+        say(f"not using {sib}: its run.json records another model (conventions or insect, or none); run category "
+            f"{other_cat} with the same --reading/--set/--insect, or name its folder with --other")
+    other = _load_optima(sib) if sib_same else None
+    if other is not None and len(other):
+        frames[other_cat] = other
+    other_kin3 = _load_kinematics(sib, f"{other_cat}3") if sib_same else None
+    if other is not None:
+        try:
+            prev = json.loads((sib / "summary.json").read_text())
+            if other_cat in prev.get("thresholds", {}):
+                thresholds[other_cat] = prev["thresholds"][other_cat]
+        except (OSError, ValueError):
+            pass
+    tables = {category: table}
+    if other is not None and (sib / "table_iv.csv").is_file():
+        tables[other_cat] = pd.read_csv(sib / "table_iv.csv", index_col="row")
+    summ = summarize(frames, thresholds, args.min_lift, tables)
+    summ["thresholds"] = thresholds
+    say(final_rows_console(frame))
+    say(table_iv_console(table, primary, category))
+    say(summary_text(summ))
+    comparison = None
+    if args.method == "both":
+        cframe, comparison = methods_comparison(coll, base)
+        say(f"\nMethods (methods.csv; wall_ratio = ga-nm / collocation wall time, optimize_ratio = the same "
+            f"with collocation's optimizing time only (its checks left out), diff = collocation - ga-nm"
+            f"{'' if args.min_lift == 1 else f'; min_lift = {args.min_lift:g} is NOT the paper constraint L >= 1'}):")
+        say(cframe[["case", "method", "status", "PL", "L", "n_evaluations", "evaluation_unit", "wall_s",
+                    "nlp_s", "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff_percent",
+                    "L_diff_percent", "target_met", "target_met_optimize"]].to_string(index=False))
+        comparison += (f" The collocation NLPs were built once in {optimizer.build_s:.1f} s, not included in the "
+                       f"per-C_in wall times.")
+        say("\n" + comparison)
 
     # every result file of this run, or (a Ctrl-C before this block) none: a Ctrl-C between
     # two writes would leave the new optima.csv beside the last run's summary.json
@@ -551,66 +593,21 @@ def main_for(category: str, argv=None) -> int:
         if args.method == "both":
             write_csv(gtab, out / "table_iv_ga_nm.csv")
         atomic_write_text(out / "table_iv_paper_vs_ours.md", paper_vs_ours(table, primary, category))
-
-        sib = _sibling(out, category, args.other)
-        frames = {category: frame}
-        other_cat = "B" if category == "A" else "A"
-        try:
-            sib_record = json.loads((sib / "run.json").read_text())
-        except (OSError, ValueError):
-            sib_record = None
-        # the other category's results of another model beside ours would fake a comparison
-        sib_same = same_model(sib_record, args.spec)
-        if not sib_same and (sib / "optima.csv").is_file():
-            say(f"not using {sib}: its run.json records another model (conventions or insect, or none); run category "
-                f"{other_cat} with the same --reading/--set/--insect, or name its folder with --other")
-        other = _load_optima(sib) if sib_same else None
-        if other is not None and len(other):
-            frames[other_cat] = other
         figure_optima(frames, out / FIGURES[0], args.min_lift)
-        kin3 = {}
-        for cat, folder in ((category, out), (other_cat, sib if sib_same else None)):
-            k = _load_kinematics(folder, f"{cat}3") if folder is not None else None
-            if k is not None:
-                kin3[f"{cat}3"] = k
+        # this category's A3/B3 as kinematics.csv (just written) holds it
+        kin3 = {f"{cat}3": k for cat, k in ((category, _load_kinematics(out, f"{category}3")),
+                                            (other_cat, other_kin3)) if k is not None}
         figure_wing(kin3, model, out / FIGURES[1])
-
-        if other is not None:
-            try:
-                prev = json.loads((sib / "summary.json").read_text())
-                if other_cat in prev.get("thresholds", {}):
-                    thresholds[other_cat] = prev["thresholds"][other_cat]
-            except (OSError, ValueError):
-                pass
-        tables = {category: table}
-        if other is not None and (sib / "table_iv.csv").is_file():
-            tables[other_cat] = pd.read_csv(sib / "table_iv.csv", index_col="row")
-        summ = summarize(frames, thresholds, args.min_lift, tables)
-        summ["thresholds"] = thresholds
         atomic_write_text(out / "summary.json", strict_json(summ) + "\n")
-        say(final_rows_console(frame))
-        say(table_iv_console(table, primary, category))
-        text = summary_text(summ)
-        say(text)
-        comparison = None
         if args.method == "both":
-            cframe, comparison = write_comparison(out, coll, base, args.min_lift)
-            say(f"\nMethods (methods.csv; wall_ratio = ga-nm / collocation wall time, optimize_ratio = the same "
-                f"with collocation's optimizing time only (its checks left out), diff = collocation - ga-nm"
-                f"{'' if args.min_lift == 1 else f'; min_lift = {args.min_lift:g} is NOT the paper constraint L >= 1'}):")
-            say(cframe[["case", "method", "status", "PL", "L", "n_evaluations", "evaluation_unit", "wall_s",
-                        "nlp_s", "optimize_s", "check_s", "wall_ratio", "optimize_ratio", "PL_diff_percent",
-                        "L_diff_percent", "target_met", "target_met_optimize"]].to_string(index=False))
-            comparison += (f" The collocation NLPs were built once in {optimizer.build_s:.1f} s, not included in the "
-                           f"per-C_in wall times.")
-            say("\n" + comparison)
-        write_run_record(out, study, spec=args.spec, analysis=options.analysis, solver_options=options.as_dict(),
-                         started=started,
-                         extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
-                                    build_s=optimizer.build_s, summary=summ,
-                                    per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
-                                    ga_nm_workers=args.workers, comparison=comparison))
-    # dot-files are not results: the folder's lock (studies.records.LOCK), a temporary being renamed
-    written = sorted(p.name for p in out.iterdir() if p.is_file() and not p.name.startswith("."))
+            write_csv(cframe, out / COMPARISON_FILES[0], index=False)
+            figure_pl_vs_wall_time(coll, base, out / COMPARISON_FILES[1], args.min_lift)
+        written = write_run_record(out, study, spec=args.spec, analysis=options.analysis,
+                                   solver_options=options.as_dict(), started=started,
+                                   extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
+                                              build_s=optimizer.build_s, summary=summ,
+                                              per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
+                                              ga_nm_workers=args.workers, comparison=comparison))
+    written = sorted(written + ["run.json"])  # fingerprint.json, the folder's settings, aside
     say(f"wrote {len(written)} files to {out.resolve()}: {', '.join(written)}")
     return 0

@@ -27,6 +27,7 @@ from dynamics import ModelSpec
 from dynamics.equations import PARAM_NAMES
 from ocp.identify import (FEATURES, SHARED_QUANTITIES, Feature, Identifier, IdentifyOptions,
                           Target, quantity_unit)
+from ocp.interrupt import deferred_interrupt
 from ocp.periodic.collocation import Collocation
 from studies.atomic import write_csv
 from studies.cli import analysis_from_args, check_c_in, make_parser, run_main, spec_from_args
@@ -271,7 +272,6 @@ def main(argv=None) -> int:
             profiles[n] = ident.profile(fit, n, n=points, std=idf.std[n])
     timing["profiles_s"] = time.perf_counter() - tic
     tic = time.perf_counter()
-    from ocp.interrupt import deferred_interrupt
 
     # every result file, or (a Ctrl-C before this block) none: not this run's tables beside the
     # last run's figures and run.json

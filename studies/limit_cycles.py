@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 from dynamics import build_model
 from dynamics.equations import PARAM_NAMES
 from ocp.analysis import Analysis
+from ocp.interrupt import deferred_interrupt
 from ocp.periodic.collocation import Collocation
 from ocp.periodic.problem import (REFINE_TOL, PeriodicProblem, SolverOptions, describe_transcription,
                                   mesh_refinement, refine_by_shooting, shooting_solver)
@@ -198,7 +199,6 @@ def main(argv=None) -> int:
         print("mesh refinement (R3, Radau degree 4, intervals doubling): observed orders " + ", ".join(orders))
         for r in ref:
             print(f"  N={r['n_intervals']:3d} d={r['degree']}: L {r['L']:.8f} PL {r['PL']:.8f} rel. error {r['error']:.1e}")
-    from ocp.interrupt import deferred_interrupt
 
     # every result file, written once everything is computed, or (a Ctrl-C before this block)
     # none: not this run's limit_cycles.csv beside the last run's mesh_refinement.csv
@@ -207,10 +207,10 @@ def main(argv=None) -> int:
         plot_cycles(curves, out / "limit_cycles.png")
         if ref is not None:
             write_csv(pd.DataFrame(ref), out / "mesh_refinement.csv", index=False)
-        write_run_record(out, STUDY, spec=spec, analysis=analysis, solver_options=solver.problem.options.as_dict(),
-                         started=started, extra=extra)
+        written = write_run_record(out, STUDY, spec=spec, analysis=analysis,
+                                   solver_options=solver.problem.options.as_dict(), started=started, extra=extra)
     print("\n".join(summary_lines(df)))
-    print(f"wrote {out / 'limit_cycles.csv'}, {out / 'limit_cycles.png'}")
+    print(f"wrote {', '.join(str(out / n) for n in written)}")
     return 0
 
 

@@ -5,6 +5,8 @@ from importlib import resources
 
 import pandas as pd
 
+from dynamics.equations import PARAM_NAMES
+
 SOURCE = "000_ff3e69ed7fd9cf3c (the paper's text), Tables I-IV"
 R3_KINEMATICS = {"stroke_amp_deg": 72.2, "rotation_amp_deg": 64.0, "deviation_max_deg": 7.9}
 """Section III, case R3: stroke and rotation amplitudes and maximum deviation [deg]."""
@@ -50,7 +52,8 @@ TABLE_IV_C_IN = (17.0, 19.0, 21.0, 23.0, 25.0, 27.0)
 """Table IV: the input-torque coefficients of columns 1..6 (A1..A6, B1..B6) [-]."""
 K_D_CATEGORY_A = 50000.0
 """Section IV: the deviation stiffness that suppresses deviation in category A [-] (outside Table III)."""
-STIFFNESS_NAMES = ("k_s", "k_r", "k_d")
+STIFFNESS_NAMES = PARAM_NAMES[:3]
+"""The spring stiffness coefficients k_s, k_r, k_d (the model's parameters but C_in)."""
 
 
 def table_iii_bounds() -> dict:
@@ -66,11 +69,13 @@ def r3_stiffness() -> dict:
 
 
 def case_name(category: str, C_in: float) -> str:
-    """Table IV's column name, ``A1``..``B6``, for one of its C_in; else ocp's default, e.g. ``B@C_in=40``."""
+    """Table IV's column name, ``A1``..``B6``, for one of its C_in; else ocp's default
+    (``StiffnessProblem.default_case``), e.g. ``B@C_in=40``. ``category`` is ``"A"`` or ``"B"``
+    and ``C_in`` a finite number > 0 (ValueError otherwise)."""
     for i, c in enumerate(TABLE_IV_C_IN, start=1):
         if abs(float(C_in) - c) <= 1e-9 * c:
             return f"{category}{i}"
-    return f"{category}@C_in={float(C_in):g}"
+    return stiffness_problem(category, C_in).default_case
 
 
 def case_names(category: str, c_ins) -> list[str]:

@@ -28,6 +28,7 @@ from matplotlib.figure import Figure
 
 from dynamics import build_model
 from dynamics.prescribed import ANGLES
+from ocp.interrupt import deferred_interrupt
 from ocp.prescribed import drive_power, inverse_dynamics, solve_periodic
 from ocp.status import Outcome, Status
 from studies import audit, kinematics, paper
@@ -57,21 +58,21 @@ COLUMNS = ("kinematics", "prescribed", "passive", "k_s", "k_r", "k_d", "C_in", "
 
 
 def run(model, params: dict, drive_phase: float, analysis, quick: bool) -> tuple[dict, pd.DataFrame]:
-    """One prescribed wingbeat: the result row (:data:`COLUMNS` but the paper's, and its typed
-    ``outcome``) and the sampled wingbeat."""
+    """One prescribed wingbeat: the result row (:data:`COLUMNS` but the paper's, and the typed
+    ``outcome`` whose text is the status column) and the sampled wingbeat."""
     pres = model.prescription
-    row = dict.fromkeys(COLUMNS, math.nan)
+    row = {c: math.nan for c in COLUMNS if c != "status"}
     row.update(prescribed=" ".join(pres.angles), passive=" ".join(pres.passive) or "none", floquet_multipliers="",
                **params)
     row["drive_power_W"] = drive_power(model, params["C_in"], drive_phase) if "phi" in pres.angles else math.nan
     if not pres.passive:
         inv = inverse_dynamics(model, **params, analysis=analysis, n_samples=400 if quick else 2000)
-        row.update(outcome=Outcome(Status.OK), status="ok", L=inv.L, PL=inv.PL, mean_lift_N=inv.mean_lift, input_power_W=inv.mean_input_power,
+        row.update(outcome=Outcome(Status.OK), L=inv.L, PL=inv.PL, mean_lift_N=inv.mean_lift, input_power_W=inv.mean_input_power,
                    aero_power_W=inv.mean_aero_power, energy_balance=inv.energy_balance, periodicity_residual=0.0)
         t, x, tau, lift = inv.t, np.column_stack([pres.state(tk) for tk in inv.t]), inv.joint_torque, inv.lift
     else:
         orbit = solve_periodic(model, **params, analysis=analysis, n_wingbeats=20 if quick else 40)
-        row.update(outcome=orbit.outcome, status=orbit.status, L=orbit.L, PL=orbit.PL, mean_lift_N=orbit.mean_lift,
+        row.update(outcome=orbit.outcome, L=orbit.L, PL=orbit.PL, mean_lift_N=orbit.mean_lift,
                    input_power_W=orbit.mean_input_power, aero_power_W=orbit.mean_aero_power,
                    max_floquet_modulus=orbit.max_floquet_modulus, periodicity_residual=orbit.periodicity_residual,
                    L_transient=orbit.transient.L if orbit.transient is not None else math.nan)
@@ -115,7 +116,7 @@ def plot(wb: pd.DataFrame, title: str, path):
 
 
 def summary(row: dict, name: str) -> list[str]:
-    lines = [f"{name}: prescribed {row['prescribed']}, passive {row['passive']}: {row['status']}"]
+    lines = [f"{name}: prescribed {row['prescribed']}, passive {row['passive']}: {row['outcome']}"]
     if not row["outcome"].ok:
         return lines
 
@@ -178,18 +179,18 @@ def main(argv=None) -> int:
     model = build_model(spec.conventions, spec.morphology, prescribed=pres)
     row, wb = run(model, params, math.radians(args.drive_phase), analysis, args.quick)
     row.update(kinematics=name, **paper_values(name, spec.morphology))
-    from ocp.interrupt import deferred_interrupt
+    frame = pd.DataFrame([row | {"status": str(row["outcome"])}])[list(COLUMNS)]
 
     # every result file, or (a Ctrl-C before this block) none: not this run's prescribed.csv
     # beside the last run's wingbeat.csv
     with deferred_interrupt():
-        write_csv(pd.DataFrame([row])[list(COLUMNS)], out / "prescribed.csv", index=False)
+        write_csv(frame, out / "prescribed.csv", index=False)
         write_csv(wb, out / "wingbeat.csv", index=False)
         plot(wb, f"{name}: prescribed {row['prescribed']}", out / "wingbeat.png")
-        write_run_record(out, STUDY, spec=spec, analysis=analysis, started=started,
-                         extra={"kinematics": name, "prescription": pres.to_dict()})
+        written = write_run_record(out, STUDY, spec=spec, analysis=analysis, started=started,
+                                   extra={"kinematics": name, "prescription": pres.to_dict()})
     print("\n".join(summary(row, name)))
-    print(f"wrote {out / 'prescribed.csv'}, {out / 'wingbeat.csv'}, {out / 'wingbeat.png'}")
+    print(f"wrote {', '.join(str(out / n) for n in written)}")
     return 0
 
 

@@ -321,22 +321,29 @@ def prepare_out(parser: argparse.ArgumentParser, args: argparse.Namespace, study
     return out
 
 
+def _recorded_files(out: Path) -> list[str]:
+    """The files the folder's ``run.json`` records as its run's outputs (``files``) that exist:
+    plain names inside ``out`` only (a record must not point elsewhere). A missing or unreadable
+    record, or one whose ``files`` is not a list, records none."""
+    try:
+        names = json.loads((out / "run.json").read_text()).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        names = []
+    if not isinstance(names, list):
+        return []
+    return list(dict.fromkeys(str(n) for n in names if Path(str(n)).name == str(n) and (out / str(n)).is_file()))
+
+
 def _remove_recorded_outputs(out: Path) -> list[str]:
     """Delete the files the folder's ``run.json`` records as its run's outputs (``files``),
     then ``run.json`` itself; returns the names removed. Nothing else is touched: a file the
     record does not name (a user's, or of a record without ``files``) stays."""
     record = out / "run.json"
-    try:
-        names = json.loads(record.read_text()).get("files", [])
-    except (OSError, ValueError, AttributeError):
-        names = []
     removed = []
-    for name in names if isinstance(names, list) else []:
-        p = out / str(name)
-        # only plain names inside the folder: a record must not point elsewhere
-        if Path(str(name)).name == str(name) and p.is_file() and name not in (LOCK, FINGERPRINT):
-            p.unlink()
-            removed.append(str(name))
+    for name in _recorded_files(out):
+        if name not in (LOCK, FINGERPRINT):
+            (out / name).unlink()
+            removed.append(name)
     if record.is_file():
         record.unlink()
         removed.append(record.name)
@@ -345,14 +352,24 @@ def _remove_recorded_outputs(out: Path) -> list[str]:
 
 def write_run_record(out: Path, study: str, *, spec: ModelSpec | None = None, conventions=None,
                      analysis: Analysis | None = None, solver_options=None, started: float,
-                     extra: dict | None = None) -> Path:
-    """Write ``out/run.json``: version, model, solver options, command line, wall time.
+                     extra: dict | None = None) -> list[str]:
+    """Write ``out/run.json``: version, model, solver options, command line, wall time, files.
 
     The model is ``spec`` (a ``dynamics.ModelSpec``; or ``conventions`` alone, meaning the
     fruit fly under them): its conventions as their full dict, the insect's name (``"custom"``
     for an unregistered morphology), the morphology with its source, and the spec's
     ``digest()``; ``analysis`` (default ``Analysis()``) as its dict; and the reading's name
     (``ocp.analysis.reading_name``: "paper-implied", "literal" or "custom").
+
+    ``files``, what ``--force`` deletes before another run writes the folder, is ``extra``'s
+    when it has them, else what this run wrote (:func:`written_since` ``started``; the record,
+    the fingerprint and the lock left out) and the files the folder's earlier ``run.json``
+    named that still exist (a resumed run keeps them; ``--force`` has removed them).
+
+    Returns
+    -------
+    list of str
+        The ``files`` recorded, for the study's "wrote ..." line.
     """
     if spec is not None and conventions is not None and spec.conventions != conventions:
         raise ValueError("write_run_record: give the spec or its conventions, not two different models")
@@ -377,14 +394,9 @@ def write_run_record(out: Path, study: str, *, spec: ModelSpec | None = None, co
         record.update(extra)
     if "files" not in record:
         # a resumed run keeps the earlier run's files (same settings: prepare_out let it resume)
-        try:
-            before = json.loads((out / "run.json").read_text()).get("files", [])
-        except (OSError, ValueError, AttributeError):
-            before = []
-        kept = [str(n) for n in before if isinstance(before, list) and (out / str(n)).is_file()
-                and Path(str(n)).name == str(n)]
-        record["files"] = sorted(set(kept) | set(written_since(out, started)))
-    return atomic_write_text(out / "run.json", strict_json(record) + "\n")
+        record["files"] = sorted(set(_recorded_files(out)) | set(written_since(out, started)))
+    atomic_write_text(out / "run.json", strict_json(record) + "\n")
+    return list(record["files"])
 
 
 def written_since(out: Path, started: float) -> list[str]:

@@ -101,16 +101,29 @@ def region_shares(regions: Sequence) -> list[dict]:
             for lab in labels]
 
 
-def finish_regions(path: Path | str, keys: Sequence[tuple]) -> list[dict]:
-    """Classify the map of ``keys`` stored at ``path`` and write the region column.
-
-    Rows of other keys in the file keep theirs. The file is replaced atomically.
-    Returns the map's rows (in ``keys`` order) with their regions.
-    """
-    store = SweepStore(path)
-    rows = [dict(r) for r in store.rows(keys)]
+def map_regions(path: Path | str, keys: Sequence[tuple]) -> list[dict]:
+    """The map of ``keys`` stored at ``path`` (in ``keys`` order), each row with its region
+    (:func:`classify_regions`); nothing is written (:func:`write_regions` stores the column)."""
+    rows = [dict(r) for r in SweepStore(path).rows(keys)]
     for r, reg in zip(rows, classify_regions(rows)):
         r["region"] = reg
+    return rows
+
+
+def write_regions(path: Path | str, rows: Sequence[dict]) -> None:
+    """Write the region column of ``rows`` (:func:`map_regions`) into the CSV at ``path``.
+
+    Rows of other keys in the file keep theirs. The file is replaced atomically.
+    """
+    store = SweepStore(path)
     updated = {key_of(r): r for r in rows}
     store.rewrite([updated.get(k, r) for k, r in store.done.items()])
+
+
+def finish_regions(path: Path | str, keys: Sequence[tuple]) -> list[dict]:
+    """Classify the map of ``keys`` stored at ``path`` and write the region column
+    (:func:`map_regions`, then :func:`write_regions`). Returns the map's rows (in ``keys``
+    order) with their regions."""
+    rows = map_regions(path, keys)
+    write_regions(path, rows)
     return rows

@@ -38,6 +38,7 @@ import pandas as pd
 from dynamics import Conventions, build_model, insects
 from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import TABLE_IV_ROWS, wrap_deg
+from ocp.interrupt import deferred_interrupt
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
 from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS, SweepGrid, axis_values
@@ -812,9 +813,6 @@ def main(argv=None) -> int:
                              note="not the paper's constraint"))
     bes = beside(rows)
 
-    # files
-    from ocp.interrupt import deferred_interrupt
-
     # every file below or (a Ctrl-C before this block) none: a Ctrl-C between two writes would
     # leave this run's tables beside the last run's reproduction.md and run.json
     with deferred_interrupt():
@@ -824,35 +822,27 @@ def main(argv=None) -> int:
         write_csv(bes, out / "beside.csv", index=False)
         write_csv(t2_side, out / "readings_table_ii.csv", index=False)
         write_csv(claims_side, out / "readings_claims.csv", index=False)
-        files = ["reproduction.md", "readings_table_ii.csv", "readings_claims.csv", "beside.csv", "table_ii.csv",
-                 "kinematics.csv", "figure4_regions.csv"]
         if iv_side is not None:
             write_csv(iv_side, out / "readings_section_iv.csv", index=False)
-            files.append("readings_section_iv.csv")
         if cat_df is not None:
             write_csv(cat_df, out / "categories.csv", index=False)
             write_csv(iv_df, out / "table_iv.csv", index=False)
-            files += ["categories.csv", "table_iv.csv"]
         write_csv(claims_df, out / "claims.csv", index=False)
         write_csv(sens, out / "sensitivity.csv", index=False)
         write_csv(surv, out / "survival.csv", index=False)
         write_csv(fits, out / "scale_fit.csv", index=False)
         write_csv(scale_table, out / "scale_table_ii.csv", index=False)
-        files += ["claims.csv", "sensitivity.csv", "survival.csv", "scale_fit.csv", "scale_table_ii.csv"]
-        if args.sweep_csv is None:
-            files.append("sweep.csv")
-        files += [f"sweep_{r.label}.csv" for r in runs[1:]]
         write_report(out, plan, runs, dict(figure4=fig4, categories=cat_df, min_lift=args.min_lift_extra,
                                            change_extra=change_extra, table_iv=iv_df, claims=claims_df,
                                            sensitivity=sens, survival=surv, scale_fit=fits, scale_table=scale_table,
                                            readings_table_ii=t2_side, readings_section_iv=iv_side,
                                            readings_claims=claims_side))
         labels = [r.label for r in runs]
-        write_run_record(out, STUDY, conventions=model.conventions, analysis=primary.analysis, solver_options=dict(
+        written = write_run_record(out, STUDY, conventions=model.conventions, analysis=primary.analysis, solver_options=dict(
             plan=plan.label, shooting=plan.shooting.as_dict(), stiffness=plan.stiffness.as_dict() if plan.stiffness else None,
             cycle_mesh=plan.cycle_mesh.describe() if plan.cycle_mesh else None, c_in=list(plan.c_in)),
             started=started, extra=dict(paper_source=paper.SOURCE, map_source=primary.map_source,
-                                        min_lift_extra=args.min_lift_extra, reductions=list(plan.reductions), files=files,
+                                        min_lift_extra=args.min_lift_extra, reductions=list(plan.reductions),
                                         readings={r.label: dict(conventions=r.conventions.as_dict(),
                                                                 analysis=r.analysis.as_dict()) for r in runs},
                                         reading_wall_s=tic,
@@ -871,7 +861,7 @@ def main(argv=None) -> int:
         say(f"verdicts {lab}: " + ", ".join(f"{k} {v}" for k, v in
                                             claims.verdict_counts(claims_side.to_dict("records"), lab).items()))
     say("\nScale fits:\n" + fits[["variant", "scale", "rms_log_error", "status"]].to_string(index=False))
-    say(f"\nwrote {out / 'reproduction.md'} and {', '.join(files[1:])}")
+    say(f"\nwrote {out / 'reproduction.md'} and {', '.join(n for n in written if n != 'reproduction.md')}")
     return 0
 
 

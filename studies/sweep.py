@@ -27,13 +27,14 @@ import pandas as pd
 
 from dynamics import Model
 from ocp.analysis import Analysis, reading_name
+from ocp.interrupt import deferred_interrupt
 from ocp.simulate.shooting import ShootingOptions
 from ocp.parallel.grid import axis_values, check_grid_size, COLUMNS, SweepGrid
 from ocp.parallel.store import model_record_path
 from ocp.parallel.sweep import case_row, run_sweep
 from ocp.parallel.workers import default_workers
 from ocp.simulate.rk4 import SCHEMES, SweepOptions, SweepSimulator
-from studies.regions import finish_regions, REGION_RULE, region_shares
+from studies.regions import map_regions, REGION_RULE, region_shares, write_regions
 
 from . import paper
 from .atomic import write_csv
@@ -204,60 +205,58 @@ def main(argv=None) -> int:
         print(f"stopped after {report.n_computed} new cases (--max-cases): {report.n_resumed + report.n_computed}"
               f" of {report.n_cases} done; run again with the same arguments to resume")
         return 0
-    from ocp.interrupt import deferred_interrupt
+    rows = map_regions(out / "sweep.csv", grid.cases())
+    df = pd.DataFrame(rows, columns=list(COLUMNS))
+    shares = pd.DataFrame(region_shares(df.region.tolist()))
+    stats = []
+    for reg in shares.region:
+        sub = df[df.region == reg] if reg != "none" else df[df.status != "ok"]
+        stats.append({"L_mean": sub.L.mean(), "PL_mean": sub.PL.mean(),
+                      "description": REGION_WORDS.get(reg, "failed integrations")})
+    shares = pd.concat([shares, pd.DataFrame(stats)], axis=1)
+    reps = representative(options, rows, args.k_s, args.c_in, model)
+
+    ok = df[df.status == "ok"]
+    print(f"{report.n_cases} cases: {report.n_resumed} resumed, {report.n_computed} computed in "
+          f"{report.wall_time:.1f} s ({report.workers} {args.executor} workers, compiled={report.compiled}); "
+          f"{report.n_failed} failed")
+    if len(ok):
+        print(f"L in [{ok.L.min():.4g}, {ok.L.max():.4g}], PL in [{ok.PL.min():.4g}, {ok.PL.max():.4g}] s/m")
+        r = float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else math.nan
+        best_L, best_PL = ok.loc[ok.L.idxmax()], ok.loc[ok.PL.idxmax()]
+        print(f"L and PL over the map: Pearson r = {r:.2f} (the paper: high L and high PL coincide); "
+              f"max L at (k_r, k_d) = ({best_L.k_r:g}, {best_L.k_d:g}), max PL at ({best_PL.k_r:g}, {best_PL.k_d:g})")
+        if ok.L.max() < 1:
+            print("L = 1 contour absent: no case lifts the weight (the paper's Figure 4 has L up to ~1.6)")
+    print("regions (" + REGION_RULE + "):")
+    print(shares.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
+    print("representative cases, ours vs Table II (paper region i = case Ri; '-': no number, e.g. a failed case):")
+    cols = ["case", "k_r", "k_d", "on_grid", "L", "L_paper", "L_diff", "PL", "PL_paper", "PL_diff",
+            "region", "region_paper"]
+    print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
+    angles = ["case"] + [f"{c}{s}" for c in ("stroke_amp_deg", "rotation_amp_deg", "deviation_max_deg")
+                         for s in ("", "_paper")]
+    print("angles [deg], ours vs Section III (R1: rotation beyond 120 deg, deviation 17.3 to 49 deg):")
+    print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}", na_rep="-"))
+    extra = {"grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},
+             "sweep": report.as_dict(), "region_rule": REGION_RULE,
+             "region_shares": shares[["region", "n_cases", "share"]].to_dict("records"),
+             "L_range": [float(ok.L.min()), float(ok.L.max())] if len(ok) else None,
+             "PL_range": [float(ok.PL.min()), float(ok.PL.max())] if len(ok) else None,
+             "L_PL_correlation": float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else None,
+             "L_equals_1_contour": bool(len(ok) and ok.L.min() <= 1 <= ok.L.max())}
 
     # the region column, regions.csv, representative.csv, figure4.png and run.json together, or
     # (a Ctrl-C before this block) none of them: a Ctrl-C between two would mix two runs' files
     with deferred_interrupt():
-        rows = finish_regions(out / "sweep.csv", grid.cases())
-        df = pd.DataFrame(rows, columns=list(COLUMNS))
-        shares = pd.DataFrame(region_shares(df.region.tolist()))
-        stats = []
-        for reg in shares.region:
-            sub = df[df.region == reg] if reg != "none" else df[df.status != "ok"]
-            stats.append({"L_mean": sub.L.mean(), "PL_mean": sub.PL.mean(),
-                          "description": REGION_WORDS.get(reg, "failed integrations")})
-        shares = pd.concat([shares, pd.DataFrame(stats)], axis=1)
+        write_regions(out / "sweep.csv", rows)
         write_csv(shares, out / "regions.csv", index=False)
-        reps = representative(options, rows, args.k_s, args.c_in, model)
         write_csv(reps, out / "representative.csv", index=False)
         figure(df, reps, shares, out / "figure4.png")
-
-        ok = df[df.status == "ok"]
-        print(f"{report.n_cases} cases: {report.n_resumed} resumed, {report.n_computed} computed in "
-              f"{report.wall_time:.1f} s ({report.workers} {args.executor} workers, compiled={report.compiled}); "
-              f"{report.n_failed} failed")
-        if len(ok):
-            print(f"L in [{ok.L.min():.4g}, {ok.L.max():.4g}], PL in [{ok.PL.min():.4g}, {ok.PL.max():.4g}] s/m")
-            r = float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else math.nan
-            best_L, best_PL = ok.loc[ok.L.idxmax()], ok.loc[ok.PL.idxmax()]
-            print(f"L and PL over the map: Pearson r = {r:.2f} (the paper: high L and high PL coincide); "
-                  f"max L at (k_r, k_d) = ({best_L.k_r:g}, {best_L.k_d:g}), max PL at ({best_PL.k_r:g}, {best_PL.k_d:g})")
-            if ok.L.max() < 1:
-                print("L = 1 contour absent: no case lifts the weight (the paper's Figure 4 has L up to ~1.6)")
-        print("regions (" + REGION_RULE + "):")
-        print(shares.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
-        print("representative cases, ours vs Table II (paper region i = case Ri; '-': no number, e.g. a failed case):")
-        cols = ["case", "k_r", "k_d", "on_grid", "L", "L_paper", "L_diff", "PL", "PL_paper", "PL_diff",
-                "region", "region_paper"]
-        print(reps[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
-        angles = ["case"] + [f"{c}{s}" for c in ("stroke_amp_deg", "rotation_amp_deg", "deviation_max_deg")
-                             for s in ("", "_paper")]
-        print("angles [deg], ours vs Section III (R1: rotation beyond 120 deg, deviation 17.3 to 49 deg):")
-        print(reps[angles].to_string(index=False, float_format=lambda v: f"{v:.3g}", na_rep="-"))
-        write_run_record(out, STUDY, spec=args.spec, analysis=options.shooting.analysis, solver_options=options.as_dict(),
-                         started=started, extra={
-                             "grid": {k: list(getattr(grid, k)) for k in ("k_r", "k_d", "k_s", "C_in")},
-                             "sweep": report.as_dict(), "region_rule": REGION_RULE,
-                             "region_shares": shares[["region", "n_cases", "share"]].to_dict("records"),
-                             "L_range": [float(ok.L.min()), float(ok.L.max())] if len(ok) else None,
-                             "PL_range": [float(ok.PL.min()), float(ok.PL.max())] if len(ok) else None,
-                             "L_PL_correlation": float(np.corrcoef(ok.L, ok.PL)[0, 1]) if len(ok) > 2 else None,
-                             "L_equals_1_contour": bool(len(ok) and ok.L.min() <= 1 <= ok.L.max())})
-    # what this run wrote, in the order written (fingerprint.json, the folder's settings, aside)
-    written = ("sweep.csv", model_record_path(out / "sweep.csv").name, "regions.csv", "representative.csv",
-               "figure4.png", "run.json")
-    print(f"wrote {out}/{', '.join(written)}")
+        written = write_run_record(out, STUDY, spec=args.spec, analysis=options.shooting.analysis,
+                                   solver_options=options.as_dict(), started=started, extra=extra)
+    # what this run wrote (fingerprint.json, the folder's settings, aside)
+    print(f"wrote {out}/{', '.join(written + ['run.json'])}")
     return 0
 
 

@@ -21,6 +21,7 @@ import pandas as pd
 
 from dynamics import Conventions, insects
 from dynamics.spec import ModelSpec
+from ocp.interrupt import deferred_interrupt
 from studies import validation as v
 from studies import validation_data as vd
 from studies.atomic import atomic_write_text, write_csv
@@ -85,7 +86,7 @@ def report(peer, meas, paper_rows, r3, default_label: str) -> str:
               "timing within 5 deg |", "|---|---|---|---|---|---|---|"]
     for r in meas:
         if not r["outcome"].ok:
-            lines.append(f"| {r['axis']} | {r['form']} | {r['status']} | | | | no |")
+            lines.append(f"| {r['axis']} | {r['form']} | {r['outcome']} | | | | no |")
             continue
         lines.append(f"| {r['axis']} | {r['form']} | {r['k_h_uN_um']:.0f} | {r['delta_psi_deg_ours']:.1f} | "
                      f"{r['mean_lead_deg_ours']:+.1f} | {r['dorsal_lead_deg_ours']:+.1f} / {r['ventral_lead_deg_ours']:+.1f}"
@@ -129,7 +130,7 @@ def _default_verdict(meas, axis, label) -> str:
         if r.get("axis") == axis and r.get("added_mass") == d.added_mass \
                 and r.get("rotational_coefficient") == d.rotational_coefficient:
             if not r["outcome"].ok:
-                return f"not calibrated ({r['status']})."
+                return f"not calibrated ({r['outcome']})."
             return (f"mean lead error {r['mean_lead_error_deg']:+.1f} deg, delta_psi "
                     f"{r['delta_psi_deg_ours'] - r['delta_psi_deg_measured']:+.1f} deg from the measured.")
     return "not among the forms compared."
@@ -155,9 +156,8 @@ def main(argv=None) -> int:
     paper_rows = v.paper_kinematics(args.quick)
     r3 = v.r3_prescribed(args.quick)
     print(f"paper kinematics and R3 ({time.perf_counter() - tic:.0f} s)")
-    rows = [dict.fromkeys(COLUMNS, math.nan) | r for r in peer + meas + paper_rows + r3]
+    rows = [dict.fromkeys(COLUMNS, math.nan) | r | {"status": str(r["outcome"])} for r in peer + meas + paper_rows + r3]
     frame = pd.DataFrame(rows)
-    from ocp.interrupt import deferred_interrupt
 
     # every result file, or (a Ctrl-C before this block) none: not this run's validation.csv
     # beside the last run's validation.md
@@ -171,12 +171,13 @@ def main(argv=None) -> int:
         plot_peer(peer, out / "fig_peer.png")
         plot_scan(scans, meas[0]["A_psi1_deg_measured"], out / "fig_scan.png")
         plot_measured(orbits, out / "fig_measured.png")
-        write_run_record(out, STUDY, spec=spec, started=started, extra={"peer": v.peer_conventions().as_dict()})
+        written = write_run_record(out, STUDY, spec=spec, started=started,
+                                   extra={"peer": v.peer_conventions().as_dict()})
     good = supported(meas, v.AXES[1][0])
     print("forms within 5 deg of the measured pitch reversal (leading-edge axis): "
           + (", ".join(f"{r['form']} ({r['mean_lead_error_deg']:+.1f})" for r in good) or "none"))
     print(f"the default ({label}): {_default_verdict(meas, v.AXES[1][0], label)}")
-    print(f"wrote {out / 'validation.csv'}, {out / 'validation.md'} and the figures")
+    print(f"wrote {', '.join(str(out / n) for n in written)}")
     return 0
 
 

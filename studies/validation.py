@@ -116,7 +116,7 @@ def _peer_row(what, k_h, theirs, orbit) -> dict:
     return {"table": "peer", "quantity": what, "form": "Ke et al. 2021 as coded", "k_h_uN_um": k_h * 1e12,
             "ours": ours, "reference": theirs, "ours_minus_reference": ours - theirs,
             "within_tolerance": bool(abs(ours - theirs) <= PEER_TOL_DEG), "tolerance": PEER_TOL_DEG,
-            "outcome": orbit.outcome, "status": orbit.status}
+            "outcome": orbit.outcome}
 
 
 def measured_timing(n: int = 400) -> dict:
@@ -216,13 +216,12 @@ def against_measurement(quick: bool = False) -> tuple[list[dict], dict, list[dic
                    **{f"{key}_measured": v for key, v in meas.items()}}
             k_h, orbit = calibrate_on_scan(model, scan, meas["A_psi1_deg"])
             if k_h is None:
-                outcome = Outcome(Status.NOT_REACHED, orbit)
-                row.update(outcome=outcome, status=str(outcome), timing_within_tolerance=False)
+                row.update(outcome=Outcome(Status.NOT_REACHED, orbit), timing_within_tolerance=False)
                 rows.append(row)
                 continue
             orbits[(axis, label)] = orbit
             pred = _orbit_timing(orbit)
-            row.update(outcome=orbit.outcome, status=orbit.status, k_h_uN_um=k_h * 1e12, max_floquet_modulus=orbit.max_floquet_modulus,
+            row.update(outcome=orbit.outcome, k_h_uN_um=k_h * 1e12, max_floquet_modulus=orbit.max_floquet_modulus,
                        **{f"{key}_ours": v for key, v in pred.items()})
             row["mean_lead_error_deg"] = pred["mean_lead_deg"] - meas["mean_lead_deg"]
             row["reversal_error_deg"] = max(abs(pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"]),
@@ -248,7 +247,7 @@ def paper_kinematics(quick: bool = False) -> list[dict]:
                          "L_ours": inv.L, "L_paper": 1.0, "PL_ours": inv.PL, "PL_paper": PL_paper,
                          "input_power_W_ours": inv.mean_input_power,
                          "power_paper_W": audit.paper_power(1.0, PL_paper, model.morphology),
-                         "aero_power_W_ours": inv.mean_aero_power, "outcome": Outcome(Status.OK), "status": "ok"})
+                         "aero_power_W_ours": inv.mean_aero_power, "outcome": Outcome(Status.OK)})
     return rows
 
 
@@ -264,7 +263,7 @@ def r3_prescribed(quick: bool = False) -> list[dict]:
         orbit = solve_periodic(model, k_s=r3.k_s, k_r=r3.k_r, k_d=r3.k_d, C_in=r3.C_in,
                                n_wingbeats=20 if quick else 40)
         ok = orbit.success
-        rows.append({"table": "r3", "form": label, **changes, "outcome": orbit.outcome, "status": orbit.status,
+        rows.append({"table": "r3", "form": label, **changes, "outcome": orbit.outcome,
                      "rotation_amp_deg_ours": float(np.degrees(0.5 * np.ptp(orbit.x[2]))) if ok else math.nan,
                      "rotation_amp_deg_paper": paper.R3_KINEMATICS["rotation_amp_deg"],
                      "deviation_max_deg_ours": float(np.degrees(orbit.x[1].max())) if ok else math.nan,

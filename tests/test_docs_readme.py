@@ -20,7 +20,7 @@ from dynamics import Conventions, Morphology, build_model, insects
 from ocp.optimize.options import StiffnessOptions
 from ocp.simulate.shooting import Simulator
 from studies import audit, cases, category, paper
-from studies._common import default_out
+from studies.cli import default_out
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -138,17 +138,16 @@ def test_table_ii_from_rest(table_ii):
 
 
 def _section(text: str, number: int) -> str:
-    head = f"\n## {number}. "
-    assert head in text, f"{VALIDATION} lost its section {number}"
-    return text.split(head, 1)[1].split("\n## ", 1)[0]
+    from tests._markdown import section
+
+    return section(text, f"\n## {number}. ", VALIDATION)
 
 
-def _rows(section: str) -> list[list[str]]:
-    """The cells of every table row of ``section`` (header and rule left out)."""
-    lines = [ln for ln in section.splitlines() if ln.startswith("|")]
-    headers = ("| quantity", "| axis", "| form")
-    return [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in lines
-            if not set(ln.replace("|", "").strip()) <= set("-: ") and not ln.startswith(headers)]
+def _rows(text: str) -> list[list[str]]:
+    """The cells of every table row of ``text`` (headers and rules left out)."""
+    from tests._markdown import tables
+
+    return [row for table in tables(text) for row in table.rows]
 
 
 def test_the_validation_numbers_are_those_of_docs_validation_md():

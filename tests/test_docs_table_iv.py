@@ -14,6 +14,7 @@ import pytest
 from ocp.analysis import Analysis
 from ocp.fourier import EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, fourier_table, wrap_deg
 from studies import category, paper
+from tests._markdown import tables
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
 BEGIN, END = "<!-- table-iv-rows: begin -->", "<!-- table-iv-rows: end -->"
@@ -23,11 +24,10 @@ def documented_rows() -> dict:
     """Row name -> (as implemented, unit, changed by) of section 7b's table."""
     text = DOC.read_text()
     assert "## 7b. Table IV's rows" in text and BEGIN in text and END in text, f"{DOC} lost section 7b's table"
-    lines = [ln.strip() for ln in text.split(BEGIN, 1)[1].split(END, 1)[0].splitlines() if ln.strip()]
-    assert [c.strip() for c in lines[0].strip("|").split("|")] == ["row", "as implemented", "unit", "changed by"]
+    (table,) = tables(text.split(BEGIN, 1)[1].split(END, 1)[0])
+    assert table.header == ["row", "as implemented", "unit", "changed by"]
     rows = {}
-    for ln in lines[2:]:
-        name, *cells = (c.strip() for c in ln.strip("|").split("|"))
+    for name, *cells in table.rows:
         name = name.strip("`")
         assert name not in rows, f"row {name} listed twice"
         assert cells[0] and cells[1], f"row {name} has no definition or unit"

@@ -20,14 +20,11 @@ from ocp import ShootingOptions, SimulationResult, Simulator
 from ocp.status import Outcome, Status
 from studies import paper
 from studies.atomic import save_figure
+from studies.plots import DOWN, SNAPSHOT_STEP, UP, downstroke
 
 if TYPE_CHECKING:  # only named in annotations: studies.cases imports this module
     from studies.cases import CaseRun
 
-SNAPSHOT_STEP = 0.025
-"""Spacing of the chord snapshots of Figure 6 [wingbeats] (the paper's 0.025/1)."""
-DOWN, UP = "tab:blue", "tab:red"
-"""Downstroke and upstroke colours of Figure 6 and the tip paths."""
 CASE_COLOURS = {"R1": "tab:orange", "R2": "tab:green", "R3": "tab:blue", "R4": "tab:purple"}
 """Figure 5: the colour of each case."""
 
@@ -149,7 +146,7 @@ def figure_chords(runs, model, options, path: Path, r_hat: float):
         _, x = _last_cycle(run.result, options.n_wingbeats)
         snap = chord_snapshots(x[:, idx], model, r_hat)
         le, te = snap.leading_edge * 1e3, snap.trailing_edge * 1e3  # mm
-        down = idx < options.samples_per_wingbeat // 2
+        down = downstroke(idx / options.samples_per_wingbeat)
         for ax, which in zip(col, (np.ones_like(down), down, ~down)):
             for k in np.flatnonzero(which):
                 colour = DOWN if down[k] else UP
@@ -185,7 +182,7 @@ def figure_tip_paths(runs, model, options, path: Path):
             continue
         phase, x = _last_cycle(run.result, options.n_wingbeats)
         tip = tip_path(x, model) * 1e3
-        down = phase < 0.5
+        down = downstroke(phase)
         ax.plot(tip[0, down], tip[2, down], color=DOWN, lw=1.6, label="downstroke")
         ax.plot(tip[0, ~down], tip[2, ~down], color=UP, lw=1.6, label="upstroke")
         ax.plot(tip[0, 0], tip[2, 0], "ko", ms=4, label="start of cycle")

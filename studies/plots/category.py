@@ -23,9 +23,8 @@ from ocp.optimize.problem import OptimumResult
 from ocp.status import Status
 from studies import paper
 from studies.atomic import save_figure
+from studies.plots import DOWN, SNAPSHOT_STEP, UP, downstroke
 
-SNAPSHOT_STEP = 0.025
-"""Spacing of the chord snapshots of Figure 9 [wingbeats]."""
 CATEGORY_COLOURS = {"A": "tab:blue", "B": "tab:red"}
 """Figure 8: the colour of each category's series."""
 
@@ -35,7 +34,7 @@ def figure_pl_vs_wall_time(collocation: list[OptimumResult], baseline: list[Opti
     """PL and L against wall time: the baseline's best-so-far curves, the collocation optima as points.
 
     One colour per C_in, all C_in overlaid on a log time axis; filled markers are feasible
-    points (L >= min_lift and amplitudes within bounds), open ones infeasible.
+    points (L >= min_lift and amplitudes within bounds), open ones infeasible. Returns the saved figure.
     """
     c_ins = sorted({float(r.C_in) for r in collocation + baseline})
     cmap = matplotlib.colormaps["viridis"]
@@ -73,6 +72,7 @@ def figure_pl_vs_wall_time(collocation: list[OptimumResult], baseline: list[Opti
     fig.suptitle(f"Category {cat}: PL and L against wall time, GA + Nelder-Mead vs collocation "
                  f"(L >= {min_lift:g}{'' if min_lift == 1 else ', NOT the paper constraint L >= 1'})", fontsize=10)
     save_figure(fig, path, dpi=130)
+    return fig
 
 
 _MIN_REL_SPAN = 0.05
@@ -82,8 +82,6 @@ _LOG_RATIO = 10.0
 """Figure 8: a panel is logarithmic only when its values span more than this factor."""
 _BOUND_REACH = 2.0
 """Figure 8: a Table III bound joins the view when it lies within this many data spans of the data."""
-_DOWN, _UP = "tab:blue", "tab:red"
-"""Figure 9: downstroke and upstroke colours (as in studies.cases)."""
 _METHOD_STYLE = {"collocation": ("o", "-"), "ga-nm": ("s", "--")}
 """Figure 8: marker and guide-line style of each method."""
 
@@ -298,11 +296,6 @@ def figure_optima(frames: dict, path: Path, min_lift: float = 1.0):
     return fig
 
 
-def _halves(t) -> np.ndarray:
-    """True in the downstroke: the first half of the cycle, t_hat mod 1 < 0.5 (as in studies.cases)."""
-    return np.mod(np.asarray(t, float), 1.0) < 0.5
-
-
 def _arrow(ax, p0, p1, colour):
     ax.annotate("", xy=p1, xytext=p0, arrowprops=dict(arrowstyle="-|>", color=colour, lw=1.5, mutation_scale=16))
 
@@ -342,10 +335,10 @@ def _tip_panel(ax, case, word, t, x, model, info):
     R = model.morphology.R
     stroke = np.degrees(np.arctan2(-tip[0], tip[1]))
     elev = np.degrees(np.arcsin(np.clip(tip[2] / R, -1, 1)))
-    down = _halves(t)
+    down = downstroke(np.mod(t, 1.0))
     # closed loop: each half runs on to the first sample of the next
     nxt = np.r_[np.arange(1, len(t)), 0]
-    for mask, colour, label in ((down, _DOWN, "downstroke (t_hat mod 1 < 0.5)"), (~down, _UP, "upstroke")):
+    for mask, colour, label in ((down, DOWN, "downstroke (t_hat mod 1 < 0.5)"), (~down, UP, "upstroke")):
         seg = np.flatnonzero(mask)
         if not seg.size:
             continue
@@ -375,8 +368,8 @@ def _chord_panel(ax, case, word, t, x, model):
     snap = chord_snapshots(xs, model)
     r_hat = snap.r / model.morphology.R
     le, te = snap.leading_edge * 1e3, snap.trailing_edge * 1e3
-    down = _halves(ts)
-    for mask, colour, label in ((down, _DOWN, "downstroke"), (~down, _UP, "upstroke")):
+    down = downstroke(np.mod(ts, 1.0))
+    for mask, colour, label in ((down, DOWN, "downstroke"), (~down, UP, "upstroke")):
         for i in np.flatnonzero(mask):
             ax.plot([le[0, i], te[0, i]], [le[1, i], te[1, i]], "-", color=colour, lw=1, label=label)
             label = "_" + label
@@ -386,8 +379,8 @@ def _chord_panel(ax, case, word, t, x, model):
     # one arrow per half, above (down) and below (up) the chords, along its net travel
     pts_y = np.r_[le[1], te[1]]
     span_x = float(np.ptp(np.r_[le[0], te[0]])) or snap.chord * 1e3
-    for mask, colour, y in ((down, _DOWN, pts_y.max() + 0.12 * snap.chord * 1e3),
-                            (~down, _UP, pts_y.min() - 0.12 * snap.chord * 1e3)):
+    for mask, colour, y in ((down, DOWN, pts_y.max() + 0.12 * snap.chord * 1e3),
+                            (~down, UP, pts_y.min() - 0.12 * snap.chord * 1e3)):
         idx = np.flatnonzero(mask)
         if idx.size < 2:
             continue

@@ -1,11 +1,13 @@
 """Smoke runs of benchmarks/bench_head_to_head.py --quick: collocation vs GA (workers spawned, figures
-printed) and collocation vs CMA-ES (the uniform verification, time to target, the issue's target, the PNG)."""
+printed) and collocation vs CMA-ES (the uniform verification, time to target, the CMA-ES target, the PNG)."""
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests.studies._figures import PNG_MAGIC
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_head_to_head.py"
 
@@ -55,4 +57,4 @@ def test_quick_head_to_head_with_cma_es_verifies_every_point_and_judges_the_targ
                      r"(never|[0-9.]+ s)", line)
     assert re.search(r"CMA-ES / collocation = ([0-9.]+x|n/a), needed >= 2x", line)
     assert "1 of 1 assessed targets met" in out or "0 of 1 assessed targets met" in out
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert png.read_bytes()[:8] == PNG_MAGIC and png.stat().st_size > 10_000

@@ -8,6 +8,7 @@ import pytest
 
 from dynamics import Conventions
 from ocp.analysis import Analysis
+from tests._markdown import section, tables
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "model.md"
 TABLES = {Conventions: "## 10. Every `Conventions` field", Analysis: "## 11. Every `Analysis` field"}
@@ -15,17 +16,10 @@ TABLES = {Conventions: "## 10. Every `Conventions` field", Analysis: "## 11. Eve
 
 def table_rows(cls) -> dict:
     """Field name -> (allowed values cell, default cell) of the table of ``cls``."""
-    heading = TABLES[cls]
-    text = DOC.read_text()
-    assert heading in text, f"{DOC} lost its section {heading!r}"
-    section = text.split(heading, 1)[1].split("\n## ", 1)[0]
-    lines = [ln.strip() for ln in section.splitlines() if ln.strip().startswith("|")]
-    header = [c.strip() for c in lines[0].strip("|").split("|")]
-    assert header[:3] == ["field", "allowed values", "default"]
-    assert set(lines[1].replace("|", "").strip()) <= set("-: ")
+    (table,) = tables(section(DOC.read_text(), TABLES[cls], DOC))
+    assert table.header[:3] == ["field", "allowed values", "default"]
     rows = {}
-    for ln in lines[2:]:
-        cells = [c.strip() for c in ln.strip("|").split("|")]
+    for cells in table.rows:
         name = cells[0].strip("`")
         assert name not in rows, f"field {name!r} listed twice"
         rows[name] = (cells[1], cells[2])

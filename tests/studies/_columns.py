@@ -1,7 +1,7 @@
 """The data dictionary studies/data/columns.csv and a check of a study's output folder against it.
 
 An entry's ``file`` is the path the user sees under the results root: ``<folder>/<name>``, the
-folder being the study's default output folder without ``results/`` (``studies._common.default_out``:
+folder being the study's default output folder without ``results/`` (``studies.cli.default_out``:
 ``category_b/optima.csv``; a ``--quick`` run's ``category_b-quick/`` holds the same files). A file
 written by several studies is one fnmatch pattern (``category_[ab]/optima.csv``: category_a and
 category_b). For a JSON file, ``column`` is a key path joined by dots (``categories.B.mean_PL``);

@@ -1,4 +1,4 @@
-"""Every number the studies write, against CSVs recorded before the architecture refactor (issue 14).
+"""Every number the studies write, against CSVs recorded before the architecture refactor.
 
 ``check(folder, name)`` compares each CSV of a study's output folder with
 ``tests/data/regression/<name>/<file>``: the same columns, the same rows, text equal and numbers
@@ -59,7 +59,7 @@ def check(folder, name: str) -> None:
         if p.name.startswith("sweep"):  # rows land in the order parallel workers finish them
             ours, ref = (f.sort_values(list(f.columns[:4]), ignore_index=True) for f in (ours, ref))
         elif p.name == "sensitivity.csv":  # one row per choice: keyed by it (physics flips come before analysis
-            # flips since Conventions and Analysis were split, issue 14)
+            # flips since Conventions and Analysis were split)
             ours, ref = (f.sort_values("choice", ignore_index=True) for f in (ours, ref))
         elif p.name == "survival.csv":  # lists of choices, in the order of the choices: compared as sets
             ours, ref = (f.assign(**{c: f[c].map(_as_set) for c in CHOICE_LISTS if c in f}) for f in (ours, ref))

@@ -5,12 +5,12 @@ studies/ and its subpackages (studies/plots/): a direct ``to_csv``, ``savefig``,
 or ``open(..., "w")`` outside ``atomic.py`` would write in place.
 """
 import ast
-from importlib import resources
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(str(resources.files("studies")))
+from tests._imports import package_folder
+
+ROOT = package_folder("studies")
 WRITERS = "atomic.py"
 """The one module that writes files itself (to a temporary beside the target, then renames it)."""
 STUDIES = sorted(name for name in (p.relative_to(ROOT).as_posix() for p in ROOT.rglob("*.py")) if name != WRITERS)
@@ -43,4 +43,4 @@ def test_study_writes_only_through_the_atomic_writers(name):
 
 def test_the_figure_modules_are_checked_too():
     # a scan of studies/*.py alone would miss every figure, now in studies/plots/
-    assert {"plots/category.py", "_common.py", "records.py"} <= set(STUDIES) and WRITERS not in STUDIES
+    assert {"plots/category.py", "cli.py", "records.py"} <= set(STUDIES) and WRITERS not in STUDIES

@@ -73,14 +73,14 @@ def _cases(tmp_path: Path, results: Path):
         ("sweep", [*fresh, "--quick", "--k-r", "5", "1", "1"]),
         ("category_a", [*fresh, "--quick", "--amplitude-bound", "200"]),
         ("cases", [*fresh, "--quick", "--set", "lift_wings=3"]),
-        # issue 24: resource bounds
+        # resource bounds
         ("category_b", [*fresh, "--quick", "--workers", too_many]),
         ("sweep", [*fresh, "--quick", "--workers", too_many]),
         ("reproduce", [*fresh, "--quick", "--workers", too_many]),
         ("sweep", [*fresh, "--quick", "--k-r", "1", "1000", "1", "--k-d", "1", "1000", "1"]),
         ("cases", [*fresh, "--quick", "--set", "n_blade_elements=1000000000"]),
         ("sweep", [*fresh, "--quick", "--set", "smoothing=1e6"]),
-        # issue 24: nonsense that was accepted
+        # nonsense that used to be accepted
         ("category_b", [*fresh, "--quick", "--c-in", "21", "17", "21"]),
         ("category_a", [*fresh, "--quick", "--other", str(tmp_path / "missing")]),
         ("category_a", [*fresh, "--quick", "--other", "/etc/passwd"]),
@@ -148,7 +148,7 @@ def test_a_refusal_after_parsing_names_the_program_as_typed(tmp_path):
     from dynamics import Conventions, ModelSpec, insects
     from ocp.analysis import Analysis
     from studies import sweep
-    from studies._common import FINGERPRINT, fingerprint
+    from studies.records import FINGERPRINT, fingerprint
     out = tmp_path / "out"
     out.mkdir()
     analysis = Analysis.reading("paper-implied")

@@ -11,10 +11,10 @@ import pytest
 from dynamics import Conventions, build_model
 from ocp import Simulator
 from studies import cases, paper
+from tests.studies._figures import PNG_MAGIC, figure_texts
 
 REQUIRED = ["case", "C_in", "k_s", "k_r", "k_d", "L", "PL", "L_paper", "PL_paper", "stroke_amp_deg",
             "rotation_amp_deg", "deviation_min_deg", "deviation_max_deg", "status"]
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
@@ -158,22 +158,12 @@ def test_cli_out_pointing_at_a_file_exits_2(tmp_path):
 @pytest.fixture(scope="module")
 def r1_r3_runs():
     """R1 (fails in the quick run under the default reading: it leaves the model's range) and R3."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     options = cases.shooting_options(quick=True)
     simulator = Simulator(options=options)
     runs = cases.run_cases(simulator, paper.table_ii().loc[["R1", "R3"]])
     assert [r.success for r in runs] == [False, True]
     assert runs[0].status.startswith("failed: left the model's range")
     return simulator, options, runs
-
-
-def _texts(fig):
-    """Every non-empty visible text of ``fig``: titles, labels, ticks, annotations, legends."""
-    import matplotlib.text
-
-    return [t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text()]
 
 
 REASON = "left the model's range"
@@ -184,7 +174,7 @@ def test_chord_figure_names_its_rows_and_shows_a_failure_once(tmp_path, r1_r3_ru
     model = simulator.model
     fig = cases.figure_chords(runs, model, options, tmp_path / "f6.png", model.morphology.r2_hat)
     assert (tmp_path / "f6.png").read_bytes()[:8] == PNG_MAGIC
-    texts = _texts(fig)
+    texts = figure_texts(fig)
     # the failure: said once, in one panel spanning R1's column, titled with the case
     assert sum(REASON in t for t in texts) == 1
     failed = [ax for ax in fig.axes if any(REASON in t.get_text() for t in ax.texts)]
@@ -207,7 +197,7 @@ def test_other_figures_name_the_failure_not_nan(tmp_path, r1_r3_runs):
             "tips": cases.figure_tip_paths(runs, simulator.model, options, tmp_path / "t.png"),
             "lift": cases.figure_lift(runs, simulator, table, options, tmp_path / "l.png")}
     for name, fig in figs.items():
-        texts = _texts(fig)
+        texts = figure_texts(fig)
         assert not any("nan" in t.lower() for t in texts), name
         assert sum(REASON in t for t in texts) == 1, name
     assert f"R1 failed (not drawn): {REASON}" in figs["angles"]._suptitle.get_text()

@@ -13,8 +13,8 @@ from ocp.optimize.problem import OPTIMA_COLUMNS
 from ocp.simulate.shooting import Simulator
 from ocp.fourier import TABLE_IV_ROWS, fourier_table
 from studies import category, category_a, category_b, paper
+from tests.studies._figures import PNG_MAGIC
 
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 FILES = ("optima.csv", "table_iv.csv", "table_iv_paper_vs_ours.md", "kinematics.csv", "summary.json", "run.json",
          *category.FIGURES)
 LITERAL = Conventions.reading("literal")

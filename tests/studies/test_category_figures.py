@@ -11,9 +11,9 @@ from dynamics import Conventions, Morphology
 from ocp.optimize.problem import OPTIMA_COLUMNS
 from studies import category, paper
 from studies.plots import category as plots
+from tests.studies._figures import PNG_MAGIC, figure_texts
 
 C_IN = (17.0, 19.0, 21.0, 23.0, 25.0, 27.0)
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def optima(cat, k_s, k_r, k_d, PL, status=None, method="collocation"):
@@ -208,12 +208,6 @@ def test_figure_9_titles_say_case_status_and_span_station(tmp_path):
     assert hi - lo >= 10.0
 
 
-def _figure_texts(fig):
-    import matplotlib.text
-
-    return [t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text()]
-
-
 def test_figure_9_says_what_is_missing(tmp_path):
     t, x = wingbeat(6.0)
     path = tmp_path / "f.png"
@@ -227,7 +221,7 @@ def test_figure_9_says_what_is_missing(tmp_path):
     lines = fig._suptitle.get_text().splitlines()
     assert lines[0].startswith("Figure 9: wingbeat of B3")
     assert lines[1].startswith("A3: no result beside this folder (run python -m studies.category_a with the same model")
-    assert sum("A3" in text for text in _figure_texts(fig)) == 1
+    assert sum("A3" in text for text in figure_texts(fig)) == 1
     assert fig.get_size_inches()[1] < 6.0  # one row high, not two
 
 

@@ -6,7 +6,7 @@ reproduce smoke runs are checked by tests/studies/test_category.py and test_repr
 folders their fixtures already wrote. A dictionary entry may be an fnmatch pattern (a file
 ``sweep_*.csv`` or ``category_[ab]/optima.csv``, a column ``[AB][1-6]``): each written column must
 match exactly one entry. Files are named by the folder the user sees under ``results/`` (the
-study's default ``--out``, ``studies._common.default_out``), JSON keys by their dotted path.
+study's default ``--out``, ``studies.cli.default_out``), JSON keys by their dotted path.
 """
 import fnmatch
 import importlib
@@ -20,7 +20,8 @@ from tests.studies._columns import check_folder, dictionary, entries, json_keys,
 
 import studies
 from studies import cases, category, limit_cycles, paper, sweep
-from studies._common import default_out, strict_json
+from studies.atomic import strict_json
+from studies.cli import default_out
 
 
 def test_patterns_match_what_they_should():
@@ -33,6 +34,8 @@ def test_patterns_match_what_they_should():
     assert not len(entries(d, "category_c/optima.csv"))
     cols = set(entries(d, "category_b/table_iv.csv").column)
     assert any(fnmatch.fnmatchcase("B6", c) for c in cols) and not any(fnmatch.fnmatchcase("C1", c) for c in cols)
+    # a C_in outside Table IV names its column category@C_in (studies.paper.case_name)
+    assert [c for c in cols if fnmatch.fnmatchcase(paper.case_name("B", 40.0), c)] == ["[AB]@C_in=*"]
 
 
 def test_dictionary_is_well_formed():

@@ -1,4 +1,5 @@
-"""studies._common: --reading and --set turned into Conventions and Analysis, and their one-line errors."""
+"""studies.cli, records and atomic: --reading and --set turned into Conventions and Analysis, the output
+folder's fingerprint and run record, the atomic writers; the one-line errors."""
 import json
 import math
 import subprocess
@@ -10,24 +11,24 @@ import pytest
 from dynamics import Conventions
 from dynamics.conventions import READINGS
 from ocp.analysis import Analysis, reading
-from studies import _common, cases, category_a, category_b, limit_cycles, reproduce, sweep
+from studies import atomic, cases, category_a, category_b, cli, limit_cycles, records, reproduce, sweep
 
 
 def _conventions(*argv):
-    parser = _common.make_parser("x", "test")
-    return _common.conventions_from_args(parser, parser.parse_args(list(argv)))
+    parser = cli.make_parser("x", "test")
+    return cli.conventions_from_args(parser, parser.parse_args(list(argv)))
 
 
 def _both(*argv):
-    parser = _common.make_parser("x", "test")
+    parser = cli.make_parser("x", "test")
     args = parser.parse_args(list(argv))
-    return _common.conventions_from_args(parser, args), _common.analysis_from_args(parser, args)
+    return cli.conventions_from_args(parser, args), cli.analysis_from_args(parser, args)
 
 
 def test_default_is_the_paper_implied_reading():
     assert _conventions() == Conventions() == Conventions.reading("paper-implied")
     assert _both() == reading("paper-implied") == (Conventions(), Analysis())
-    parser = _common.make_parser("x", "test")
+    parser = cli.make_parser("x", "test")
     assert set(parser._option_string_actions["--reading"].choices) == set(READINGS)
 
 
@@ -112,7 +113,7 @@ def test_run_record_has_the_conventions_the_analysis_and_their_reading(tmp_path)
     for (conv, an), name in ((reading("paper-implied"), "paper-implied"), (reading("literal"), "literal"),
                              ((Conventions(), Analysis(lift_wings=1)), "custom"),
                              ((Conventions.reading("literal"), Analysis()), "custom")):
-        _common.write_run_record(tmp_path, "x", conventions=conv, analysis=an, started=0.0)
+        records.write_run_record(tmp_path, "x", conventions=conv, analysis=an, started=0.0)
         record = json.loads((tmp_path / "run.json").read_text())
         assert record["reading"] == name
         assert record["conventions"] == json.loads(json.dumps(conv.as_dict()))
@@ -122,7 +123,7 @@ def test_run_record_has_the_conventions_the_analysis_and_their_reading(tmp_path)
 
 # --- output folders ---------------------------------------------------------------------
 def _parsed(*argv, study="x"):
-    parser = _common.make_parser(study, "test")
+    parser = cli.make_parser(study, "test")
     return parser, parser.parse_args(list(argv))
 
 
@@ -135,22 +136,22 @@ def test_a_quick_run_defaults_to_its_own_folder():
 def test_same_settings_may_write_again_other_settings_need_force(tmp_path, capsys):
     out = tmp_path / "out"
     parser, args = _parsed("--out", str(out))
-    assert _common.prepare_out(parser, args, "x", Conventions(), {"c_in": [21.0]}) == out
-    record = json.loads((out / _common.FINGERPRINT).read_text())
+    assert records.prepare_out(parser, args, "x", Conventions(), {"c_in": [21.0]}) == out
+    record = json.loads((out / records.FINGERPRINT).read_text())
     assert record["study"] == "x" and record["quick"] is False and record["options"] == {"c_in": [21.0]}
     assert record["conventions"] == json.loads(json.dumps(Conventions().as_dict()))
-    assert record["package_version"] == _common.package_version()
-    _common.prepare_out(parser, args, "x", Conventions(), {"c_in": [21.0]})  # a resume
+    assert record["package_version"] == records.package_version()
+    records.prepare_out(parser, args, "x", Conventions(), {"c_in": [21.0]})  # a resume
     assert args.replaced is False
     with pytest.raises(SystemExit) as err:
-        _common.prepare_out(parser, args, "x", Conventions(), {"c_in": [19.0]})
+        records.prepare_out(parser, args, "x", Conventions(), {"c_in": [19.0]})
     assert err.value.code == 2
     line = capsys.readouterr().err.strip()
     assert "\n" not in line and "options.c_in: [21.0] there, [19.0] here" in line and "--force" in line
     parser, forced = _parsed("--out", str(out), "--force")
-    _common.prepare_out(parser, forced, "x", Conventions(), {"c_in": [19.0]})
+    records.prepare_out(parser, forced, "x", Conventions(), {"c_in": [19.0]})
     assert forced.replaced is True
-    assert json.loads((out / _common.FINGERPRINT).read_text())["options"] == {"c_in": [19.0]}
+    assert json.loads((out / records.FINGERPRINT).read_text())["options"] == {"c_in": [19.0]}
 
 
 
@@ -160,10 +161,28 @@ def test_the_run_record_lists_what_the_run_wrote(tmp_path):
     import os
     os.utime(tmp_path / "old.csv", (time.time() - 3600, time.time() - 3600))  # an hour old: not this run's
     started = time.perf_counter()
-    _common.write_csv(__import__("pandas").DataFrame({"a": [1]}), tmp_path / "table.csv", index=False)
-    (tmp_path / _common.FINGERPRINT).write_text("{}")
-    _common.write_run_record(tmp_path, "x", conventions=Conventions(), started=started)
+    atomic.write_csv(__import__("pandas").DataFrame({"a": [1]}), tmp_path / "table.csv", index=False)
+    (tmp_path / records.FINGERPRINT).write_text("{}")
+    records.write_run_record(tmp_path, "x", conventions=Conventions(), started=started)
     assert json.loads((tmp_path / "run.json").read_text())["files"] == ["table.csv"]
+
+
+@pytest.mark.parametrize("files", [3, "table.csv", {"table.csv": 1}, None])
+def test_a_run_record_whose_files_is_not_a_list_names_none(tmp_path, files):
+    """A damaged run.json (``files`` not a list) neither stops the next run at its end nor makes
+    --force delete anything it names."""
+    import os
+    import time
+    (tmp_path / "run.json").write_text(json.dumps({"files": files}))
+    (tmp_path / "table.csv").write_text("a\n1\n")
+    os.utime(tmp_path / "table.csv", (time.time() - 3600, time.time() - 3600))  # an earlier run's
+    assert records._remove_recorded_outputs(tmp_path) == ["run.json"]
+    assert (tmp_path / "table.csv").is_file()
+    (tmp_path / "run.json").write_text(json.dumps({"files": files}))
+    started = time.perf_counter()
+    atomic.write_csv(__import__("pandas").DataFrame({"a": [1]}), tmp_path / "new.csv", index=False)
+    recorded = records.write_run_record(tmp_path, "x", conventions=Conventions(), started=started)
+    assert recorded == json.loads((tmp_path / "run.json").read_text())["files"] == ["new.csv"]
 
 
 def test_force_over_other_settings_removes_the_earlier_runs_outputs_first(tmp_path):
@@ -171,16 +190,16 @@ def test_force_over_other_settings_removes_the_earlier_runs_outputs_first(tmp_pa
     file the old record does not name (the user's) stays."""
     out = tmp_path / "out"
     parser, args = _parsed("--out", str(out))
-    _common.prepare_out(parser, args, "x", Conventions(), {"c_in": [21.0]})
+    records.prepare_out(parser, args, "x", Conventions(), {"c_in": [21.0]})
     (out / "optima.csv").write_text("old\n")
     (out / "notes.txt").write_text("mine\n")
     (out / "run.json").write_text(json.dumps({"files": ["optima.csv", "../escape.csv"]}))
     (tmp_path / "escape.csv").write_text("outside\n")
     parser, same = _parsed("--out", str(out))
-    _common.prepare_out(parser, same, "x", Conventions(), {"c_in": [21.0]})  # same settings: kept
+    records.prepare_out(parser, same, "x", Conventions(), {"c_in": [21.0]})  # same settings: kept
     assert (out / "optima.csv").is_file() and (out / "run.json").is_file()
     parser, forced = _parsed("--out", str(out), "--force")
-    _common.prepare_out(parser, forced, "x", Conventions(), {"c_in": [19.0]})
+    records.prepare_out(parser, forced, "x", Conventions(), {"c_in": [19.0]})
     assert not (out / "optima.csv").exists() and not (out / "run.json").exists()
     assert (out / "notes.txt").read_text() == "mine\n" and (tmp_path / "escape.csv").is_file()
 
@@ -191,34 +210,9 @@ def test_out_that_cannot_hold_results_is_refused_and_nothing_is_left(tmp_path, c
                        (Path("/proc/wingbeat-x/y"), "cannot write")):
         parser, args = _parsed("--out", str(out))
         with pytest.raises(SystemExit):
-            _common.prepare_out(parser, args, "x", None, {})
+            records.prepare_out(parser, args, "x", None, {})
         assert words in capsys.readouterr().err
     assert a_file.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["f"]
-
-
-BEFORE_THE_SPLIT = {
-    "atomic": ("atomic_path", "atomic_write_text", "save_figure", "strict_json", "write_csv"),
-    "cli": ("C_IN_MAX", "DEFAULT_READING", "INTERRUPTED", "StudyParser", "analysis_from_args", "check_c_in",
-            "check_positive", "check_workers", "conventions_from_args", "default_out", "make_parser", "out_folder",
-            "run_main", "spec_from_args"),
-    "records": ("FINGERPRINT", "LOCK", "RESULT_MARKERS", "check_out", "fingerprint", "fingerprint_differences",
-                "legacy_model_fields", "lock_out", "model_fields", "package_version", "prepare_out", "same_model",
-                "write_run_record", "written_since"),
-}
-"""The public names of studies/_common.py before it was split, by the module that holds each now."""
-
-
-def test_common_still_gives_every_name_it_had_as_the_new_modules_object():
-    import importlib
-
-    assert sorted(_common.__all__) == sorted(n for names in BEFORE_THE_SPLIT.values() for n in names)
-    for module, names in BEFORE_THE_SPLIT.items():
-        home = importlib.import_module(f"studies.{module}")
-        for name in names:
-            # the same object, not a copy: a lock taken through one is held through the other
-            assert getattr(_common, name) is getattr(home, name), name
-            if callable(getattr(home, name)):
-                assert getattr(home, name).__module__ == home.__name__, name
 
 
 def test_atomic_writes_replace_whole_or_leave_the_old_file(tmp_path):
@@ -226,16 +220,16 @@ def test_atomic_writes_replace_whole_or_leave_the_old_file(tmp_path):
     from matplotlib.figure import Figure
 
     path = tmp_path / "a.json"
-    _common.atomic_write_text(path, "old")
-    with pytest.raises(RuntimeError), _common.atomic_path(path) as tmp:
+    atomic.atomic_write_text(path, "old")
+    with pytest.raises(RuntimeError), atomic.atomic_path(path) as tmp:
         tmp.write_text("half")
         raise RuntimeError("crash while writing")
     assert path.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["a.json"]
-    _common.atomic_write_text(path, "new")
+    atomic.atomic_write_text(path, "new")
     assert path.read_text() == "new"
-    _common.write_csv(pd.DataFrame({"a": [1]}), tmp_path / "t.csv", index=False)
+    atomic.write_csv(pd.DataFrame({"a": [1]}), tmp_path / "t.csv", index=False)
     assert (tmp_path / "t.csv").read_text() == "a\n1\n"
-    _common.save_figure(Figure(), tmp_path / "f.png")  # no pyplot, no backend chosen
+    atomic.save_figure(Figure(), tmp_path / "f.png")  # no pyplot, no backend chosen
     assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
@@ -246,15 +240,15 @@ def test_insect_defaults_to_the_fruit_fly_and_makes_the_spec():
 
     parser, args = _parsed()
     assert args.insect == "fruit_fly"
-    assert _common.spec_from_args(parser, args) == ModelSpec()
+    assert cli.spec_from_args(parser, args) == ModelSpec()
     for name in insects.names():
         parser, args = _parsed("--insect", name, "--reading", "literal")
-        spec = _common.spec_from_args(parser, args)
+        spec = cli.spec_from_args(parser, args)
         assert spec == ModelSpec(Conventions.reading("literal"), insects.get(name)) and spec.insect == name
 
 
 def test_unknown_insect_is_one_line_and_exit_2(capsys):
-    parser = _common.make_parser("x", "test")
+    parser = cli.make_parser("x", "test")
     with pytest.raises(SystemExit) as err:
         parser.parse_args(["--insect", "dragon"])
     assert err.value.code == 2
@@ -268,19 +262,19 @@ def test_fingerprint_and_run_record_name_the_insect_and_its_numbers(tmp_path):
     from dynamics import ModelSpec, insects
 
     spec = ModelSpec.for_insect("hawkmoth")
-    record = _common.fingerprint("x", True, spec, {})
+    record = records.fingerprint("x", True, spec, {})
     assert record["insect"] == "hawkmoth" and record["morphology"] == spec.to_dict()["morphology"]
     assert record["conventions"] == json.loads(json.dumps(Conventions().as_dict()))
     # Conventions alone mean the fruit fly under them
-    assert _common.fingerprint("x", True, Conventions(), {})["insect"] == "fruit_fly"
-    _common.write_run_record(tmp_path, "x", spec=spec, started=0.0)
+    assert records.fingerprint("x", True, Conventions(), {})["insect"] == "fruit_fly"
+    records.write_run_record(tmp_path, "x", spec=spec, started=0.0)
     run = json.loads((tmp_path / "run.json").read_text())
     assert run["insect"] == "hawkmoth" and run["model_digest"] == spec.digest()
     assert run["morphology"] == json.loads(json.dumps(asdict(insects.get("hawkmoth"))))
     assert run["morphology"]["source"].startswith("Manduca sexta")
-    assert _common.same_model(run, spec) and not _common.same_model(run, ModelSpec())
+    assert records.same_model(run, spec) and not records.same_model(run, ModelSpec())
     with pytest.raises(ValueError, match="not two different models"):
-        _common.write_run_record(tmp_path, "x", spec=spec, conventions=Conventions.reading("literal"), started=0.0)
+        records.write_run_record(tmp_path, "x", spec=spec, conventions=Conventions.reading("literal"), started=0.0)
 
 
 def test_a_folder_of_another_insect_is_refused_and_an_old_fingerprint_is_the_fruit_fly(tmp_path, capsys):
@@ -288,21 +282,21 @@ def test_a_folder_of_another_insect_is_refused_and_an_old_fingerprint_is_the_fru
 
     out = tmp_path / "out"
     parser, args = _parsed("--out", str(out))
-    _common.prepare_out(parser, args, "x", ModelSpec(), {"c_in": [21.0]})
+    records.prepare_out(parser, args, "x", ModelSpec(), {"c_in": [21.0]})
     with pytest.raises(SystemExit) as err:
-        _common.prepare_out(parser, args, "x", ModelSpec.for_insect("bumblebee"), {"c_in": [21.0]})
+        records.prepare_out(parser, args, "x", ModelSpec.for_insect("bumblebee"), {"c_in": [21.0]})
     assert err.value.code == 2
     line = capsys.readouterr().err.strip()
     assert "insect: \"fruit_fly\" there, \"bumblebee\" here" in line
     # a fingerprint written before --insect existed records no morphology: it was the fruit fly's
-    old = json.loads((out / _common.FINGERPRINT).read_text())
+    old = json.loads((out / records.FINGERPRINT).read_text())
     del old["insect"], old["morphology"]
-    (out / _common.FINGERPRINT).write_text(json.dumps(old))
-    _common.prepare_out(parser, args, "x", ModelSpec(), {"c_in": [21.0]})
+    (out / records.FINGERPRINT).write_text(json.dumps(old))
+    records.prepare_out(parser, args, "x", ModelSpec(), {"c_in": [21.0]})
     assert args.replaced is False
-    (out / _common.FINGERPRINT).write_text(json.dumps(old))
+    (out / records.FINGERPRINT).write_text(json.dumps(old))
     with pytest.raises(SystemExit):
-        _common.prepare_out(parser, args, "x", ModelSpec.for_insect("robobee"), {"c_in": [21.0]})
+        records.prepare_out(parser, args, "x", ModelSpec.for_insect("robobee"), {"c_in": [21.0]})
     assert "robobee" in capsys.readouterr().err
 
 

@@ -1,5 +1,5 @@
-"""Issue 24: Ctrl-C stops a study with exit status 130 and one line, keeping what was finished;
-one writer per results folder (an OS lock, ``studies._common.lock_out``), a second run into a
+"""Ctrl-C stops a study with exit status 130 and one line, keeping what was finished;
+one writer per results folder (an OS lock, ``studies.records.lock_out``), a second run into a
 running one's folder is refused with exit 2 naming it and changes nothing there."""
 import os
 import random
@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from ocp import interrupt
-from studies import _common
+from studies import cli, records
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -24,7 +24,7 @@ def test_run_main_maps_keyboard_interrupt_to_130_and_one_line(capsys):
     def main(argv):
         raise KeyboardInterrupt
 
-    assert _common.run_main(main, []) == _common.INTERRUPTED == 130
+    assert cli.run_main(main, []) == cli.INTERRUPTED == 130
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].endswith("interrupted; the results folder keeps what was finished")
 
@@ -34,9 +34,9 @@ def test_run_main_takes_an_error_after_a_swallowed_interrupt_for_the_interrupt(c
         interrupt.note_interrupt()  # Ctrl-C inside CasADi, which raised its own error for it
         raise RuntimeError("CVode returned CV_RHSFUNC_FAIL")
 
-    assert _common.run_main(main, []) == 130
+    assert cli.run_main(main, []) == 130
     assert "interrupted" in capsys.readouterr().err
-    assert _common.run_main(lambda argv: 0, []) == 0  # an interrupt handled before does not count
+    assert cli.run_main(lambda argv: 0, []) == 0  # an interrupt handled before does not count
 
 
 def _default_sigint():
@@ -45,8 +45,10 @@ def _default_sigint():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _snapshot(folder: Path) -> dict:
-    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+def _snapshot(folder: Path, dot_files: bool = True) -> dict:
+    """File name -> bytes of every file in ``folder``; ``dot_files=False``: the result files only
+    (.lock holds the last writer's pid by design)."""
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if dot_files or not p.name.startswith(".")}
 
 
 def _interrupted_at_refinement(cmd) -> tuple[int, str]:
@@ -86,7 +88,7 @@ def test_sigint_during_the_shooting_refinement_exits_130_and_writes_no_optima(tm
 HOLDER = textwrap.dedent("""
     import sys, time
     from pathlib import Path
-    from studies._common import lock_out
+    from studies.records import lock_out
     assert lock_out(Path(sys.argv[1]), "python -m studies.holder --test") is None
     print("locked", flush=True)
     time.sleep(120)
@@ -94,12 +96,12 @@ HOLDER = textwrap.dedent("""
 
 
 def test_lock_out_is_held_once_per_process_and_a_probe_changes_nothing(tmp_path):
-    assert _common.lock_out(tmp_path, "x", probe=True) is None
+    assert records.lock_out(tmp_path, "x", probe=True) is None
     assert list(tmp_path.iterdir()) == []  # nothing to hold: no lock file made
-    assert _common.lock_out(tmp_path, "first") is None
-    assert _common.lock_out(tmp_path, "again") is None  # this process's already
-    assert (tmp_path / _common.LOCK).read_text() == f"pid {os.getpid()}: first\n"
-    assert _common.LOCK not in _common.RESULT_MARKERS and _common.LOCK.startswith(".")
+    assert records.lock_out(tmp_path, "first") is None
+    assert records.lock_out(tmp_path, "again") is None  # this process's already
+    assert (tmp_path / records.LOCK).read_text() == f"pid {os.getpid()}: first\n"
+    assert records.LOCK not in records.RESULT_MARKERS and records.LOCK.startswith(".")
 
 
 def test_a_run_into_a_locked_folder_is_refused_naming_the_holder_then_goes_through(tmp_path):
@@ -125,39 +127,24 @@ def test_a_run_into_a_locked_folder_is_refused_naming_the_holder_then_goes_throu
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert (out / "table_ii.csv").is_file() and (out / "fingerprint.json").is_file()
-    assert "python -m studies.cases --quick --out" in (out / _common.LOCK).read_text()  # the last writer
+    assert "python -m studies.cases --quick --out" in (out / records.LOCK).read_text()  # the last writer
 
 
 # --- Ctrl-C during the final writes: all of them, then exit 130 -----------------------------
-@pytest.fixture
-def sigint_handled():
-    """Python's own SIGINT handler with ocp.interrupt's over it (a background job has SIGINT ignored)."""
-    before = signal.getsignal(signal.SIGINT)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    interrupt.install()
-    yield
-    signal.signal(signal.SIGINT, before)
-
-
-def test_a_sigint_between_two_final_writes_lets_both_happen_then_exits_130(tmp_path, capsys, sigint_handled):
+def test_a_sigint_between_two_final_writes_lets_both_happen_then_exits_130(tmp_path, capsys, sigint_handled,
+                                                                             signal_self):
     def main(argv):
         with interrupt.deferred_interrupt():
             (tmp_path / "optima.csv").write_text("new\n")
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)  # the handler has run: without the block KeyboardInterrupt would be raised here
+            signal_self()  # the handler has run: without the block KeyboardInterrupt would be raised here
             (tmp_path / "summary.json").write_text("new\n")
         (tmp_path / "after.txt").write_text("never\n")
         return 0
 
-    assert _common.run_main(main, []) == 130
+    assert cli.run_main(main, []) == 130
     assert sorted(p.name for p in tmp_path.iterdir()) == ["optima.csv", "summary.json"]
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].endswith("interrupted; the results folder keeps what was finished")
-
-
-def _results(folder: Path) -> dict:
-    """Every result file's bytes; dot-files aside (.lock holds the last writer's pid by design)."""
-    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if not p.name.startswith(".")}
 
 
 @pytest.mark.slow
@@ -170,12 +157,12 @@ def test_sigint_during_a_rerun_keeps_the_previous_results_byte_for_byte(tmp_path
     cmd = [sys.executable, "-u", "-m", "studies.category_b", "--quick", "--c-in", "21", "--out", str(out)]
     first = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=900, preexec_fn=_default_sigint)
     assert first.returncode == 0, first.stderr
-    before = _results(out)
+    before = _snapshot(out, dot_files=False)
     assert {"fingerprint.json", "optima.csv", "summary.json", "table_iv.csv", "kinematics.csv", "run.json",
             "fig8_optima.png", "fig9_wing.png"} <= set(before)
     code, err = _interrupted_at_refinement(cmd)
     assert code == 130, err
-    assert _results(out) == before
+    assert _snapshot(out, dot_files=False) == before
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [".lock"]
     # Ctrl-C as the final writes begin (optima.csv replaced: a new inode, its bytes may be the same):
     # they all happen, then exit 130, so every result file is this run's
@@ -194,7 +181,7 @@ def test_sigint_during_a_rerun_keeps_the_previous_results_byte_for_byte(tmp_path
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == \
         "python -m studies.category_b: interrupted; the results folder keeps what was finished"
-    assert sorted(_results(out)) == sorted(before)
+    assert sorted(_snapshot(out, dot_files=False)) == sorted(before)
     assert [name for name, ino in inodes.items() if (out / name).stat().st_ino == ino] == []
 
 

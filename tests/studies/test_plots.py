@@ -8,10 +8,11 @@ import ast
 import os
 import subprocess
 import sys
-from importlib import resources
-from pathlib import Path
 
-ROOT = Path(str(resources.files("studies")))
+from tests._imports import imported_modules, package_folder, package_modules
+from tests.studies._figures import PNG_MAGIC
+
+ROOT = package_folder("studies")
 
 
 def backend_uses(source: str) -> list[str]:
@@ -28,31 +29,6 @@ def backend_uses(source: str) -> list[str]:
               and isinstance(node.func.value, ast.Name) and node.func.value.id in ("matplotlib", "mpl")):
             found.append(f"line {node.lineno}: {node.func.value.id}.use(...)")
     return sorted(found, key=lambda s: int(s.split()[1].rstrip(":")))
-
-
-def module_imports(path: Path, name: str, is_package: bool) -> set[str]:
-    """The modules that ``name`` imports when it is imported: module-level imports only (a
-    function's import or an ``if TYPE_CHECKING:`` block does not run then)."""
-    package = name.split(".") if is_package else name.split(".")[:-1]
-    out = set()
-    for node in ast.parse(path.read_text()).body:
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            base = package[:len(package) - (node.level - 1)] if node.level else []
-            module = ".".join(base + (node.module.split(".") if node.module else []))
-            out.add(module)
-            out |= {f"{module}.{a.name}" for a in node.names}  # ``from . import paper``: a module
-    return out
-
-
-def studies_modules() -> dict[str, tuple[Path, bool]]:
-    mods = {}
-    for path in sorted(ROOT.rglob("*.py")):
-        parts = ["studies", *path.relative_to(ROOT).with_suffix("").parts]
-        is_package = parts[-1] == "__init__"
-        mods[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
-    return mods
 
 
 def first_cycle(graph: dict[str, set[str]]) -> list[str]:
@@ -92,9 +68,10 @@ def test_no_study_imports_pyplot_or_switches_the_backend():
 
 
 def test_the_studies_import_no_module_of_theirs_in_a_cycle():
-    mods = studies_modules()
+    mods = {name: (path, is_package) for name, path, is_package in package_modules(ROOT, "studies")}
     assert {"studies.cli", "studies.records", "studies.atomic", "studies.plots.cases"} <= set(mods)
-    graph = {n: {d for d in module_imports(p, n, pkg) if d in mods and d != n} for n, (p, pkg) in mods.items()}
+    graph = {n: {d for d in imported_modules(p.read_text(), n, pkg, at_import=True) if d in mods and d != n}
+             for n, (p, pkg) in mods.items()}
     # the split's layering: atomic imports no study module, records only atomic, cli only records
     assert graph["studies.atomic"] == set()
     assert graph["studies.records"] == {"studies.atomic"}
@@ -125,4 +102,4 @@ print(len(names), "matplotlib.pyplot" in sys.modules, matplotlib.rcParams._get_b
     assert int(n) >= 20  # every study module was imported, figure modules included
     assert pyplot_loaded == "False"
     assert backend == "None"  # matplotlib.use("Agg") at import made this "agg"
-    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "f.png").read_bytes()[:8] == PNG_MAGIC

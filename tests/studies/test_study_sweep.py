@@ -16,6 +16,7 @@ from ocp.simulate.rk4 import SweepOptions, SweepSimulator
 from studies.regions import classify_regions
 from studies import paper
 from studies.sweep import QUICK_SHOOTING, main
+from tests.studies._figures import PNG_MAGIC
 
 TWO_CASES = ["--k-r", "8", "8", "1", "--k-d", "70", "1410", "1340"]
 """A 1 x 2 map (k_r = 8; k_d = 70, 1410): the smallest one that gives both of two workers a case."""
@@ -255,15 +256,12 @@ def synthetic_map(L_offset=0.0):
 
 @pytest.fixture(scope="module")
 def figure4(tmp_path_factory):
-    import matplotlib
-
-    matplotlib.use("Agg")
     from studies.sweep import figure
 
     df, reps, shares = synthetic_map()
     path = tmp_path_factory.mktemp("fig4") / "figure4.png"
     fig = figure(df, reps, shares, path)
-    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert path.read_bytes()[:8] == PNG_MAGIC
     return fig, reps
 
 
@@ -319,9 +317,6 @@ def test_figure4_legend_shows_the_l1_contour_as_drawn(figure4):
 
 
 def test_figure4_without_an_l1_contour_says_so(tmp_path):
-    import matplotlib
-
-    matplotlib.use("Agg")
     from studies.sweep import figure
 
     df, reps, shares = synthetic_map(L_offset=-0.9)  # L < 1 everywhere

@@ -47,7 +47,7 @@ def test_peer_peak_pitch_is_reproduced_within_two_degrees():
     rows = v.peer_reproduction(quick=True)
     assert rows[0]["reference"] == pytest.approx(70.67, abs=0.01)
     for r in rows:
-        assert r["status"] == "ok" and r["within_tolerance"], r
+        assert str(r["outcome"]) == "ok" and r["within_tolerance"], r
     assert len([r for r in rows if r["quantity"].startswith("Fig. 6a")]) >= 3
 
 
