@@ -118,6 +118,7 @@ class SweepSimulator(Simulator):
         self._batch_fns = {}  # and its map over a block of each size
         integrator = "idas" if o.scheme == "idas" else "cvodes"
         super().__init__(model, replace(o.shooting, integrator=integrator))
+        self.scheme_name = o.scheme
 
     def _build_integrator(self) -> ca.Function:
         o = self.sweep_options

@@ -141,6 +141,9 @@ class SimulationResult:
         Extremes of theta over the averaged wingbeats [rad].
     fourier : dict of FourierSeries
         Fits of phi, psi, theta over the averaged wingbeats.
+    integrator : str
+        The scheme that integrated it: "cvodes", "idas" or, for ``ocp.simulate.rk4.SweepSimulator``,
+        "rk4".
     """
 
     params: dict
@@ -199,6 +202,7 @@ class Simulator:
         self.model = model or build_model()
         self.options = options or ShootingOptions()
         o = self.options
+        self.scheme_name = o.integrator  # what results record as their integrator
         n = o.n_wingbeats * o.samples_per_wingbeat
         self.t = np.linspace(0.0, o.n_wingbeats, n + 1)
         self._integrator = self._build_integrator()
@@ -242,12 +246,12 @@ class Simulator:
         except RuntimeError as err:
             msg = str(err).strip().splitlines()[-1] if str(err).strip() else "integrator error"
             return SimulationResult(params, f"failed: {msg}", message=str(err),
-                                    wall_time=time.perf_counter() - tic, integrator=o.integrator)
+                                    wall_time=time.perf_counter() - tic, integrator=self.scheme_name)
         wall = time.perf_counter() - tic
         x = np.hstack([x0[:, None], np.array(sol["xf"])])
         quad = np.hstack([np.zeros((3, 1)), np.array(sol["qf"])])
         stats = {k: v for k, v in self._integrator.stats().items() if isinstance(v, (int, float, bool, str))}
-        res = SimulationResult(params, "ok", t=self.t, x=x, wall_time=wall, integrator=o.integrator, stats=stats)
+        res = SimulationResult(params, "ok", t=self.t, x=x, wall_time=wall, integrator=self.scheme_name, stats=stats)
         i0 = (o.n_wingbeats - o.n_average) * o.samples_per_wingbeat
         left = outside_range(self.t, x, i0)
         if left:

@@ -139,3 +139,14 @@ def test_run_many_refuses_bad_input_before_integrating():
         sim.run_many([(33.92, -1, 1410, 21)])
     with pytest.raises(ValueError, match="batch"):
         sim.run_many(BATCH_CASES[:1], batch=0)
+
+
+def test_a_transient_records_the_scheme_that_integrated_it():
+    from dynamics import build_model
+    from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+    from ocp.simulate.shooting import ShootingOptions
+    sh = ShootingOptions(n_wingbeats=2, n_average=1, samples_per_wingbeat=20)
+    model = build_model()
+    p = dict(k_s=33.92, k_r=6.0, k_d=1000.0, C_in=21.0)
+    assert SweepSimulator(model, SweepOptions(scheme="rk4", shooting=sh)).run(**p).integrator == "rk4"
+    assert SweepSimulator(model, SweepOptions(scheme="cvodes", shooting=sh)).run(**p).integrator == "cvodes"
