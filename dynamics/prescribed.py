@@ -144,6 +144,15 @@ class Prescription:
         return cls(tuple(angles.items()), source)
 
     @classmethod
+    def held(cls, *angles, source: str = "") -> "Prescription":
+        """The named angles held at zero at all times (a constraint, the limit of an infinitely stiff
+        spring): e.g. ``Prescription.held("theta")``, a wing without deviation."""
+        if not angles:
+            raise ValueError(f"Prescription.held needs at least one angle among {ANGLES}")
+        return cls(tuple((a, AngleSeries(0.0, (), ())) for a in angles),
+                   source or f"{', '.join(angles)} held at 0")
+
+    @classmethod
     def from_samples(cls, t, angles: dict, n_harmonics: int = 20, source: str = "") -> "Prescription":
         """Least-squares Fourier series (period 1) of periodic samples.
 

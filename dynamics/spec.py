@@ -1,4 +1,4 @@
-"""The model spec: what makes a model (its conventions and its morphology) as one object.
+"""The model spec: what makes a model (its conventions, its morphology and any prescribed angles) as one object.
 
 A :class:`ModelSpec` is what every study, worker and cache receives instead of a built
 model: it is small, frozen, hashable and picklable, it serializes to JSON data and back
@@ -17,6 +17,7 @@ from . import insects
 from .conventions import Conventions
 from .model import Model, build_model
 from .morphology import Morphology
+from .prescribed import Prescription
 
 
 def _morphology_dict(morph: Morphology) -> dict:
@@ -26,7 +27,7 @@ def _morphology_dict(morph: Morphology) -> dict:
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """The conventions and morphology of one model.
+    """The conventions and morphology of one model, and the angles it prescribes.
 
     Attributes
     ----------
@@ -34,10 +35,15 @@ class ModelSpec:
         Every open modelling choice (default ``Conventions()``, the paper-implied reading).
     morphology : Morphology
         Wing and body (default ``Morphology.fruit_fly()``, Table I).
+    prescription : dynamics.prescribed.Prescription or None
+        Angles given as functions of time (``build_model(prescribed=...)``), e.g. the deviation
+        held at zero (``Prescription.held("theta")``); None (default): every angle passive. A
+        spec without one serializes and hashes as it did before the field existed.
     """
 
     conventions: Conventions = field(default_factory=Conventions)
     morphology: Morphology = field(default_factory=Morphology.fruit_fly)
+    prescription: Prescription | None = None
 
     def __post_init__(self):
         if not isinstance(self.conventions, Conventions):
@@ -46,6 +52,9 @@ class ModelSpec:
         if not isinstance(self.morphology, Morphology):
             raise TypeError(f"ModelSpec.morphology must be a dynamics.Morphology, "
                             f"got {type(self.morphology).__name__}")
+        if self.prescription is not None and not isinstance(self.prescription, Prescription):
+            raise TypeError(f"ModelSpec.prescription must be a dynamics.prescribed.Prescription or None, "
+                            f"got {type(self.prescription).__name__}")
 
     @classmethod
     def default(cls) -> "ModelSpec":
@@ -62,7 +71,7 @@ class ModelSpec:
         if getattr(model, "symbolic", ()):
             raise ValueError(f"a model with symbolic morphology fields {tuple(model.symbolic)} has no ModelSpec; "
                              "build it with build_model(conventions, morphology) instead")
-        return cls(model.conventions, model.morphology)
+        return cls(model.conventions, model.morphology, model.prescription)
 
     @classmethod
     def for_insect(cls, name: str, conventions: Conventions | None = None) -> "ModelSpec":
@@ -70,12 +79,12 @@ class ModelSpec:
         return cls(conventions or Conventions(), insects.get(name))
 
     def with_(self, **changes) -> "ModelSpec":
-        """A copy with ``conventions`` and/or ``morphology`` replaced."""
+        """A copy with ``conventions``, ``morphology`` and/or ``prescription`` replaced."""
         return replace(self, **changes)
 
     def build(self) -> Model:
-        """``dynamics.build_model(self.conventions, self.morphology)``."""
-        return build_model(self.conventions, self.morphology)
+        """``dynamics.build_model(self.conventions, self.morphology, prescribed=self.prescription)``."""
+        return build_model(self.conventions, self.morphology, prescribed=self.prescription)
 
     @property
     def insect(self) -> str:
@@ -91,11 +100,14 @@ class ModelSpec:
         """JSON-ready data: ``{"conventions": {...}, "morphology": {...}, "insect": name}``.
 
         ``morphology`` holds the fields that take part in equality (not the ``source``
-        text); ``insect`` is :attr:`insect`, a label that :meth:`from_dict` does not need.
+        text); ``insect`` is :attr:`insect`, a label that :meth:`from_dict` does not need;
+        ``prescription`` (``Prescription.to_dict``) is there only when the spec has one.
         """
-        return json.loads(json.dumps({"conventions": self.conventions.as_dict(),
-                                      "morphology": _morphology_dict(self.morphology),
-                                      "insect": self.insect}))
+        data = {"conventions": self.conventions.as_dict(), "morphology": _morphology_dict(self.morphology),
+                "insect": self.insect}
+        if self.prescription is not None:
+            data["prescription"] = self.prescription.to_dict()
+        return json.loads(json.dumps(data))
 
     @classmethod
     def from_dict(cls, data: dict) -> "ModelSpec":
@@ -119,11 +131,15 @@ class ModelSpec:
         name = data.get("insect")
         if name in insects.names() and insects.get(name) == morph:
             morph = replace(morph, source=insects.get(name).source)
-        return cls(conv, morph)
+        presc = data.get("prescription")
+        return cls(conv, morph, None if presc is None else Prescription.from_dict(presc))
 
     def canonical_json(self) -> str:
-        """The conventions and morphology as JSON with sorted keys and no spaces (what :meth:`digest` hashes)."""
+        """The conventions, morphology and any prescription as JSON with sorted keys and no spaces
+        (what :meth:`digest` hashes); the prescription's ``source`` text is left out, as it is of its equality."""
         data = {"conventions": self.conventions.as_dict(), "morphology": _morphology_dict(self.morphology)}
+        if self.prescription is not None:
+            data["prescription"] = {k: v for k, v in self.prescription.to_dict().items() if k != "source"}
         return json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
     def digest(self) -> str:

@@ -81,6 +81,11 @@ EXTRA_FOURIER_ROWS = ("phi_base_harmonic", "psi_base_harmonic", "theta_base_harm
 """Further rows of our Fourier analysis (base frequency of each angle in drive harmonics)."""
 
 
+ABSENT_HARMONIC = 1e-9
+"""A deviation harmonic of at most this times the largest |angle| of the wingbeat is absent (a held
+angle, up to a solver's rounding): ``fourier_table`` gives its phase rows as NaN."""
+
+
 def wrap_deg(a):
     """Angle(s) wrapped to (-180, 180] [deg]."""
     a = np.asarray(a, dtype=float)
@@ -110,7 +115,8 @@ def fourier_table(t, x, basis: str = "sin", deviation_phase: str = "raw", n_harm
         TABLE_IV_ROWS and EXTRA_FOURIER_ROWS: constant terms, first-harmonic amplitudes,
         the deviation's base-harmonic amplitude [deg], gamma_phi1 and the offsets
         delta_psi = gamma_psi1 - gamma_phi1, delta_theta [deg, wrapped to (-180, 180]],
-        and each angle's base harmonic (1 = driving frequency).
+        and each angle's base harmonic (1 = driving frequency). A deviation with no harmonic
+        (:data:`ABSENT_HARMONIC`, e.g. held at 0) has NaN phase rows.
     """
     x = np.asarray(x, dtype=float)
     fits = {a: fit_fourier(t, np.degrees(x[i]), n_harmonics, basis) for a, i in ANGLE_ROWS.items()}
@@ -118,6 +124,8 @@ def fourier_table(t, x, basis: str = "sin", deviation_phase: str = "raw", n_harm
     g_phi = math.degrees(phi.phases[0])
     n_th = theta.base_harmonic
     g_th = math.degrees(theta.phases[n_th - 1])
+    if theta.amplitudes[n_th - 1] <= ABSENT_HARMONIC * float(np.max(np.abs(np.degrees(x[:3])))):
+        g_th = math.nan  # a held deviation has no phase (arctan2(0, 0) = 0 would give it -gamma_phi1)
     ref = g_phi if deviation_phase == "raw" else n_th * g_phi
     return {
         "phi_0_deg": phi.constant, "psi_0_deg": psi.constant, "theta_0_deg": theta.constant,

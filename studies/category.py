@@ -2,7 +2,8 @@
 
 ``python -m studies.category_a`` / ``python -m studies.category_b`` with
 ``[--out DIR] [--c-in 17 19 ...] [--quick] [--method {collocation,ga-nm,both}] [--min-lift V]
-[--other DIR] [--no-threshold] [--workers N] [--insect NAME]`` optimize every C_in (collocation: ``ocp.optimize.stiffness``; ga-nm:
+[--other DIR] [--no-threshold] [--workers N] [--insect NAME]`` (and for category A
+``--deviation {spring,held}``) optimize every C_in (collocation: ``ocp.optimize.stiffness``; ga-nm:
 ``ocp.optimize.baseline``) and write into DIR:
 
 - ``optima.csv``: ``ocp.optimize.problem.OPTIMA_COLUMNS`` then method, Floquet modulus, message,
@@ -21,6 +22,10 @@
   against wall time, the collocation optima as points at their solve time); a one-paragraph
   comparison is printed last.
 
+``--deviation held`` (category A) holds theta = 0 by a prescription (``dynamics.prescribed``)
+instead of the paper's stiff spring: the spring's infinitely stiff limit, with no deviation mode
+left to flutter. The rows then still report Table III's k_d, which acts on nothing.
+
 ``--workers N`` sets the processes of both methods (0: every core; default 1): the
 collocation optimizer's side-by-side Ipopt starts and checks, and the baseline's population.
 
@@ -37,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from dynamics.prescribed import Prescription
 from ocp.analysis import Analysis, reading_name
 from ocp.fourier import EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, fourier_table
 from ocp.interrupt import deferred_interrupt
@@ -55,6 +61,8 @@ from .records import prepare_out, same_model, write_run_record
 from .reproduction import line_fit
 
 METHODS = ("collocation", "ga-nm", "both")
+DEVIATION_MODES = ("spring", "held")
+"""Category A's ``--deviation``: the paper's stiff spring, or theta held at 0 by a prescription."""
 PAPER_C_IN_THRESHOLD = 16.8
 """Section IV: C_in >= 16.8 gives L >= 1 in category B."""
 EXTRA_COLUMNS = ("lift_active", "max_L", "L_diff", "PL_diff", "periodicity_residual", "residual_ok", "mesh",
@@ -465,6 +473,11 @@ def parse(category: str, argv):
                              "(default ~/.cache/wingbeat/nlp; safe to delete)")
     parser.add_argument("--no-threshold", action="store_true",
                         help="skip the search of the smallest C_in at which L >= min_lift is attainable")
+    if category == "A":
+        parser.add_argument("--deviation", choices=DEVIATION_MODES, default="spring",
+                            help="how category A suppresses deviation: 'spring' (default, the paper's: a stiff "
+                                 "spring, k_d fixed by Table III) or 'held' (theta = 0 at all times, a constraint: "
+                                 "the stiff spring's limit; k_d then acts on nothing)")
     args = parser.parse_args(argv)
     if args.c_in is not None:
         check_c_in(parser, args.c_in)
@@ -475,6 +488,8 @@ def parse(category: str, argv):
     if args.other is not None:
         check_other(parser, args.other)
     args.spec = spec_from_args(parser, args)  # Table III's bounds and C_in are the fruit fly's, whatever the insect
+    if getattr(args, "deviation", "spring") == "held":
+        args.spec = args.spec.with_(prescription=Prescription.held("theta", source="category A: deviation held at 0"))
     args.conventions = args.spec.conventions
     args.analysis = analysis_from_args(parser, args)
     args.amplitude_bound_rad = math.radians(args.amplitude_bound)
@@ -510,6 +525,9 @@ def main_for(category: str, argv=None) -> int:
     model = args.spec.build()
     options = stiffness_options(args.quick, args.workers, None if args.no_nlp_cache else "", args.analysis,
                                 args.amplitude_bound_rad)
+    if model.prescription is not None:
+        say(f"deviation held at 0 by a prescription (--deviation held): k_d = {paper.problem_args(category)['k_d_fixed']:g} "
+            f"in the rows acts on nothing")
     say(f"category {category}, reading {reading_name(model.conventions, args.analysis)}: building the collocation NLPs "
         f"({options.collocation.describe()}) ...")
     optimizer = StiffnessOptimizer(category, model, options, min_lift=args.min_lift, **paper.problem_args(category))

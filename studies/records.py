@@ -52,13 +52,18 @@ def model_fields(model) -> dict:
 
     ``model`` is a ``dynamics.ModelSpec``, or ``Conventions`` (with the fruit fly), or None
     (every entry None). The morphology is its fields that take part in equality (the
-    ``source`` text is left out, so that a reworded citation is not another model).
+    ``source`` text is left out, so that a reworded citation is not another model). A spec that
+    prescribes angles adds ``prescription`` (without its ``source`` text); one that does not
+    records what it did before prescriptions could be given.
     """
     spec = _as_spec(model)
     if spec is None:
         return {"conventions": None, "insect": None, "morphology": None}
     d = spec.to_dict()
-    return {"conventions": d["conventions"], "insect": d["insect"], "morphology": d["morphology"]}
+    out = {"conventions": d["conventions"], "insect": d["insect"], "morphology": d["morphology"]}
+    if "prescription" in d:
+        out["prescription"] = {k: v for k, v in d["prescription"].items() if k != "source"}
+    return out
 
 
 def legacy_model_fields(record: dict) -> dict:
@@ -76,15 +81,20 @@ def legacy_model_fields(record: dict) -> dict:
 def same_model(record: dict, spec: ModelSpec) -> bool:
     """Whether a ``run.json`` or fingerprint ``record`` was made with the model ``spec``.
 
-    Compares the conventions and the morphology's numbers (not its ``source`` text; a record
-    without a morphology is the fruit fly's, :func:`legacy_model_fields`).
+    Compares the conventions, the morphology's numbers (not its ``source`` text; a record
+    without a morphology is the fruit fly's, :func:`legacy_model_fields`) and the prescribed
+    angles (a record without them prescribes none).
     """
     record = legacy_model_fields(record) if isinstance(record, dict) else {}
     mine = model_fields(spec)
     morph = record.get("morphology")
     if isinstance(morph, dict):  # a run.json records the source text too; it is not part of the model
         morph = {k: v for k, v in morph.items() if k != "source"}
-    return record.get("conventions") == mine["conventions"] and morph == mine["morphology"]
+    presc = record.get("prescription")
+    if isinstance(presc, dict):
+        presc = {k: v for k, v in presc.items() if k != "source"}
+    return (record.get("conventions") == mine["conventions"] and morph == mine["morphology"]
+            and presc == mine.get("prescription"))
 
 
 def package_version() -> str:
@@ -387,6 +397,8 @@ def write_run_record(out: Path, study: str, *, spec: ModelSpec | None = None, co
         "insect": spec.insect if spec is not None else None,
         "morphology": asdict(spec.morphology) if spec is not None else None,
         "model_digest": spec.digest() if spec is not None else None,
+        **({"prescription": spec.prescription.to_dict()} if spec is not None and spec.prescription is not None
+           else {}),
         "solver_options": solver_options,
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }

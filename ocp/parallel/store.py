@@ -49,13 +49,19 @@ def model_record(conventions: Conventions | ModelSpec | None = None, morphology:
 
 
 def same_model(a: dict | None, b: dict | None) -> bool:
-    """Whether two :func:`model_record` dicts are one model (their conventions and morphology).
+    """Whether two :func:`model_record` dicts are one model (their conventions, morphology and
+    prescribed angles, the latter without their ``source`` text; a record without them prescribes none).
 
     The ``insect`` label is not compared: records written before it existed have none.
     """
     if not (isinstance(a, dict) and isinstance(b, dict)):
         return False
-    return all(a.get(part) == b.get(part) for part in ("conventions", "morphology"))
+
+    def prescribed(record):
+        p = record.get("prescription")
+        return {k: v for k, v in p.items() if k != "source"} if isinstance(p, dict) else p
+
+    return all(a.get(part) == b.get(part) for part in ("conventions", "morphology")) and prescribed(a) == prescribed(b)
 
 
 def model_record_path(path: Path | str) -> Path:

@@ -67,6 +67,19 @@ def test_round_trip_and_freeing():
         p.freeing("theta")
 
 
+def test_held_angles_are_zero_series():
+    p = Prescription.held("theta", "psi")
+    assert p.angles == ("theta", "psi") and p.passive == ("phi",)
+    t = np.linspace(0, 1, 7)
+    for q in p.samples(t).values():
+        assert all(np.array_equal(np.broadcast_to(v, t.shape), np.zeros(7)) for v in q)
+    assert Prescription.from_dict(p.to_dict()) == p
+    with pytest.raises(ValueError, match="at least one angle"):
+        Prescription.held()
+    with pytest.raises(ValueError, match="must be among"):
+        Prescription.held("alpha")
+
+
 def test_inverse_of_a_free_model_gives_back_springs_and_input():
     model = build_model()
     x = np.array([0.3, 0.05, -0.4, 2.0, 0.3, -5.0])

@@ -104,3 +104,24 @@ def test_the_pitch_axis_choices_are_part_of_the_record_and_the_digest():
     assert len({s.digest() for s in specs} | {ModelSpec().digest()}) == 5
     for spec in specs:
         assert ModelSpec.from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
+
+
+def test_a_prescription_is_part_of_the_spec_and_only_when_given():
+    from dynamics.prescribed import Prescription
+    base = ModelSpec()
+    held = base.with_(prescription=Prescription.held("theta"))
+    # no prescription: the record and the digest are what they were before the field existed
+    assert "prescription" not in base.to_dict() and '"prescription"' not in base.canonical_json()
+    assert held.digest() != base.digest() and held != base
+    data = json.loads(json.dumps(held.to_dict()))
+    assert data["prescription"]["angles"] == {"theta": {"constant": 0.0, "cos": [], "sin": []}}
+    again = ModelSpec.from_dict(data)
+    assert again == held and again.digest() == held.digest() and pickle.loads(pickle.dumps(held)) == held
+    model = held.build()
+    assert model.prescription == held.prescription and model.passive_states == (0, 2, 3, 5)
+    assert ModelSpec.of(model) == held
+    # the source text names where a motion comes from; it is not part of the model
+    relabelled = base.with_(prescription=Prescription.held("theta", source="another label"))
+    assert relabelled == held and relabelled.digest() == held.digest()
+    with pytest.raises(TypeError, match="prescription"):
+        ModelSpec(prescription={"theta": 0})

@@ -94,3 +94,13 @@ def test_fourier_table_closed_form(mode):
     assert row["delta_psi_deg"] == pytest.approx(-104.0, abs=1e-8)
     expected = 50.0 - (-140.0) if mode == "raw" else 50.0 - 2 * (-140.0)
     assert row["delta_theta_deg"] == pytest.approx(wrap_deg(expected), abs=1e-8)
+
+
+def test_an_absent_harmonic_has_no_phase():
+    # a held angle (theta = 0) has no phase: its offsets are NaN, not arctan2(0, 0) = 0 minus gamma_phi
+    t = np.arange(200) / 200
+    phi = np.radians(55.0 * np.sin(2 * np.pi * t - np.radians(140.0)))
+    psi = np.radians(53.0 * np.sin(2 * np.pi * t - np.radians(244.0)))
+    row = fourier_table(t, np.vstack([phi, 0 * t, psi]), "sin", "raw", n_harmonics=5)
+    assert row["A_theta_deg"] == 0.0 and math.isnan(row["delta_theta_deg"]) and math.isnan(row["gamma_theta_deg"])
+    assert row["delta_psi_deg"] == pytest.approx(-104.0, abs=1e-8)

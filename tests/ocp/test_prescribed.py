@@ -217,3 +217,24 @@ def test_a_prescribed_orbit_is_ok_only_inside_the_range_with_finite_numbers():
     wild = orbit()
     wild.x[0, 2] = np.radians(200)
     assert str(PrescribedPeriodic._outcome(wild)) == "failed: left the model's range: stroke 200 deg"
+
+
+def test_held_deviation_is_the_stiff_deviation_springs_limit():
+    # theta held at 0 by a prescription is the k_d -> infinity limit of the free wing: the cycle
+    # means of the spring's wingbeat approach the held one's as 1/k_d (category A's stiff point)
+    opts = ShootingOptions(n_wingbeats=20, n_average=5)
+    held = Simulator(build_model(prescribed=Prescription.held("theta")), opts).run(86.36, 21.03, 5e4, 21.0)
+    free = Simulator(build_model(), opts)
+    assert held.status == "ok"
+    gaps = []
+    for k_d in (1e4, 1e5, 1e6):
+        r = free.run(86.36, 21.03, k_d, 21.0)
+        assert r.status == "ok"
+        gaps.append((abs(r.L - held.L), abs(r.PL - held.PL)))
+    for (l1, p1), (l2, p2) in zip(gaps, gaps[1:]):
+        # one decade stiffer, at least ~5x closer (1/k_d would be 10x)
+        assert l2 < l1 / 5 and p2 < p1 / 4
+    assert gaps[-1][0] < 2e-5 * held.L and gaps[-1][1] < 2e-5 * held.PL
+    # k_d acts on nothing once theta is held
+    assert Simulator(build_model(prescribed=Prescription.held("theta")), opts).run(86.36, 21.03, 30.0, 21.0).L \
+        == pytest.approx(held.L, rel=1e-9)

@@ -199,6 +199,19 @@ def test_cli_errors_are_one_line(tmp_path, args, msg):
     assert msg in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
+def test_deviation_held_is_a_prescription_in_the_spec_and_only_in_category_a(tmp_path):
+    _, args = category.parse("A", ["--out", str(tmp_path / "held"), "--deviation", "held", "--quick"])
+    assert args.spec.prescription is not None and args.spec.prescription.angles == ("theta",)
+    assert args.spec.with_(prescription=None) == category.parse("A", ["--out", str(tmp_path / "spring"),
+                                                                      "--quick"])[1].spec
+    # the folder's record names the held model: a spring run's folder is another model's
+    record = json.loads((tmp_path / "held" / "fingerprint.json").read_text())
+    assert "prescription" in json.dumps(record)
+    proc = subprocess.run([sys.executable, "-m", "studies.category_b", "--out", str(tmp_path / "b"), "--deviation",
+                           "held"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "--deviation" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
 @pytest.fixture(scope="module")
 def both_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("both") / "category_a"

@@ -157,3 +157,14 @@ def test_two_rows_of_one_case_are_refused_and_left_as_they_are(tmp_path):
     with pytest.raises(ValueError, match="two rows for the case k_r = 2, k_d = 70"):
         SweepStore(path)
     assert path.read_text() == text
+
+
+def test_model_records_differ_by_their_prescribed_angles_not_by_its_label():
+    from dynamics import ModelSpec
+    from dynamics.prescribed import Prescription
+    from ocp.parallel.store import model_record, same_model
+
+    free = model_record(ModelSpec())
+    held = model_record(ModelSpec(prescription=Prescription.held("theta")))
+    relabelled = model_record(ModelSpec(prescription=Prescription.held("theta", source="other words")))
+    assert not same_model(free, held) and same_model(held, relabelled) and same_model(free, model_record())
