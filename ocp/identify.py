@@ -154,8 +154,9 @@ class Target:
     name : str
     features : tuple of Feature
     coefficients : dict
-        k_s, k_r, k_d, C_in [-]: the fixed values of the coefficients that are not fitted,
-        the starting values of those that are (defaults: R3 of Table II, 33.92, 8, 1410, 21).
+        k_s, k_r, k_d, C_in [-], all four: the fixed values of the coefficients that are not
+        fitted, the starting values of those that are. No wingbeat is neutral enough to be a
+        default (``studies.identify`` fills Table II's R3 into a target file's missing rows).
     """
 
     name: str
@@ -173,6 +174,10 @@ class Target:
         bad = [c for c in self.coefficients if c not in PARAM_NAMES]
         if bad:
             raise ValueError(f"target {self.name}: unknown coefficient(s) {bad}; known: {', '.join(PARAM_NAMES)}")
+        missing = [c for c in PARAM_NAMES if c not in self.coefficients]
+        if missing:
+            raise ValueError(f"target {self.name}: give every coefficient {', '.join(PARAM_NAMES)} (the fixed value, "
+                             f"or the start value of a fitted one); missing: {', '.join(missing)}")
         for c, v in self.coefficients.items():
             if not (math.isfinite(float(v)) and float(v) >= 0):
                 raise ValueError(f"target {self.name}: {c} must be a finite number >= 0, got {v!r}")
@@ -184,7 +189,7 @@ class Target:
                    dict(coefficients or {}))
 
     def coefficient(self, name: str) -> float:
-        return float(self.coefficients.get(name, DEFAULT_COEFFICIENTS[name]))
+        return float(self.coefficients[name])
 
     def feature(self, name: str) -> Feature | None:
         return next((f for f in self.features if f.name == name), None)
@@ -193,10 +198,6 @@ class Target:
         """The same target with other measured values (e.g. noise added), same sigmas."""
         return replace(self, features=tuple(Feature(f.name, float(values.get(f.name, f.value)), f.sigma)
                                             for f in self.features))
-
-
-DEFAULT_COEFFICIENTS = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0, "C_in": 21.0}
-"""Start values of fitted coefficients a target does not give (R3 of Table II) [-]."""
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from ocp.identify import (FEATURES, SHARED_QUANTITIES, Feature, Identifier, Iden
                           Target, quantity_unit)
 from ocp.interrupt import deferred_interrupt
 from ocp.periodic.collocation import Collocation
+from studies import paper
 from studies.atomic import write_csv
 from studies.cli import analysis_from_args, check_c_in, make_parser, run_main, spec_from_args
 from studies.plots.identify import plot_profiles, plot_wingbeats
@@ -123,7 +124,8 @@ def read_targets(path) -> tuple[list[Target], dict]:
         if name not in feats:
             raise ValueError(f"target file {path}: target {name!r} has no feature rows (only coefficients)")
         try:
-            targets.append(Target(name, tuple(feats[name]), coefs.get(name, {})))
+            # a coefficient the file does not give is Table II's R3 value (docs/identify.md)
+            targets.append(Target(name, tuple(feats[name]), {**paper.r3_coefficients(), **coefs.get(name, {})}))
         except ValueError as err:
             raise ValueError(f"target file {path}: {err}") from None
     if not targets:

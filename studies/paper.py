@@ -68,6 +68,12 @@ def r3_stiffness() -> dict:
     return {n: float(r3[n]) for n in STIFFNESS_NAMES}
 
 
+def r3_coefficients() -> dict:
+    """k_s, k_r, k_d and C_in of Table II's case R3 [-], a new dict each call."""
+    r3 = table_ii().loc["R3"]
+    return {n: float(r3[n]) for n in PARAM_NAMES}
+
+
 def case_name(category: str, C_in: float) -> str:
     """Table IV's column name, ``A1``..``B6``, for one of its C_in; else ocp's default
     (``StiffnessProblem.default_case``), e.g. ``B@C_in=40``. ``category`` is ``"A"`` or ``"B"``

@@ -32,7 +32,9 @@ def test_bad_inputs_say_what_to_change():
         Feature("stroke", 70.0, 1.0)
     with pytest.raises(ValueError, match="sigma must be a positive"):
         Feature("L", 1.0, 0.0)
-    t = Target.from_features("A", {"L": (1.0, 0.1)})
+    with pytest.raises(ValueError, match="give every coefficient.*missing: k_d, C_in"):
+        Target.from_features("A", {"L": (1.0, 0.1)}, coefficients={"k_s": 33.92, "k_r": 8.0})
+    t = Target.from_features("A", {"L": (1.0, 0.1)}, coefficients=dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0))
     with pytest.raises(ValueError, match="--share"):
         Identifier([t], free=("rho_air",))
     with pytest.raises(ValueError, match="nothing to fit"):
