@@ -321,12 +321,16 @@ def _flag(df: pd.DataFrame, column: str) -> pd.Series:
     return df[column].astype(str).str.lower().isin(("true", "1", "1.0"))
 
 
-def _verified(df: pd.DataFrame) -> pd.Series:
-    """Rows that are optima (status ok) AND stable with the transient landing on them, when
+def _verified(df: pd.DataFrame, periodic: bool = True) -> pd.Series:
+    """Rows that are optima (status ok) AND stable with the transient landing on them AND,
+    with ``periodic``, not measured off periodicity (``residual_ok`` not False: an orbit whose
+    refinement failed and whose residual exceeds the tolerance is no verified wingbeat), when
     those columns exist (an older optima.csv without them: status only)."""
     ok = df["status"] == "ok"
     if "stable" in df:
         ok &= _flag(df, "stable")
+    if periodic and "residual_ok" in df:
+        ok &= df["residual_ok"].map(lambda v: v is not False and str(v) != "False")
     return ok
 
 
@@ -362,11 +366,13 @@ def summarize(frames: dict, thresholds: dict, min_lift: float, tables: dict | No
     for cat, df in sorted(frames.items()):
         df = df[df["method"] == ("collocation" if (df["method"] == "collocation").any() else df["method"].iloc[0])]
         ok = df[_verified(df)]
-        act, res_ok = _flag(ok, "lift_active"), _flag(ok, "residual_ok")
+        stable = df[_verified(df, periodic=False)]
+        act, res_ok = _flag(ok, "lift_active"), _flag(stable, "residual_ok")
         out["categories"][cat] = dict(
             method=str(df["method"].iloc[0]), n=len(df), n_feasible=len(ok),
             n_status_ok=int((df["status"] == "ok").sum()),
-            n_residual_ok=f"{int(res_ok.sum())}/{len(ok)}",
+            n_residual_ok=f"{int(res_ok.sum())}/{len(stable)}",
+            not_periodic=[str(c) for c in stable.loc[~_verified(stable), "case"]] if "case" in stable else [],
             max_floquet_modulus=float(ok["max_floquet_modulus"].max()) if len(ok) and "max_floquet_modulus" in ok
             else math.nan,
             mean_PL=float(ok["PL"].mean()) if len(ok) else math.nan,
@@ -391,7 +397,10 @@ def summary_text(s: dict) -> str:
     lines = [f"Summary (min_lift = {s['min_lift']:g}; paper: L >= 1)"]
     for cat, c in s["categories"].items():
         lines.append(f"  category {cat} ({c['method']}): {c['n_feasible']}/{c['n']} C_in with a verified optimum "
-                     f"(status ok, stable, transient from rest within tolerance; {c.get('n_status_ok', 'n/a')} ok); "
+                     f"(status ok, stable, transient from rest within tolerance, periodic to the refinement "
+                     f"tolerance; {c.get('n_status_ok', 'n/a')} ok"
+                     + (f"; not periodic, so not counted: {', '.join(c['not_periodic'])}" if c.get("not_periodic") else "")
+                     + "); "
                      f"mean PL of optima = {f(c['mean_PL'])} s/m (paper {paper.MEAN_PL[cat]:.4f}"
                      + (f", ours - paper {100 * (c['mean_PL'] / paper.MEAN_PL[cat] - 1):+.1f} %"
                         if np.isfinite(c['mean_PL']) else "") + ")"

@@ -42,6 +42,7 @@ from dynamics import Conventions, build_model
 from dynamics.morphology import Morphology
 
 from ocp.periodic.collocation import Collocation
+from ocp.periodic.problem import REFINE_TOL
 from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import fourier_table, wrap_deg
 from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator
@@ -690,11 +691,18 @@ def beside_readings(rows_by_label: dict, keys: Sequence[str]):
     return pd.DataFrame(out)
 
 
-def is_verified(res) -> bool:
-    """An optimum that counts: status "ok" and stable (its Floquet multipliers), as
-    ``studies.category.summarize`` counts them (the optimizer reports only optima that the
-    transient from rest also reaches)."""
-    return bool(res.success and res.stable is not None and bool(res.stable))
+def is_verified(res, refine_tol: float = REFINE_TOL) -> bool:
+    """An optimum that counts: status "ok", stable (its Floquet multipliers) and not measured
+    off periodicity (a reported orbit whose residual exceeds ``refine_tol``: its refinement
+    failed), as ``studies.category.summarize`` counts them (the optimizer reports only optima
+    that the transient from rest also reaches)."""
+    extra = getattr(res, "extra", None)
+    res_p = extra.get("periodicity_residual", math.nan) if hasattr(extra, "get") else math.nan
+    try:
+        periodic = not (math.isfinite(float(res_p)) and float(res_p) > refine_tol)
+    except (TypeError, ValueError):  # None: not measured
+        periodic = True
+    return bool(res.success and res.stable is not None and bool(res.stable) and periodic)
 
 
 def line_fit(x, y, min_points: int = 2) -> dict:

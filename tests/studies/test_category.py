@@ -263,3 +263,16 @@ def test_numbers_are_those_recorded_before_the_refactor(runs, both_run):
     check(a, "category_a_literal")
     check(b, "category_b_literal")
     check(both_run, "category_a_both_literal")
+
+
+def test_an_orbit_off_periodicity_is_not_a_verified_optimum():
+    # a row whose shooting refinement failed keeps the collocation orbit (residual 0.034): it is
+    # reported, but not counted among the verified optima nor in their mean PL
+    rows = [dict(case=f"B{i}", C_in=c, k_s=100.0, k_r=5.0, k_d=50.0, PL=pl, L=1.0, status="ok", stable=True,
+                 method="collocation", max_floquet_modulus=0.5, residual_ok=res_ok, lift_active=True)
+            for i, (c, pl, res_ok) in enumerate([(17, 0.5, True), (19, 0.6, False), (21, 0.4, None)], start=1)]
+    s = category.summarize({"B": pd.DataFrame(rows)}, {}, 1.0)
+    c = s["categories"]["B"]
+    assert c["n_feasible"] == 2 and c["mean_PL"] == pytest.approx(0.45) and c["not_periodic"] == ["B2"]
+    assert c["n_residual_ok"] == "1/3" and c["n_status_ok"] == 3
+    assert "not periodic, so not counted: B2" in category.summary_text(s)

@@ -368,3 +368,17 @@ def test_section_iv_rows_add_the_relaxed_optima_as_extra_rows():
     assert extra["ours"] == pytest.approx(100 * (0.40 / 0.39 - 1)) and math.isnan(extra["paper"])
     assert math.isnan(by[("A -> B", "mean PL change (deviation gain)")]["ours"])
     assert not any(r["quantity"].startswith("EXTRA") for r in section_iv_rows(l1, {}, _paper_iv(), {}, {}, 55.0))
+
+
+def test_an_optimum_off_periodicity_is_not_verified():
+    from studies.reproduction import is_verified
+
+    def result(residual):
+        r = OptimumResult(case="B4", category="B", C_in=23.0, method="collocation", status="ok", k_s=100.0, k_r=5.0,
+                          k_d=57.0, PL=0.48, L=1.0, stable=True)
+        if residual is not None:
+            r.extra["periodicity_residual"] = residual
+        return r
+
+    assert is_verified(result(1e-8)) and is_verified(result(None))
+    assert not is_verified(result(0.034))  # the collocation orbit kept when its refinement failed
