@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 from dynamics import build_model  # noqa: E402
 
 from ocp import ShootingOptions, Simulator  # noqa: E402
-from ocp.parallel.grid import SweepGrid  # noqa: E402
+from studies import paper  # noqa: E402
 from ocp.parallel.grid import RESULT_COLUMNS  # noqa: E402
 from ocp.parallel.store import SweepStore  # noqa: E402
 from ocp.parallel.sweep import case_row, run_sweep  # noqa: E402
@@ -98,7 +98,7 @@ def main(argv=None):
     shooting = ShootingOptions()  # 40 wingbeats, last 10 averaged, 100 samples per wingbeat
     if shooting.analysis.power_loading != "ratio_of_means":
         raise SystemExit("the baseline computes PL as a ratio of means; run with the default analysis")
-    grid = SweepGrid.paper()
+    grid = paper.figure4_grid()
     cases = grid.cases()
     subset = [cases[i] for i in np.linspace(0, len(cases) - 1, n_sub).round().astype(int)]
     print(f"subset: {n_sub} cases of the paper grid (k_r, k_d): " + " ".join(f"({a:g},{b:g})" for a, b, _, _ in subset))

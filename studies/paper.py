@@ -14,6 +14,14 @@ R1_KINEMATICS = {"rotation_amp_deg_above": 120.0, "deviation_min_deg": 17.3, "de
 """Section III, case R1: rotation beyond 120 deg, deviation between 17.3 and 49 deg."""
 MEAN_PL = {"A": 0.3306, "B": 0.3541}
 """Section IV: mean optimal power loading of categories A and B [s/m]."""
+FIGURE4_K_R = (2.0, 20.0, 2.0)
+"""Section III's map (Figure 4): k_r from, to, step [-]."""
+FIGURE4_K_D = (30.0, 2010.0, 20.0)
+"""Section III's map (Figure 4): k_d from, to, step [-]."""
+FIGURE4_K_S = 33.92
+"""Section III's map (Figure 4) and Table II: k_s [-], the resonant value (2 pi)^2 I_zz / I_xx."""
+FIGURE4_C_IN = 21.0
+"""Section III's map (Figure 4) and Table II: C_in [-]."""
 
 
 def table(name: str) -> pd.DataFrame:
@@ -66,6 +74,13 @@ def r3_stiffness() -> dict:
     """k_s, k_r, k_d of Table II's case R3 (Section III's insect-like wingbeat) [-]: the optimizers' first start."""
     r3 = table_ii().loc["R3"]
     return {n: float(r3[n]) for n in STIFFNESS_NAMES}
+
+
+def figure4_grid(k_r=FIGURE4_K_R, k_d=FIGURE4_K_D):
+    """The ``ocp.parallel.grid.SweepGrid`` of Section III's map: ``k_r`` and ``k_d`` as (from, to,
+    step) (default the paper's 10 x 100 cases), k_s = 33.92, C_in = 21."""
+    from ocp.parallel.grid import SweepGrid, axis_values
+    return SweepGrid(axis_values(*k_r, name="k_r"), axis_values(*k_d, name="k_d"), (FIGURE4_K_S,), (FIGURE4_C_IN,))
 
 
 def r3_coefficients() -> dict:

@@ -41,7 +41,7 @@ from ocp.fourier import TABLE_IV_ROWS, wrap_deg
 from ocp.interrupt import deferred_interrupt
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
-from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS, SweepGrid, axis_values
+from ocp.parallel.grid import KEY_COLUMNS, RESULT_COLUMNS
 from ocp.parallel.store import model_record, recorded_model, same_model
 from ocp.parallel.sweep import run_sweep
 from ocp.periodic.collocation import Collocation
@@ -179,11 +179,11 @@ def figure4_map(plan: Plan, out: Path, sweep_csv: Path | None, workers: int, mod
     """Rows of the Section III map (computed with ``model`` into out/<stem>.csv, or read from ``sweep_csv``)."""
     if sweep_csv is not None:
         df = pd.read_csv(sweep_csv)
-        df = df[np.isclose(df["k_s"], 33.92) & np.isclose(df["C_in"], 21.0)]
+        df = df[np.isclose(df["k_s"], paper.FIGURE4_K_S) & np.isclose(df["C_in"], paper.FIGURE4_C_IN)]
         if df.empty:
             raise ValueError(f"--sweep-csv {sweep_csv} has no rows at k_s = 33.92, C_in = 21")
         return df.to_dict("records"), f"read from {sweep_csv} ({len(df)} cases; not recomputed)"
-    grid = SweepGrid(axis_values(*plan.grid["k_r"], name="k_r"), axis_values(*plan.grid["k_d"], name="k_d"))
+    grid = paper.figure4_grid(plan.grid["k_r"], plan.grid["k_d"])
     path = out / f"{stem}.csv"
     if path.exists():
         path.unlink()  # a stale map of another plan must not be resumed into this one
@@ -710,8 +710,8 @@ def parse(argv=None):
         if missing:
             parser.error(f"--sweep-csv {args.sweep_csv} lacks the column(s) {', '.join(missing)}; "
                          "give a sweep.csv written by studies.sweep")
-        at = np.isclose(pd.to_numeric(df["k_s"], errors="coerce"), 33.92) & \
-            np.isclose(pd.to_numeric(df["C_in"], errors="coerce"), 21.0)
+        at = np.isclose(pd.to_numeric(df["k_s"], errors="coerce"), paper.FIGURE4_K_S) & \
+            np.isclose(pd.to_numeric(df["C_in"], errors="coerce"), paper.FIGURE4_C_IN)
         if not at.any():
             parser.error(f"--sweep-csv {args.sweep_csv} has no rows at k_s = 33.92, C_in = 21 (the Section III map)")
     args.plan_label = "smoke" if args.smoke else "quick" if args.quick else "full"

@@ -43,7 +43,7 @@ from .plots.sweep import figure
 from .records import prepare_out, write_run_record
 
 STUDY = "sweep"
-PAPER_GRID = {"k_r": (2, 20, 2), "k_d": (30, 2010, 20)}
+PAPER_GRID = {"k_r": paper.FIGURE4_K_R, "k_d": paper.FIGURE4_K_D}
 QUICK_GRID = {"k_r": (2, 14, 6), "k_d": (70, 1410, 670)}
 QUICK_SHOOTING = {"n_wingbeats": 6, "n_average": 2}
 REGION_WORDS = {1: "lift with a large, non-planar deviation", 2: "almost no lift",
@@ -58,8 +58,10 @@ def build_parser():
                    help="rotation stiffness grid (default 2 20 2; --quick 2 14 6)")
     p.add_argument("--k-d", nargs=3, type=float, metavar=("START", "STOP", "STEP"),
                    help="deviation stiffness grid (default 30 2010 20; --quick 70 1410 670)")
-    p.add_argument("--k-s", type=float, default=33.92, help="stroke stiffness (default 33.92)")
-    p.add_argument("--c-in", type=float, default=21.0, help="input torque coefficient (default 21)")
+    p.add_argument("--k-s", type=float, default=paper.FIGURE4_K_S,
+                   help=f"stroke stiffness (default {paper.FIGURE4_K_S:g})")
+    p.add_argument("--c-in", type=float, default=paper.FIGURE4_C_IN,
+                   help=f"input torque coefficient (default {paper.FIGURE4_C_IN:g})")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: usable cores; at most the machine's cores unless "
                         "--force-workers)")

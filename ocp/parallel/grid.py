@@ -65,13 +65,15 @@ class SweepGrid:
     Attributes
     ----------
     k_r, k_d, k_s, C_in : tuple of float
-        Values of each coefficient [-]; a single value fixes it.
+        Values of each coefficient [-]; a single value fixes it. All four are given: no
+        coefficient has a neutral default (the paper's Figure 4 grid is
+        ``studies.paper.figure4_grid()``).
     """
 
     k_r: tuple
     k_d: tuple
-    k_s: tuple = (33.92,)
-    C_in: tuple = (21.0,)
+    k_s: tuple
+    C_in: tuple
 
     def __post_init__(self):
         for name in KEY_COLUMNS:
@@ -82,11 +84,6 @@ class SweepGrid:
                 if not math.isfinite(v) or v < 0:
                     raise ValueError(f"SweepGrid.{name} values must be finite and >= 0, got {v!r}")
             object.__setattr__(self, name, vals)
-
-    @classmethod
-    def paper(cls) -> "SweepGrid":
-        """Section III: k_r = 2..20 step 2, k_d = 30..2010 step 20, k_s = 33.92, C_in = 21."""
-        return cls(axis_values(2, 20, 2, "k_r"), axis_values(30, 2010, 20, "k_d"))
 
     @property
     def shape(self) -> tuple[int, int, int, int]:

@@ -34,3 +34,14 @@ def test_a_paper_problem_has_table_iii_and_category_a_its_fixed_k_d():
     assert b.free == ("k_s", "k_r", "k_d") and b.k_d_fixed is None
     # the geometric middle, the library's default first start, is not R3
     assert b.middle() == pytest.approx({"k_s": 200.0 ** 0.5 * 20.0 ** 0.5, "k_r": 10.0, "k_d": (30 * 7000) ** 0.5})
+
+
+def test_figure4_grid_holds_table_ii_cases_but_r4():
+    grid = paper.figure4_grid()
+    assert len(grid) == 1000 and grid.shape == (10, 100, 1, 1)
+    cases = set(grid.cases())
+    for case in ("R1", "R2", "R3"):
+        r = paper.table_ii().loc[case]
+        assert (float(r["k_r"]), float(r["k_d"]), float(r["k_s"]), float(r["C_in"])) in cases
+    assert (4.0, 1800.0, 33.92, 21.0) not in cases  # the paper's R4 is between two grid columns
+    assert paper.r3_coefficients() == {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0, "C_in": 21.0}

@@ -7,7 +7,7 @@ from ocp.simulate.rk4 import SweepOptions
 
 SHORT = ShootingOptions(n_wingbeats=4, n_average=2, samples_per_wingbeat=100)
 FAST = SweepOptions(shooting=SHORT)
-GRID = SweepGrid(axis_values(4, 12, 8), axis_values(70, 1410, 670))  # 2 x 3 cases
+GRID = SweepGrid(axis_values(4, 12, 8), axis_values(70, 1410, 670), (33.92,), (21.0,))  # 2 x 3 cases
 
 
 def read_rows(path):

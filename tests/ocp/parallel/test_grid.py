@@ -24,13 +24,10 @@ def test_axis_values_refuses_bad_ranges(args, words):
         axis_values(*args, name="--k-r")
 
 
-def test_paper_grid_holds_table_ii_cases_but_r4():
-    grid = SweepGrid.paper()
-    assert len(grid) == 1000 and grid.shape == (10, 100, 1, 1)
-    cases = set(grid.cases())
-    for k_r, k_d in ((2, 70), (14, 210), (8, 1410)):
-        assert (float(k_r), float(k_d), 33.92, 21.0) in cases
-    assert (4.0, 1800.0, 33.92, 21.0) not in cases  # the paper's R4 is between two grid columns
+def test_every_coefficient_is_given():
+    # no coefficient has a neutral default; the paper's map is studies.paper.figure4_grid()
+    with pytest.raises(TypeError):
+        SweepGrid((1,), (10,))
 
 
 def test_grid_order_and_validation():
@@ -39,9 +36,9 @@ def test_grid_order_and_validation():
     assert len(cases) == len(grid) == 12 and len(set(cases)) == 12
     assert cases[:3] == [(1.0, 10.0, 5.0, 7.0), (1.0, 10.0, 5.0, 8.0), (1.0, 20.0, 5.0, 7.0)]
     with pytest.raises(ValueError, match="k_d"):
-        SweepGrid((1,), (-1,))
+        SweepGrid((1,), (-1,), (1,), (1,))
     with pytest.raises(ValueError, match="at least one"):
-        SweepGrid((), (1,))
+        SweepGrid((), (1,), (1,), (1,))
 
 
 def test_options_refuse_bad_values():
