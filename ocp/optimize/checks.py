@@ -2,20 +2,107 @@
 
 A collocation optimum counts only when its CVODES orbit is periodic, its Floquet multipliers are
 within the stability margin and the transient from rest reaches it (:func:`ocp.verification.judge`),
-and it is reported after a CVODES shooting re-solve in trust regions around it
-(:meth:`Checks.refine`). Every process that runs starts holds one (``StartSolvers.checks``).
+and it is reported after a CVODES shooting re-solve in trust regions around it, or as the exact
+orbit at its stiffnesses where that re-solve would not move it (:meth:`Checks.refine`,
+:func:`resolve_needed`). While candidates are sorted out their transient from rest may be the
+compiled RK4 one (:meth:`Checks.screen`); a reported one always has the CVODES transient
+(:meth:`Checks.confirm`). Every process that runs starts holds one (``StartSolvers.checks``).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from dynamics.equations import PARAM_NAMES
 from ocp.interrupt import reraise_interrupt
+from ocp.periodic.floquet import FloquetResult
 from ocp.periodic.multiple_shooting import MultipleShooting
 from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
+from ocp.simulate.shooting import motion_outcome, outside_range, undefined_pl_reason
 from ocp.verification import Verification, judge
+
+LIFT_SLACK = 1e-6
+"""How far below min_lift a shooting orbit's L may lie and still meet L >= min_lift [-] (the
+refinement's discretization-free orbits against the collocation NLP's constraint)."""
+NEWTON = "newton"
+"""``PeriodicResult.solver_status`` and ``transcription["solver"]`` of an exact orbit by
+:meth:`Checks.exact_orbit` (no Ipopt run)."""
+NEWTON_MAX_STEPS = 4
+"""Newton steps of :meth:`Checks.exact_orbit` at most (from the transient's last state one
+reaches ~1e-8 in category A, the CVODES check's own noise)."""
+NEWTON_TARGET = 0.1
+""":meth:`Checks.exact_orbit` stops once the residual is below this fraction of ``refine_tol``."""
+RK4_NOTE = " (transient from rest by the compiled RK4)"
+"""Appended to the verdict of a candidate rejected on a screening transient (:meth:`Checks.screen`)."""
+
+
+def refine_gain(multiplier: float, L: float, min_lift: float) -> float:
+    """First-order estimate of the PL a shooting re-solve would gain over the exact orbit at the
+    collocation stiffnesses [s/m].
+
+    Parameters
+    ----------
+    multiplier : float
+        The collocation NLP's multiplier of L >= min_lift at its optimum, in PL per unit of L
+        (CasADi's sign: <= 0 when the bound binds a maximization of PL). ``|multiplier|`` is
+        -dPL*/d min_lift, the sensitivity of the optimal PL to the bound.
+    L : float
+        L of the exact orbit at the collocation stiffnesses [-].
+    min_lift : float
+
+    Returns
+    -------
+    float
+        ``|multiplier| x max(L - min_lift, 0)``: the lift the discretization left above the
+        bound, priced at the multiplier; nan when the multiplier is not finite. The rest of the
+        gain is second order in the shift of the stiffnesses.
+    """
+    if not math.isfinite(multiplier):
+        return math.nan
+    return abs(multiplier) * max(L - min_lift, 0.0)
+
+
+def resolve_needed(*, objective: str, lift_active: bool, L: float, PL: float, min_lift: float,
+                   multiplier: float, rtol: float) -> str:
+    """Why a trust-region re-solve must run after the exact orbit at the collocation stiffnesses,
+    or "" when it need not (the decision of ``StiffnessOptions.refine_gain_rtol``).
+
+    Parameters
+    ----------
+    objective : str
+        The optimum's objective ("max_PL" or "max_L").
+    lift_active : bool
+        Whether the collocation optimum is on its lift constraint.
+    L, PL : float
+        The exact orbit's L [-] and PL [s/m].
+    min_lift : float
+    multiplier : float
+        The collocation NLP's multiplier of L >= min_lift (:func:`refine_gain`).
+    rtol : float
+        ``refine_gain_rtol``; 0 always asks for the re-solve.
+
+    Returns
+    -------
+    str
+        "" (skip the re-solve: the estimate says it would gain less than ``rtol`` x PL), else
+        the reason it runs, stated with the numbers that decided it.
+    """
+    if not rtol > 0:
+        return "refine_gain_rtol = 0"
+    if objective != "max_PL":
+        return f"a {objective} optimum (no lift bound to price the change by)"
+    if not lift_active:
+        return "the lift constraint is not active (the change would be second order, not estimated)"
+    if not L >= min_lift - LIFT_SLACK:
+        return f"the exact orbit's L = {L:.8g} < {min_lift:g}"
+    gain = refine_gain(multiplier, L, min_lift)
+    if not (math.isfinite(gain) and math.isfinite(PL) and PL > 0):
+        return "no estimate of the PL gain (no multiplier of the lift constraint)"
+    if not gain < rtol * PL:
+        return f"first-order PL gain {gain / PL:.2g} of PL >= refine_gain_rtol {rtol:g}"
+    return ""
 
 
 ACTIVE_RTOL = 1e-5
@@ -45,6 +132,12 @@ def amplitude_active(extremes: dict, bounds: dict, rtol: float = ACTIVE_RTOL) ->
             if a in extremes and 0.5 * (extremes[a][1] - extremes[a][0]) >= float(b) * (1.0 - rtol)]
 
 
+def _ran_at(transient, params: dict) -> bool:
+    """Whether ``transient`` (a SimulationResult or None) was run at these coefficients."""
+    ran = getattr(transient, "params", None) or {}
+    return transient is not None and all(ran.get(n) == params.get(n) for n in PARAM_NAMES)
+
+
 class Checks:
     """Verification and shooting refinement of the candidates of one optimizer's NLPs.
 
@@ -60,6 +153,7 @@ class Checks:
         self.model, self.options, self.template = solvers.model, solvers.options, solvers.template
         self.transient = solvers.transient
         self._refiners: dict = {}
+        self._rk4: dict = {}  # the screening transients by RK4 steps per sample (rk4_transient)
 
     def run_transient(self, params: dict):
         """The check transient from rest (a SimulationResult; failures in its status)."""
@@ -79,6 +173,40 @@ class Checks:
 
     def verify(self, objective: str, result: PeriodicResult) -> Verification:
         """CVODES periodicity check, Floquet multipliers and the transient from rest of a collocation orbit."""
+        orbit = self._orbit_checks(objective, result)
+        if isinstance(orbit, Verification):
+            return orbit
+        residual, fl = orbit
+        return self.judge(result.L, result.PL, residual, fl, self.run_transient(result.params))
+
+    def screen(self, objective: str, result: PeriodicResult) -> tuple[Verification, bool]:
+        """:meth:`verify` with the transient from rest by the compiled RK4 (:meth:`rk4_transient`).
+
+        Returns ``(verification, screened)``: ``screened`` is True when the transient is the
+        RK4 one (an acceptance then still needs :meth:`confirm` before it is reported), False
+        when it is the CVODES check transient (RK4 did not succeed, or the orbit failed before
+        a transient was needed). A rejection on an RK4 transient says so in its verdict.
+        """
+        orbit = self._orbit_checks(objective, result)
+        if isinstance(orbit, Verification):
+            return orbit, False
+        residual, fl = orbit
+        tr = self.rk4_transient(result.params)
+        if tr is None:
+            return self.judge(result.L, result.PL, residual, fl, self.run_transient(result.params)), False
+        v = self.judge(result.L, result.PL, residual, fl, tr)
+        if not v.accepted:
+            v = replace(v, verdict=v.verdict + RK4_NOTE)
+        return v, True
+
+    def confirm(self, result: PeriodicResult, screened: Verification) -> Verification:
+        """The verdict on ``result`` with the CVODES check transient in place of the screening one
+        (the periodicity residual and Floquet multipliers of ``screened`` are kept)."""
+        return self.judge(result.L, result.PL, screened.residual, screened.floquet, self.run_transient(result.params))
+
+    def _orbit_checks(self, objective: str, result: PeriodicResult):
+        """(residual, FloquetResult) of the CVODES orbit through the collocation orbit's start,
+        or the rejecting Verification when CVODES failed there."""
         solver = self.solvers.solver(objective)
         pv = np.array([result.params[n] for n in PARAM_NAMES])
         x_start = solver.start_state(result)
@@ -88,7 +216,40 @@ class Checks:
         fl, why = self.floquet(objective, x_start, pv, result.t0)
         if fl is None:
             return Verification(False, f"rejected: Floquet failed: {why}", chk.residual)
-        return self.judge(result.L, result.PL, chk.residual, fl, self.run_transient(result.params))
+        return chk.residual, fl
+
+    def rk4_transient(self, params: dict):
+        """The check transient from rest by the compiled fixed-step RK4, or None where it did not succeed.
+
+        Same wingbeats, averaging and samples as the CVODES ``StiffnessOptions.transient``, at
+        ``scan_rk4_steps_per_wingbeat`` steps per wingbeat (at least one per sample) and, where
+        that one does not succeed (category A's stiff k_d = 5e4 is beyond its stability limit),
+        at :data:`ocp.optimize.starts.FINER_RK4` times the steps. None when neither succeeds
+        or RK4 cannot be built: the caller runs CVODES.
+        """
+        from ocp.optimize.starts import FINER_RK4  # starts imports this module's users
+
+        steps = max(1, math.ceil(self.options.scan_rk4_steps_per_wingbeat / self.options.transient.samples_per_wingbeat))
+        for k in (steps, FINER_RK4 * steps):
+            sim = self._rk4_simulator(k)
+            if sim is None:
+                return None
+            res = sim.run(**{n: params[n] for n in PARAM_NAMES})
+            if res.success:
+                return res
+        return None
+
+    def _rk4_simulator(self, steps_per_sample: int):
+        """The RK4 check transient at ``steps_per_sample``, built on first use (None: RK4 cannot be built)."""
+        from ocp.simulate.rk4 import SweepOptions, SweepSimulator
+
+        if steps_per_sample not in self._rk4:
+            try:
+                self._rk4[steps_per_sample] = SweepSimulator(self.model, SweepOptions(
+                    scheme="rk4", steps_per_sample=steps_per_sample, shooting=self.options.transient))
+            except RuntimeError:  # no RK4 here: CVODES for every candidate
+                self._rk4[steps_per_sample] = None
+        return self._rk4[steps_per_sample]
 
     def refiner(self, objective: str) -> PeriodicSolver:
         """The shooting NLP of ``objective`` (same free stiffnesses, bounds and lift bound), built on first use.
@@ -135,12 +296,26 @@ class Checks:
         regions (the given ``trust`` may hold only 0: the optimizer asks for the exact orbit
         alone where a bound is active, :func:`amplitude_active`).
 
+        Before the trust regions, where the default ones would be tried (``trust`` None) and
+        ``StiffnessOptions.refine_gain_rtol`` > 0: the exact orbit at the collocation
+        stiffnesses (:meth:`exact_orbit`) is returned when it passes the same checks and
+        :func:`resolve_needed` finds that the re-solve would not move the optimum (its
+        first-order PL gain below ``refine_gain_rtol`` x PL); otherwise the trust regions
+        follow, from the collocation orbit as before.
+
         Returns ``(PeriodicResult or None, Verification or None, why)``, ``why`` listing every
         trust region's outcome.
         """
         o = self.options
+        notes = []
+        if trust is None and o.refine_gain_rtol > 0:
+            r, v, why = self._exact_unless_moved(objective, result, transient)
+            if r is not None:
+                return r, v, why
+            notes.append(f"exact orbit not reported ({why})")
         regions = o.refine_trust if trust is None else trust
-        r, v, notes = self._refine_in(objective, result, regions, transient, reversal=False)
+        r, v, more = self._refine_in(objective, result, regions, transient, reversal=False)
+        notes += more
         if r is None and self.bounded(result):
             # the plain shooting NLP has no amplitude bound: its optimum breaks an active one and
             # its exact orbit at fixed stiffnesses misses a bound by the discretization error
@@ -148,6 +323,116 @@ class Checks:
                                          reversal=True)
             notes += more
         return r, v, "; ".join(notes)
+
+    def _exact_unless_moved(self, objective: str, result: PeriodicResult, transient):
+        """The exact orbit at the collocation stiffnesses with its Verification, when it passes the
+        checks of a reported orbit and the re-solve is not needed (:func:`resolve_needed`); else
+        ``(None, None, why)``. Nothing is integrated when the decision cannot be a skip."""
+        o, t = self.options, self.template
+        lift_active = objective == "max_PL" and result.L - t.min_lift <= o.lift_active_tol
+        multiplier = self.lift_multiplier(objective, result) if lift_active else math.nan
+        # first on the collocation optimum's own numbers (L on its bound): nothing is integrated
+        # where the objective, the lift constraint or the multiplier already rule a skip out
+        why = resolve_needed(objective=objective, lift_active=lift_active, L=result.L, PL=result.PL,
+                             min_lift=t.min_lift, multiplier=multiplier, rtol=o.refine_gain_rtol)
+        if why:
+            return None, None, why
+        r, why = self.exact_orbit(objective, result, transient)
+        if r is None:
+            return None, None, why
+        if not r.success:
+            return None, None, f"exact orbit {r.status}"
+        if not r.periodicity_residual <= o.refine_tol:
+            return None, None, f"residual {r.periodicity_residual:.2g} > {o.refine_tol:g}"
+        over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b]
+        if over:
+            return None, None, f"breaks the amplitude bound of {', '.join(over)}"
+        why = resolve_needed(objective=objective, lift_active=lift_active, L=r.L, PL=r.PL, min_lift=t.min_lift,
+                             multiplier=multiplier, rtol=o.refine_gain_rtol)
+        if why:
+            return None, None, why
+        v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet,
+                       transient if _ran_at(transient, r.params) else self.run_transient(r.params))
+        if not v.accepted:
+            return None, None, v.verdict
+        gain = refine_gain(multiplier, r.L, t.min_lift)
+        r.message = (f"exact orbit at the collocation stiffnesses, Newton from {r.guess}; trust-region re-solve "
+                     f"skipped: first-order PL gain {gain / r.PL:.2g} of PL < {o.refine_gain_rtol:g}")
+        return r, v, ""
+
+    def lift_multiplier(self, objective: str, result: PeriodicResult) -> float:
+        """The multiplier of L >= min_lift at a collocation optimum of this optimizer's NLP (CasADi's
+        sign, PL per unit of L: <= 0 where the bound binds max PL); nan when ``result`` holds none."""
+        solver = self.solvers.nlp(objective, self.bounded(result))
+        try:
+            lam = solver.constraint_multipliers(result, "min_L")
+        except KeyError:  # an NLP without the lift bound
+            return math.nan
+        return float(lam[0]) if lam.size else math.nan
+
+    def exact_orbit(self, objective: str, result: PeriodicResult, transient=None):
+        """The periodic orbit at ``result``'s coefficients by Newton's method on the CVODES wingbeat map.
+
+        Starts from the last state of ``transient`` (a transient from rest at the same
+        coefficients that ends on a whole wingbeat: on a stable orbit its last state is the
+        orbit's x(0) to the transient's accuracy) or else from ``result.x[:, 0]``, and steps
+        ``x <- x - (M - I)^-1 (x(1) - x)`` with the monodromy ``M`` until the residual is
+        below :data:`NEWTON_TARGET` x ``refine_tol`` (at most :data:`NEWTON_MAX_STEPS`). The
+        collocation NLP's CVODES checker (``check_rtol``) integrates; the orbit's numbers
+        are those of :class:`ocp.periodic.problem.PeriodicSolver` (L, PL from the cycle means
+        of the quadratures), its trajectory the CVODES one on the NLP's uniform grid from
+        t = 0, its Floquet multipliers those of the final state.
+
+        Returns ``(PeriodicResult or None, why)``: None when CVODES failed or ``M - I`` is
+        singular; a result whose motion left the model's range or has a number that is not
+        finite has ``success`` False and says so in its status.
+        """
+        solver = self.solvers.solver(objective)
+        one = solver.checker
+        pv = np.array([result.params[n] for n in PARAM_NAMES])
+        x, origin = np.asarray(result.x[:, 0], float), "the collocation orbit"
+        if _ran_at(transient, result.params) and transient.success and transient.x.shape[1] \
+                and abs(transient.t[-1] - round(transient.t[-1])) < 1e-9 and np.all(np.isfinite(transient.x[:, -1])):
+            x, origin = np.asarray(transient.x[:, -1], float), "the transient from rest"
+        target = NEWTON_TARGET * self.options.refine_tol
+        try:
+            with reraise_interrupt():  # Ctrl-C in CVODES: not a failed orbit
+                steps = 0
+                while True:
+                    chk = one.check(x, pv, 0.0)
+                    if chk.status != "ok":
+                        return None, f"exact orbit: CVODES {chk.status}"
+                    if chk.residual <= target or steps == NEWTON_MAX_STEPS:
+                        break
+                    M = one.monodromy(x, pv, 0.0)
+                    x = x - np.linalg.solve(M - np.eye(x.size), chk.x[:, -1] - x)
+                    steps += 1
+                fl = FloquetResult.from_monodromy(one.monodromy(x, pv, 0.0))
+        except RuntimeError as err:
+            last = str(err).strip().splitlines()
+            return None, f"exact orbit: CVODES failed: {last[-1] if last else 'error'}"
+        except np.linalg.LinAlgError:
+            return None, "exact orbit: M - I is singular (a Floquet multiplier at 1)"
+        problem = solver.problem
+        q = np.asarray(chk.means, float)
+        res = PeriodicResult(status="ok", iterations=steps, params=dict(result.params), guess=origin,
+                             mean_lift=float(q[0]), mean_power=float(q[1]), mean_aero_power=float(q[2]),
+                             t=chk.t - chk.t[0], x=chk.x, periodicity_residual=chk.residual, trajectory_error=0.0,
+                             t0=0.0, x_check=chk.x, floquet=fl, solver_status=NEWTON,
+                             transcription=dict(method="single_shooting", n_intervals=1,
+                                                rtol=problem.options.check_rtol, solver=NEWTON))
+        res.L = problem.lift_wings * res.mean_lift / problem.lift_scale
+        res.PL = res.mean_lift / res.mean_power if res.mean_power != 0 else math.nan
+        for a, i in (("phi", 0), ("theta", 1), ("psi", 2)):
+            lo, hi = float(res.x[i].min()), float(res.x[i].max())
+            res.extremes[a], res.amplitudes[a] = (lo, hi), 0.5 * (hi - lo)
+        left = outside_range(res.t, res.x)
+        res.in_range = not left
+        numbers = {n: getattr(res, n) for n in ("L", "PL", "mean_lift", "mean_power", "mean_aero_power",
+                                                "periodicity_residual")}
+        outcome = motion_outcome(left, numbers, undefined_pl_reason(res.PL, res.mean_power, res.params.get("C_in")))
+        res.status, res.success = str(outcome), outcome.ok
+        return res, ""
 
     def bounded(self, result: PeriodicResult) -> bool:
         """Whether ``result`` came from a collocation NLP with the amplitude constraints enforced
@@ -201,7 +486,7 @@ class Checks:
             if not r.success:
                 notes.append(f"{tag}: shooting {r.status}")
                 continue
-            if objective == "max_PL" and r.L < self.template.min_lift - 1e-6:
+            if objective == "max_PL" and r.L < self.template.min_lift - LIFT_SLACK:
                 notes.append(f"{tag}: L = {r.L:.6g} < {self.template.min_lift:g}")
                 continue
             # at fixed stiffnesses the bound held at the collocation points; the exact orbit may

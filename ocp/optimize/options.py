@@ -13,6 +13,7 @@ from ocp.simulate.shooting import ShootingOptions
 SCAN_SCHEMES = ("auto", "rk4", "cvodes")
 AMPLITUDE_CONSTRAINTS = ("when_active", "always")
 REFINE_METHODS = ("shooting", "none")
+CANDIDATE_TRANSIENTS = ("rk4", "cvodes")
 SCAN_SAMPLES_PER_WINGBEAT = 50
 """Output samples per wingbeat of the scan transients (the NLP guesses are taken from them)."""
 
@@ -58,7 +59,8 @@ class StiffnessOptions:
         compiler is found, else CasADi's VM); "cvodes": ``ocp.simulate.shooting.Simulator`` at its
         tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
         ranks starting points and seeds Ipopt's guess, so it needs no error control; the
-        checks of the optimum (Floquet, the ``transient``) always use CVODES.
+        checks of the reported optimum (Floquet, the ``transient``) always use CVODES (see
+        ``candidate_transient`` for the candidates').
     scan_rk4_steps_per_wingbeat : int
         RK4 steps per wingbeat of the scan (a multiple of its 50 output samples per wingbeat;
         default 100, the step ``ocp.simulate.rk4`` is checked against CVODES with).
@@ -118,6 +120,17 @@ class StiffnessOptions:
         A candidate counts only when the check ``transient`` from rest gives L and PL within
         this relative difference of the orbit's (default 1 %): the paper's results are
         transients from rest, so an orbit the wing does not reach from rest is no answer.
+    candidate_transient : {"rk4", "cvodes"}
+        How the transient from rest of a candidate is run while the candidates are sorted out.
+        "rk4" (default): first by the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4` at
+        ``scan_rk4_steps_per_wingbeat`` (then :data:`ocp.optimize.starts.FINER_RK4` times finer,
+        then CVODES, where the coarser one does not succeed), the integrator the scan and the
+        Figure 4 map are checked against CVODES with (L and PL to ~1e-4, against the 1 % of
+        ``transient_rtol``). A candidate it rejects stays rejected; a max-PL candidate it
+        accepts is run again by the CVODES ``transient`` before it is accepted, and so is a
+        max-L point when it becomes the reported point (an infeasible row): whatever is reported
+        has the CVODES transient from rest, which runs once on it. "cvodes": every candidate's
+        transient by CVODES (the behaviour before this option).
     recovery_starts : int
         When no converged start of a phase passes both tests, up to this many new starts are
         made from the stable orbit the transient from rest reached at each rejected candidate's
@@ -127,8 +140,10 @@ class StiffnessOptions:
         Accuracy of the reported orbit. "shooting" (default): the accepted collocation optimum
         is re-solved (same objective, constraints and free stiffnesses) by CVODES shooting
         (``ocp.periodic.multiple_shooting.MultipleShooting``, rtol 1e-10), warm-started from it, so the
-        reported cycle is periodic to the integrator's tolerance; it is kept only if it passes
-        the same stability and transient tests, else the collocation optimum is reported
+        reported cycle is periodic to the integrator's tolerance (or, where that re-solve would not
+        move the optimum, the exact orbit at the collocation stiffnesses: ``refine_gain_rtol``);
+        it is kept only if it passes the same stability and transient tests, else the
+        collocation optimum is reported
         with its residual and the reason. Why not a finer collocation mesh: the quasi-steady
         lift jumps at every sign change of the chord-normal velocity and the rotational
         damping has a kink at every pitch-rate reversal; on the paper-implied orbits there are
@@ -142,6 +157,25 @@ class StiffnessOptions:
     refine_tol : float
         The CVODES-re-integrated periodicity residual [rad, rad per wingbeat] a reported orbit
         must meet; a row whose residual is larger says so in its message.
+    refine_gain_rtol : float
+        When the trust-region re-solve of ``refine`` is skipped (``ocp.optimize.checks.Checks.refine``).
+        At a max-PL optimum on its lift constraint (L - min_lift <= ``lift_active_tol``) whose
+        default trust regions would be tried (no amplitude bound active), the exact orbit at
+        the collocation stiffnesses is computed first (Newton's method on the CVODES wingbeat
+        map, from the last state of the candidate's transient from rest). It is reported
+        instead of a re-solve when it passes every check of a reported orbit (residual <=
+        ``refine_tol``, L >= min_lift, amplitudes within bound, stable with the margin, the
+        same transient from rest within ``transient_rtol``) and the first-order estimate of
+        the PL a re-solve would gain is below ``refine_gain_rtol`` x its PL. The estimate is
+        ``lambda x (L - min_lift)`` at the exact orbit, ``lambda`` the collocation NLP's
+        multiplier of L >= min_lift (-dPL*/d min_lift, the sensitivity of the optimal PL to
+        the bound): the discretization leaves the exact orbit that much lift above the bound,
+        which a re-solve would trade for PL; what remains is second order in the stiffnesses'
+        shift. Default 1e-5: a tenth of the 1e-4 within which the benchmarks count two PL as
+        the same optimum (``benchmarks/bench_head_to_head.py``, ``REACH_RTOL``). Anywhere else
+        (max-L rows, a lift constraint not active, an amplitude bound active, a failed check,
+        a larger estimate) the trust-region loop runs as before. 0: the re-solve always runs
+        (the behaviour before this option).
     refine_intervals, refine_max_iter : int
         Shooting intervals and Ipopt iterations of the refinement (limited-memory Hessian).
     nlp_cache : str, optional
@@ -199,9 +233,11 @@ class StiffnessOptions:
     mu_init: float = 1e-5
     stability_margin: float = 0.02
     transient_rtol: float = 0.01
+    candidate_transient: str = "rk4"
     recovery_starts: int = 4
     refine: str = "shooting"
     refine_tol: float = 1e-6
+    refine_gain_rtol: float = 1e-5
     refine_intervals: int = 1
     refine_max_iter: int = 50
     refine_trust: tuple = (0.05, 0.005, 0.002, 0.0005, 0.0)
@@ -257,6 +293,12 @@ class StiffnessOptions:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
+        if not (math.isfinite(self.refine_gain_rtol) and self.refine_gain_rtol >= 0):
+            raise ValueError(f"StiffnessOptions.refine_gain_rtol must be a number >= 0 (0: always re-solve), "
+                             f"got {self.refine_gain_rtol!r}")
+        if self.candidate_transient not in CANDIDATE_TRANSIENTS:
+            raise ValueError(f"StiffnessOptions.candidate_transient must be one of {CANDIDATE_TRANSIENTS}, "
+                             f"got {self.candidate_transient!r}")
         if self.refine not in REFINE_METHODS:
             raise ValueError(f"StiffnessOptions.refine must be one of {REFINE_METHODS}, got {self.refine!r}")
         for name in ("refine_intervals", "refine_max_iter"):

@@ -34,6 +34,9 @@ class Attempt:
     them) or "enforced" (solved with them; why, in parentheses, when the other NLP was tried first).
     ``discarded``: the results of the NLP solves of this start that were not kept (the relaxed
     NLP's, and a warm constrained solve that failed), for the record of where the time went.
+    ``screened``: ``verification`` judged a transient from rest by the compiled RK4
+    (``StiffnessOptions.candidate_transient``): an acceptance that still needs the CVODES
+    transient before this orbit is reported (:meth:`StartSolvers.confirm`).
     """
 
     start: str
@@ -42,6 +45,7 @@ class Attempt:
     amplitude_constraints: str = "enforced"
     verification: "Verification | None" = None
     discarded: tuple = ()
+    screened: bool = False
 
     @property
     def success(self) -> bool:
@@ -165,6 +169,14 @@ class StartSolvers:
     def verify(self, objective: str, result: PeriodicResult) -> Verification:
         """:meth:`ocp.optimize.checks.Checks.verify`."""
         return self.checks.verify(objective, result)
+
+    def screen(self, objective: str, result: PeriodicResult) -> tuple[Verification, bool]:
+        """:meth:`ocp.optimize.checks.Checks.screen`."""
+        return self.checks.screen(objective, result)
+
+    def confirm(self, result: PeriodicResult, screened: Verification) -> Verification:
+        """:meth:`ocp.optimize.checks.Checks.confirm`."""
+        return self.checks.confirm(result, screened)
 
     def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None):
         """:meth:`ocp.optimize.checks.Checks.refine`."""

@@ -40,10 +40,15 @@ phase are verified best first, by the Floquet multipliers of the CVODES orbit th
 NLP's x(0) (every ``|mu| <= 1 - StiffnessOptions.stability_margin``) and by a transient from
 rest with the same stiffnesses (L and PL within ``transient_rtol``); the first that passes is
 kept, every rejected one is recorded in ``extra["rejected"]`` with why, and when none passes
-new starts are made from the stable orbits the transients reached. The accepted optimum is
+new starts are made from the stable orbits the transients reached. While candidates are sorted
+out their transient from rest is first the compiled RK4 one (``StiffnessOptions.candidate_transient``);
+the reported point always has the CVODES transient, run once on it. The accepted optimum is
 then re-solved by CVODES shooting in shrinking trust regions (``StiffnessOptions.refine``),
-so its periodicity residual meets ``refine_tol``; ``extra["mesh"]`` says which orbit is
-reported. The max-L solves of :meth:`StiffnessOptimizer.lift_threshold` are not verified.
+so its periodicity residual meets ``refine_tol``, unless the exact orbit at its stiffnesses
+passes every check and the re-solve would gain less than ``refine_gain_rtol`` of PL
+(``ocp.optimize.checks.resolve_needed``): that orbit is then reported. ``extra["mesh"]`` and
+``extra["refine_trust"]`` say which orbit is reported. The max-L solves of
+:meth:`StiffnessOptimizer.lift_threshold` are not verified.
 
 Timing: ``solve_s`` is the whole wall time of a result (finding it and checking it, plus the
 backward-continuation passes of :func:`optimize_category` and the refinement);
@@ -64,7 +69,7 @@ from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 from ocp.fourier import fourier_table
 from ocp.interrupt import interruptible
-from ocp.optimize.checks import amplitude_active
+from ocp.optimize.checks import NEWTON, amplitude_active
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
@@ -236,7 +241,13 @@ class StiffnessOptimizer:
         if not any(a.success for a in attempts):
             return self._failed(problem, case, "failed: no max-L start converged: "
                                 + "; ".join(f"{a.start}: {a.result.status}" for a in attempts), attempts, tic)
-        best_lift, attempts = self._best("max_L", attempts, C, check)
+        # a max-L point is reported only where the row is infeasible: until then a screening
+        # transient from rest decides (StiffnessOptions.candidate_transient)
+        best_lift, attempts = self._best("max_L", attempts, C, check, screen=True)
+        if best_lift is not None and best_lift.screened and best_lift.result.L < self.min_lift:
+            # infeasible: the max-L point is the reported one, so it needs the CVODES transient
+            # (candidates are confirmed best first; one it rejects gives way to the next)
+            best_lift, attempts = self._best("max_L", attempts, C, check)
         lift_note = ""
         if best_lift is None:
             # the best attainable L may sit on an unstable orbit (with added mass it does) while
@@ -293,10 +304,10 @@ class StiffnessOptimizer:
     def _feasible(self, objective: str, a: Attempt) -> bool:
         return a.success and (objective == "max_L" or a.result.L >= self.min_lift - 1e-6)
 
-    def _best(self, objective: str, attempts: list[Attempt], C: float, check: bool):
+    def _best(self, objective: str, attempts: list[Attempt], C: float, check: bool, screen: bool = False):
         """The best converged ``objective`` attempt that passes the checks, and the attempts.
 
-        Candidates are verified best first (``_pick``); when none passes, up to
+        Candidates are verified best first (``_pick``, ``screen`` as there); when none passes, up to
         ``recovery_starts`` new starts are run (``Starts.recovery``) and verified in turn. Without
         ``check`` the best converged one, unverified.
         """
@@ -306,12 +317,12 @@ class StiffnessOptimizer:
         if not check:
             r = ranked()
             return (r[0] if r else None), attempts
-        best = self._pick(objective, ranked())
+        best = self._pick(objective, ranked(), screen)
         if best is None and self.options.recovery_starts:
             starts = self.starts.recovery(objective, ranked(), C, self._same)
             if starts:
                 attempts = attempts + self._attempts(starts)
-                best = self._pick(objective, ranked())
+                best = self._pick(objective, ranked(), screen)
         return best, attempts
 
     def _ranked(self, objective: str, attempts: list[Attempt]) -> list[Attempt]:
@@ -325,26 +336,47 @@ class StiffnessOptimizer:
         gaps += [relative_gap(a.result.params[n], b.result.params[n]) for n in self.template.free]
         return max(gaps) <= self.options.agree_tol
 
-    def _pick(self, objective: str, ranked: list[Attempt]) -> Attempt | None:
+    def _pick(self, objective: str, ranked: list[Attempt], screen: bool = False) -> Attempt | None:
         """The first of ``ranked`` that passes the checks; each is verified once (twins share a
-        verdict), up to one per process side by side."""
+        verdict), up to one per process side by side.
+
+        With ``StiffnessOptions.candidate_transient="rk4"`` the transient from rest of a
+        candidate is first the compiled RK4 one (``Checks.screen``): a rejection there is final,
+        an acceptance counts as it is with ``screen`` and is otherwise confirmed by the CVODES
+        transient first (``Checks.confirm``; rejected there, the next candidate is tried).
+        """
         key = "PL" if objective == "max_PL" else "L"
         batch_size = max(1, self.n_workers + 1)
+        rk4 = self.options.candidate_transient == "rk4"
         for i, a in enumerate(ranked):
             if a.verification is None:
                 twin = next((b for b in ranked[:i] if b.verification is not None and self._same(a, b, key)), None)
                 if twin is not None:
-                    a.verification = twin.verification
+                    a.verification, a.screened = twin.verification, twin.screened
                 else:
                     batch = [b for b in ranked[i:] if b.verification is None][:batch_size]
                     t_verify = time.perf_counter()
-                    verdicts = self._side.run([(StartSolvers.verify, (objective, b.result)) for b in batch])
-                    for b, v in zip(batch, verdicts):
-                        b.verification = v
+                    if rk4:
+                        outs = self._side.run([(StartSolvers.screen, (objective, b.result)) for b in batch])
+                        for b, (v, screened) in zip(batch, outs):
+                            b.verification, b.screened = v, screened
+                    else:
+                        verdicts = self._side.run([(StartSolvers.verify, (objective, b.result)) for b in batch])
+                        for b, v in zip(batch, verdicts):
+                            b.verification = v
                     self._verify_s += time.perf_counter() - t_verify
+            if a.verification.accepted and a.screened and not screen:
+                self._confirm(a)
             if a.verification.accepted:
                 return a
         return None
+
+    def _confirm(self, a: Attempt):
+        """Replace a screened acceptance of ``a`` by the verdict with the CVODES transient (timed as checking)."""
+        t_verify = time.perf_counter()
+        (a.verification,) = self._side.run([(StartSolvers.confirm, (a.result, a.verification))])
+        a.screened = False
+        self._verify_s += time.perf_counter() - t_verify
 
     @staticmethod
     def _verdicts(attempts: list[Attempt], objective: str) -> str:
@@ -439,10 +471,14 @@ class StiffnessOptimizer:
 
     def _fill_checks(self, res: OptimumResult, winner: Attempt, objective: str):
         """The winner's verification (Floquet, transient, residual) and its Fourier analysis, into ``res``."""
-        v = winner.verification
         best = winner.result
-        if v is None:
-            v = winner.verification = self.solvers.verify(objective, best)
+        if winner.verification is None:
+            winner.verification = self.solvers.verify(objective, best)
+        elif winner.screened and winner.verification.accepted:
+            # a reported orbit has the CVODES transient from rest (a max-L point reported by a
+            # row whose max-PL phase failed)
+            winner.verification, winner.screened = self.solvers.confirm(best, winner.verification), False
+        v = winner.verification
         res.extra["verification"] = v
         res.extra["periodicity_residual"] = v.residual
         if v.floquet is not None:
@@ -528,10 +564,15 @@ class StiffnessOptimizer:
                            f"reported, periodicity residual {residual:.2g}{over}")
         extra["collocation"] = dict(PL=res.PL, L=res.L, k_s=res.k_s, k_r=res.k_r, k_d=res.k_d,
                                     residual=res.extra.get("periodicity_residual"), result=res.extra["periodic"])
+        # the exact orbit at the collocation optimum's stiffnesses (no re-solve): its L lies above
+        # min_lift by the discretization error, and the optimum it reports is on the constraint
+        exact = pr.transcription.get("solver") == NEWTON
+        lift_active = (bool(res.extra.get("lift_active")) if exact else
+                       res.extra.get("objective") == "max_PL" and pr.L - self.min_lift <= o.lift_active_tol)
         # "periodic" stays the collocation orbit: continuation starts warm-start from it
         extra.update(refined_periodic=pr, verification=v, floquet=v.floquet, transient=v.transient,
                      periodicity_residual=v.residual, refined=True, mesh=describe_transcription(pr.transcription),
-                     lift_active=res.extra.get("objective") == "max_PL" and pr.L - self.min_lift <= o.lift_active_tol)
+                     lift_active=lift_active)
         if res.extra.get("objective") == "max_L" and "max_L" in res.extra:
             extra["max_L"] = pr.L
         extra["fourier"] = fourier_table(pr.t[:-1], pr.x[:, :-1], o.analysis.fourier_basis,

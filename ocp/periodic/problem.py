@@ -512,6 +512,15 @@ class PeriodicSolver:
         g = np.array(self._g(result.w, self._par_values(result.params))).ravel()
         return g[self._g_slices[name]]
 
+    def constraint_multipliers(self, result: PeriodicResult, name: str) -> np.ndarray:
+        """Ipopt's multipliers of one named constraint block at a result (CasADi's sign: for a
+        maximization, <= 0 on a binding lower bound); empty when the result holds none (a guess,
+        a result of another NLP)."""
+        if name not in self._g_slices:
+            raise KeyError(f"no constraint {name!r}; constraints: {', '.join(self.constraint_names)}")
+        lam = np.asarray(result.lam_g, dtype=float).ravel()
+        return lam[self._g_slices[name]] if lam.size == self.n_constraints else np.zeros(0)
+
     def point_extremes(self, result: PeriodicResult) -> dict:
         """(min, max) of each angle over the collocation points of a result [rad].
 

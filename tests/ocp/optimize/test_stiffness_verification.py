@@ -5,9 +5,13 @@ C_in = 21, where the best converged start is an unstable orbit (max |mu| ~ 1.5, 
 from rest 4 % off in L) and must be rejected, and a refinement by CVODES shooting of category
 A optima, checked against the collocation orbit and the periodicity target; and the paper-implied
 category B optimum at C_in = 15, on both the lift and the stroke-amplitude bound, which only the
-shooting between the stroke reversals (amplitude bound on its nodes) refines.
+shooting between the stroke reversals (amplitude bound on its nodes) refines. Then when the
+refinement reports the exact orbit at the collocation stiffnesses instead of a trust-region
+re-solve (faked decisions, and category A at C_in = 21 on the 20 x 4 mesh, where the re-solve
+gains 3.9e-6 of PL), and the candidates' RK4 transients against the reported point's CVODES one.
 """
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -19,6 +23,7 @@ from ocp.fourier import fourier_table
 from ocp.periodic.problem import PeriodicResult
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.simulate.shooting import ShootingOptions, SimulationResult
+from ocp.optimize.checks import NEWTON_TARGET, refine_gain
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult
 from ocp.optimize.solvers import Attempt, StartSolvers
@@ -43,6 +48,13 @@ def test_new_options_validate():
         StiffnessOptions(refine_trust=())
     with pytest.raises(ValueError, match="recovery_starts"):
         StiffnessOptions(recovery_starts=-1)
+    with pytest.raises(ValueError, match="refine_gain_rtol"):
+        StiffnessOptions(refine_gain_rtol=-1e-5)
+    with pytest.raises(ValueError, match="refine_gain_rtol"):
+        StiffnessOptions(refine_gain_rtol=math.inf)
+    with pytest.raises(ValueError, match="candidate_transient"):
+        StiffnessOptions(candidate_transient="euler")
+    assert StiffnessOptions(refine_gain_rtol=0.0, candidate_transient="cvodes").refine_gain_rtol == 0.0
 
 
 @pytest.fixture(scope="module")
@@ -124,17 +136,24 @@ def test_unstable_max_lift_orbits_do_not_stop_the_search_for_a_stable_optimum():
     assert res.extra["max_L"] >= res.L
 
 
-@pytest.mark.slow
-def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation_optimum():
+@pytest.fixture(scope="module")
+def full_mesh_a():
+    """Paper-implied category A at C_in = 21 on the studies' 20 x 4 mesh: the optimizer and its
+    unrefined optimum (L >= 1 active)."""
     opt = StiffnessOptimizer("A", build_model(),
                              paper.r3_start(StiffnessOptions(**{**QUICK, "collocation": Collocation(20, 4)})),
                              **paper.problem_args("A"))
     try:
-        found = opt.optimize(opt.problem(21.0), refine=False)
-        before = (found.PL, found.k_s, found.message, found.solve_s, found.extra.keys(), found.extra["fourier"])
-        (res,) = opt.refine([found])
+        yield opt, opt.optimize(opt.problem(21.0), refine=False)
     finally:
         opt.close()
+
+
+@pytest.mark.slow
+def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation_optimum(full_mesh_a):
+    opt, found = full_mesh_a
+    before = (found.PL, found.k_s, found.message, found.solve_s, found.extra.keys(), found.extra["fourier"])
+    (res,) = opt.refine([found])
     assert res.status == "ok" and res.extra["refined"]
     coll = res.extra["collocation"]
     # refine made a new record and left the one it was given as it was (the collocation optimum)
@@ -281,3 +300,225 @@ def test_optimum_on_the_stroke_bound_is_refined_by_shooting_between_reversals():
     assert stroke == pytest.approx(math.pi / 2, abs=1e-6)
     for a, i in (("theta", 1), ("psi", 2)):
         assert 0.5 * (fine.x[i].max() - fine.x[i].min()) <= opt.solvers.amplitude_bounds[a]
+
+
+# --- the trust-region re-solve only where the optimum moves (StiffnessOptions.refine_gain_rtol) --
+def _exact(result, L, PL, mu=0.3, residual=1e-8):
+    """An exact orbit at ``result``'s stiffnesses as Checks.exact_orbit makes it (synthetic numbers)."""
+    t, x = _wingbeat()
+    return PeriodicResult(status="ok", success=True, params=dict(result.params), L=L, PL=PL, t=t, x=x,
+                          amplitudes={"phi": 1.2, "theta": 0.0, "psi": 0.5}, periodicity_residual=residual,
+                          floquet=FloquetResult(np.array([mu]), np.eye(1), mu, mu < 1), guess="the transient from rest",
+                          transcription={"method": "single_shooting", "n_intervals": 1, "rtol": 1e-10,
+                                         "solver": "newton"})
+
+
+@pytest.fixture
+def refine_case(quick_a, monkeypatch):
+    """quick_a's checks with the exact orbit, the multiplier and the trust-region loop faked:
+    returns (checks, collocation optimum on L >= 0.08, its transient, plan, calls)."""
+    checks = quick_a.solvers.checks
+    coll = _orbit(40.0, 0.39, 0.08, {"method": "collocation"})
+    t, x = _wingbeat()
+    transient = SimulationResult(params=dict(coll.params), status="ok", t=t, x=x, L=0.08, PL=0.39)
+    plan = dict(L=0.08 + 1e-6, mu=0.3)
+    calls = []
+    monkeypatch.setattr(checks, "lift_multiplier", lambda objective, result: -0.03)
+
+    def exact_orbit(objective, result, transient=None):
+        calls.append(("exact", objective))
+        return _exact(result, plan["L"], 0.39, plan["mu"]), ""
+
+    def refine_in(objective, result, regions, transient, reversal):
+        calls.append(("trust regions", regions, result))
+        return None, None, ["+-5 %: planted"]
+
+    monkeypatch.setattr(checks, "exact_orbit", exact_orbit)
+    monkeypatch.setattr(checks, "_refine_in", refine_in)
+    return checks, coll, transient, plan, calls
+
+
+def test_re_solve_skipped_when_the_exact_orbit_passes_and_would_gain_too_little(refine_case):
+    checks, coll, transient, plan, calls = refine_case
+    r, v, why = checks.refine("max_PL", coll, None, transient)
+    assert calls == [("exact", "max_PL")]  # no trust region was tried
+    assert r is not None and r.transcription["solver"] == "newton" and why == ""
+    assert r.message.startswith("exact orbit at the collocation stiffnesses, Newton from the transient from rest; "
+                                "trust-region re-solve skipped: first-order PL gain 7.7e-08 of PL < 1e-05")
+    assert v.accepted and v.transient is transient  # the same stiffnesses: its transient is not run again
+
+
+@pytest.mark.parametrize("plan, why", [
+    (dict(L=0.09, mu=0.3), "first-order PL gain 0.00077 of PL >= refine_gain_rtol 1e-05"),  # the optimum moves
+    (dict(L=0.08 - 1e-5, mu=0.3), "the exact orbit's L = 0.07999 < 0.08"),  # infeasible there
+    (dict(L=0.08 + 1e-6, mu=0.99), "rejected: unstable (max |mu| = 0.99 > 0.98)"),  # the margin binds
+])
+def test_re_solve_runs_from_the_collocation_orbit_when_the_exact_orbit_does_not_do(refine_case, plan, why):
+    checks, coll, transient, planned, calls = refine_case
+    planned.update(plan)
+    r, v, notes = checks.refine("max_PL", coll, None, transient)
+    assert [c[0] for c in calls] == ["exact", "trust regions"]
+    assert calls[1][1] == checks.options.refine_trust and calls[1][2] is coll  # warm-started as before
+    assert r is None and notes == f"exact orbit not reported ({why}); +-5 %: planted"
+
+
+def test_no_exact_orbit_where_the_decision_cannot_be_a_skip(refine_case, monkeypatch):
+    checks, coll, transient, plan, calls = refine_case
+    checks.refine("max_PL", coll, (0.0,), transient)  # an amplitude bound active: the optimizer's fixed region
+    assert calls == [("trust regions", (0.0,), coll)]
+    calls.clear()
+    checks.refine("max_L", coll, None, transient)  # an infeasible row's max-L point
+    assert [c[0] for c in calls] == ["trust regions"]
+    calls.clear()
+    checks.refine("max_PL", _orbit(40.0, 0.39, 0.09, {}), None, transient)  # the lift constraint inactive
+    assert [c[0] for c in calls] == ["trust regions"]
+    calls.clear()
+    monkeypatch.setattr(checks, "options", replace(checks.options, refine_gain_rtol=0.0))  # the old behaviour
+    checks.refine("max_PL", coll, None, transient)
+    assert [c[0] for c in calls] == ["trust regions"]
+
+
+def test_refined_row_of_an_exact_orbit_keeps_the_collocation_lift_activity(quick_a, monkeypatch):
+    # the exact orbit's L lies above min_lift by the discretization error: its row still says that
+    # the optimum is on the lift constraint, and it is reported as refined by shooting
+    row = _verified_row(L=0.08)
+    row.extra["lift_active"] = True
+    exact = _exact(row.extra["periodic"], 0.08 + 3e-5, 0.40)
+    exact.message = "exact orbit at the collocation stiffnesses"
+    monkeypatch.setattr(quick_a._side, "run", lambda batch: [(exact, _checks(0.08 + 3e-5, 0.40, 0.3, 1e-8), "")])
+    monkeypatch.setattr(quick_a, "_bound_active", lambda res: False)
+    (new,) = quick_a.refine([row])
+    assert new.extra["refined"] and new.extra["lift_active"] and new.L == 0.08 + 3e-5
+    assert new.extra["mesh"] == "single_shooting 1 interval(s) (CVODES rtol 1e-10)"
+    assert new.extra["refine_trust"] == "exact orbit at the collocation stiffnesses"
+
+
+# --- candidates' transients by RK4, the reported one's by CVODES (candidate_transient) ----------
+def _screening_side(plan, calls):
+    """A SideBySide.run that answers StartSolvers.screen / confirm from ``plan[name] = (screened verdict,
+    CVODES verdict)`` (a candidate is known by its k_s, ``_candidate``'s names are not in the call)."""
+    def run(batch):
+        out = []
+        for fn, args in batch:
+            name = {100.0: "best", 80.0: "second", 60.0: "third"}[args[-2 if fn is StartSolvers.confirm else 1]
+                                                                     .params["k_s"]]
+            calls.append((fn.__name__, name))
+            rk4, cvodes = plan[name]
+            out.append((Verification(rk4, "accepted" if rk4 else "rejected: rk4"), True)
+                       if fn is StartSolvers.screen else Verification(cvodes, "accepted" if cvodes else "rejected: cv"))
+        return out
+    return run
+
+
+def test_a_screened_acceptance_is_confirmed_by_cvodes_before_it_counts(quick_a, monkeypatch):
+    plan = {"best": (False, True), "second": (True, False), "third": (True, True)}
+    calls = []
+    monkeypatch.setattr(quick_a._side, "run", _screening_side(plan, calls))
+    ranked = [_candidate(n, pl, k, None) for n, pl, k in (("best", 0.42, 100.0), ("second", 0.40, 80.0),
+                                                         ("third", 0.30, 60.0))]
+    assert quick_a._pick("max_PL", ranked).start == "third"
+    # rejected on RK4: final; accepted on RK4 but not by CVODES: the next one
+    assert calls == [("screen", "best"), ("screen", "second"), ("confirm", "second"), ("screen", "third"),
+                     ("confirm", "third")]
+    assert [(a.verification.verdict, a.screened) for a in ranked] == [
+        ("rejected: rk4", True), ("rejected: cv", False), ("accepted", False)]
+
+
+def test_a_screened_acceptance_counts_as_it_is_where_screening_is_asked(quick_a, monkeypatch):
+    plan = {"best": (False, True), "second": (True, False), "third": (True, True)}
+    calls = []
+    monkeypatch.setattr(quick_a._side, "run", _screening_side(plan, calls))
+    ranked = [_candidate(n, pl, k, None) for n, pl, k in (("best", 0.42, 100.0), ("second", 0.40, 80.0))]
+    best = quick_a._pick("max_L", ranked, screen=True)
+    assert best.start == "second" and best.screened and calls == [("screen", "best"), ("screen", "second")]
+    # with candidate_transient="cvodes" every candidate is verified by CVODES from the start
+    calls.clear()
+    seen = []
+    monkeypatch.setattr(quick_a, "options", replace(quick_a.options, candidate_transient="cvodes"))
+    monkeypatch.setattr(quick_a._side, "run", lambda batch: [seen.append(fn) or Verification(True, "accepted")
+                                                              for fn, _ in batch])
+    fresh = [_candidate("best", 0.42, 100.0, None)]
+    assert quick_a._pick("max_L", fresh, screen=True) is fresh[0] and seen == [StartSolvers.verify]
+    assert not fresh[0].screened
+
+
+@pytest.fixture(scope="module")
+def quick_a_optimum(quick_a):
+    return quick_a.optimize(quick_a.problem(21.0), refine=False)
+
+
+@pytest.mark.slow
+def test_candidates_are_screened_by_rk4_and_the_reported_one_has_the_cvodes_transient(quick_a, quick_a_optimum):
+    res = quick_a_optimum
+    assert res.status == "ok" and res.extra["objective"] == "max_PL"
+    max_l = [a for a in res.extra["attempts"] if a.objective == "max_L" and a.verification is not None]
+    # the max-L point of a feasible row is never reported: its transient stayed the RK4 one
+    assert max_l and all(a.screened and a.verification.transient.integrator == "rk4" for a in max_l)
+    assert res.extra["transient"].integrator == "cvodes"
+    winner = next(a for a in res.extra["attempts"] if a.result is res.extra["periodic"])
+    assert not winner.screened and winner.verification.accepted
+    # the screening transient lands where the CVODES one does (RK4 checked against CVODES to 1e-4)
+    rk4 = quick_a.solvers.checks.rk4_transient(res.extra["periodic"].params)
+    assert rk4.integrator == "rk4"
+    assert rk4.L == pytest.approx(res.L_transient, rel=1e-3) and rk4.PL == pytest.approx(res.PL_transient, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_an_infeasible_row_reports_its_max_lift_point_with_the_cvodes_transient():
+    # literal category A at C_in = 21 on the quick mesh: max L = 0.115 < 1, the max-L point is reported
+    opt = StiffnessOptimizer("A", build_model(Conventions.reading("literal")), paper.r3_start(StiffnessOptions(**QUICK)),
+                             min_lift=1.0, **paper.problem_args("A"))
+    try:
+        res = opt.optimize(opt.problem(21.0), refine=False)
+    finally:
+        opt.close()
+    assert res.status.startswith("infeasible") and res.extra["objective"] == "max_L"
+    winner = next(a for a in res.extra["attempts"] if a.result is res.extra["periodic"])
+    assert not winner.screened and winner.verification is res.extra["verification"]
+    assert res.extra["transient"].integrator == "cvodes"
+    assert res.L_transient == pytest.approx(res.L, rel=0.01)
+
+
+@pytest.mark.slow
+def test_the_exact_orbit_is_the_fixed_stiffness_shooting_orbit(quick_a, quick_a_optimum):
+    res = quick_a_optimum
+    checks, pr, tr = quick_a.solvers.checks, res.extra["periodic"], res.extra["transient"]
+    shot, _, why = checks.refine("max_PL", pr, (0.0,), tr)  # Ipopt on the single-shooting NLP, fixed stiffnesses
+    assert why.startswith("fixed stiffnesses: L = ")  # 0.07998: the exact orbit misses L >= 0.08 here
+    shot = checks.refiner("feasibility").solve(**pr.params, guess=(pr.t, pr.x), check=True)
+    assert shot.success and shot.periodicity_residual <= 1e-7
+    for transient in (tr, None):  # from the transient's last state, and from the collocation orbit
+        exact, why = checks.exact_orbit("max_PL", pr, transient)
+        assert why == "" and exact.success and exact.transcription["solver"] == "newton"
+        assert exact.guess == ("the transient from rest" if transient is not None else "the collocation orbit")
+        assert exact.periodicity_residual <= NEWTON_TARGET * quick_a.options.refine_tol
+        assert exact.L == pytest.approx(shot.L, rel=1e-7) and exact.PL == pytest.approx(shot.PL, rel=1e-7)
+        assert exact.floquet.max_modulus == pytest.approx(shot.floquet.max_modulus, rel=1e-5)
+        assert exact.params == pr.params and exact.t[0] == 0.0 and exact.t[-1] == 1.0
+        np.testing.assert_allclose(exact.x[:, 0], shot.x[:, 0], atol=1e-6)
+    # and it is not reported, the exact orbit being below the lift bound
+    r, v, why = checks.refine("max_PL", pr, None, tr)
+    assert why.startswith("exact orbit not reported (the exact orbit's L = 0.0799")
+    assert r is not None and r.message.startswith("trust region +-5 %")
+
+
+@pytest.mark.slow
+def test_the_exact_orbit_is_reported_where_a_re_solve_would_gain_less_than_refine_gain_rtol(full_mesh_a):
+    opt, found = full_mesh_a
+    (res,) = opt.refine([found])
+    checks, pr = opt.solvers.checks, found.extra["periodic"]
+    assert res.extra["refine_trust"].startswith("exact orbit at the collocation stiffnesses")
+    assert res.extra["refined_periodic"].transcription["solver"] == "newton"
+    assert (res.k_s, res.k_r) == (found.k_s, found.k_r)  # the collocation stiffnesses, not re-solved
+    assert res.extra["lift_active"] and res.L >= 1.0
+    # the transient from rest of the reported point ran once, for its candidate: the same run
+    assert res.extra["transient"] is found.extra["verification"].transient
+    assert res.extra["transient"].integrator == "cvodes"
+    # the re-solve it skipped (the trust regions, from the collocation orbit): it gains what the
+    # first-order estimate says, below the tolerance
+    shot, v, _ = checks._refine_in("max_PL", pr, opt.options.refine_trust, found.extra["transient"], reversal=False)
+    assert shot is not None and v.accepted
+    gain = (shot.PL - res.PL) / res.PL
+    estimate = refine_gain(checks.lift_multiplier("max_PL", pr), res.L, 1.0) / res.PL
+    assert 0 < gain < opt.options.refine_gain_rtol
+    assert estimate == pytest.approx(gain, rel=0.05)
