@@ -14,6 +14,8 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from dynamics import Conventions, ModelSpec, insects
 from dynamics.conventions import NAME_OR_NUMBER, READINGS
 from ocp.analysis import Analysis
@@ -253,9 +255,15 @@ def run_main(main, argv=None) -> int:
     also when CasADi turned it into an error of a solve: ``ocp.interrupt``) is one line and
     status :data:`INTERRUPTED`: outputs are written whole or not at all (:func:`studies.atomic.atomic_path`),
     so the folder keeps what was finished before and nothing half done.
+
+    The study runs with single-threaded BLAS (``threadpoolctl``): its linear algebra is small
+    (Fourier fits of 1000 x 21, 6 x 6 monodromies), where a multithreaded BLAS only spins, and
+    on a loaded machine it made each fit ~50x slower (``docs/performance.md``); the worker
+    processes start single-threaded too (``ocp.parallel.workers.single_threaded_blas_env``).
     """
     try:
-        with reraise_interrupt():  # an error that escapes after Ctrl-C is the interrupt's
+        # an error that escapes after Ctrl-C is the interrupt's
+        with reraise_interrupt(), threadpool_limits(limits=1, user_api="blas"):
             return main(argv) or 0
     except KeyboardInterrupt:
         print(f"{_prog(main)}: interrupted; the results folder keeps what was finished", file=sys.stderr)

@@ -315,3 +315,24 @@ def test_every_study_takes_insect(module, capsys):
     with pytest.raises(SystemExit) as err:
         main(["--help"])
     assert err.value.code == 0 and "--insect" in capsys.readouterr().out
+
+
+def test_a_study_runs_with_single_threaded_blas_and_gives_the_threads_back():
+    import numpy  # noqa: F401  (BLAS loaded, so that threadpoolctl sees it)
+    from threadpoolctl import threadpool_info
+
+    from studies.cli import run_main
+
+    def blas_threads():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    before = blas_threads()
+    seen = []
+
+    def main(argv):
+        seen.extend(blas_threads())
+        return 0
+
+    assert run_main(main, []) == 0
+    assert seen and set(seen) == {1}
+    assert blas_threads() == before  # the limit holds only while the study runs
