@@ -1,0 +1,78 @@
+"""Forced ODEs with answers known from outside the code, as ``casadi.Function (x, t, p) -> xdot`` (test helper).
+
+Each is written with period T = 1 in its time variable (the drive fixes the period).
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+W = 2 * math.pi
+
+
+def stuart_landau():
+    """Forced Hopf normal form ``z' = (a + i w) z - (1 + i b)|z|^2 z + F e^{i 2 pi t}``, z = x + i y.
+
+    p = (a, w, b, F).
+    """
+    x, t, p = ca.SX.sym("x", 2), ca.SX.sym("t"), ca.SX.sym("p", 4)
+    a, w, b, F = p[0], p[1], p[2], p[3]
+    r2 = x[0] ** 2 + x[1] ** 2
+    f = ca.vertcat(a * x[0] - w * x[1] - (x[0] - b * x[1]) * r2 + F * ca.cos(W * t),
+                   w * x[0] + a * x[1] - (b * x[0] + x[1]) * r2 + F * ca.sin(W * t))
+    return ca.Function("stuart_landau", [x, t, p], [f], ["x", "t", "p"], ["xdot"])
+
+
+def forced_cycle(a, nu, b, F, which="smallest"):
+    """The forced cycle ``z = r e^{i(2 pi t + th)}`` at amplitude F, from the exact frequency response
+    ``F^2 = R [(R - a)^2 + (b R - nu)^2]``, R = r^2, nu = w - 2 pi: its state at t = 0 (2,) and R.
+
+    ``which`` picks the smallest or largest positive root R.
+    """
+    roots = np.roots([1 + b ** 2, -2 * (a + b * nu), a ** 2 + nu ** 2, -F ** 2])
+    real = sorted(r.real for r in roots if abs(r.imag) < 1e-9 and r.real > 0)
+    R = real[0] if which == "smallest" else real[-1]
+    r = math.sqrt(R)
+    # substituting z: F e^{-i th} = r [(R - a) + i (b R - nu)]
+    th = -np.angle(r * ((R - a) + 1j * (b * R - nu)))
+    z0 = r * np.exp(1j * th)
+    return np.array([z0.real, z0.imag]), R
+
+
+def stuart_landau_folds(a, nu, b):
+    """Exact folds in F: the roots R of dF^2/dR = 3(1+b^2)R^2 - 4(a + b nu)R + a^2 + nu^2 = 0, as F values."""
+    R = np.roots([3 * (1 + b ** 2), -4 * (a + b * nu), a ** 2 + nu ** 2])
+    R = [r.real for r in R if abs(r.imag) < 1e-12 and r.real > 0]
+    return sorted(math.sqrt(r * ((r - a) ** 2 + (b * r - nu) ** 2)) for r in R)
+
+
+def stuart_landau_multipliers(a, nu, b, R):
+    """Exact Floquet multipliers of the forced cycle of radius^2 R: ``exp`` of the eigenvalues of the
+    rotating frame's Jacobian (trace 2a - 4R, determinant (a - 2R)^2 + (nu - 2bR)^2 - (1 + b^2)R^2);
+    one period of the rotation is the identity."""
+    tr = 2 * a - 4 * R
+    det = (a - 2 * R) ** 2 + (nu - 2 * b * R) ** 2 - (1 + b ** 2) * R ** 2
+    disc = complex(tr ** 2 - 4 * det)
+    lam = np.array([(tr + np.sqrt(disc)) / 2, (tr - np.sqrt(disc)) / 2])
+    mu = np.exp(lam)
+    return mu[np.argsort(-np.abs(mu))]
+
+
+def mathieu():
+    """Undamped Mathieu ``x'' + (a - 2 q cos 2 s) x = 0`` with s = pi t (period pi in s, 1 in t): p = (a, q)."""
+    x, t, p = ca.SX.sym("x", 2), ca.SX.sym("t"), ca.SX.sym("p", 2)
+    a, q = p[0], p[1]
+    f = ca.vertcat(x[1], -math.pi ** 2 * (a - 2 * q * ca.cos(W * t)) * x[0])
+    return ca.Function("mathieu", [x, t, p], [f], ["x", "t", "p"], ["xdot"])
+
+
+def duffing():
+    """Forced Duffing ``x'' + c x' + x + g x^3 = F cos(w t)`` in tau = w t / (2 pi) (period 1): state
+    (x, dx/dt), p = (w, c, g, F)."""
+    x, t, p = ca.SX.sym("x", 2), ca.SX.sym("t"), ca.SX.sym("p", 4)
+    w, c, g, F = p[0], p[1], p[2], p[3]
+    s = W / w
+    f = s * ca.vertcat(x[1], -c * x[1] - x[0] - g * x[0] ** 3 + F * ca.cos(W * t))
+    return ca.Function("duffing", [x, t, p], [f], ["x", "t", "p"], ["xdot"])
