@@ -58,7 +58,10 @@ def save_figure(fig, path, **savefig) -> Path:
 
     ``fig`` is a ``matplotlib.figure.Figure``; one made with ``Figure()`` (object API) renders
     with the Agg canvas on savefig, so no backend is needed, and there is nothing to close.
+    The format is ``path``'s suffix (PNG when it has none), given to savefig explicitly: the
+    temporary file's name would otherwise decide it.
     """
+    savefig.setdefault("format", Path(path).suffix.lstrip(".").lower() or "png")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, **savefig)
     return Path(path)

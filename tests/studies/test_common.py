@@ -232,6 +232,11 @@ def test_atomic_writes_replace_whole_or_leave_the_old_file(tmp_path):
     atomic.save_figure(Figure(), tmp_path / "f.png")  # no pyplot, no backend chosen
     assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    # the path's suffix decides the format, not the temporary file's name; none: PNG
+    atomic.save_figure(Figure(), tmp_path / "plain")
+    assert (tmp_path / "plain").read_bytes()[:4] == b"\x89PNG"
+    atomic.save_figure(Figure(), tmp_path / "f.svg")
+    assert b"<svg" in (tmp_path / "f.svg").read_bytes()[:400]
 
 
 # --- the insect and the model spec ------------------------------------------------------
