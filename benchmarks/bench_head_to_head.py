@@ -175,13 +175,14 @@ def targets(cat: str, runs: list[Run], target: float, horizon: float) -> tuple[b
     return met_sooner, f"{margin}; same basin: {sooner}"
 
 
-def uniform_check(res: OptimumResult, simulator, solver, margin: float, rtol: float) -> dict:
+def uniform_check(res: OptimumResult, simulator, solver, verification) -> dict:
     """``check_orbit`` at collocation's reported point (not assessed when its status is not ok),
-    ``solver`` its shooting NLP (built once for every check)."""
+    ``solver`` its shooting NLP (built once for every check), judged by ``verification`` (a
+    VerificationOptions)."""
     if Status.parse(res.status) is not Status.OK:
         return dict(accepted=None, verdict=f"not assessed: {res.status[:80]}", PL=math.nan, check_s=0.0)
     params = dict(k_s=res.k_s, k_r=res.k_r, k_d=res.k_d, C_in=res.C_in)
-    chk = check_orbit(params, simulator, margin, rtol, solver=solver)
+    chk = check_orbit(params, simulator, verification, solver=solver)
     chk.pop("result", None)
     return chk
 
@@ -302,8 +303,8 @@ def main(argv=None) -> int:
     if "collocation" in methods:
         print(f"  collocation: {so.collocation.describe()}, tol {so.tol:g}, {ga.n_workers} process(es) (starts side by "
               f"side), starts R3 + scan ({so.scan_scheme} scheme "
-              f"requested) + max-L point; checks (Floquet, {so.transient.n_wingbeats}-wingbeat CVODES transient, "
-              f"Fourier) timed apart: ratio 'opt' = optimizer alone, 'all' = checks included")
+              f"requested) + max-L point; checks (Floquet, {so.verification.transient.n_wingbeats}-wingbeat CVODES "
+              f"transient, Fourier) timed apart: ratio 'opt' = optimizer alone, 'all' = checks included")
     if "cma-es" in methods:
         from ocp.optimize.cmaes import _require_cma
         _require_cma()  # imported here, before any clock starts: no method's wall time includes cma's first import
@@ -318,7 +319,8 @@ def main(argv=None) -> int:
               f"{args.cma_restarts} IPOP restart(s), <= {args.cma_max_evals} evaluations; 1 process")
     verify_sh = transient_options(args.quick)
     print(f"  every reported point verified by check_orbit ({verify_sh.n_wingbeats}-wingbeat CVODES transient, "
-          f"single-shooting orbit, Floquet margin {so.stability_margin:g}, transient rtol {so.transient_rtol:g}); "
+          f"single-shooting orbit, Floquet margin {so.verification.stability_margin:g}, "
+          f"transient rtol {so.verification.transient_rtol:g}); "
           f"time to target: within {REACH_RTOL:g} of the best verified PL, 'never' beyond "
           f"{HORIZON_FACTOR:g}x collocation's wall time")
     tic = time.perf_counter()
@@ -349,8 +351,7 @@ def main(argv=None) -> int:
                             checker = Simulator(optimizer.model, verify_sh)
                             shooter = shooting_solver(checker.model, analysis=checker.options.analysis)
                         runs.append(Run("collocation", None, coll, uniform_check(coll, checker, shooter,
-                                                                                 so.stability_margin,
-                                                                                 so.transient_rtol)))
+                                                                                 so.verification)))
                     if "ga-nm" in methods:
                         for seed in seeds:
                             res = optimize_ga_nm(prob, replace(ga, seed=seed), progress=None, case=case)

@@ -10,7 +10,7 @@ the reported orbit's periodicity residual, the mesh, the starts tried and the ca
 checks rejected. The closing lines count what should be zero: failures (no verified
 optimum and no verified max-L point proving infeasibility), reported optima whose orbit is
 unstable beyond the margin or whose transient from rest misses them, and rows whose residual
-exceeds ``StiffnessOptions.refine_tol``.
+exceeds ``StiffnessOptions.verification.refine_tol``.
 
 A row counts as verified when its status is "ok" (an optimum) or "infeasible: ..." (its
 max-L point passed the same checks, so L >= min_lift is out of reach from these starts).
@@ -80,7 +80,8 @@ def main(argv=None) -> int:
                                         cases=paper.case_names(cat, c_ins))
             finally:
                 opt.close()
-            rows += rows_of(res, reading, cat, options.stability_margin, options.transient_rtol, options.refine_tol)
+            vo = options.verification
+            rows += rows_of(res, reading, cat, vo.stability_margin, vo.transient_rtol, vo.refine_tol)
             print(f"{reading} {cat}: {time.perf_counter() - tic:.1f} s", flush=True)
     df = pd.DataFrame(rows)
     with pd.option_context("display.width", 250, "display.max_columns", 30, "display.max_colwidth", 60):

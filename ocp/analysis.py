@@ -108,7 +108,7 @@ def with_analysis(options, analysis: Analysis):
     """A copy of a (frozen dataclass) options object with every ``Analysis`` inside it replaced.
 
     Walks the dataclass fields of ``options`` (e.g. ``SweepOptions.shooting``,
-    ``GANelderMeadOptions.shooting``, ``StiffnessOptions.transient``) so that a study sets its
+    ``GANelderMeadOptions.shooting``, ``StiffnessOptions.verification.transient``) so that a study sets its
     ``--reading``/``--set`` analysis in one call, whatever options it runs. Objects that hold no
     ``Analysis`` come back unchanged (the same object).
     """

@@ -78,7 +78,7 @@ from ocp.fourier import fourier_table, wrap_deg
 from ocp.packing import NamedVector
 from ocp.periodic.problem import POWER_VELOCITY, PeriodicResult, refine_by_shooting, shooting_solver
 from ocp.simulate.shooting import ShootingOptions, Simulator
-from ocp.verification import judge
+from ocp.verification import VerificationOptions
 
 FEATURES = {
     "L": ("-", "lift-to-weight ratio (Analysis.lift_wings wings)"),
@@ -219,12 +219,12 @@ class IdentifyOptions:
     bounds : dict
         Bounds of fitted quantities, ``name -> (lo, hi)`` in their units (overrides
         :data:`COEFFICIENT_BOUNDS` and :data:`SHARED_QUANTITIES`).
-    stability_margin, transient_rtol : float
-        Of the checks (:func:`ocp.verification.judge`): |mu| <= 1 - margin; transient L, PL within rtol.
-    transient : ShootingOptions
-        The transient from rest (40 wingbeats, the last 10 averaged).
-    refine_tol : float
-        CVODES periodicity residual the shooting re-solve aims at [rad, rad/wb].
+    verification : ocp.verification.VerificationOptions
+        The checks of every fitted orbit (:func:`ocp.verification.judge`): |mu| <= 1 -
+        ``stability_margin``; the transient from rest (``transient``, default ``ShootingOptions()``:
+        40 wingbeats, the last 10 averaged; measured by ``analysis``) within ``transient_rtol`` in
+        L and PL; an orbit whose CVODES periodicity residual exceeds ``refine_tol`` [rad, rad/wb]
+        is rejected.
     corrections : int
         Defect corrections of the discretization error: collocation converges only at first
         order on these orbits (the lift jumps), so a 20 x 4 orbit's features differ from the
@@ -238,7 +238,7 @@ class IdentifyOptions:
         Ipopt print level.
     analysis : ocp.analysis.Analysis
         How the features are measured (L's wings, the Fourier basis and phase reference);
-        the check transient (``transient``) is given the same.
+        the check transient (``verification.transient``) is given the same.
     """
 
     collocation: Collocation = Collocation(n_intervals=16, degree=4)
@@ -246,10 +246,7 @@ class IdentifyOptions:
     max_iter: int = 500
     selection_passes: int = 6
     bounds: dict = field(default_factory=dict)
-    stability_margin: float = 0.02
-    transient_rtol: float = 0.01
-    transient: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
-    refine_tol: float = 1e-6
+    verification: VerificationOptions = field(default_factory=VerificationOptions)
     corrections: int = 2
     nlp_cache: str | None = None
     print_level: int = 0
@@ -257,8 +254,10 @@ class IdentifyOptions:
 
     def __post_init__(self):
         object.__setattr__(self, "analysis", coerce(self.analysis, "IdentifyOptions"))
+        if not isinstance(self.verification, VerificationOptions):
+            raise ValueError("IdentifyOptions.verification must be an ocp.verification.VerificationOptions")
         # the check transient measures what the fit measures
-        object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
+        object.__setattr__(self, "verification", self.verification.measured_by(self.analysis, ShootingOptions()))
         if self.collocation.scheme != "radau" or not self.collocation.events:
             raise ValueError("IdentifyOptions.collocation must be an event-aligned Radau collocation "
                              "(the feature quadratures use its end-point nodes)")
@@ -1041,7 +1040,7 @@ class Identifier:
             from ocp.periodic.floquet import OnePeriod
             self._helpers[key] = dict(
                 model=model, shooter=shooting_solver(model, analysis=self.options.analysis),
-                transient=Simulator(model, self.options.transient),
+                transient=Simulator(model, self.options.verification.transient),
                 guess=Simulator(model, ShootingOptions(n_wingbeats=40, n_average=1, analysis=self.options.analysis)),
                 one=OnePeriod(model.ode, 1.0, n_grid=DENSE_GRID, rtol=1e-10, atol=1e-10))
         return self._helpers[key]
@@ -1092,10 +1091,10 @@ class Identifier:
         except RuntimeError:
             floquet = None
         tr = h["transient"].run(**coef)
-        verdict = judge(light.L, light.PL, light.periodicity_residual, floquet, tr, self.options.stability_margin,
-                        self.options.transient_rtol).verdict
-        if light.periodicity_residual > self.options.refine_tol:
-            verdict += f" (periodicity residual {light.periodicity_residual:.1e} > {self.options.refine_tol:g})"
+        vo = self.options.verification
+        verdict = vo.judge(light.L, light.PL, light.periodicity_residual, floquet, tr).verdict
+        if light.periodicity_residual > vo.refine_tol:
+            verdict += f" (periodicity residual {light.periodicity_residual:.1e} > {vo.refine_tol:g})"
         return replace(light, verdict=verdict, stable=None if floquet is None else bool(floquet.max_modulus < 1.0),
                        max_floquet_modulus=math.nan if floquet is None else float(floquet.max_modulus),
                        L_transient=float(tr.L), PL_transient=float(tr.PL), transient_status=tr.status)

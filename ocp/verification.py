@@ -3,13 +3,81 @@
 The paper's results are transients from rest, so an orbit counts only when its Floquet
 multipliers are within ``1 - stability_margin`` and a transient from rest at the same
 coefficients lands on it (L and PL within a relative tolerance). The stiffness optimizer
-(:mod:`ocp.optimize.stiffness`), the GA + Nelder-Mead baseline (:mod:`ocp.optimize.baseline`) and the
-identification (:mod:`ocp.identify`) judge their orbits with :func:`judge`.
+(:mod:`ocp.optimize.stiffness`), the GA + Nelder-Mead baseline (:mod:`ocp.optimize.baseline`), CMA-ES
+(:mod:`ocp.optimize.cmaes`) and the identification (:mod:`ocp.identify`) judge their orbits with
+:func:`judge`, each with its :class:`VerificationOptions` (the one home of those settings: each
+method's options hold one as their ``verification`` field).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+from ocp.analysis import Analysis
+from ocp.simulate.shooting import ShootingOptions
+
+
+@dataclass(frozen=True)
+class VerificationOptions:
+    """How a reported point is verified, the same for every method that holds one.
+
+    Attributes
+    ----------
+    stability_margin : float
+        An orbit counts only when every Floquet multiplier has ``|mu| <= 1 - stability_margin``
+        [-], in [0, 1). Default 0.02: a multiplier of 0.98 still halves a perturbation in ~34
+        wingbeats, about the 30 wingbeats the paper's transient runs before it averages;
+        closer to 1 the wing would not settle on the orbit within the transient (the transient
+        test then rejects it anyway).
+    transient_rtol : float
+        An orbit counts only when the transient from rest (``transient``) gives L and PL within
+        this relative difference of the orbit's [-] (default 1 %): the paper's results are
+        transients from rest, so an orbit the wing does not reach from rest is no answer.
+    transient : ShootingOptions or None
+        The transient from rest of the check. None (default): the method's own. The collocation
+        optimizer and the identification have no transient of their own and run
+        ``ShootingOptions()`` (the paper's: 40 wingbeats, the last 10 averaged); the GA +
+        Nelder-Mead baseline and CMA-ES verify on the CVODES transient their evaluations run
+        (``GANelderMeadOptions.shooting``, ``CMAESOptions.sweep.shooting``), so the reported
+        point's transient is the run of its evaluation. Whoever holds these options gives the
+        transient its own ``Analysis`` (:meth:`measured_by`).
+    refine_tol : float
+        The CVODES-re-integrated periodicity residual a reported orbit must meet [rad, rad per
+        wingbeat], read by the methods that refine their orbits: the collocation optimizer (the
+        target of its shooting refinement, a row above it says so) and the identification (an
+        orbit above it is rejected). The GA and CMA-ES find their orbit by single shooting at
+        fixed coefficients and record its residual without judging it.
+    """
+
+    stability_margin: float = 0.02
+    transient_rtol: float = 0.01
+    transient: ShootingOptions | None = None
+    refine_tol: float = 1e-6
+
+    def __post_init__(self):
+        if not (0 <= self.stability_margin < 1):
+            raise ValueError(f"VerificationOptions.stability_margin must lie in [0, 1), got {self.stability_margin!r}")
+        for name in ("transient_rtol", "refine_tol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"VerificationOptions.{name} must be a positive number, got {v!r}")
+        if self.transient is not None and not isinstance(self.transient, ShootingOptions):
+            raise ValueError(f"VerificationOptions.transient must be a ShootingOptions or None, "
+                             f"got {type(self.transient).__name__}")
+
+    def measured_by(self, analysis: Analysis, transient: ShootingOptions | None = None) -> "VerificationOptions":
+        """These options with the check transient measured by ``analysis`` (the holder's, so the
+        check measures what the method measures); ``transient`` stands in where ``self.transient``
+        is None (None: it stays None, the method's own). ``self`` when nothing changes."""
+        tr = self.transient if self.transient is not None else transient
+        if tr is None:
+            return self
+        tr = tr if tr.analysis == analysis else replace(tr, analysis=analysis)
+        return self if tr is self.transient else replace(self, transient=tr)
+
+    def judge(self, L: float, PL: float, residual: float, floquet, transient) -> "Verification":
+        """:func:`judge` with this ``stability_margin`` and ``transient_rtol``."""
+        return judge(L, PL, residual, floquet, transient, self.stability_margin, self.transient_rtol)
 
 
 @dataclass

@@ -52,6 +52,7 @@ from ocp.optimize.problem import OPTIMA_COLUMNS, OptimumResult
 from ocp.optimize.stiffness import StiffnessOptimizer, optimize_category
 from ocp.periodic.collocation import Collocation
 from ocp.simulate.shooting import ShootingOptions, Simulator
+from ocp.verification import VerificationOptions
 
 from . import paper
 from .atomic import atomic_write_text, strict_json, write_csv
@@ -94,8 +95,8 @@ def stiffness_options(quick: bool, workers: int = 1, nlp_cache: str | None = Non
     return paper.r3_start(StiffnessOptions(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7, **common,
                                            scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)},
                                            scan_wingbeats=8, scan_average=2,
-                                           transient=ShootingOptions(n_wingbeats=10, n_average=3,
-                                                                     samples_per_wingbeat=50),
+                                           verification=VerificationOptions(transient=ShootingOptions(
+                                               n_wingbeats=10, n_average=3, samples_per_wingbeat=50)),
                                            threshold_growth=1.6, threshold_rtol=5e-2))
 
 
@@ -559,7 +560,7 @@ def main_for(category: str, argv=None) -> int:
         results += base
     optimizer.close()
 
-    frame = optima_frame(results, options.refine_tol)
+    frame = optima_frame(results, options.verification.refine_tol)
     primary = [r for r in results if r.method == ("collocation" if args.method != "ga-nm" else "ga-nm")]
     table, kin = fourier_columns(primary, optimizer.transient, options.analysis, options.n_harmonics)
     if args.method == "both":

@@ -80,12 +80,12 @@ def test_the_power_and_phase_audits():
 
 def test_the_optimizers_checks_are_its_defaults():
     o = StiffnessOptions()
-    says(f"stable (every Floquet multiplier within {1 - o.stability_margin:.2f})",
-         f"(a {o.transient.n_wingbeats}-wingbeat transient gives L and PL within {100 * o.transient_rtol:.0f} %)",
-         f"periodic to {sci(o.refine_tol, 0)} after re-integration by CVODES",
+    says(f"stable (every Floquet multiplier within {1 - o.verification.stability_margin:.2f})",
+         f"(a {o.verification.transient.n_wingbeats}-wingbeat transient gives L and PL within {100 * o.verification.transient_rtol:.0f} %)",
+         f"periodic to {sci(o.verification.refine_tol, 0)} after re-integration by CVODES",
          f"has not converged in {o.relaxed_max_iter} iterations hands over",
          f"short of its {category.MIN_SPEEDUP:.0f}x wall-time target",
-         f"the CVODES shooting refinement to a {sci(o.refine_tol, 0)} residual")
+         f"the CVODES shooting refinement to a {sci(o.verification.refine_tol, 0)} residual")
 
 
 def test_the_paper_column_of_the_results_table():

@@ -45,8 +45,9 @@ The reported optimum's periodic orbit (one solve per optimum, not per evaluation
     last wingbeat as the guess, finds the periodic orbit at the optimum's coefficients by CVODES
     single shooting (:func:`ocp.periodic.problem.shooting_solver`, fixed coefficients, exact to ~1e-8),
     computes its Floquet multipliers and judges it as the collocation optimizer does
-    (:func:`ocp.verification.judge`): max |mu| <= 1 - ``stability_margin`` and the transient's L
-    and PL within ``transient_rtol`` of the orbit's. A feasible optimum that fails is reported
+    (:func:`ocp.verification.judge`, ``GANelderMeadOptions.verification``): max |mu| <= 1 -
+    ``stability_margin`` and the transient's L and PL within ``transient_rtol`` of the orbit's.
+    A feasible optimum that fails is reported
     with status ``"failed: optimum's orbit ..."`` and why. A custom ``objective`` hook has no
     model to find the orbit with: its result stays unassessed (``stable`` None).
 
@@ -70,9 +71,9 @@ from ocp.interrupt import interruptible
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.parallel.workers import SideBySide
 from ocp.periodic.problem import describe_transcription, shooting_solver
-from ocp.simulate.shooting import ShootingOptions
+from ocp.simulate.shooting import ShootingOptions, Simulator
 from ocp.optimize.options import StiffnessOptions
-from ocp.verification import judge
+from ocp.verification import VerificationOptions
 
 METHOD = "ga-nm"
 FAILED_VIOLATION = 1.0e6
@@ -129,12 +130,11 @@ class GANelderMeadOptions:
     orbit_check : bool
         Find the reported optimum's periodic orbit and judge it (:func:`check_orbit`); one
         single-shooting solve and one monodromy matrix, ~2-10 s.
-    stability_margin : float
-        The orbit counts as stable when max |mu| <= 1 - stability_margin [-] (default
-        ``StiffnessOptions.stability_margin``, the collocation optimizer's).
-    transient_rtol : float
-        Largest relative difference of the transient's L and PL from the orbit's [-] (default
-        ``StiffnessOptions.transient_rtol``).
+    verification : ocp.verification.VerificationOptions
+        How it is judged (default the collocation optimizer's margin and tolerance): max |mu| <=
+        1 - ``stability_margin``, the transient's L and PL within ``transient_rtol`` of the
+        orbit's; the transient is ``shooting``'s run unless ``verification.transient`` is given
+        (then measured by ``shooting.analysis``).
     amplitude_bound : float
         Table III bound on the amplitudes [rad] (default ``StiffnessOptions.amplitude_bound``,
         pi/2, the collocation optimizer's).
@@ -154,11 +154,12 @@ class GANelderMeadOptions:
     workers: int = 1
     shooting: ShootingOptions = field(default_factory=ShootingOptions)
     orbit_check: bool = True
-    stability_margin: float = StiffnessOptions.stability_margin
-    transient_rtol: float = StiffnessOptions.transient_rtol
+    verification: VerificationOptions = field(default_factory=VerificationOptions)
     amplitude_bound: float = StiffnessOptions.amplitude_bound
 
     def __post_init__(self):
+        if not isinstance(self.verification, VerificationOptions):
+            raise ValueError("GANelderMeadOptions.verification must be an ocp.verification.VerificationOptions")
         if not (0 < self.amplitude_bound <= math.pi):
             raise ValueError(f"GANelderMeadOptions.amplitude_bound must lie in (0, pi] [rad], "
                              f"got {self.amplitude_bound!r}")
@@ -178,11 +179,8 @@ class GANelderMeadOptions:
             raise ValueError(f"GANelderMeadOptions.nm_initial_step must lie in (0, 0.5], got {self.nm_initial_step!r}")
         if not isinstance(self.shooting, ShootingOptions):
             raise ValueError("GANelderMeadOptions.shooting must be a ShootingOptions")
-        if not 0 <= self.stability_margin < 1:
-            raise ValueError(f"GANelderMeadOptions.stability_margin must lie in [0, 1), got {self.stability_margin!r}")
-        if not (math.isfinite(self.transient_rtol) and self.transient_rtol > 0):
-            raise ValueError(f"GANelderMeadOptions.transient_rtol must be a positive number, "
-                             f"got {self.transient_rtol!r}")
+        # a verification transient of its own measures what the evaluations measure
+        object.__setattr__(self, "verification", self.verification.measured_by(self.shooting.analysis))
 
     @property
     def n_workers(self) -> int:
@@ -535,7 +533,7 @@ def verify_reported(res: OptimumResult, full: dict, objective, options, tic: flo
     transient), hold "ok" to its numbers and split its time into ``extra["optimize_s"]`` (until
     now) and ``extra["check_s"]`` [s], as :mod:`ocp.optimize.compare` does for collocation.
 
-    ``options`` carries ``orbit_check``, ``stability_margin`` and ``transient_rtol``. Where the
+    ``options`` carries ``orbit_check`` and ``verification`` (a VerificationOptions). Where the
     orbit was assessed, ``PL_transient`` / ``L_transient`` are the verification's CVODES transient
     (for the GA + Nelder-Mead baseline the same run as its evaluation's). Returns ``res``.
     """
@@ -550,8 +548,7 @@ def verify_reported(res: OptimumResult, full: dict, objective, options, tic: flo
     return res
 
 
-def check_orbit(params: dict, simulator, stability_margin: float = StiffnessOptions.stability_margin,
-                transient_rtol: float = StiffnessOptions.transient_rtol, solver=None) -> dict:
+def check_orbit(params: dict, simulator, verification: VerificationOptions | None = None, solver=None) -> dict:
     """The periodic orbit at ``params``, found from the transient's last wingbeat, and its verdict.
 
     Parameters
@@ -559,12 +556,11 @@ def check_orbit(params: dict, simulator, stability_margin: float = StiffnessOpti
     params : dict
         k_s, k_r, k_d, C_in [-] (fixed: the orbit is found, not optimized).
     simulator : ocp.simulate.shooting.Simulator
-        The evaluations' transient from rest (its model is the orbit's); run once here.
-    stability_margin : float
-        Accepted only when max |mu| <= 1 - stability_margin [-].
-    transient_rtol : float
-        Accepted only when the transient's L and PL are within this relative distance of the
-        orbit's [-].
+        The transient from rest of the check (its model is the orbit's); run once here.
+    verification : VerificationOptions, optional
+        Accepted only when max |mu| <= 1 - ``stability_margin`` and the transient's L and PL
+        are within ``transient_rtol`` (relative) of the orbit's; default ``VerificationOptions()``.
+        Its ``transient`` is not read: ``simulator`` is the transient.
     solver : PeriodicSolver, optional
         A fixed-coefficient shooting NLP (default ``ocp.periodic.problem.shooting_solver(model)``).
 
@@ -601,7 +597,7 @@ def check_orbit(params: dict, simulator, stability_margin: float = StiffnessOpti
                    check_s=time.perf_counter() - tic)
         return out
     out.update(stable=orbit.stable, max_floquet_modulus=orbit.max_floquet_modulus)
-    v = judge(orbit.L, orbit.PL, orbit.periodicity_residual, orbit.floquet, tr, stability_margin, transient_rtol)
+    v = (verification or VerificationOptions()).judge(orbit.L, orbit.PL, orbit.periodicity_residual, orbit.floquet, tr)
     out.update(accepted=v.accepted, verdict=v.verdict, check_s=time.perf_counter() - tic)
     return out
 
@@ -620,7 +616,10 @@ def _judge_orbit(res: OptimumResult, full: dict, objective, options: GANelderMea
     if why:
         res.extra["orbit"] = dict(accepted=None, verdict=why)
         return
-    chk = check_orbit(full, objective.simulator, options.stability_margin, options.transient_rtol)
+    simulator, given = objective.simulator, options.verification.transient
+    if given is not None and given != simulator.options:  # a check transient of its own
+        simulator = Simulator(simulator.model, given)
+    chk = check_orbit(full, simulator, options.verification)
     res.extra["orbit_result"] = chk.pop("result")
     res.extra["orbit"] = chk
     res.stable = chk["stable"]

@@ -21,7 +21,7 @@ from ocp.periodic.floquet import FloquetResult
 from ocp.periodic.multiple_shooting import MultipleShooting
 from ocp.periodic.problem import PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
 from ocp.simulate.shooting import motion_outcome, outside_range, undefined_pl_reason
-from ocp.verification import Verification, judge
+from ocp.verification import Verification
 
 LIFT_SLACK = 1e-6
 """How far below min_lift a shooting orbit's L may lie and still meet L >= min_lift [-] (the
@@ -33,7 +33,7 @@ NEWTON_MAX_STEPS = 4
 """Newton steps of :meth:`Checks.exact_orbit` at most (from the transient's last state one
 reaches ~1e-8 in category A, the CVODES check's own noise)."""
 NEWTON_TARGET = 0.1
-""":meth:`Checks.exact_orbit` stops once the residual is below this fraction of ``refine_tol``."""
+""":meth:`Checks.exact_orbit` stops once the residual is below this fraction of ``VerificationOptions.refine_tol``."""
 RK4_NOTE = " (transient from rest by the compiled RK4)"
 """Appended to the verdict of a candidate rejected on a screening transient (:meth:`Checks.screen`)."""
 
@@ -168,8 +168,8 @@ class Checks:
             return None, str(err).strip().splitlines()[-1] if str(err).strip() else "error"
 
     def judge(self, L: float, PL: float, residual: float, floquet, transient) -> Verification:
-        """:func:`judge` with this optimizer's ``stability_margin`` and ``transient_rtol``."""
-        return judge(L, PL, residual, floquet, transient, self.options.stability_margin, self.options.transient_rtol)
+        """:func:`ocp.verification.judge` with this optimizer's ``StiffnessOptions.verification``."""
+        return self.options.verification.judge(L, PL, residual, floquet, transient)
 
     def verify(self, objective: str, result: PeriodicResult) -> Verification:
         """CVODES periodicity check, Floquet multipliers and the transient from rest of a collocation orbit."""
@@ -221,7 +221,8 @@ class Checks:
     def rk4_transient(self, params: dict):
         """The check transient from rest by the compiled fixed-step RK4, or None where it did not succeed.
 
-        Same wingbeats, averaging and samples as the CVODES ``StiffnessOptions.transient``, at
+        Same wingbeats, averaging and samples as the CVODES check transient
+        (``StiffnessOptions.verification.transient``), at
         ``scan_rk4_steps_per_wingbeat`` steps per wingbeat (at least one per sample) and, where
         that one does not succeed (category A's stiff k_d = 5e4 is beyond its stability limit),
         at :data:`ocp.optimize.starts.FINER_RK4` times the steps. None when neither succeeds
@@ -229,7 +230,8 @@ class Checks:
         """
         from ocp.optimize.starts import FINER_RK4  # starts imports this module's users
 
-        steps = max(1, math.ceil(self.options.scan_rk4_steps_per_wingbeat / self.options.transient.samples_per_wingbeat))
+        steps = max(1, math.ceil(self.options.scan_rk4_steps_per_wingbeat /
+                                    self.options.verification.transient.samples_per_wingbeat))
         for k in (steps, FINER_RK4 * steps):
             sim = self._rk4_simulator(k)
             if sim is None:
@@ -246,7 +248,7 @@ class Checks:
         if steps_per_sample not in self._rk4:
             try:
                 self._rk4[steps_per_sample] = SweepSimulator(self.model, SweepOptions(
-                    scheme="rk4", steps_per_sample=steps_per_sample, shooting=self.options.transient))
+                    scheme="rk4", steps_per_sample=steps_per_sample, shooting=self.options.verification.transient))
             except RuntimeError:  # no RK4 here: CVODES for every candidate
                 self._rk4[steps_per_sample] = None
         return self._rk4[steps_per_sample]
@@ -342,8 +344,8 @@ class Checks:
             return None, None, why
         if not r.success:
             return None, None, f"exact orbit {r.status}"
-        if not r.periodicity_residual <= o.refine_tol:
-            return None, None, f"residual {r.periodicity_residual:.2g} > {o.refine_tol:g}"
+        if not r.periodicity_residual <= o.verification.refine_tol:
+            return None, None, f"residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}"
         over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b]
         if over:
             return None, None, f"breaks the amplitude bound of {', '.join(over)}"
@@ -394,7 +396,7 @@ class Checks:
         if _ran_at(transient, result.params) and transient.success and transient.x.shape[1] \
                 and abs(transient.t[-1] - round(transient.t[-1])) < 1e-9 and np.all(np.isfinite(transient.x[:, -1])):
             x, origin = np.asarray(transient.x[:, -1], float), "the transient from rest"
-        target = NEWTON_TARGET * self.options.refine_tol
+        target = NEWTON_TARGET * self.options.verification.refine_tol
         try:
             with reraise_interrupt():  # Ctrl-C in CVODES: not a failed orbit
                 steps = 0
@@ -496,8 +498,8 @@ class Checks:
             if over:
                 notes.append(f"{tag}: breaks the amplitude bound of {', '.join(over)}")
                 continue
-            if not r.periodicity_residual <= o.refine_tol:
-                notes.append(f"{tag}: residual {r.periodicity_residual:.2g} > {o.refine_tol:g}")
+            if not r.periodicity_residual <= o.verification.refine_tol:
+                notes.append(f"{tag}: residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}")
                 continue
             same = delta == 0 and transient is not None  # the same coefficients: the same transient
             v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet,

@@ -62,9 +62,10 @@ from dynamics.equations import PARAM_NAMES
 from ocp.interrupt import interruptible
 from ocp.optimize.baseline import (Evaluations, GANelderMeadOptions, Measurement, TransientObjective, UnitBox,
                                    evaluation_dict, reported_result, verify_reported)
-from ocp.optimize.options import StiffnessOptions
+from ocp.optimize.options import StiffnessOptions, check_first_start
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.simulate.rk4 import SweepOptions
+from ocp.verification import VerificationOptions
 
 METHOD = "cma-es"
 BATCH = 16
@@ -89,7 +90,8 @@ class CMAESOptions:
     ----------
     first_start : dict, optional
         Stiffness name -> value [-] of the first run's mean (only the free ones are read; each
-        must be given), clipped into the bounds. Default None: the geometric middle of the
+        must be given; finite numbers >= 0, ``ocp.optimize.options.check_first_start``), clipped
+        into the bounds. Default None: the geometric middle of the
         bounds (``StiffnessProblem.middle``). The benchmarks start from the paper's R3 (Table II).
     first_start_name : str
         Its name in the result's ``starts`` (default "middle").
@@ -116,15 +118,16 @@ class CMAESOptions:
     sweep : SweepOptions
         The transient of one evaluation (default RK4, 2 steps per output sample, compiled C;
         40 wingbeats, the last 10 averaged; see the module docstring). Its ``shooting`` is
-        also the CVODES transient of the fallback and of the verification.
+        also the CVODES transient of the fallback and (unless ``verification.transient`` is
+        given) of the verification.
     cvodes_fallback : bool
         Rerun a transient the RK4 scheme failed by CVODES (``sweep.shooting``'s tolerances).
     orbit_check : bool
         Verify the reported point (:func:`ocp.optimize.baseline.check_orbit`).
-    stability_margin : float
-        The orbit counts as stable when max |mu| <= 1 - stability_margin [-].
-    transient_rtol : float
-        Largest relative difference of the CVODES transient's L and PL from the orbit's [-].
+    verification : ocp.verification.VerificationOptions
+        How it is judged: max |mu| <= 1 - ``stability_margin``, the CVODES transient's L and PL
+        within ``transient_rtol`` of the orbit's; the transient is ``sweep.shooting``'s unless
+        ``verification.transient`` is given (then measured by ``sweep.shooting.analysis``).
     amplitude_bound : float
         Bound on the amplitudes [rad] (default pi/2, the collocation optimizer's).
     """
@@ -143,11 +146,13 @@ class CMAESOptions:
     sweep: SweepOptions = field(default_factory=lambda: SweepOptions(steps_per_sample=2))
     cvodes_fallback: bool = True
     orbit_check: bool = True
-    stability_margin: float = StiffnessOptions.stability_margin
-    transient_rtol: float = StiffnessOptions.transient_rtol
+    verification: VerificationOptions = field(default_factory=VerificationOptions)
     amplitude_bound: float = StiffnessOptions.amplitude_bound
 
     def __post_init__(self):
+        check_first_start(self.first_start, "CMAESOptions")
+        if not isinstance(self.verification, VerificationOptions):
+            raise ValueError("CMAESOptions.verification must be an ocp.verification.VerificationOptions")
         if not (math.isfinite(self.sigma0) and 0 < self.sigma0 <= 1):
             raise ValueError(f"CMAESOptions.sigma0 must lie in (0, 1] (unit coordinates), got {self.sigma0!r}")
         if not isinstance(self.seed, (int, np.integer)):
@@ -166,12 +171,10 @@ class CMAESOptions:
                 raise ValueError(f"CMAESOptions.{name} must be a positive finite number, got {v!r}")
         if not isinstance(self.sweep, SweepOptions):
             raise ValueError("CMAESOptions.sweep must be a SweepOptions")
+        # a verification transient of its own measures what the evaluations measure
+        object.__setattr__(self, "verification", self.verification.measured_by(self.sweep.shooting.analysis))
         if not (0 < self.amplitude_bound <= math.pi):
             raise ValueError(f"CMAESOptions.amplitude_bound must lie in (0, pi] [rad], got {self.amplitude_bound!r}")
-        if not 0 <= self.stability_margin < 1:
-            raise ValueError(f"CMAESOptions.stability_margin must lie in [0, 1), got {self.stability_margin!r}")
-        if not (math.isfinite(self.transient_rtol) and self.transient_rtol > 0):
-            raise ValueError(f"CMAESOptions.transient_rtol must be a positive number, got {self.transient_rtol!r}")
 
     @property
     def shooting(self):
@@ -243,10 +246,7 @@ def start_point(problem: StiffnessProblem, box: UnitBox, first: dict | None = No
     ValueError
         ``first`` lacks a free stiffness of ``problem``.
     """
-    first = problem.middle() if first is None else first
-    missing = [n for n in box.names if n not in first]
-    if missing:
-        raise ValueError(f"CMAESOptions.first_start must give every free stiffness, missing {', '.join(missing)}")
+    first = problem.middle() if first is None else check_first_start(first, "CMAESOptions", box.names)
     return np.clip(box.unit(first), 0.0, 1.0)
 
 

@@ -1,14 +1,16 @@
-"""The settings of the collocation stiffness optimizer (:class:`StiffnessOptions`)."""
+"""The settings of the collocation stiffness optimizer (:class:`StiffnessOptions`), and the check
+of a first start that it and CMA-ES share (:func:`check_first_start`)."""
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from ocp.analysis import Analysis, coerce
 from ocp.periodic.collocation import Collocation
 from ocp.simulate.shooting import ShootingOptions
+from ocp.verification import VerificationOptions
 
 SCAN_SCHEMES = ("auto", "rk4", "cvodes")
 AMPLITUDE_CONSTRAINTS = ("when_active", "always")
@@ -59,7 +61,7 @@ class StiffnessOptions:
         compiler is found, else CasADi's VM); "cvodes": ``ocp.simulate.shooting.Simulator`` at its
         tolerances; "auto" (default): "rk4" when it compiles, else "cvodes". The scan only
         ranks starting points and seeds Ipopt's guess, so it needs no error control; the
-        checks of the reported optimum (Floquet, the ``transient``) always use CVODES (see
+        checks of the reported optimum (Floquet, ``verification.transient``) always use CVODES (see
         ``candidate_transient`` for the candidates').
     scan_rk4_steps_per_wingbeat : int
         RK4 steps per wingbeat of the scan (a multiple of its 50 output samples per wingbeat;
@@ -69,8 +71,6 @@ class StiffnessOptions:
         with the best one.
     lift_active_tol : float
         ``L - min_lift`` below which the lift constraint counts as active [-].
-    transient : ShootingOptions
-        The check transient from rest (paper: 40 wingbeats, the last 10 averaged).
     n_harmonics : int
         Harmonics of the Fourier analysis of the optimal kinematics.
     n_fourier_samples : int
@@ -110,16 +110,13 @@ class StiffnessOptions:
         optima sit on the lower bounds of k_s and k_d (k_s = 20, k_d = 30), and a large initial
         barrier pushes every start off those bounds into a worse basin (at C_in = 21,
         min_lift = 0.08: PL 0.4927 with 0.1, against 0.5039 with 1e-5, confirmed by transients).
-    stability_margin : float
-        A candidate counts only when every Floquet multiplier of its CVODES orbit has
-        ``|mu| <= 1 - stability_margin``. Default 0.02: a multiplier of 0.98 still halves a
-        perturbation in ~34 wingbeats, about the 30 wingbeats the paper's transient runs before
-        it averages; closer to 1 the wing would not settle on the orbit within the transient
-        (the transient test below then rejects it anyway).
-    transient_rtol : float
-        A candidate counts only when the check ``transient`` from rest gives L and PL within
-        this relative difference of the orbit's (default 1 %): the paper's results are
-        transients from rest, so an orbit the wing does not reach from rest is no answer.
+    verification : ocp.verification.VerificationOptions
+        How a candidate is verified: it counts only when every Floquet multiplier of its CVODES
+        orbit is within ``1 - verification.stability_margin`` and the check transient from rest
+        (``verification.transient``, default ``ShootingOptions()``: the paper's 40 wingbeats, the
+        last 10 averaged; measured by ``analysis``) gives L and PL within
+        ``verification.transient_rtol`` of the orbit's; the reported orbit is refined to the
+        periodicity residual ``verification.refine_tol``.
     candidate_transient : {"rk4", "cvodes"}
         How the transient from rest of a candidate is run while the candidates are sorted out.
         "rk4" (default): first by the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4` at
@@ -127,7 +124,7 @@ class StiffnessOptions:
         then CVODES, where the coarser one does not succeed), the integrator the scan and the
         Figure 4 map are checked against CVODES with (L and PL to ~1e-4, against the 1 % of
         ``transient_rtol``). A candidate it rejects stays rejected; a max-PL candidate it
-        accepts is run again by the CVODES ``transient`` before it is accepted, and so is a
+        accepts is run again by the CVODES check transient before it is accepted, and so is a
         max-L point when it becomes the reported point (an infeasible row): whatever is reported
         has the CVODES transient from rest, which runs once on it. "cvodes": every candidate's
         transient by CVODES (the behaviour before this option).
@@ -154,9 +151,6 @@ class StiffnessOptions:
         shooting with its nodes on the two stroke reversals (``MultipleShooting(events=("reversal",
         "reversal"))``), which carries the stroke's amplitude bound exactly (paper-implied B at
         C_in = 15: residual 1.2e-2 -> 9.1e-8). "none": report the collocation optimum.
-    refine_tol : float
-        The CVODES-re-integrated periodicity residual [rad, rad per wingbeat] a reported orbit
-        must meet; a row whose residual is larger says so in its message.
     refine_gain_rtol : float
         When the trust-region re-solve of ``refine`` is skipped (``ocp.optimize.checks.Checks.refine``).
         At a max-PL optimum on its lift constraint (L - min_lift <= ``lift_active_tol``) whose
@@ -164,7 +158,7 @@ class StiffnessOptions:
         the collocation stiffnesses is computed first (Newton's method on the CVODES wingbeat
         map, from the last state of the candidate's transient from rest). It is reported
         instead of a re-solve when it passes every check of a reported orbit (residual <=
-        ``refine_tol``, L >= min_lift, amplitudes within bound, stable with the margin, the
+        ``verification.refine_tol``, L >= min_lift, amplitudes within bound, stable with the margin, the
         same transient from rest within ``transient_rtol``) and the first-order estimate of
         the PL a re-solve would gain is below ``refine_gain_rtol`` x its PL. The estimate is
         ``lambda x (L - min_lift)`` at the exact orbit, ``lambda`` the collocation NLP's
@@ -203,7 +197,7 @@ class StiffnessOptions:
         ``(max - min)/2 <= amplitude_bound``; the glyph was lost, pi/2 is the reading.
     analysis : ocp.analysis.Analysis
         How the optima are measured (L's wings, Table IV's Fourier basis and phase
-        reference); the check transient (``transient``) is given the same.
+        reference); the check transient (``verification.transient``) is given the same.
     """
 
     collocation: Collocation = Collocation(n_intervals=20, degree=4)
@@ -220,7 +214,6 @@ class StiffnessOptions:
     scan_rk4_steps_per_wingbeat: int = 100
     agree_tol: float = 1e-3
     lift_active_tol: float = 1e-5
-    transient: ShootingOptions = field(default_factory=lambda: ShootingOptions(n_wingbeats=40, n_average=10))
     n_harmonics: int = 5
     n_fourier_samples: int = 200
     threshold_growth: float = 1.15
@@ -231,12 +224,10 @@ class StiffnessOptions:
     workers: int = 1
     ipopt: dict = field(default_factory=dict)
     mu_init: float = 1e-5
-    stability_margin: float = 0.02
-    transient_rtol: float = 0.01
+    verification: VerificationOptions = field(default_factory=VerificationOptions)
     candidate_transient: str = "rk4"
     recovery_starts: int = 4
     refine: str = "shooting"
-    refine_tol: float = 1e-6
     refine_gain_rtol: float = 1e-5
     refine_intervals: int = 1
     refine_max_iter: int = 50
@@ -250,8 +241,10 @@ class StiffnessOptions:
         object.__setattr__(self, "analysis", coerce(self.analysis, "StiffnessOptions"))
         if not (0 < self.amplitude_bound <= math.pi):
             raise ValueError(f"StiffnessOptions.amplitude_bound must lie in (0, pi] [rad], got {self.amplitude_bound!r}")
+        if not isinstance(self.verification, VerificationOptions):
+            raise ValueError("StiffnessOptions.verification must be an ocp.verification.VerificationOptions")
         # the check transient measures what the optimizer measures
-        object.__setattr__(self, "transient", replace(self.transient, analysis=self.analysis))
+        object.__setattr__(self, "verification", self.verification.measured_by(self.analysis, ShootingOptions()))
         if not isinstance(self.collocation, Collocation):
             raise ValueError("StiffnessOptions.collocation must be an ocp.periodic.collocation.Collocation")
         for name in ("tol", "agree_tol", "lift_active_tol", "threshold_rtol", "mu_init"):
@@ -262,15 +255,7 @@ class StiffnessOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise ValueError(f"StiffnessOptions.{name} must be a positive integer, got {v!r}")
-        if self.first_start is not None:
-            try:
-                bad = [k for k, v in dict(self.first_start).items()
-                       if not (math.isfinite(float(v)) and float(v) >= 0)]
-            except (TypeError, ValueError):
-                bad = [self.first_start]
-            if bad:
-                raise ValueError(f"StiffnessOptions.first_start must map stiffness names to finite numbers >= 0, "
-                                 f"got {self.first_start!r}")
+        check_first_start(self.first_start, "StiffnessOptions")
         if not (isinstance(self.first_start_name, str) and self.first_start_name):
             raise ValueError(f"StiffnessOptions.first_start_name must be a non-empty string, "
                              f"got {self.first_start_name!r}")
@@ -287,12 +272,6 @@ class StiffnessOptions:
             raise ValueError(f"StiffnessOptions.workers must be an integer >= 0 (0: every core), got {self.workers!r}")
         if self.scan_average > self.scan_wingbeats:
             raise ValueError("StiffnessOptions.scan_average must not exceed scan_wingbeats")
-        if not (0 <= self.stability_margin < 1):
-            raise ValueError(f"StiffnessOptions.stability_margin must lie in [0, 1), got {self.stability_margin!r}")
-        for name in ("transient_rtol", "refine_tol"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"StiffnessOptions.{name} must be a positive number, got {v!r}")
         if not (math.isfinite(self.refine_gain_rtol) and self.refine_gain_rtol >= 0):
             raise ValueError(f"StiffnessOptions.refine_gain_rtol must be a number >= 0 (0: always re-solve), "
                              f"got {self.refine_gain_rtol!r}")
@@ -320,3 +299,42 @@ class StiffnessOptions:
         d = asdict(self)
         d["collocation"] = self.collocation.describe()
         return d
+
+
+
+def check_first_start(first_start, owner: str, free=None):
+    """``first_start`` (stiffness name -> value [-], or None) checked for the options ``owner``.
+
+    Parameters
+    ----------
+    first_start : mapping or None
+        None passes (the method's default start).
+    owner : str
+        The options class it belongs to, named in the error.
+    free : sequence of str, optional
+        The free stiffnesses of a problem: each must be given (the optimizers check this once they
+        know the problem; the options alone do not).
+
+    Returns
+    -------
+    dict or None
+        A copy of ``first_start`` with float values.
+
+    Raises
+    ------
+    ValueError
+        Not a mapping of names to finite numbers >= 0, or a name of ``free`` missing.
+    """
+    if first_start is None:
+        return None
+    try:
+        values = {k: float(v) for k, v in dict(first_start).items()}
+    except (TypeError, ValueError):
+        values = None
+    if values is None or not all(math.isfinite(v) and v >= 0 for v in values.values()):
+        raise ValueError(f"{owner}.first_start must map stiffness names to finite numbers >= 0, got {first_start!r}")
+    missing = [n for n in (free or ()) if n not in values]
+    if missing:
+        raise ValueError(f"{owner}.first_start must give every free stiffness ({', '.join(free)}), missing "
+                         f"{', '.join(missing)}; got {first_start!r}")
+    return values

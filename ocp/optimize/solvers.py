@@ -26,9 +26,15 @@ OBJECTIVES = ("max_L", "max_PL")
 """The optimizer's two objectives (phase 1 and phase 2), held by one NLP per amplitude mode."""
 
 
-@dataclass
+# eq=False: the result holds arrays, which have no truthful value equality (an Attempt equals
+# only itself, and hashes by identity, as a Start)
+@dataclass(frozen=True, eq=False)
 class Attempt:
     """One start of one NLP: where it came from and what Ipopt returned.
+
+    A record that does not change once made: a verification makes a new Attempt
+    (``dataclasses.replace``), so whoever holds one (a phase, a result's ``extra["attempts"]``,
+    the backward pass of ``optimize_category``) keeps the verdict it saw.
 
     ``amplitude_constraints``: "inactive" (the optimum of the NLP without them satisfies
     them) or "enforced" (solved with them; why, in parentheses, when the other NLP was tried first).
@@ -87,7 +93,7 @@ class StartSolvers:
                             analysis=o.analysis)
         self._nlps: dict = {}
         self.nlp("max_L", o.amplitude_constraints == "always")
-        self.transient = Simulator(model, o.transient)
+        self.transient = Simulator(model, o.verification.transient)
         self.checks = Checks(self)
 
     def nlp(self, objective: str, amplitude_bounds: bool) -> ObjectiveView:

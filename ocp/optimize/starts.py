@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynamics import Model
-from ocp.optimize.options import SCAN_SAMPLES_PER_WINGBEAT, StiffnessOptions
+from ocp.optimize.options import SCAN_SAMPLES_PER_WINGBEAT, StiffnessOptions, check_first_start
 from ocp.optimize.problem import StiffnessProblem
 from ocp.optimize.solvers import OBJECTIVES
 from ocp.periodic.problem import PeriodicResult
@@ -116,11 +116,8 @@ class Starts:
 
     def __init__(self, model: Model, options: StiffnessOptions, template: StiffnessProblem):
         self.model, self.options, self.template = model, options, template
-        first = options.first_start
-        if first is not None and any(n not in first for n in template.free):
-            raise ValueError(f"StiffnessOptions.first_start must give every free stiffness "
-                             f"({', '.join(template.free)}), got {first!r}")
-        self.first = dict(first) if first is not None else template.middle()
+        first = check_first_start(options.first_start, "StiffnessOptions", template.free)
+        self.first = first if first is not None else template.middle()
         self.first_name = options.first_start_name
         self.scanner, self.scheme = self._build_scanner()
         self._fallback = None

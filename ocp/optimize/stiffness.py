@@ -37,8 +37,9 @@ checks; the result is the same, bit for bit.
 
 Only verified candidates count (``check=True``, the default): the converged starts of a
 phase are verified best first, by the Floquet multipliers of the CVODES orbit through the
-NLP's x(0) (every ``|mu| <= 1 - StiffnessOptions.stability_margin``) and by a transient from
-rest with the same stiffnesses (L and PL within ``transient_rtol``); the first that passes is
+NLP's x(0) (every ``|mu| <= 1 - stability_margin``) and by a transient from rest with the same
+stiffnesses (L and PL within ``transient_rtol``; both of ``StiffnessOptions.verification``, an
+``ocp.verification.VerificationOptions``); the first that passes is
 kept, every rejected one is recorded in ``extra["rejected"]`` with why, and when none passes
 new starts are made from the stable orbits the transients reached. While candidates are sorted
 out their transient from rest is first the compiled RK4 one (``StiffnessOptions.candidate_transient``);
@@ -279,7 +280,7 @@ class StiffnessOptimizer:
         # phase 2: max PL subject to L >= min_lift, from every start and from the max-L point
         pl_attempts = [a for a in prior if a.objective == "max_PL"]
         lr = best_lift.result
-        tried = any(a is best_lift for a in prior)
+        tried = any(a.result is best_lift.result for a in prior)  # its verified record may be a new Attempt
         attempts += pl_attempts + self._attempts(self.starts.max_PL(new, None if tried else lr, previous, C))
         best, attempts = self._best("max_PL", attempts, C, check)
         if best is None:
@@ -310,20 +311,28 @@ class StiffnessOptimizer:
         Candidates are verified best first (``_pick``, ``screen`` as there); when none passes, up to
         ``recovery_starts`` new starts are run (``Starts.recovery``) and verified in turn. Without
         ``check`` the best converged one, unverified.
-        """
-        def ranked():
-            return self._ranked(objective, attempts)
 
+        Returns ``(best or None, attempts)``: a new list, each attempt verified here replaced by
+        its verified record (``attempts`` and its Attempts are left as they were), the recovery
+        starts' appended; ``best`` is one of its elements.
+        """
         if not check:
-            r = ranked()
+            r = self._ranked(objective, attempts)
             return (r[0] if r else None), attempts
-        best = self._pick(objective, ranked(), screen)
+        best, attempts = self._pick_among(objective, attempts, screen)
         if best is None and self.options.recovery_starts:
-            starts = self.starts.recovery(objective, ranked(), C, self._same)
+            starts = self.starts.recovery(objective, self._ranked(objective, attempts), C, self._same)
             if starts:
-                attempts = attempts + self._attempts(starts)
-                best = self._pick(objective, ranked(), screen)
+                best, attempts = self._pick_among(objective, attempts + self._attempts(starts), screen)
         return best, attempts
+
+    def _pick_among(self, objective: str, attempts: list[Attempt], screen: bool):
+        """:meth:`_pick` over the ranked ``objective`` attempts of ``attempts``; returns ``(best or None,
+        attempts)``, the latter a new list with each attempt :meth:`_pick` verified in its place."""
+        ranked = self._ranked(objective, attempts)
+        best, checked = self._pick(objective, ranked, screen)
+        new = {id(a): b for a, b in zip(ranked, checked) if b is not a}
+        return best, [new.get(id(a), a) for a in attempts]
 
     def _ranked(self, objective: str, attempts: list[Attempt]) -> list[Attempt]:
         """The converged, feasible ``objective`` attempts, best first (by PL for max_PL, by L for max_L)."""
@@ -336,7 +345,7 @@ class StiffnessOptimizer:
         gaps += [relative_gap(a.result.params[n], b.result.params[n]) for n in self.template.free]
         return max(gaps) <= self.options.agree_tol
 
-    def _pick(self, objective: str, ranked: list[Attempt], screen: bool = False) -> Attempt | None:
+    def _pick(self, objective: str, ranked: list[Attempt], screen: bool = False):
         """The first of ``ranked`` that passes the checks; each is verified once (twins share a
         verdict), up to one per process side by side.
 
@@ -344,39 +353,47 @@ class StiffnessOptimizer:
         candidate is first the compiled RK4 one (``Checks.screen``): a rejection there is final,
         an acceptance counts as it is with ``screen`` and is otherwise confirmed by the CVODES
         transient first (``Checks.confirm``; rejected there, the next candidate is tried).
+
+        Returns ``(best or None, checked)``: ``checked`` is ``ranked`` in order, each attempt this
+        call verified (or confirmed, or gave its twin's verdict) replaced by a new record with
+        its ``verification`` and ``screened``; ``ranked`` and its Attempts are not changed.
         """
         key = "PL" if objective == "max_PL" else "L"
         batch_size = max(1, self.n_workers + 1)
         rk4 = self.options.candidate_transient == "rk4"
-        for i, a in enumerate(ranked):
-            if a.verification is None:
-                twin = next((b for b in ranked[:i] if b.verification is not None and self._same(a, b, key)), None)
+        checked = list(ranked)
+        for i in range(len(checked)):
+            if checked[i].verification is None:
+                a = checked[i]
+                twin = next((b for b in checked[:i] if b.verification is not None and self._same(a, b, key)), None)
                 if twin is not None:
-                    a.verification, a.screened = twin.verification, twin.screened
+                    checked[i] = replace(a, verification=twin.verification, screened=twin.screened)
                 else:
-                    batch = [b for b in ranked[i:] if b.verification is None][:batch_size]
+                    batch = [j for j in range(i, len(checked)) if checked[j].verification is None][:batch_size]
                     t_verify = time.perf_counter()
                     if rk4:
-                        outs = self._side.run([(StartSolvers.screen, (objective, b.result)) for b in batch])
-                        for b, (v, screened) in zip(batch, outs):
-                            b.verification, b.screened = v, screened
+                        outs = self._side.run([(StartSolvers.screen, (objective, checked[j].result)) for j in batch])
                     else:
-                        verdicts = self._side.run([(StartSolvers.verify, (objective, b.result)) for b in batch])
-                        for b, v in zip(batch, verdicts):
-                            b.verification = v
+                        verdicts = self._side.run([(StartSolvers.verify, (objective, checked[j].result))
+                                                   for j in batch])
+                        outs = [(v, False) for v in verdicts]
+                    for j, (v, screened) in zip(batch, outs):
+                        checked[j] = replace(checked[j], verification=v, screened=screened)
                     self._verify_s += time.perf_counter() - t_verify
+            a = checked[i]
             if a.verification.accepted and a.screened and not screen:
-                self._confirm(a)
+                checked[i] = a = self._confirm(a)
             if a.verification.accepted:
-                return a
-        return None
+                return a, checked
+        return None, checked
 
-    def _confirm(self, a: Attempt):
-        """Replace a screened acceptance of ``a`` by the verdict with the CVODES transient (timed as checking)."""
+    def _confirm(self, a: Attempt) -> Attempt:
+        """``a`` with its screened acceptance replaced by the verdict with the CVODES transient (a
+        new record, timed as checking)."""
         t_verify = time.perf_counter()
-        (a.verification,) = self._side.run([(StartSolvers.confirm, (a.result, a.verification))])
-        a.screened = False
+        (v,) = self._side.run([(StartSolvers.confirm, (a.result, a.verification))])
         self._verify_s += time.perf_counter() - t_verify
+        return replace(a, verification=v, screened=False)
 
     @staticmethod
     def _verdicts(attempts: list[Attempt], objective: str) -> str:
@@ -432,7 +449,9 @@ class StiffnessOptimizer:
         res.extra["optimize_s"] = t_check - tic - verify_s
         res.extra["check_s"] = verify_s
         if check:
-            self._fill_checks(res, winner, objective)
+            checked = self._fill_checks(res, winner, objective)
+            if checked is not winner:
+                res.extra["attempts"] = [checked if a is winner else a for a in attempts]
             res.extra["check_s"] = verify_s + time.perf_counter() - t_check
         else:
             res.message += "; NOT verified (check=False)"
@@ -454,13 +473,10 @@ class StiffnessOptimizer:
         objective = res.extra.get("objective")
         attempts = res.extra.get("attempts")
         given = next((a for a in attempts or () if a.result is best), None)
-        winner = given or Attempt("given", objective, best)
-        if winner.verification is None:
-            winner = replace(winner, verification=self.solvers.verify(objective, best))
         new = replace(res, extra=replace(res.extra))
+        winner = self._fill_checks(new, given or Attempt("given", objective, best), objective)
         if given is not None and winner is not given:
             new.extra["attempts"] = [winner if a is given else a for a in attempts]
-        self._fill_checks(new, winner, objective)
         if not winner.verification.accepted and new.status == "ok":
             new.status = f"failed: the optimum did not pass the checks ({winner.verdict})"
         new.confirm_ok()  # the checks' numbers (transient, multipliers) are reported now
@@ -469,15 +485,17 @@ class StiffnessOptimizer:
         new.extra["check_s"] = new.extra.get("check_s", 0.0) + dt
         return new
 
-    def _fill_checks(self, res: OptimumResult, winner: Attempt, objective: str):
-        """The winner's verification (Floquet, transient, residual) and its Fourier analysis, into ``res``."""
+    def _fill_checks(self, res: OptimumResult, winner: Attempt, objective: str) -> Attempt:
+        """The winner's verification (Floquet, transient, residual) and its Fourier analysis, into
+        ``res`` (the record being built). Returns the winner as verified: ``winner`` itself when it
+        held its CVODES verdict already, else a new Attempt with it (``winner`` is not changed)."""
         best = winner.result
         if winner.verification is None:
-            winner.verification = self.solvers.verify(objective, best)
+            winner = replace(winner, verification=self.solvers.verify(objective, best))
         elif winner.screened and winner.verification.accepted:
             # a reported orbit has the CVODES transient from rest (a max-L point reported by a
             # row whose max-PL phase failed)
-            winner.verification, winner.screened = self.solvers.confirm(best, winner.verification), False
+            winner = replace(winner, verification=self.solvers.confirm(best, winner.verification), screened=False)
         v = winner.verification
         res.extra["verification"] = v
         res.extra["periodicity_residual"] = v.residual
@@ -495,6 +513,7 @@ class StiffnessOptimizer:
         solver = self.solvers.solver(objective)
         res.extra["fourier"] = fourier_table(t, solver.disc.trajectory(best.variables, t), o.analysis.fourier_basis,
                                              o.analysis.deviation_phase, o.n_harmonics)
+        return winner
 
     # --- accuracy: the reported orbit re-solved by shooting ---------------------------
     def _bound_active(self, res: OptimumResult) -> bool:
@@ -558,7 +577,8 @@ class StiffnessOptimizer:
         solve_s = res.solve_s + share
         if pr is None or v is None or not v.accepted:
             residual = res.extra.get("periodicity_residual", math.nan)
-            over = "" if res.extra.get("periodicity_residual", math.inf) <= o.refine_tol else f" > {o.refine_tol:g}"
+            tol = o.verification.refine_tol
+            over = "" if res.extra.get("periodicity_residual", math.inf) <= tol else f" > {tol:g}"
             return replace(res, solve_s=solve_s, extra=extra,
                            message=res.message + f"; shooting refinement not used ({why}): collocation orbit "
                            f"reported, periodicity residual {residual:.2g}{over}")
@@ -755,20 +775,18 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
                                       fresh=False, prior=cur.extra["attempts"], refine=False)
         except (RuntimeError, ValueError):
             continue
+        # new records: the forward pass's results (and the attempts they hold) stay as they were
         if better(cand, cur):
-            cand.solve_s += cur.solve_s
-            _add_times(cand, cur)
-            out[i] = cand
-            say("improved by backward continuation: " + line(cand))
+            out[i] = _with_time_of(cand, cur)
+            say("improved by backward continuation: " + line(out[i]))
         else:
-            cur.solve_s += cand.solve_s
-            _add_times(cur, cand)
-            kept = {id(a) for a in cur.extra["attempts"]}
+            # by result: a prior attempt this pass verified again is a new record of the same solve
+            kept = {id(a.result) for a in cur.extra["attempts"]}
             # the rejected pass's Ipopt work, so the iteration count matches the wall time
-            cur.extra["backward_iterations"] = sum(a.result.iterations for a in cand.extra.get("attempts", ())
-                                                   if id(a) not in kept)
-            if cand.status == cur.status:
-                cur.starts = cand.starts  # the same best, with the backward start counted
+            iterations = sum(a.result.iterations for a in cand.extra.get("attempts", ()) if id(a.result) not in kept)
+            # the same best: its starts count the backward start too
+            starts = cand.starts if cand.status == cur.status else cur.starts
+            out[i] = _with_time_of(cur, cand, starts=starts, backward_iterations=iterations)
     if check and optimizer.options.refine != "none":
         say(f"refining {sum(r.extra.get('periodic') is not None for r in out)} orbit(s) by CVODES shooting ...")
         out = optimizer.refine(out)
@@ -790,10 +808,17 @@ def _rejected(attempts) -> list[dict]:
             for a in attempts if a.verification is not None and not a.verification.accepted]
 
 
-def _add_times(into: OptimumResult, other: OptimumResult):
-    """Add ``other``'s optimize_s and check_s to ``into``'s (their solve_s is added by the caller)."""
+def _with_time_of(res: OptimumResult, other: OptimumResult, starts: str | None = None,
+                  **extra) -> OptimumResult:
+    """A new record of ``res`` that also counts ``other``'s time: its ``solve_s`` and its
+    ``extra["optimize_s"]`` and ``extra["check_s"]`` added [s]; ``starts`` replaced when given and
+    ``extra`` set in the new record's own ``extra`` (a shallow copy). ``res`` is not changed."""
+    details = replace(res.extra)
     for k in ("optimize_s", "check_s"):
-        into.extra[k] = into.extra.get(k, 0.0) + other.extra.get(k, 0.0)
+        details[k] = res.extra.get(k, 0.0) + other.extra.get(k, 0.0)
+    details.update(extra)
+    return replace(res, solve_s=res.solve_s + other.solve_s, starts=res.starts if starts is None else starts,
+                   extra=details)
 
 
 def better(new: OptimumResult, old: OptimumResult, rtol: float = 1e-9) -> bool:

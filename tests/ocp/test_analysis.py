@@ -11,6 +11,7 @@ from ocp import ShootingOptions, Simulator
 from ocp.analysis import READINGS, Analysis, reading, reading_name, with_analysis
 from ocp.optimize.options import StiffnessOptions
 from ocp.simulate.rk4 import SweepOptions
+from ocp.verification import VerificationOptions
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 SHORT = ShootingOptions(n_wingbeats=6, n_average=2, rtol=1e-9, atol=1e-9)
@@ -125,7 +126,7 @@ def test_with_analysis_reaches_nested_options():
     sweep = with_analysis(SweepOptions(), an)
     assert sweep.shooting.analysis == an
     stiff = with_analysis(StiffnessOptions(), an)
-    assert stiff.analysis == an and stiff.transient.analysis == an
+    assert stiff.analysis == an and stiff.verification.transient.analysis == an
     same = SweepOptions()
     assert with_analysis(same, Analysis()) is same  # nothing to change: the same object
     assert with_analysis(3.0, an) == 3.0
@@ -135,7 +136,8 @@ def test_with_analysis_reaches_nested_options():
 
 def test_the_optimizer_transient_measures_what_the_optimizer_measures():
     an = Analysis(lift_wings=1)
-    o = StiffnessOptions(analysis=an, transient=ShootingOptions(n_wingbeats=10, n_average=3))
-    assert o.transient.analysis == an and o.transient.n_wingbeats == 10
+    o = StiffnessOptions(analysis=an, verification=VerificationOptions(transient=ShootingOptions(n_wingbeats=10,
+                                                                                               n_average=3)))
+    assert o.verification.transient.analysis == an and o.verification.transient.n_wingbeats == 10
     with pytest.raises(ValueError, match="amplitude_bound"):
         StiffnessOptions(amplitude_bound=4.0)

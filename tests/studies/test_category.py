@@ -71,7 +71,7 @@ def test_feasible_rows_are_the_librarys_numbers(runs):
     # quick: 10 x 3 mesh and a 10-wingbeat transient, so agreement to ~1 % only (fine mesh: test_stiffness)
     np.testing.assert_allclose(df["PL_transient"], df["PL"], rtol=2e-2)
     # the transient column is the Simulator's of the run's (literal) model, rerun at the row's stiffnesses
-    options = category.stiffness_options(True).transient
+    options = category.stiffness_options(True).verification.transient
     r = df.iloc[1]
     tr = Simulator(build_model(LITERAL), options).run(r["k_s"], r["k_r"], r["k_d"], r["C_in"])
     assert tr.L == pytest.approx(r["L_transient"], rel=1e-9)
@@ -121,8 +121,8 @@ def test_side_by_side_workers_hold_the_given_model():
         assert not optimizer._side.broken
     finally:
         optimizer.close()
-    expected = Simulator(build_model(LITERAL), options.transient).run(**p)
-    default = Simulator(options=options.transient).run(**p)
+    expected = Simulator(build_model(LITERAL), options.verification.transient).run(**p)
+    default = Simulator(options=options.verification.transient).run(**p)
     assert there.L == here.L == pytest.approx(expected.L, rel=1e-12)
     assert abs(default.L - expected.L) > 0.1 * abs(expected.L)
 

@@ -18,7 +18,9 @@ def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("identify") / "identify"
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
-        assert identify.main(["--target", "synthetic_r3", "--quick", "--out", str(out), "--no-nlp-cache"]) == 0
+        # the shipped target's features were synthesized without added mass: fit that model
+        assert identify.main(["--target", "synthetic_r3", "--quick", "--set", "added_mass=none", "--out", str(out),
+                              "--no-nlp-cache"]) == 0
     return out, printed.getvalue()
 
 
@@ -122,5 +124,5 @@ def test_the_reading_reaches_the_fit_in_both_halves(tmp_path, monkeypatch):
     assert seen["conventions"].drive_reference == "f_squared"
     an = seen["options"].analysis
     assert (an.fourier_basis, an.lift_wings) == ("sin", 1)
-    assert seen["options"].transient.analysis == an
+    assert seen["options"].verification.transient.analysis == an
     assert json.loads((tmp_path / "o" / "fingerprint.json").read_text())["analysis"]["fourier_basis"] == "sin"

@@ -15,6 +15,7 @@ from ocp.optimize.baseline import (FAILED_VIOLATION, GANelderMeadOptions, Measur
 from studies.paper import stiffness_problem  # noqa: E402
 from ocp.simulate.shooting import ShootingOptions, Simulator  # noqa: E402
 from ocp.optimize.options import StiffnessOptions  # noqa: E402
+from ocp.verification import VerificationOptions  # noqa: E402
 from tests.ocp.optimize._synthetic import BOUND, BOUNDS, Quadratic, unit  # noqa: E402
 
 TINY = ShootingOptions(n_wingbeats=6, n_average=2)
@@ -182,13 +183,14 @@ def test_reported_optimum_carries_the_floquet_verdict_of_its_periodic_orbit(tiny
     # already on it (L, PL within 1e-6)
     res, orbit = tiny_real, tiny_real.extra["orbit"]
     assert res.status == "ok" and orbit["accepted"] and orbit["verdict"] == "accepted"
-    assert res.stable is True and 0 < res.max_floquet_modulus <= 1 - StiffnessOptions().stability_margin
+    assert res.stable is True and 0 < res.max_floquet_modulus <= 1 - StiffnessOptions().verification.stability_margin
     assert res.max_floquet_modulus == pytest.approx(0.394, abs=5e-3)
     assert orbit["periodicity_residual"] <= 1e-6 and orbit["mesh"].startswith("single_shooting")
     assert orbit["L"] == pytest.approx(res.L_transient, rel=1e-2) and orbit["PL"] == pytest.approx(res.PL, rel=1e-2)
     assert res.row()["max_floquet_modulus"] == res.max_floquet_modulus and res.row()["stable"] is True
     # the same search with a margin the orbit misses: the point is no longer reported as "ok"
-    strict = optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, stability_margin=0.7, **SMALL))
+    strict = optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, verification=VerificationOptions(stability_margin=0.7),
+                                                            **SMALL))
     assert (strict.k_s, strict.k_r, strict.PL) == (res.k_s, res.k_r, res.PL)
     assert not strict.success
     assert strict.status == "failed: optimum's orbit rejected: unstable (max |mu| = 0.394 > 0.3)"
@@ -198,7 +200,21 @@ def test_reported_optimum_carries_the_floquet_verdict_of_its_periodic_orbit(tiny
     assert quad.status == "ok" and quad.stable is None and math.isnan(quad.max_floquet_modulus)
     assert quad.extra["orbit"]["verdict"].startswith("not assessed: a custom objective")
     with pytest.raises(ValueError, match="stability_margin"):
-        GANelderMeadOptions(stability_margin=1.0)
+        GANelderMeadOptions(verification=VerificationOptions(stability_margin=1.0))
+
+
+@pytest.mark.slow
+def test_a_verification_transient_of_its_own_checks_the_reported_point(tiny_real):
+    # by default the reported point's check reruns the evaluations' transient: PL_transient is its PL
+    assert (tiny_real.PL_transient, tiny_real.L_transient) == (tiny_real.PL, tiny_real.L)
+    longer = ShootingOptions(n_wingbeats=12, n_average=4)
+    res = optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, verification=VerificationOptions(transient=longer),
+                                                         **SMALL))
+    assert (res.k_s, res.k_r, res.PL, res.n_evaluations) == (tiny_real.k_s, tiny_real.k_r, tiny_real.PL,
+                                                             tiny_real.n_evaluations)  # the same search
+    expected = Simulator(options=longer).run(res.k_s, res.k_r, res.k_d, res.C_in)
+    assert (res.PL_transient, res.L_transient) == (expected.PL, expected.L) and res.PL_transient != res.PL
+    assert res.extra["orbit"]["PL_transient"] == expected.PL
 
 
 def test_real_model_infeasible_lift_is_honest():

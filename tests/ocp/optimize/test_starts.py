@@ -32,6 +32,21 @@ def test_params_fill_the_fixed_coefficients():
     assert a.scheme == "cvodes"
 
 
+def test_one_check_of_a_first_start_serves_both_options_and_both_optimizers():
+    from ocp.optimize.cmaes import CMAESOptions
+    from ocp.optimize.options import check_first_start
+
+    assert check_first_start(None, "X", ("k_s",)) is None  # the method's default start
+    given = {"k_s": 50, "k_r": 5}
+    assert check_first_start(given, "X", ("k_s", "k_r")) == {"k_s": 50.0, "k_r": 5.0} and given == {"k_s": 50, "k_r": 5}
+    with pytest.raises(ValueError, match=r"X.first_start must give every free stiffness \(k_s, k_r, k_d\), "
+                                         r"missing k_d"):
+        check_first_start(given, "X", ("k_s", "k_r", "k_d"))
+    for bad in ({"k_s": -1.0}, {"k_s": float("inf")}, {"k_s": "stiff"}, ["k_s"]):
+        with pytest.raises(ValueError, match="CMAESOptions.first_start must map stiffness names"):
+            CMAESOptions(first_start=bad)
+
+
 def test_the_first_start_is_the_middle_of_the_bounds_unless_given():
     bounds = {"k_s": (10.0, 1000.0), "k_r": (1.0, 100.0), "k_d": (0.0, 8.0)}
     st = Starts(build_model(), StiffnessOptions(scan_scheme="cvodes"), StiffnessProblem("B", 21.0, bounds))
@@ -152,7 +167,7 @@ def test_a_scan_transient_rk4_loses_is_rerun_by_finer_rk4_and_agrees_with_cvodes
     up, the finer RK4 does not and lands on CVODES's cycle means; CVODES is not needed."""
     from dynamics import build_model
     from ocp.simulate.shooting import Simulator
-    model = build_model()
+    model = build_model(Conventions(added_mass="none"))  # where the point was found to blow up
     opts = StiffnessOptions(scan_scheme="rk4", scan_wingbeats=6, scan_average=2)
     st = Starts(model, opts, stiffness_problem("A", 21.0))
     params = st.params({"k_s": 25.0, "k_r": 4.0}, 21.0)

@@ -62,6 +62,67 @@ def test_the_problem_set_up_is_the_callers_and_cases_name_each_c_in():
         optimize_category(None, [21.0, 23.0], cases=["B3"])
 
 
+class _FakeOptimizer:
+    """What optimize_category uses of a StiffnessOptimizer, its optimize answered from ``plan``:
+    C_in -> (forward PL, backward PL); every result an "ok" row with one attempt of its own."""
+
+    options = StiffnessOptions(refine="none")
+
+    def __init__(self, plan):
+        self.plan, self.calls = plan, []
+
+    def problem(self, C):
+        return paper.stiffness_problem("B", C)
+
+    def optimize(self, problem, previous=None, case=None, check=True, *, fresh=True, prior=(), refine=None):
+        from ocp.optimize.problem import OptimumResult
+        from ocp.optimize.solvers import Attempt
+        from ocp.periodic.problem import PeriodicResult
+
+        C = problem.C_in
+        self.calls.append((C, fresh))
+        PL = self.plan[C][0 if fresh else 1]
+        mine = Attempt("backward" if not fresh else "fresh", "max_PL",
+                       PeriodicResult(status="ok", success=True, iterations=7 if not fresh else 30, PL=PL))
+        return OptimumResult(case=case or problem.default_case, category="B", C_in=C, method="collocation",
+                             status="ok", PL=PL, starts="1/1" if fresh else "2/2", solve_s=2.0 if fresh else 0.5,
+                             extra=dict(periodic=mine.result, attempts=[*prior, mine],
+                                        optimize_s=1.5 if fresh else 0.25, check_s=0.5 if fresh else 0.25))
+
+
+def test_the_backward_pass_leaves_the_forward_results_as_they_were():
+    from ocp.optimize.stiffness import optimize_category
+
+    # the backward start improves C_in = 21 (PL 0.5 -> 0.6), not C_in = 23
+    fake = _FakeOptimizer({21.0: (0.5, 0.6), 23.0: (0.7, 0.65), 25.0: (0.8, None)})
+    forward = []
+    optimize = fake.optimize
+
+    def recording(problem, *args, **kwargs):
+        res = optimize(problem, *args, **kwargs)
+        if kwargs.get("fresh", True):
+            forward.append((res, res.solve_s, res.starts, dict((k, res.extra[k]) for k in res.extra.keys()),
+                            list(res.extra["attempts"])))
+        return res
+
+    fake.optimize = recording
+    out = optimize_category(fake, [21.0, 23.0, 25.0], check=False)
+    assert fake.calls == [(21.0, True), (23.0, True), (25.0, True), (23.0, False), (21.0, False)]
+    for res, solve_s, starts, extra, attempts in forward:  # every forward record, field by field
+        assert (res.solve_s, res.starts) == (solve_s, starts)
+        assert res.extra.keys() == list(extra) and all(res.extra[k] is v for k, v in extra.items())
+        assert res.extra["attempts"] == attempts and "backward_iterations" not in res.extra
+    f21, f23, f25 = (f[0] for f in forward)
+    # 21: the backward result, with the forward pass's time counted in it
+    assert out[0].PL == 0.6 and out[0].starts == "2/2" and out[0] is not f21
+    assert (out[0].solve_s, out[0].extra["optimize_s"], out[0].extra["check_s"]) == (2.5, 1.75, 0.75)
+    # 23: the forward result's numbers, in a new record with the backward pass's time and iterations
+    assert out[1] is not f23 and (out[1].PL, out[1].starts) == (0.7, "2/2")
+    assert (out[1].solve_s, out[1].extra["optimize_s"], out[1].extra["check_s"]) == (2.5, 1.75, 0.75)
+    assert out[1].extra["backward_iterations"] == 7 and out[1].extra["attempts"] is f23.extra["attempts"]
+    assert out[2] is f25  # nothing after it to continue from
+
+
 @pytest.fixture(scope="module")
 def feasible():
     opt = StiffnessOptimizer("A", model=LITERAL, options=paper.r3_start(StiffnessOptions(scan=SCAN)), min_lift=MIN_LIFT,

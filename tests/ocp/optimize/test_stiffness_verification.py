@@ -29,19 +29,20 @@ from ocp.optimize.problem import OptimumResult
 from ocp.optimize.solvers import Attempt, StartSolvers
 from ocp.optimize.starts import Start
 from ocp.optimize.stiffness import StiffnessOptimizer
-from ocp.verification import Verification
+from ocp.verification import Verification, VerificationOptions
 from studies import paper
 
 QUICK = dict(collocation=Collocation(n_intervals=10, degree=3), tol=1e-7,
              scan={"k_s": (30.0, 60.0), "k_r": (6.0,), "k_d": (1000.0,)}, scan_wingbeats=8, scan_average=2,
-             transient=ShootingOptions(n_wingbeats=10, n_average=3, samples_per_wingbeat=50))
+             verification=VerificationOptions(transient=ShootingOptions(n_wingbeats=10, n_average=3,
+                                                                        samples_per_wingbeat=50)))
 
 
 def test_new_options_validate():
     with pytest.raises(ValueError, match="stability_margin"):
-        StiffnessOptions(stability_margin=1.0)
+        StiffnessOptions(verification=VerificationOptions(stability_margin=1.0))
     with pytest.raises(ValueError, match="transient_rtol"):
-        StiffnessOptions(transient_rtol=0.0)
+        StiffnessOptions(verification=VerificationOptions(transient_rtol=0.0))
     with pytest.raises(ValueError, match="refine"):
         StiffnessOptions(refine="mesh")
     with pytest.raises(ValueError, match="refine_trust"):
@@ -76,12 +77,24 @@ def test_pick_skips_rejected_candidates_best_first(quick_a):
     accepted = Verification(True, "accepted")
     ranked = [_candidate("best", 0.42, 100.0, rejected), _candidate("second", 0.40, 80.0, accepted),
               _candidate("third", 0.30, 60.0, accepted)]
-    assert quick_a._pick("max_PL", ranked).start == "second"
-    assert quick_a._pick("max_PL", ranked[:1]) is None
-    # a twin of a verified candidate shares its verdict instead of being re-verified
+    best, checked = quick_a._pick("max_PL", ranked)
+    assert best.start == "second" and checked == ranked  # already verified: the same records
+    assert quick_a._pick("max_PL", ranked[:1]) == (None, ranked[:1])
+    # a twin of a verified candidate shares its verdict instead of being re-verified, in a new
+    # record: the one given keeps no verdict
     twin = _candidate("twin", 0.42 * (1 + 1e-6), 100.0 * (1 + 1e-6), None)
-    assert quick_a._pick("max_PL", [ranked[0], twin, ranked[1]]).start == "second"
-    assert twin.verification is rejected
+    best, checked = quick_a._pick("max_PL", [ranked[0], twin, ranked[1]])
+    assert best.start == "second" and checked[0] is ranked[0] and checked[2] is ranked[1]
+    assert checked[1] is not twin and checked[1].start == "twin" and checked[1].result is twin.result
+    assert checked[1].verification is rejected and twin.verification is None
+
+
+def test_attempts_are_records_that_do_not_change():
+    a = _candidate("best", 0.42, 100.0, None)
+    with pytest.raises(AttributeError):
+        a.verification = Verification(True, "accepted")
+    assert a != replace(a) and a == a  # equal only to itself (its result holds arrays), hashable by identity
+    assert len({a, replace(a)}) == 2
 
 
 @pytest.mark.slow
@@ -103,7 +116,7 @@ def test_unstable_best_start_is_rejected_and_a_verified_optimum_reported():
     assert any(r["start"] == "planted" and "unstable" in r["why"] and "lands elsewhere" in r["why"]
                for r in rejected)
     assert any(r["PL"] > res.PL for r in rejected if r["objective"] == "max_PL")  # a better one was turned down
-    assert res.max_floquet_modulus <= 1 - opt.options.stability_margin
+    assert res.max_floquet_modulus <= 1 - opt.options.verification.stability_margin
     assert res.L_transient == pytest.approx(res.L, rel=0.01) and res.PL_transient == pytest.approx(res.PL, rel=0.01)
     assert res.L >= 1 - 1e-6 and res.extra["lift_active"]
     assert "rejected by the checks" in res.message
@@ -131,7 +144,7 @@ def test_unstable_max_lift_orbits_do_not_stop_the_search_for_a_stable_optimum():
     assert res.status == "ok", res.message
     assert "max L = " in res.message and "is unverified" in res.message
     assert res.extra["objective"] == "max_PL" and res.L >= 1 - 1e-6
-    assert res.max_floquet_modulus <= 1 - opt.options.stability_margin
+    assert res.max_floquet_modulus <= 1 - opt.options.verification.stability_margin
     assert res.L_transient == pytest.approx(res.L, rel=0.01) and res.PL_transient == pytest.approx(res.PL, rel=0.01)
     assert res.extra["max_L"] >= res.L
 
@@ -167,7 +180,7 @@ def test_refinement_by_shooting_reaches_the_residual_target_near_the_collocation
     assert res.PL == pytest.approx(coll["PL"], rel=5e-3)
     assert res.k_s == pytest.approx(coll["k_s"], rel=5e-2) and res.k_r == pytest.approx(coll["k_r"], rel=5e-2)
     assert res.L >= 1 - 1e-6
-    assert res.max_floquet_modulus <= 1 - opt.options.stability_margin
+    assert res.max_floquet_modulus <= 1 - opt.options.verification.stability_margin
     assert res.PL_transient == pytest.approx(res.PL, rel=0.01)
     assert res.extra["mesh"].startswith("single_shooting")
     # the Fourier column is that of the refined orbit
@@ -289,9 +302,9 @@ def test_optimum_on_the_stroke_bound_is_refined_by_shooting_between_reversals():
     assert r is not None and v.accepted, why
     assert r.transcription["method"] == "reversal_shooting"
     assert r.message.startswith("trust region reversal-node shooting")
-    assert r.periodicity_residual <= opt.options.refine_tol
+    assert r.periodicity_residual <= opt.options.verification.refine_tol
     assert r.L >= 1 - 1e-6
-    assert v.floquet.max_modulus <= 1 - opt.options.stability_margin
+    assert v.floquet.max_modulus <= 1 - opt.options.verification.stability_margin
     assert r.PL == pytest.approx(start.result.PL, rel=1e-2)
     # the stroke bound holds on the CVODES trajectory (20000 samples) and is still active there
     pv = np.array([r.params[n] for n in PARAM_NAMES])
@@ -416,12 +429,14 @@ def test_a_screened_acceptance_is_confirmed_by_cvodes_before_it_counts(quick_a, 
     monkeypatch.setattr(quick_a._side, "run", _screening_side(plan, calls))
     ranked = [_candidate(n, pl, k, None) for n, pl, k in (("best", 0.42, 100.0), ("second", 0.40, 80.0),
                                                          ("third", 0.30, 60.0))]
-    assert quick_a._pick("max_PL", ranked).start == "third"
+    best, checked = quick_a._pick("max_PL", ranked)
+    assert best.start == "third" and best is checked[2]
     # rejected on RK4: final; accepted on RK4 but not by CVODES: the next one
     assert calls == [("screen", "best"), ("screen", "second"), ("confirm", "second"), ("screen", "third"),
                      ("confirm", "third")]
-    assert [(a.verification.verdict, a.screened) for a in ranked] == [
+    assert [(a.verification.verdict, a.screened) for a in checked] == [
         ("rejected: rk4", True), ("rejected: cv", False), ("accepted", False)]
+    assert all(a.verification is None and not a.screened for a in ranked)  # the given records are unchanged
 
 
 def test_a_screened_acceptance_counts_as_it_is_where_screening_is_asked(quick_a, monkeypatch):
@@ -429,7 +444,7 @@ def test_a_screened_acceptance_counts_as_it_is_where_screening_is_asked(quick_a,
     calls = []
     monkeypatch.setattr(quick_a._side, "run", _screening_side(plan, calls))
     ranked = [_candidate(n, pl, k, None) for n, pl, k in (("best", 0.42, 100.0), ("second", 0.40, 80.0))]
-    best = quick_a._pick("max_L", ranked, screen=True)
+    best, _ = quick_a._pick("max_L", ranked, screen=True)
     assert best.start == "second" and best.screened and calls == [("screen", "best"), ("screen", "second")]
     # with candidate_transient="cvodes" every candidate is verified by CVODES from the start
     calls.clear()
@@ -438,8 +453,9 @@ def test_a_screened_acceptance_counts_as_it_is_where_screening_is_asked(quick_a,
     monkeypatch.setattr(quick_a._side, "run", lambda batch: [seen.append(fn) or Verification(True, "accepted")
                                                               for fn, _ in batch])
     fresh = [_candidate("best", 0.42, 100.0, None)]
-    assert quick_a._pick("max_L", fresh, screen=True) is fresh[0] and seen == [StartSolvers.verify]
-    assert not fresh[0].screened
+    best, checked = quick_a._pick("max_L", fresh, screen=True)
+    assert best is checked[0] and best.verification.accepted and seen == [StartSolvers.verify]
+    assert not best.screened and fresh[0].verification is None
 
 
 @pytest.fixture(scope="module")
@@ -491,7 +507,7 @@ def test_the_exact_orbit_is_the_fixed_stiffness_shooting_orbit(quick_a, quick_a_
         exact, why = checks.exact_orbit("max_PL", pr, transient)
         assert why == "" and exact.success and exact.transcription["solver"] == "newton"
         assert exact.guess == ("the transient from rest" if transient is not None else "the collocation orbit")
-        assert exact.periodicity_residual <= NEWTON_TARGET * quick_a.options.refine_tol
+        assert exact.periodicity_residual <= NEWTON_TARGET * quick_a.options.verification.refine_tol
         assert exact.L == pytest.approx(shot.L, rel=1e-7) and exact.PL == pytest.approx(shot.PL, rel=1e-7)
         assert exact.floquet.max_modulus == pytest.approx(shot.floquet.max_modulus, rel=1e-5)
         assert exact.params == pr.params and exact.t[0] == 0.0 and exact.t[-1] == 1.0
