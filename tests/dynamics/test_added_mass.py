@@ -351,7 +351,7 @@ def test_without_the_munk_terms_energy_is_conserved_but_it_is_not_an_inertia(for
 
 def test_the_rigid_wing_alone_conserves_its_angular_momentum():
     """The measure of the test above, on the rigid wing without air (A = 0 then)."""
-    conv = Conventions(include_aerodynamics=False, include_gravity=False)
+    conv = Conventions(added_mass="none", include_aerodynamics=False, include_gravity=False)
     model = build_model(conv)
     X = _integrate(model, np.array([0.3, 0.05, -0.4, 1.0, -0.5, 2.0]), [0.0] * 4, np.linspace(0.0, 1.0, 101), 1e-12)
     H = _angular_momentum(model, X)

@@ -77,7 +77,8 @@ def test_angle_of_attack_of_the_element_velocity(chord_side, alpha_deg):
 def test_leading_edge_first_at_45_deg_gives_upward_lift_of_closed_form_size(model_path):
     """Stroke phi' > 0 at phi = theta = 0 moves the span along -X; pitch psi = -45 deg puts the
     leading edge ahead and above the trailing edge (nose up): alpha = 45 deg, lift along +Z."""
-    morph, conv = Morphology.fruit_fly(), EXACT.with_(include_gravity=False)
+    # no added mass: through the model, the lift output would carry the air's inertia reaction too
+    morph, conv = Morphology.fruit_fly(), EXACT.with_(include_gravity=False, added_mass="none")
     dphi = 2.5  # rad per wingbeat
     q = np.array([0.0, 0.0, -math.pi / 4])
     dq = np.array([dphi, 0.0, 0.0])

@@ -19,6 +19,7 @@ from dynamics.added_mass import FlatPlateAddedMass, NoMunkAddedMass, AxisAcceler
 from dynamics.equations import Dynamics
 
 
+NO_ADDED_MASS = Conventions(added_mass="none")
 REFERENCE_CSV = Path(__file__).resolve().parents[1] / "data" / "contributions_reference.csv"
 """Rows of q'' (3) [rad per wingbeat^2], lift [N], aero_power [W], energy [I_xx f^2], F_body (3) [N]
 and M_aero (3) [N m] at the 20 states of :func:`_states`, per (reading, span integration), as the
@@ -53,7 +54,8 @@ def _row(model, x, t, p):
 @pytest.mark.parametrize("reading", ["paper-implied", "literal"])
 @pytest.mark.parametrize("span", ["exact", "blade_element"])
 def test_every_number_is_the_one_recorded_before_the_refactor(reading, span):
-    model = build_model(Conventions.reading(reading).with_(span_integration=span))
+    # recorded from the model without added mass (the readings' default when they were printed)
+    model = build_model(Conventions.reading(reading).with_(span_integration=span, added_mass="none"))
     X, T, P = _states()
     got = np.array([_row(model, X[i], T[i], P[i]) for i in range(20)])
     ref = reference(reading, span)
@@ -71,19 +73,26 @@ def test_the_default_terms_and_their_order():
         ["added_mass", "added_mass_no_munk"] + quasi_steady
     assert len(set(names)) == len(names)
     morph = Morphology.fruit_fly()
-    assert [t.name for t in contributions.active(morph, Conventions())] == quasi_steady
-    assert contributions.active(morph, Conventions(include_aerodynamics=False)) == []
+    assert [t.name for t in contributions.active(morph, NO_ADDED_MASS)] == quasi_steady
+    assert contributions.active(morph, NO_ADDED_MASS.with_(include_aerodynamics=False)) == []
     both = contributions.active(morph, Conventions(added_mass="flat_plate"))
     assert [t.name for t in both] == ["added_mass"] + quasi_steady
     no_munk = contributions.active(morph, Conventions(added_mass="flat_plate_no_munk"))
     assert [t.name for t in no_munk] == ["added_mass_no_munk"] + quasi_steady
+    axis = contributions.active(morph, Conventions(added_mass="flat_plate_axis_acceleration"))
+    assert [t.name for t in axis] == ["added_mass_axis_acceleration"] + quasi_steady
+    # the air's inertia is not switched off with the circulatory loads
+    assert [t.name for t in contributions.active(morph, Conventions(added_mass="flat_plate",
+                                                                    include_aerodynamics=False))] == ["added_mass"]
 
 
-def test_default_model_has_no_acceleration_term():
-    d = Dynamics(Morphology.fruit_fly(), Conventions())
+def test_the_model_without_added_mass_has_no_acceleration_term():
+    d = Dynamics(Morphology.fruit_fly(), NO_ADDED_MASS)
     assert not d.depends_on_acceleration
     assert Dynamics(Morphology.fruit_fly(), Conventions(added_mass="flat_plate")).depends_on_acceleration
     assert Dynamics(Morphology.fruit_fly(), Conventions(added_mass="flat_plate_no_munk")).depends_on_acceleration
+    assert Dynamics(Morphology.fruit_fly(),
+                    Conventions(added_mass="flat_plate_axis_acceleration")).depends_on_acceleration
 
 
 @pytest.mark.parametrize("span", ["exact", "blade_element"])
@@ -131,7 +140,8 @@ def test_a_plugged_in_term_adds_to_the_mass_matrix_forcing_energy_and_loads(monk
     """A term written only against the interface: its q''-part lands in the mass matrix, the
     rest in the forcing, its energy in the energy, and M_aero is its load at the solved q''."""
     morph = Morphology.fruit_fly()
-    conv = Conventions(include_aerodynamics=False, include_gravity=False)
+    # no added mass: the registry the toy replaces must hold no acceleration term of the base
+    conv = NO_ADDED_MASS.with_(include_aerodynamics=False, include_gravity=False)
     base = _functions(Dynamics(morph, conv))
     monkeypatch.setattr(contributions, "registered", lambda: (_Inertia,))
     d = Dynamics(morph, conv)

@@ -25,7 +25,9 @@ RHS_FLIPS = {
     "joint_torques": (Conventions(), dict(joint_torques="vector_sum")),
     "span_integration": (Conventions(), dict(span_integration="blade_element", n_blade_elements=6)),
     "n_blade_elements": (BLADE, dict(n_blade_elements=12)),
-    "smoothing": (Conventions(), dict(smoothing=0.0)),
+    # without added mass: the smoothing shows in the aerodynamic moment near rest (0.18 of it here; the
+    # rhs itself changes ~5e-8 on any base), where added mass's reaction to the springs' acceleration swamps it
+    "smoothing": (Conventions(added_mass="none"), dict(smoothing=0.0)),
     "include_aerodynamics": (Conventions(), dict(include_aerodynamics=False)),
     "include_gravity": (Conventions(), dict(include_gravity=False)),
     "added_mass": (Conventions(), dict(added_mass="flat_plate")),

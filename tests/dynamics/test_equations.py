@@ -14,7 +14,8 @@ from ocp import ShootingOptions, Simulator
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 P_R3 = [R3["k_s"], R3["k_r"], R3["k_d"], R3["C_in"]]
-CONSERVATIVE = Conventions(include_aerodynamics=False)
+CONSERVATIVE = Conventions(include_aerodynamics=False, added_mass="none")
+"""Without air: no circulatory loads and no added mass (which include_aerodynamics=False leaves on)."""
 DATA = Path(__file__).resolve().parents[1] / "data"
 
 

@@ -145,9 +145,10 @@ def test_dimensionless_dynamics_do_not_depend_on_frequency_without_gravity():
 
 @pytest.mark.parametrize("reading", ["paper-implied", "literal"])
 def test_at_rest_the_wing_hangs_and_the_drive_starts_the_stroke(reading):
-    """At rest, vertical wing, t = 1/4: the only loads are the drive tau_0 and gravity."""
+    """At rest, vertical wing, t = 1/4: the only loads are the drive tau_0 and gravity (no added mass:
+    M0 below is the rigid wing's)."""
     x = np.zeros(6)
-    no_grav = build_model(Conventions.reading(reading).with_(include_gravity=False))
+    no_grav = build_model(Conventions.reading(reading).with_(include_gravity=False, added_mass="none"))
     xdot = np.array(no_grav.rhs(x, 0.25, P_R3)).ravel()
     # M0 q'' = (tau_0 / I_xx f^2, 0, 0) with M0 the q = 0 mass matrix
     m = no_grav.morphology

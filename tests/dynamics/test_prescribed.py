@@ -108,8 +108,8 @@ def test_prescribed_rows_follow_the_series_and_passive_rows_ignore_the_state():
 
 
 def test_free_pitch_in_vacuum_oscillates_at_the_springs_frequency():
-    # stroke and deviation held at 0, no air, no gravity: I_yy psi'' = -k_r I_xx psi
-    conv = Conventions(include_aerodynamics=False, include_gravity=False)
+    # stroke and deviation held at 0, no air (nor added mass), no gravity: I_yy psi'' = -k_r I_xx psi
+    conv = Conventions(include_aerodynamics=False, include_gravity=False, added_mass="none")
     zero = AngleSeries(0.0, (), ())
     model = build_model(conv, prescribed=Prescription.fourier(phi=zero, theta=zero))
     m = model.morphology
@@ -120,7 +120,7 @@ def test_free_pitch_in_vacuum_oscillates_at_the_springs_frequency():
 
 
 def test_inverse_dynamics_in_vacuum_is_inertia_times_acceleration():
-    conv = Conventions(include_aerodynamics=False, include_gravity=False)
+    conv = Conventions(include_aerodynamics=False, include_gravity=False, added_mass="none")
     zero = AngleSeries(0.0, (), ())
     psi = AngleSeries.harmonic(0.0, 0.7, 0.2)
     model = build_model(conv, prescribed=Prescription.fourier(phi=zero, theta=zero, psi=psi))

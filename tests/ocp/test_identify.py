@@ -146,17 +146,22 @@ def test_synthetic_recovery_literal_reading_and_with_noise():
 
 @pytest.mark.slow
 def test_shared_model_quantities_recovered_from_two_targets():
-    """rho_air and C_rot (symbols of the model) shared by two orbits, as in the paper's R3/R4 search."""
+    """rho_air and C_rot (symbols of the model) shared by two orbits, as in the paper's R3/R4 search.
+
+    On the model without added mass, whose orbit the second target's stiffnesses (k_r = 4, k_d = 1800)
+    were chosen on: under flat_plate_axis_acceleration its rotation leaves the model's range."""
+    conv = Conventions(added_mass="none")
     m0 = Morphology.fruit_fly()
     truth = {"rho_air": 1.4, "C_rot": 2.0}
     morph = m0.with_(rho_air=truth["rho_air"], x0_hat=0.75 - truth["C_rot"] / math.pi)
     cases = {"R3": dict(TRUTH), "R4": dict(TRUTH, k_r=4.0, k_d=1800.0)}
     targets = []
     for name, coef in cases.items():
-        feats, orbit = synthesize(coef, morphology=morph)
+        feats, orbit = synthesize(coef, conv, morphology=morph)
         assert orbit.stable
         targets.append(Target.from_features(name, {k: (feats[k], s) for k, s in SIGMAS.items()}, coefficients=coef))
-    ident = Identifier(targets, share=("rho_air", "C_rot"), start={"rho_air": 1.225, "C_rot": 2.356})
+    ident = Identifier(targets, share=("rho_air", "C_rot"), start={"rho_air": 1.225, "C_rot": 2.356},
+                       conventions=conv)
     fit = ident.fit()
     assert fit.success and fit.all_accepted, [o.verdict for o in fit.orbits]
     for n, v in truth.items():

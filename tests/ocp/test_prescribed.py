@@ -133,9 +133,13 @@ def test_collocation_and_shooting_find_the_same_prescribed_orbit():
 
 @pytest.mark.slow
 def test_calibration_finds_the_stiffness_that_made_the_amplitude():
+    from dynamics import Conventions
     from ocp.prescribed import calibrate_stiffness
 
-    model = build_model(prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0)))
+    # without added mass: the rotation amplitude falls monotonically in k_r over the brackets below
+    # (under flat_plate_axis_acceleration it is 62.3 deg at k_r = 6 against 63.8 deg at k_r = 8)
+    model = build_model(Conventions(added_mass="none"),
+                        prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0)))
 
     def amplitude(orbit):
         return float(np.degrees(0.5 * (orbit.x[2].max() - orbit.x[2].min())))
@@ -156,7 +160,7 @@ def test_kirchhoff_added_mass_adds_no_mean_force_or_power_to_a_periodic_motion()
 
     pres = Prescription.fourier(phi=AngleSeries.harmonic(0, 1.0, -2.5), theta=AngleSeries.harmonic(0.05, 0.06, 0.3, 2),
                                 psi=AngleSeries.harmonic(0, 0.9, -4.3))
-    none = inverse_dynamics(build_model(Conventions(), prescribed=pres), n_samples=512)
+    none = inverse_dynamics(build_model(Conventions(added_mass="none"), prescribed=pres), n_samples=512)
     kirchhoff = inverse_dynamics(build_model(Conventions(added_mass="flat_plate"), prescribed=pres), n_samples=512)
     no_munk = inverse_dynamics(build_model(Conventions(added_mass="flat_plate_no_munk"), prescribed=pres), n_samples=512)
     assert kirchhoff.L == pytest.approx(none.L, rel=1e-9)

@@ -208,10 +208,13 @@ def test_a_short_run_on_the_rk4_transient_reports_what_it_measured():
 
 
 def test_sweep_objective_reruns_a_failed_rk4_transient_by_cvodes():
-    # one RK4 step per sample is unstable at category A's k_d = 5e4 near R3 at C_in = 21
+    # one RK4 step per sample is unstable at category A's k_d = 5e4 near R3 at C_in = 21 on the model
+    # without added mass (where this point was found)
+    from dynamics import Conventions, build_model
+    model = build_model(Conventions(added_mass="none"))
     sh = ShootingOptions(n_wingbeats=6, n_average=2)
     params = dict(k_s=38.87, k_r=7.477, k_d=5e4, C_in=21.0)
-    coarse = SweepObjective(CMAESOptions(sweep=SweepOptions(steps_per_sample=1, shooting=sh)))
+    coarse = SweepObjective(CMAESOptions(sweep=SweepOptions(steps_per_sample=1, shooting=sh)), model)
     raw = coarse.simulator.run(**params)
     assert not raw.success, "RK4 at one step per sample no longer fails here: the fallback is not exercised"
     res = coarse(params)
@@ -219,7 +222,7 @@ def test_sweep_objective_reruns_a_failed_rk4_transient_by_cvodes():
     ref = coarse.cvodes(params)
     assert (res.PL, res.L) == (ref.PL, ref.L)
     no_fallback = SweepObjective(CMAESOptions(sweep=SweepOptions(steps_per_sample=1, shooting=sh),
-                                              cvodes_fallback=False))
+                                              cvodes_fallback=False), model)
     assert no_fallback(params).status != "ok"
 
 

@@ -3,6 +3,7 @@ import math
 
 import pytest
 
+from dynamics import Conventions, ModelSpec
 from ocp.parallel.grid import COLUMNS
 from ocp.parallel.store import SweepStore
 from ocp.parallel.sweep import run_sweep
@@ -43,8 +44,10 @@ def test_resume_drops_a_half_written_last_line(tmp_path):
 
 
 def test_resume_recomputes_every_row_that_is_not_a_finished_case(tmp_path):
+    # the rows' statuses below (which cases of GRID finish "ok") are the model's without added mass
+    spec = ModelSpec(conventions=Conventions(added_mass="none"))
     path = tmp_path / "sweep.csv"
-    run_sweep(GRID, path, FAST, workers=1, progress=False)
+    run_sweep(GRID, path, FAST, workers=1, progress=False, spec=spec)
     good = path.read_text().splitlines()
     header, rows = good[0], good[1:]
     assert [r.endswith(",ok") for r in rows] == [False, True, True, False, True, True]
@@ -64,7 +67,7 @@ def test_resume_recomputes_every_row_that_is_not_a_finished_case(tmp_path):
     assert store.n_dropped == 5 and len(store.done) == 1
     # the file is a valid CSV of its finished rows only
     assert path.read_text().splitlines() == [header, rows[5]]
-    rep = run_sweep(GRID, path, FAST, workers=1, progress=False)
+    rep = run_sweep(GRID, path, FAST, workers=1, progress=False, spec=spec)
     assert (rep.n_resumed, rep.n_computed, rep.complete) == (1, len(GRID) - 1, True)
     again = read_rows(path)
     assert len(again) == len(GRID)
