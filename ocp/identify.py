@@ -384,6 +384,50 @@ class IdentifyResult:
     def all_accepted(self) -> bool:
         return bool(self.orbits) and all(o.accepted for o in self.orbits)
 
+    @property
+    def fit_quality(self) -> tuple[float, str]:
+        """``(p, verdict)`` of ``chi2_checked`` against its degrees of freedom (:func:`fit_quality`).
+
+        Ipopt's success says the fit is a local minimum, not that the model matches the features:
+        read this before trusting the values."""
+        return fit_quality(self.chi2_checked, len(self.residuals), len(self.values))
+
+
+def fit_quality(chi2: float, n_features: int, n_free: int, level: float = 0.01) -> tuple[float, str]:
+    """How well a fit matches its features: the chi-square tail probability and a verdict.
+
+    Parameters
+    ----------
+    chi2 : float
+        chi^2 of the checked orbits' features (sigmas are standard deviations).
+    n_features, n_free : int
+        Features fitted, and quantities fitted: ``n_features - n_free`` degrees of freedom.
+    level : float
+        Tail probability below which the fit is called poor (default 1 %).
+
+    Returns
+    -------
+    p : float
+        ``P(chi^2_dof >= chi2)`` (scipy's chi-square survival function); with no degree of freedom
+        (as many features as quantities) 1 when chi^2 <= :data:`CHI2_95`, else 0; nan when chi^2 is not finite.
+    verdict : str
+        "consistent (...)" or "poor fit: ... (a local minimum, or a model that cannot match these
+        features: try other starts, --multistart)", with the numbers.
+    """
+    from scipy.stats import chi2 as chi2_dist
+
+    dof = int(n_features) - int(n_free)
+    if not math.isfinite(chi2):
+        return math.nan, "not assessed: chi^2 is not finite"
+    if dof < 0:
+        return math.nan, f"not assessed: {n_free} quantities fitted to {n_features} features"
+    p = float(chi2_dist.sf(chi2, dof)) if dof > 0 else float(chi2 <= CHI2_95)
+    what = f"chi^2 = {chi2:.3g} for {dof} degree(s) of freedom" + (f" (p = {p:.2g})" if dof > 0 else "")
+    if p >= level:
+        return p, f"consistent: {what}"
+    return p, (f"poor fit: {what}: a local minimum, or a model that cannot match these features "
+               "(try other starts: --multistart)")
+
 
 @dataclass
 class Identifiability:

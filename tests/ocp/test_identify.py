@@ -170,3 +170,18 @@ def test_shared_model_quantities_recovered_from_two_targets():
     model = ident.physical_model(fit.values)
     assert model.morphology.rho_air == pytest.approx(fit.values["rho_air"])
     assert math.pi * (0.75 - model.morphology.x0_hat) == pytest.approx(fit.values["C_rot"])
+
+
+def test_fit_quality_says_when_a_converged_fit_does_not_match():
+    from scipy.stats import chi2
+
+    from ocp.identify import CHI2_95, fit_quality
+
+    p, verdict = fit_quality(2.0, 5, 2)  # chi^2 about its 3 degrees of freedom
+    assert p == pytest.approx(chi2.sf(2.0, 3)) and verdict.startswith("consistent: chi^2 = 2 for 3 degree(s)")
+    # a local minimum 4.5 sigma off on one feature among others: converged, but no match
+    p, verdict = fit_quality(41.0, 5, 2)
+    assert p < 1e-7 and verdict.startswith("poor fit: chi^2 = 41 for 3 degree(s)") and "--multistart" in verdict
+    assert fit_quality(0.5, 2, 2) == (1.0, "consistent: chi^2 = 0.5 for 0 degree(s) of freedom")
+    assert fit_quality(CHI2_95 + 1, 2, 2)[0] == 0.0
+    assert fit_quality(1.0, 2, 3)[1].startswith("not assessed") and math.isnan(fit_quality(math.nan, 3, 1)[0])
