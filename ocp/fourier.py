@@ -82,8 +82,8 @@ EXTRA_FOURIER_ROWS = ("phi_base_harmonic", "psi_base_harmonic", "theta_base_harm
 
 
 ABSENT_HARMONIC = 1e-9
-"""A deviation harmonic of at most this times the largest |angle| of the wingbeat is absent (a held
-angle, up to a solver's rounding): ``fourier_table`` gives its phase rows as NaN."""
+"""A harmonic of at most this times the largest |angle| of the wingbeat is absent (a held angle, up
+to a solver's rounding): ``fourier_table`` gives the phase rows that use it as NaN."""
 
 
 def wrap_deg(a):
@@ -115,26 +115,32 @@ def fourier_table(t, x, basis: str = "sin", deviation_phase: str = "raw", n_harm
         TABLE_IV_ROWS and EXTRA_FOURIER_ROWS: constant terms, first-harmonic amplitudes,
         the deviation's base-harmonic amplitude [deg], gamma_phi1 and the offsets
         delta_psi = gamma_psi1 - gamma_phi1, delta_theta [deg, wrapped to (-180, 180]],
-        and each angle's base harmonic (1 = driving frequency). A deviation with no harmonic
+        and each angle's base harmonic (1 = driving frequency). An angle with no harmonic
         (:data:`ABSENT_HARMONIC`, e.g. held at 0) has NaN phase rows.
     """
     x = np.asarray(x, dtype=float)
     fits = {a: fit_fourier(t, np.degrees(x[i]), n_harmonics, basis) for a, i in ANGLE_ROWS.items()}
     phi, psi, theta = fits["phi"], fits["psi"], fits["theta"]
-    g_phi = math.degrees(phi.phases[0])
+    scale = float(np.max(np.abs(np.degrees(x[:3]))))
+
+    def phase(series, k):
+        # a held angle has no phase: arctan2(0, 0) = 0 would give it one, offset by -gamma_phi1
+        absent = series.amplitudes[k] <= ABSENT_HARMONIC * scale
+        return math.nan if absent else math.degrees(series.phases[k])
+
+    g_phi = phase(phi, 0)
     n_th = theta.base_harmonic
-    g_th = math.degrees(theta.phases[n_th - 1])
-    if theta.amplitudes[n_th - 1] <= ABSENT_HARMONIC * float(np.max(np.abs(np.degrees(x[:3])))):
-        g_th = math.nan  # a held deviation has no phase (arctan2(0, 0) = 0 would give it -gamma_phi1)
+    g_th = phase(theta, n_th - 1)
+    g_psi = phase(psi, 0)
     ref = g_phi if deviation_phase == "raw" else n_th * g_phi
     return {
         "phi_0_deg": phi.constant, "psi_0_deg": psi.constant, "theta_0_deg": theta.constant,
         "A_phi1_deg": float(phi.amplitudes[0]), "A_psi1_deg": float(psi.amplitudes[0]),
         "A_theta_deg": float(theta.amplitudes[n_th - 1]),
-        "gamma_phi_deg": wrap_deg(g_phi), "delta_psi_deg": wrap_deg(math.degrees(psi.phases[0]) - g_phi),
+        "gamma_phi_deg": wrap_deg(g_phi), "delta_psi_deg": wrap_deg(g_psi - g_phi),
         "delta_theta_deg": wrap_deg(g_th - ref),
         "phi_base_harmonic": phi.base_harmonic, "psi_base_harmonic": psi.base_harmonic,
-        "theta_base_harmonic": n_th, "gamma_psi_deg": wrap_deg(math.degrees(psi.phases[0])),
+        "theta_base_harmonic": n_th, "gamma_psi_deg": wrap_deg(g_psi),
         "gamma_theta_deg": wrap_deg(g_th),
         "fit_rms_deg": max(phi.residual_rms, psi.residual_rms, theta.residual_rms),
     }

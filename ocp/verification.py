@@ -17,6 +17,11 @@ from ocp.analysis import Analysis
 from ocp.simulate.shooting import ShootingOptions
 
 
+REFINE_TOL = 1e-6
+"""CVODES periodicity residual a reported cycle must meet [rad, rad per wingbeat]: the default of
+``VerificationOptions.refine_tol`` and of ``ocp.periodic.problem.refine_by_shooting``."""
+
+
 @dataclass(frozen=True)
 class VerificationOptions:
     """How a reported point is verified, the same for every method that holds one.
@@ -52,7 +57,7 @@ class VerificationOptions:
     stability_margin: float = 0.02
     transient_rtol: float = 0.01
     transient: ShootingOptions | None = None
-    refine_tol: float = 1e-6
+    refine_tol: float = REFINE_TOL
 
     def __post_init__(self):
         if not (0 <= self.stability_margin < 1):

@@ -257,9 +257,9 @@ def run_main(main, argv=None) -> int:
     so the folder keeps what was finished before and nothing half done.
 
     The study runs with single-threaded BLAS (``threadpoolctl``): its linear algebra is small
-    (Fourier fits of 1000 x 21, 6 x 6 monodromies), where a multithreaded BLAS only spins, and
-    on a loaded machine it made each fit ~50x slower (``docs/performance.md``); the worker
-    processes start single-threaded too (``ocp.parallel.workers.single_threaded_blas_env``).
+    (Fourier fits of 1000 x 21, 6 x 6 monodromies), where a multithreaded BLAS only spins and,
+    on a loaded machine, slows every fit (``docs/performance.md``); the worker processes start
+    single-threaded too (``ocp.parallel.workers.single_threaded_blas_env``).
     """
     try:
         # an error that escapes after Ctrl-C is the interrupt's

@@ -277,6 +277,7 @@ def main(argv=None) -> int:
 
     # every result file, or (a Ctrl-C before this block) none: not this run's tables beside the
     # last run's figures and run.json
+    fit_p, fit_verdict = fit.fit_quality
     with deferred_interrupt():
         write_csv(pd.DataFrame(identified_rows(ident, fit, idf, profiles), columns=IDENTIFIED_COLUMNS),
                   out / "identified.csv", index=False)
@@ -297,7 +298,7 @@ def main(argv=None) -> int:
         extra = dict(timing=timing, target_file=str(path), targets=[t.name for t in targets], free=list(args.free),
                      share=list(args.share), mesh=mesh.describe(), f_hz=morph.f, build_s=ident.build_s,
                      nlp_cache_hit=ident.cache_hit, fit_status=fit.status, chi2=fit.chi2_checked,
-                     fit_p_value=fit.fit_quality[0], fit_verdict=fit.fit_quality[1],
+                     fit_p_value=fit_p, fit_verdict=fit_verdict,
                      chi2_nlp=fit.chi2, corrections=fit.corrections, solve_s=fit.solve_s, check_s=fit.check_s,
                      values=fit.values, singular_values=idf.singular_values.tolist(), rank=idf.rank,
                      condition=idf.condition, verdicts={o.target: o.verdict for o in fit.orbits},
@@ -313,7 +314,7 @@ def main(argv=None) -> int:
     for o in fit.orbits:
         print(f"  {o.target}: {o.verdict} (max |mu| {o.max_floquet_modulus:.3f}, residual {o.periodicity_residual:.1e}, "
               f"transient L {o.L_transient:.4g} vs {o.L:.4g})")
-    print(f"singular values {np.array2string(idf.singular_values, precision=3)}; fit {fit.fit_quality[1]}; "
+    print(f"singular values {np.array2string(idf.singular_values, precision=3)}; fit {fit_verdict}; "
           f"wrote {out}")
     return 0
 

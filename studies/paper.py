@@ -18,8 +18,6 @@ FIGURE4_K_R = (2.0, 20.0, 2.0)
 """Section III's map (Figure 4): k_r from, to, step [-]."""
 FIGURE4_K_D = (30.0, 2010.0, 20.0)
 """Section III's map (Figure 4): k_d from, to, step [-]."""
-FIGURE4_K_S = 33.92
-"""Section III's map (Figure 4) and Table II: k_s [-], the resonant value (2 pi)^2 I_zz / I_xx."""
 FIGURE4_C_IN = 21.0
 """Section III's map (Figure 4) and Table II: C_in [-]."""
 
@@ -43,6 +41,8 @@ def table_ii() -> pd.DataFrame:
 # Further numbers quoted in the text (000_ff3e69ed7fd9cf3c, Sections III and IV; see data/paper_claims.md)
 RESONANT_K_S = 33.92
 """Section III: the resonant stroke stiffness (2 pi)^2 I_zz / I_xx [-]."""
+FIGURE4_K_S = RESONANT_K_S
+"""Section III's map (Figure 4) and Table II: k_s [-], the resonant value."""
 C_IN_L1_SECTION_III = 17.0
 """Section III: C_in above about 17 gives L >= 1 [-]."""
 C_IN_L1_B = 16.8
@@ -72,8 +72,7 @@ def table_iii_bounds() -> dict:
 
 def r3_stiffness() -> dict:
     """k_s, k_r, k_d of Table II's case R3 (Section III's insect-like wingbeat) [-]: the optimizers' first start."""
-    r3 = table_ii().loc["R3"]
-    return {n: float(r3[n]) for n in STIFFNESS_NAMES}
+    return {n: v for n, v in r3_coefficients().items() if n in STIFFNESS_NAMES}
 
 
 def figure4_grid(k_r=FIGURE4_K_R, k_d=FIGURE4_K_D):

@@ -63,7 +63,7 @@ from .reproduction import (SCALE_VARIANTS, MeasureOptions, SensitivityRow, besid
                            transient_measures)
 
 STUDY = "reproduce"
-PAPER_GRID = {"k_r": (2, 20, 2), "k_d": (30, 2010, 20)}
+PAPER_GRID = {"k_r": paper.FIGURE4_K_R, "k_d": paper.FIGURE4_K_D}
 """Section III's map (studies.sweep's default)."""
 QUICK_GRID = {"k_r": (2, 20, 6), "k_d": (30, 2010, 220)}
 SMOKE_GRID = {"k_r": (2, 14, 12), "k_d": (70, 1410, 1340)}

@@ -42,7 +42,7 @@ from dynamics import Conventions, build_model
 from dynamics.morphology import Morphology
 
 from ocp.periodic.collocation import Collocation
-from ocp.periodic.problem import REFINE_TOL
+from ocp.verification import REFINE_TOL
 from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import fourier_table, wrap_deg
 from ocp.simulate.shooting import ShootingOptions, SimulationResult, Simulator

@@ -30,8 +30,11 @@ NEWTON = "newton"
 """``PeriodicResult.solver_status`` and ``transcription["solver"]`` of an exact orbit by
 :meth:`Checks.exact_orbit` (no Ipopt run)."""
 NEWTON_MAX_STEPS = 4
-"""Newton steps of :meth:`Checks.exact_orbit` at most (from the transient's last state one
-reaches ~1e-8 in category A, the CVODES check's own noise)."""
+"""Newton steps of :meth:`Checks.exact_orbit` at most (the orbit is then left to the trust regions)."""
+AMPLITUDE_SLACK = 1e-3
+"""How far an exact orbit at the collocation optimum's own stiffnesses may pass an amplitude bound
+[relative]: the bound held at the collocation points, and the discretization error is not a change
+of the optimum."""
 NEWTON_TARGET = 0.1
 """:meth:`Checks.exact_orbit` stops once the residual is below this fraction of ``VerificationOptions.refine_tol``."""
 RK4_NOTE = " (transient from rest by the compiled RK4)"
@@ -346,7 +349,8 @@ class Checks:
             return None, None, f"exact orbit {r.status}"
         if not r.periodicity_residual <= o.verification.refine_tol:
             return None, None, f"residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}"
-        over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b]
+        over = [a for a, b in self.solvers.amplitude_bounds.items()
+                if r.amplitudes.get(a, 0.0) > b * (1 + AMPLITUDE_SLACK)]
         if over:
             return None, None, f"breaks the amplitude bound of {', '.join(over)}"
         why = resolve_needed(objective=objective, lift_active=lift_active, L=r.L, PL=r.PL, min_lift=t.min_lift,
@@ -365,7 +369,9 @@ class Checks:
     def lift_multiplier(self, objective: str, result: PeriodicResult) -> float:
         """The multiplier of L >= min_lift at a collocation optimum of this optimizer's NLP (CasADi's
         sign, PL per unit of L: <= 0 where the bound binds max PL); nan when ``result`` holds none."""
-        solver = self.solvers.nlp(objective, self.bounded(result))
+        # an NLP this process has built (not one built for this): another one's multipliers do
+        # not fit the result, which then reads as no estimate (the re-solve runs)
+        solver = self.solvers.solver(objective)
         try:
             lam = solver.constraint_multipliers(result, "min_L")
         except KeyError:  # an NLP without the lift bound
@@ -491,9 +497,7 @@ class Checks:
             if objective == "max_PL" and r.L < self.template.min_lift - LIFT_SLACK:
                 notes.append(f"{tag}: L = {r.L:.6g} < {self.template.min_lift:g}")
                 continue
-            # at fixed stiffnesses the bound held at the collocation points; the exact orbit may
-            # pass it by the discretization error, which is not a change of the optimum
-            slack = 1e-3 if delta == 0 else 0.0
+            slack = AMPLITUDE_SLACK if delta == 0 else 0.0
             over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b * (1 + slack)]
             if over:
                 notes.append(f"{tag}: breaks the amplitude bound of {', '.join(over)}")
@@ -501,9 +505,8 @@ class Checks:
             if not r.periodicity_residual <= o.verification.refine_tol:
                 notes.append(f"{tag}: residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}")
                 continue
-            same = delta == 0 and transient is not None  # the same coefficients: the same transient
             v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet,
-                           transient if same else self.run_transient(r.params))
+                           transient if _ran_at(transient, r.params) else self.run_transient(r.params))
             if v.accepted:
                 edge = [n for n in self.template.free if bounds and 0 < delta
                         and min(abs(r.params[n] - b) for b in bounds[n]) <= 1e-6 * abs(r.params[n])

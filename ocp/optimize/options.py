@@ -122,8 +122,7 @@ class StiffnessOptions:
         "rk4" (default): first by the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4` at
         ``scan_rk4_steps_per_wingbeat`` (then :data:`ocp.optimize.starts.FINER_RK4` times finer,
         then CVODES, where the coarser one does not succeed), the integrator the scan and the
-        Figure 4 map are checked against CVODES with (L and PL to ~1e-4, against the 1 % of
-        ``transient_rtol``). A candidate it rejects stays rejected; a max-PL candidate it
+        Figure 4 map are checked against CVODES with. A candidate it rejects stays rejected; a max-PL candidate it
         accepts is run again by the CVODES check transient before it is accepted, and so is a
         max-L point when it becomes the reported point (an infeasible row): whatever is reported
         has the CVODES transient from rest, which runs once on it. "cvodes": every candidate's

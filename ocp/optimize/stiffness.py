@@ -70,7 +70,7 @@ from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 from ocp.fourier import fourier_table
 from ocp.interrupt import interruptible
-from ocp.optimize.checks import NEWTON, amplitude_active
+from ocp.optimize.checks import LIFT_SLACK, amplitude_active
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult, StiffnessProblem
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
@@ -286,7 +286,7 @@ class StiffnessOptimizer:
         if best is None:
             res = self._result(problem, case, best_lift, attempts, "max_L", tic, check)
             pl = [a for a in attempts if a.objective == "max_PL"]
-            if not any(a.success and a.result.L >= self.min_lift - 1e-6 for a in pl):
+            if not any(a.success and a.result.L >= self.min_lift - LIFT_SLACK for a in pl):
                 why = "no max-PL start converged"
             else:
                 why = "no max-PL orbit passed the checks"
@@ -303,7 +303,7 @@ class StiffnessOptimizer:
         return res
 
     def _feasible(self, objective: str, a: Attempt) -> bool:
-        return a.success and (objective == "max_L" or a.result.L >= self.min_lift - 1e-6)
+        return a.success and (objective == "max_L" or a.result.L >= self.min_lift - LIFT_SLACK)
 
     def _best(self, objective: str, attempts: list[Attempt], C: float, check: bool, screen: bool = False):
         """The best converged ``objective`` attempt that passes the checks, and the attempts.
@@ -584,10 +584,10 @@ class StiffnessOptimizer:
                            f"reported, periodicity residual {residual:.2g}{over}")
         extra["collocation"] = dict(PL=res.PL, L=res.L, k_s=res.k_s, k_r=res.k_r, k_d=res.k_d,
                                     residual=res.extra.get("periodicity_residual"), result=res.extra["periodic"])
-        # the exact orbit at the collocation optimum's stiffnesses (no re-solve): its L lies above
-        # min_lift by the discretization error, and the optimum it reports is on the constraint
-        exact = pr.transcription.get("solver") == NEWTON
-        lift_active = (bool(res.extra.get("lift_active")) if exact else
+        # an orbit at the collocation optimum's own stiffnesses (no re-solve moved them): its L lies
+        # above min_lift by the discretization error, and the optimum it reports is on the constraint
+        unmoved = all(pr.params.get(n) == res.extra["periodic"].params.get(n) for n in PARAM_NAMES)
+        lift_active = (bool(res.extra.get("lift_active")) if unmoved else
                        res.extra.get("objective") == "max_PL" and pr.L - self.min_lift <= o.lift_active_tol)
         # "periodic" stays the collocation orbit: continuation starts warm-start from it
         extra.update(refined_periodic=pr, verification=v, floquet=v.floquet, transient=v.transient,

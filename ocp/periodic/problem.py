@@ -58,6 +58,7 @@ from dynamics.equations import PARAM_NAMES, STATE_NAMES
 from ocp.analysis import Analysis
 from ocp.interrupt import interruptible, reraise_interrupt
 from ocp.periodic.floquet import FloquetResult, OnePeriod
+from ocp.verification import REFINE_TOL
 from ocp.packing import NamedVector
 from ocp.simulate.shooting import (ShootingOptions, Simulator, check_params, motion_outcome, outside_range,
                                    undefined_pl_reason)
@@ -844,10 +845,6 @@ def mesh_refinement(model: Model, params: dict, meshes, reference: PeriodicResul
                 break
         rows.append(row)
     return rows
-
-
-REFINE_TOL = 1e-6
-"""CVODES periodicity residual a reported cycle must meet [rad, rad/wb] (:func:`refine_by_shooting`)."""
 
 
 def describe_transcription(transcription: dict) -> str:

@@ -104,3 +104,7 @@ def test_an_absent_harmonic_has_no_phase():
     row = fourier_table(t, np.vstack([phi, 0 * t, psi]), "sin", "raw", n_harmonics=5)
     assert row["A_theta_deg"] == 0.0 and math.isnan(row["delta_theta_deg"]) and math.isnan(row["gamma_theta_deg"])
     assert row["delta_psi_deg"] == pytest.approx(-104.0, abs=1e-8)
+    # a held rotation likewise
+    row = fourier_table(t, np.vstack([phi, 0 * t, 0 * t]), "sin", "raw", n_harmonics=5)
+    assert math.isnan(row["delta_psi_deg"]) and math.isnan(row["gamma_psi_deg"])
+    assert row["gamma_phi_deg"] == pytest.approx(-140.0, abs=1e-8)
