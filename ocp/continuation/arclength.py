@@ -243,11 +243,16 @@ class Arclength:
         return tau / self.norm(tau)
 
     def bordered_determinant(self, ev: Evaluation, tangent) -> float:
-        """``det [F_u F_lam; tau^T]``, scaled by the rows' norms: it changes sign at a branch point
-        (two branches crossing) but not at a fold (the tangent turns with it)."""
+        """``det [F_u F_lam; tau^T]``, each row divided by ``sqrt(1 + |row|^2)``: it changes sign at a
+        branch point (two branches crossing) but not at a fold (the tangent turns with it).
+
+        The scale is smooth and never zero, so the test keeps a simple zero where one row alone
+        vanishes: dividing by the row's own norm would make a row decoupled from the others
+        (a transverse direction, ``[0 .. (mu - 1) .. 0]``) a sign of ``mu - 1``, a step the
+        regula falsi cannot locate."""
         n = ev.F.size
         A = np.vstack([self.jacobian(ev), self._weights(n) * np.asarray(tangent, float)])
-        A = A / np.linalg.norm(A, axis=1, keepdims=True).clip(min=1e-300)
+        A = A / np.sqrt(1.0 + np.sum(A * A, axis=1, keepdims=True))
         return float(np.linalg.det(A))
 
     # --- corrector ------------------------------------------------------------------------

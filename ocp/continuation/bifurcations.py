@@ -9,8 +9,8 @@ test           value                                       changes sign where
 ============== =========================================== ==========================================
 fold           ``d lam / d s``, the tangent's parameter    the branch turns back: a real multiplier
                component                                   through +1 (limit point)
-branch_point   ``det [F_u F_lam; tau^T]`` (rows scaled)    a real multiplier through +1 with the
-                                                           branch going on (two branches crossing)
+branch_point   ``det [F_u F_lam; tau^T]`` (rows scaled:    a real multiplier through +1 with the
+               ``Arclength.bordered_determinant``)         branch going on (two branches crossing)
 period_doubling ``det(M + I)``                             a real multiplier through -1 (a complex
                                                            pair contributes ``|mu + 1|^2 > 0``)
 torus          ``prod_{i<j} (mu_i mu_j - 1)``, i.e.        a complex pair through the unit circle
@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocp.continuation.arclength import Arclength, ArcPoint, CorrectorFailed
+from ocp.continuation.periodic import monodromy_of
 from ocp.continuation.records import CIRCLE_TOL, KINDS
 from ocp.status import Outcome, Status
 
@@ -47,9 +48,9 @@ COMPLEX_TOL = 1e-7
 
 
 def monodromy_block(point: ArcPoint) -> np.ndarray:
-    """``M`` of the continued states: ``F_u + I``."""
-    F_u = point.evaluation.F_u
-    return F_u + np.eye(F_u.shape[0])
+    """``M`` of the continued states: ``F_u + I``, or the product of the intervals' transition
+    matrices of multiple shooting (``ocp.continuation.periodic.monodromy_of``)."""
+    return monodromy_of(point.evaluation)
 
 
 def sorted_multipliers(M) -> np.ndarray:
@@ -124,7 +125,7 @@ class Located:
 
 
 def locate(arc: Arclength, kind: str, a: ArcPoint, b: ArcPoint, tol: float = 1e-10,
-           max_iterations: int = 40) -> Located:
+           max_iterations: int = 40, test=None) -> Located:
     """The zero of the test function ``kind`` between the points ``a`` and ``b`` (consecutive on the branch).
 
     Parameters
@@ -135,6 +136,9 @@ def locate(arc: Arclength, kind: str, a: ArcPoint, b: ArcPoint, tol: float = 1e-
         Bracket width at which to stop [arclength units].
     max_iterations : int
         Trial points at most.
+    test : callable, optional
+        ``test(point) -> float`` of an ``ArcPoint``, in place of :func:`test_functions`'
+        ``kind`` (``ocp.continuation.curves`` locates its own tests along a curve).
 
     Returns
     -------
@@ -144,6 +148,9 @@ def locate(arc: Arclength, kind: str, a: ArcPoint, b: ArcPoint, tol: float = 1e-
     """
     tau_a = a.tangent
     h_b = float(np.sum(arc._weights(a.y.size - 1) * tau_a * (b.y - a.y)))
+    if test is None:
+        def test(p):
+            return test_functions(arc, p)[kind]
 
     def trial(s):
         w = s / h_b
@@ -151,10 +158,10 @@ def locate(arc: Arclength, kind: str, a: ArcPoint, b: ArcPoint, tol: float = 1e-
         # the residual alone decides: at a branch point the bordered Jacobian is singular
         y, ev, _ = arc.correct(guess, a.y, tau_a, s, step_tol=math.inf)
         p = ArcPoint(y, arc.tangent(ev, tau_a), ev, a.arclength + s)
-        return test_functions(arc, p)[kind], p
+        return test(p), p
 
     sa, sb = 0.0, h_b
-    fa, fb = test_functions(arc, a)[kind], test_functions(arc, b)[kind]
+    fa, fb = test(a), test(b)
     best = (abs(fa), a) if abs(fa) <= abs(fb) else (abs(fb), b)
     it = 0
     while abs(sb - sa) > tol:

@@ -135,7 +135,7 @@ def follow(system: PeriodicOrbitSystem, x0, value0: float, value_end: float, opt
                      f"{p.iterations} Newton steps, step {p.step:.3g}")
 
     lam0, lam_end = system.coordinate(value0), system.coordinate(value_end)
-    u0 = system.reduced(x0)
+    u0 = system.unknowns(x0, lam0)
     rejected = 0
     if value_from is not None:
         lam_from = system.coordinate(value_from)

@@ -15,10 +15,23 @@ once, with the whole parameter vector as their input, and reused for every param
 
 States that are not continued (``states`` leaves them out: a prescribed angle, whose rows of
 the period map are the identity) are held at ``x_fixed``.
+
+Multiple shooting (``intervals = m > 1``): the period is cut at ``t_j = j T / m`` and the
+unknowns are the continued states of the m nodes ``x_j = x(t_j)``, ``u = (x_0, ..., x_{m-1})``;
+the residual is ``F_j = x(t_{j+1}; x_j) - x_{j+1}`` (``x_m = x_0``), one CVODES call with
+variational equations per interval, its Jacobian block-cyclic (``Phi_j`` on the diagonal,
+``-I`` beside it), and the monodromy the product ``M = Phi_{m-1} ... Phi_0`` of the intervals'
+transition matrices (``Evaluation.extra`` is then a :class:`Shooting`). An unstable orbit's
+single-shooting residual cannot go below about the integrator's error times its largest
+multiplier (the error committed early in the period grows with the orbit's instability);
+over an interval of ``T / m`` that growth is about its m-th root, so a strongly unstable orbit
+(multipliers of 5 to 265 for the wing below k_d ~ 115 at R3) converges, and re-integrates
+interval by interval (:meth:`PeriodicOrbitSystem.node_residual`), to the tolerance.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -28,16 +41,18 @@ from ocp.interrupt import reraise_interrupt
 from ocp.status import Outcome, Status
 
 
-def augmented_ode(rhs: ca.Function, index: int) -> ca.Function:
-    """CasADi's DAE-signature ode of ``(x, vec Phi, s)`` (see the module docstring).
+def augmented_ode(rhs: ca.Function, index) -> ca.Function:
+    """CasADi's DAE-signature ode of ``(x, vec Phi, vec s)`` (see the module docstring).
 
     Parameters
     ----------
     rhs : casadi.Function
         ``(x[n], t, p[m]) -> xdot[n]``; expanded to SX first when it can be.
-    index : int
-        The entry of ``p`` whose sensitivity ``s`` is carried.
+    index : int or sequence of int
+        The entry (entries) of ``p`` whose sensitivity is carried: ``s`` is (n,) for an int,
+        (n, k) column-major for k indices (``ocp.continuation.curves`` carries two).
     """
+    indices = [int(index)] if np.ndim(index) == 0 else [int(i) for i in index]
     if not rhs.is_a("SXFunction"):
         try:
             rhs = rhs.expand()  # SX: the n^2 Jacobian products evaluate several times faster
@@ -46,14 +61,15 @@ def augmented_ode(rhs: ca.Function, index: int) -> ca.Function:
     sym = ca.SX if rhs.is_a("SXFunction") else ca.MX
     n, m = rhs.size1_in(0), rhs.size1_in(2)
     x, t, p = sym.sym("x", n), sym.sym("t"), sym.sym("p", m)
-    phi, s = sym.sym("Phi", n, n), sym.sym("s", n)
+    phi = sym.sym("Phi", n, n)
     f = rhs(x, t, p)
     fx = ca.jacobian(f, x)
-    fp = ca.jacobian(f, p)[:, index]
+    fp = ca.jacobian(f, p)[:, indices]
+    s = sym.sym("s", n, len(indices))
     none = sym(0, 1)
-    states = ca.vertcat(x, ca.vec(phi), s)
+    states = ca.vertcat(x, ca.vec(phi), ca.vec(s))
     # densify: structurally zero blocks (a prescribed angle) and CVODES wants a dense rhs
-    ode = ca.densify(ca.vertcat(f, ca.vec(fx @ phi), fx @ s + fp))
+    ode = ca.densify(ca.vertcat(f, ca.vec(fx @ phi), ca.vec(fx @ s + fp)))
     return ca.Function("augmented_ode", [t, states, none, p, none], [ode, none, none, none],
                        ca.dyn_in(), ca.dyn_out())
 
@@ -66,6 +82,29 @@ def state_ode(rhs: ca.Function) -> ca.Function:
     none = sym(0, 1)
     return ca.Function("state_ode", [t, x, none, p, none], [rhs(x, t, p), none, none, none],
                        ca.dyn_in(), ca.dyn_out())
+
+
+@dataclass(frozen=True)
+class Shooting:
+    """``Evaluation.extra`` of a multiple-shooting evaluation.
+
+    Attributes
+    ----------
+    monodromy : ndarray (n, n)
+        The full monodromy, the product of the intervals' transition matrices.
+    block : ndarray (k, k)
+        Its continued states' block (whose eigenvalues are the multipliers).
+    """
+
+    monodromy: np.ndarray
+    block: np.ndarray
+
+
+def monodromy_of(ev: Evaluation) -> np.ndarray:
+    """The continued states' block of the monodromy of an evaluation: ``extra.block`` of a
+    multiple-shooting one, else ``F_u + I``."""
+    block = getattr(ev.extra, "block", None)
+    return block if block is not None else ev.F_u + np.eye(ev.F_u.shape[0])
 
 
 class PeriodicOrbitSystem:
@@ -93,13 +132,18 @@ class PeriodicOrbitSystem:
     max_num_steps : int
     name : str
         The parameter's name (for messages and records).
+    intervals : int
+        Shooting intervals (1: single shooting; see the module docstring).
     """
 
     def __init__(self, rhs: ca.Function, p, index: int, period: float = 1.0, *, states=None, x_fixed=None,
                  log_parameter: bool = False, rtol: float = 1e-10, atol: float = 1e-10,
-                 max_num_steps: int = 100000, name: str = "lam"):
+                 max_num_steps: int = 100000, name: str = "lam", intervals: int = 1):
         if not (math.isfinite(period) and period > 0):
             raise ValueError(f"period must be positive and finite, got {period!r}")
+        if not (isinstance(intervals, (int, np.integer)) and intervals >= 1):
+            raise ValueError(f"intervals must be a positive integer, got {intervals!r}")
+        self.intervals = int(intervals)
         self.n, self.m = rhs.size1_in(0), rhs.size1_in(2)
         self.p = np.asarray(p, dtype=float).ravel().copy()
         if self.p.size != self.m:
@@ -116,9 +160,14 @@ class PeriodicOrbitSystem:
         self.name = name
         opts = dict(abstol=atol, reltol=rtol, max_num_steps=max_num_steps)
         self.rtol, self.atol = rtol, atol
-        self._augmented = ca.integrator("periodic_orbit", "cvodes", augmented_ode(rhs, self.index), 0.0,
-                                        self.period, opts)
+        t = np.linspace(0.0, self.period, self.intervals + 1)
+        aug = augmented_ode(rhs, self.index)
+        self._segments = [ca.integrator(f"periodic_orbit_{j}", "cvodes", aug, t[j], t[j + 1], opts)
+                          for j in range(self.intervals)]
+        self._augmented = self._segments[0] if self.intervals == 1 else None
         self._flow = ca.integrator("period_map", "cvodes", state_ode(rhs), 0.0, self.period, opts)
+        self._node_flows = [ca.integrator(f"node_map_{j}", "cvodes", state_ode(rhs), t[j], t[j + 1], opts)
+                            for j in range(self.intervals)] if self.intervals > 1 else [self._flow]
         self.evaluations = 0
 
     # --- coordinates --------------------------------------------------------------------
@@ -145,40 +194,84 @@ class PeriodicOrbitSystem:
         return p
 
     def full_state(self, u) -> np.ndarray:
-        """``x0`` (n,) from the continued states ``u``."""
+        """``x0`` (n,) from the continued states ``u`` of the first node (``u`` may hold all the
+        nodes of multiple shooting: the first is taken)."""
         x = self.x_fixed.copy()
-        x[self.states] = np.asarray(u, float).ravel()
+        x[self.states] = np.asarray(u, float).ravel()[:self.states.size]
         return x
 
     def reduced(self, x0) -> np.ndarray:
         """The continued states of a full state."""
         return np.asarray(x0, float).ravel()[self.states]
 
+    def nodes(self, u) -> np.ndarray:
+        """The nodes' continued states (intervals, k) of the unknowns ``u``."""
+        return np.asarray(u, float).ravel().reshape(self.intervals, self.states.size)
+
+    def unknowns(self, x0, lam: float) -> np.ndarray:
+        """The continuation's unknowns of the orbit through the full state ``x0`` at ``lam``: its
+        continued states, and with multiple shooting those of the other nodes, by integrating
+        from ``x0`` (RuntimeError when CVODES fails)."""
+        x = np.asarray(x0, float).ravel()
+        out = [x[self.states]]
+        p = self.params(lam)
+        with reraise_interrupt():
+            for flow in self._node_flows[:-1] if self.intervals > 1 else ():
+                x = self.full_state(np.array(flow(x0=x, p=p)["xf"]).ravel()[self.states])
+                out.append(x[self.states])
+        return np.concatenate(out)
+
+    def node_residual(self, u, lam: float) -> float:
+        """``max_j |x(t_{j+1}; x_j) - x_{j+1}|`` by the state flow alone (a re-integration of every
+        interval apart from the variational one; for single shooting ``|x(T; x0) - x0|``)."""
+        X = self.nodes(u)
+        p = self.params(lam)
+        worst = 0.0
+        with reraise_interrupt():
+            for j, flow in enumerate(self._node_flows):
+                xe = np.array(flow(x0=self.full_state(X[j]), p=p)["xf"]).ravel()[self.states]
+                worst = max(worst, float(np.max(np.abs(xe - X[(j + 1) % self.intervals]))))
+        return worst
+
     # --- the residual -------------------------------------------------------------------
     def evaluate(self, u, lam: float) -> Evaluation:
-        """``F``, ``F_u = M_uu - I``, ``F_lam``; ``extra`` is the full monodromy (n, n).
+        """``F``, ``F_u``, ``F_lam``; single shooting: ``F_u = M_uu - I`` and ``extra`` the full
+        monodromy (n, n); multiple shooting: the block-cyclic Jacobian and ``extra`` a
+        :class:`Shooting` (see the module docstring).
 
         Raises RuntimeError when CVODES fails.
         """
-        x0 = self.full_state(u)
-        n = self.n
-        z0 = np.concatenate([x0, np.eye(n).ravel(order="F"), np.zeros(n)])
-        self.evaluations += 1
-        with reraise_interrupt():
-            zf = np.array(self._augmented(x0=z0, p=self.params(lam))["xf"]).ravel()
-        xT = zf[:n]
-        M = zf[n:n + n * n].reshape(n, n, order="F")
-        s = zf[n + n * n:]
+        n, k, m = self.n, self.states, self.intervals
+        K = k.size
+        X = self.nodes(u)
+        p = self.params(lam)
         dvalue = self.value(lam) if self.log_parameter else 1.0
-        k = self.states
-        F = xT[k] - x0[k]
-        F_u = M[np.ix_(k, k)] - np.eye(k.size)
-        return Evaluation(F, F_u, s[k] * dvalue, M)
+        F, F_u, F_lam = np.zeros(m * K), np.zeros((m * K, m * K)), np.zeros(m * K)
+        M = np.eye(n)
+        self.evaluations += 1
+        for j in range(m):
+            x0 = self.full_state(X[j])
+            z0 = np.concatenate([x0, np.eye(n).ravel(order="F"), np.zeros(n)])
+            with reraise_interrupt():
+                zf = np.array(self._segments[j](x0=z0, p=p)["xf"]).ravel()
+            xe = zf[:n]
+            Phi = zf[n:n + n * n].reshape(n, n, order="F")
+            s = zf[n + n * n:]
+            nxt = (j + 1) % m
+            rows = slice(j * K, (j + 1) * K)
+            F[rows] = xe[k] - X[nxt]
+            F_u[rows, rows] = Phi[np.ix_(k, k)]
+            F_u[rows, nxt * K:(nxt + 1) * K] -= np.eye(K)
+            F_lam[rows] = s[k] * dvalue
+            M = Phi @ M
+        if m == 1:
+            return Evaluation(F, F_u, F_lam, M)
+        return Evaluation(F, F_u, F_lam, Shooting(M, M[np.ix_(k, k)]))
 
     @staticmethod
     def monodromy_block(ev: Evaluation) -> np.ndarray:
-        """The continued states' block of the monodromy, ``F_u + I``."""
-        return ev.F_u + np.eye(ev.F_u.shape[0])
+        """The continued states' block of the monodromy (:func:`monodromy_of`)."""
+        return monodromy_of(ev)
 
     @staticmethod
     def multipliers(ev: Evaluation) -> np.ndarray:

@@ -299,3 +299,203 @@ class Branch:
         """:meth:`rows` as a pandas DataFrame."""
         import pandas as pd  # only here: the records need no pandas
         return pd.DataFrame(self.rows())
+
+
+# --- two-parameter curves (ocp.continuation.curves) ----------------------------------------
+CURVE_KINDS = ("fold", "period_doubling", "torus", "branch_point")
+"""Bifurcations followed in two parameters (:mod:`ocp.continuation.curves`); a branch point only
+of an orbit symmetric under a half-period shift (continued on the half-period map)."""
+SPECIAL_KINDS = ("cusp", "resonance_1_1", "resonance_1_2", "resonance_1_3", "resonance_1_4")
+"""Codimension-two points located on a curve: a cusp of a fold curve (the fold's parameter-plane
+tangent passes through zero and reverses), the strong resonances of a torus curve (its pair at
+the angles 0, pi, 2 pi / 3, pi / 2)."""
+ENDING_SPECIALS = ("cusp", "resonance_1_1", "resonance_1_2")
+"""Special points at which a curve stops: past them it is no longer the curve of its kind (a
+fold curve past a cusp is the other fold; a torus curve past a 1:1 or 1:2 resonance is a neutral
+saddle's, its pair real)."""
+END_KINDS = ("boundary", "closed") + ENDING_SPECIALS + ("max_points", "failed")
+"""How a curve's run ends: it left the parameter box (its last point corrected onto the box's
+edge), it came back to its start (a closed curve), a degenerate point, the point budget, or a
+corrector failing at the smallest step."""
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One orbit on a curve of bifurcations in two parameters.
+
+    Attributes
+    ----------
+    index : int
+        Position along the curve (0 = one end), located special points included.
+    arclength : float
+        Pseudo-arclength from the start (negative before it), the curve's weighted norm.
+    parameters : (float, float)
+        The two parameters' values, in the model's units (``Curve.names``).
+    coordinates : (float, float)
+        Their continuation coordinates (the value or its log).
+    x0 : ndarray (n,)
+        The orbit's full state at t = 0.
+    multipliers : ndarray (m,) complex
+        Floquet multipliers of the continued states, by decreasing modulus.
+    monodromy : ndarray (m, m)
+        That block of the monodromy over one period.
+    critical : complex
+        The critical multiplier (nearest +1 for a fold, -1 for a period doubling, the pair's
+        member with Im >= 0 for a torus; for a branch point the multiplier of the monodromy
+        nearest +1, the half-period map's -1).
+    test : float
+        The defining test function ``g`` at the point (zero on the curve, to the corrector's
+        tolerance; :mod:`ocp.continuation.curves`).
+    tests : dict
+        The special points' test functions there (``pair_cosine`` on a torus curve, ``cusp`` on
+        a fold curve), and ``angle`` (the torus pair's argument [rad]).
+    tangent : (float, float)
+        ``d coordinate / d s`` of each parameter along the unit tangent.
+    n_unstable_other : int
+        Multipliers outside the unit circle besides the critical one(s): 0 when the bifurcation
+        is a loss of stability of an otherwise stable orbit.
+    iterations, residual, step, label, measures
+        As :class:`BranchPoint` (``label``: "" for a computed point, else "start", a
+        :data:`SPECIAL_KINDS` kind or "boundary").
+    """
+
+    index: int
+    arclength: float
+    parameters: tuple
+    coordinates: tuple
+    x0: np.ndarray
+    multipliers: np.ndarray
+    monodromy: np.ndarray
+    critical: complex
+    test: float
+    tests: dict = field(default_factory=dict)
+    tangent: tuple = (math.nan, math.nan)
+    n_unstable_other: int = 0
+    iterations: int = 0
+    residual: float = math.nan
+    step: float = 0.0
+    label: str = ""
+    measures: dict = field(default_factory=dict)
+
+    @property
+    def max_modulus(self) -> float:
+        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
+
+    @property
+    def n_unstable(self) -> int:
+        return count_outside(self.multipliers)
+
+    def row(self, names=("p1", "p2")) -> dict:
+        """Flat dict: the two parameters under their names, arclength, critical multiplier, test
+        functions (``test`` and ``test_<name>``), moduli ``mu_abs_i``, tangent, measures."""
+        d = {"point": self.index, names[0]: self.parameters[0], names[1]: self.parameters[1],
+             "arclength": self.arclength, "label": self.label, "test": self.test,
+             "critical_re": float(np.real(self.critical)), "critical_im": float(np.imag(self.critical)),
+             "critical_abs": float(abs(self.critical)), "max_modulus": self.max_modulus,
+             "n_unstable": self.n_unstable, "n_unstable_other": self.n_unstable_other}
+        for i, mu in enumerate(self.multipliers, start=1):
+            d[f"mu_abs_{i}"] = float(abs(mu))
+        for k, v in self.tests.items():
+            d[f"test_{k}"] = float(v)
+        d.update({f"tangent_{names[0]}": self.tangent[0], f"tangent_{names[1]}": self.tangent[1],
+                  "residual": self.residual, "iterations": self.iterations, "step": self.step})
+        d.update(self.measures)
+        return d
+
+
+@dataclass(frozen=True)
+class CurveSpecial:
+    """A codimension-two point located on a curve (:data:`SPECIAL_KINDS`).
+
+    Attributes
+    ----------
+    kind : str
+    point : CurvePoint
+        The located orbit (its ``label`` is ``kind``).
+    outcome : ocp.status.Outcome
+        OK when located to the tolerance, FAILED with the reason (the point is the best estimate).
+    iterations : int
+        Trial orbits spent locating it.
+    ends : bool
+        Whether the curve stops there (:data:`ENDING_SPECIALS`).
+    """
+
+    kind: str
+    point: CurvePoint
+    outcome: Outcome
+    iterations: int = 0
+    ends: bool = False
+
+
+@dataclass(frozen=True)
+class CurveEnd:
+    """How one run of a curve (from its start, one way) ended.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`END_KINDS`.
+    outcome : ocp.status.Outcome
+        OK for the ends that finish a curve (boundary, closed, a degenerate point), NOT_REACHED
+        for the point budget, FAILED for a corrector failing.
+    point : int
+        ``CurvePoint.index`` of the run's last point.
+    """
+
+    kind: str
+    outcome: Outcome
+    point: int
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A curve of bifurcations of one kind in two parameters.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`CURVE_KINDS`.
+    names : (str, str)
+        The parameters: the first is the branch's (where the start was located), the second the
+        one added.
+    points : tuple of CurvePoint
+        From one end to the other (the run towards negative arclength reversed, then the start,
+        then the other run).
+    specials : tuple of CurveSpecial
+        By arclength.
+    ends : (CurveEnd, CurveEnd)
+        At the first and at the last point (a closed curve's both the same).
+    start : int
+        ``CurvePoint.index`` of the start.
+    outcome : ocp.status.Outcome
+        OK when both runs ended at a boundary, a degenerate point or closed the curve.
+    rejected, evaluations, wall_s
+        As :class:`Branch` (evaluations: every period integration, finite differences included).
+    """
+
+    kind: str
+    names: tuple
+    points: tuple
+    specials: tuple
+    ends: tuple
+    start: int
+    outcome: Outcome
+    rejected: int = 0
+    evaluations: int = 0
+    wall_s: float = math.nan
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """(N, 2) parameter values along the curve."""
+        return np.array([p.parameters for p in self.points], dtype=float).reshape(-1, 2)
+
+    @property
+    def closed(self) -> bool:
+        return self.ends[-1].kind == "closed"
+
+    def rows(self) -> list[dict]:
+        return [p.row(self.names) for p in self.points]
+
+    def special_rows(self) -> list[dict]:
+        return [{"kind": s.kind, **s.point.row(self.names), "located_status": str(s.outcome),
+                 "location_iterations": s.iterations, "ends": s.ends} for s in self.specials]

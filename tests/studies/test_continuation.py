@@ -1,28 +1,59 @@
-"""``python -m studies.continuation``: a quick branch through a torus bifurcation, its outputs, and bad input.
+"""``python -m studies.continuation``: a quick branch through a torus bifurcation, its curve in two
+parameters over a small map, its outputs, and bad input.
 
 The quick run follows R3's wingbeat (k_s = 33.92, k_r = 8, C_in = 21) in k_d from 330 down to 250,
 where a complex pair of multipliers leaves the unit circle near k_d = 289.7 (found by the full
-k_d run of docs/continuation.md).
+k_d run of docs/continuation.md), and continues that torus in (k_d, k_r) over k_r in [7.9, 8.1]:
+there the curve runs from k_d ~ 292.7 (k_r = 7.9) to ~ 286.6 (k_r = 8.1). The map it is drawn
+over is made up here (``MAP``): six cells whose regions are 3 above the curve (in k_d) and 4
+below it, except one cell set to region 1, so that three of its five boundaries are the torus
+curve's and two are not.
 """
+import json
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 from tests.studies._columns import check_folder
 
 from studies import continuation
 
+MAP_K_R = (7.92, 8.08)
+MAP_K_D = (280.0, 290.0, 300.0)
+CURVE_K_D = {7.92: 292.1, 8.08: 287.2}
+"""Where the torus curve crosses the map's rows (to ~0.1; the cells are 10 apart)."""
+
+
+def made_up_map(folder):
+    rows = []
+    for k_r in MAP_K_R:
+        for k_d in MAP_K_D:
+            region = 3 if k_d > CURVE_K_D[k_r] else 4
+            if (k_r, k_d) == (8.08, 300.0):
+                region = 1
+            rows.append(dict(k_r=k_r, k_d=k_d, k_s=33.92, C_in=21.0, L=0.5, PL=0.07, stroke_amp_deg=100.0,
+                             rotation_amp_deg=70.0, deviation_min_deg=-1.0, deviation_max_deg=1.0, region=region,
+                             status="ok"))
+    folder.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame(rows).to_csv(folder / "sweep.csv", index=False)
+    return folder
+
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "continuation"
-    assert continuation.main(["--param", "k_d", "--from", "330", "--to", "250", "--quick", "--out", str(out)]) == 0
+    grid = made_up_map(tmp_path_factory.mktemp("map"))
+    assert continuation.main(["--param", "k_d", "--from", "330", "--to", "250", "--quick", "--two-param", "k_r",
+                              "--from2", "7.9", "--to2", "8.1", "--kinds", "torus", "--map", str(grid),
+                              "--out", str(out)]) == 0
     return out
 
 
 def test_quick_branch_and_its_files(quick):
-    for name in ("branch.csv", "bifurcations.csv", "branch.png", "run.json", "fingerprint.json"):
+    for name in ("branch.csv", "bifurcations.csv", "branch.png", "curves.csv", "boundaries.csv", "curves.png",
+                 "run.json", "fingerprint.json"):
         assert (quick / name).is_file(), name
     branch = pd.read_csv(quick / "branch.csv")
     assert branch.value.iloc[0] == pytest.approx(330.0) and branch.value.iloc[-1] == pytest.approx(250.0)
@@ -46,6 +77,58 @@ def test_the_torus_is_located_and_confirmed(quick):
     assert len(row) == 1 and row.check_residual.iloc[0] <= 1e-6 and abs(row.max_modulus.iloc[0] - 1) < 1e-6
 
 
+def test_the_torus_curve_crosses_the_box(quick):
+    curves = pd.read_csv(quick / "curves.csv")
+    assert set(curves.curve) == {1} and (curves.kind == "torus").all()
+    assert (curves.parameter_1 == "k_d").all() and (curves.parameter_2 == "k_r").all()
+    assert (curves.k_s == 33.92).all() and (curves.C_in == 21.0).all()
+    # from one edge of the box to the other, through the branch's torus
+    assert curves.k_r.iloc[0] == pytest.approx(7.9, abs=1e-12) and curves.k_r.iloc[-1] == pytest.approx(8.1, abs=1e-12)
+    assert list(curves.label.fillna("")[[0, len(curves) - 1]]) == ["boundary", "boundary"]
+    start = curves[curves.label == "start"].iloc[0]
+    assert start.k_r == 8.0 and abs(start.k_d - 289.68) < 0.01
+    # every orbit has its pair on the unit circle, is periodic under a separate integration and
+    # stable but for the pair: the curve is where the periodic wingbeat loses stability
+    assert (abs(curves.critical_abs - 1) < 1e-6).all() and (abs(curves.test) < 1e-7).all()
+    assert (curves.check_residual <= 1e-6).all() and (curves.status == "ok").all()
+    assert (curves.n_unstable_other == 0).all()
+    assert (np.diff(curves.k_r) > 0).all() and (np.diff(curves.k_d) < 0).all()  # k_d falls as k_r grows
+    for k_r, k_d in CURVE_K_D.items():
+        assert abs(np.interp(k_r, curves.k_r, curves.k_d) - k_d) < 0.2  # k_r increases along it
+
+
+def test_the_boundary_table_says_which_boundary_the_curve_is(quick):
+    table = pd.read_csv(quick / "boundaries.csv")
+    assert len(table) == 5  # of the 7 pairs of neighbours, 5 are in different regions
+    explained = table[table.boundary == "bifurcation"]
+    assert set(zip(explained.k_r_a, explained.k_d_a, explained.k_r_b, explained.k_d_b)) == {
+        (7.92, 290.0, 7.92, 300.0), (8.08, 280.0, 8.08, 290.0), (7.92, 290.0, 8.08, 290.0)}
+    assert (explained.explained_by == "torus 1").all() and explained.loss_of_stability.all()
+    for r in explained.itertuples():
+        lo_r, hi_r = sorted((r.k_r_a, r.k_r_b))
+        lo_d, hi_d = sorted((r.k_d_a, r.k_d_b))
+        assert lo_r <= r.crossing_k_r <= hi_r and lo_d <= r.crossing_k_d <= hi_d
+    rest = table[table.boundary != "bifurcation"]
+    assert len(rest) == 2 and (rest.region_b.astype(str) == "1").all() and rest.explained_by.isna().all()
+    record = json.loads((quick / "run.json").read_text())["two_param"]
+    assert record["map"]["explained"] == 3 and record["map"]["not_explained"] == 2
+    assert record["curves"][0]["ends"] == ["boundary", "boundary"]
+
+
+def test_neighbours_and_crossings():
+    cells = pd.DataFrame({"k_r": [2.0, 2.0, 4.0, 4.0, 4.0], "k_d": [30.0, 50.0, 30.0, 50.0, 70.0]})
+    pairs = {(i, j, axis) for i, j, axis in continuation.neighbour_pairs(cells)}
+    # (2, 70) is missing: its would-be neighbours have no pair with it
+    assert pairs == {(0, 1, "k_d"), (2, 3, "k_d"), (3, 4, "k_d"), (0, 2, "k_r"), (1, 3, "k_r")}
+    poly = [(0.0, 0.0), (1.0, 1.0), (2.0, 0.0)]
+    hits = continuation.crossings((0.0, 0.5), (2.0, 0.5), poly)
+    assert [(round(t, 12), k, round(u, 12)) for t, k, u in hits] == [(0.25, 0, 0.5), (0.75, 1, 0.5)]
+    assert continuation.crossings((0.0, 2.0), (2.0, 2.0), poly) == []
+    # closed: the segment back to the first point counts
+    assert len(continuation.crossings((1.0, -1.0), (1.0, 0.5), poly, closed=True)) == 1
+    assert continuation.crossings((1.0, -1.0), (1.0, 0.5), poly) == []
+
+
 def test_columns_are_described(quick):
     check_folder(quick.parent, "continuation")
 
@@ -57,6 +140,17 @@ def test_columns_are_described(quick):
     (["--param", "k_d", "--from", "-3", "--to", "400"], "must be >= 0"),
     (["--param", "k_d", "--from", "300", "--to", "400", "--fix", "k_q=5"], "--fix expects"),
     (["--param", "C_in", "--from", "10", "--to", "5000"], "at most"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--two-param", "k_x"], "is not a parameter"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--two-param", "k_d"], "must differ"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--two-param", "C_in"], "needs --from2 and --to2"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--two-param", "k_r", "--kinds", "hopf"], "--kinds"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--two-param", "k_r", "--from2", "9", "--to2", "12"],
+     "outside --from2/--to2"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--from2", "2"], "needs --two-param"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--two-param", "k_r", "--map", "/nonexistent"],
+     "no sweep.csv"),
+    (["--param", "k_d", "--from", "300", "--to", "400", "--two-param", "C_in", "--from2", "20", "--to2", "22",
+      "--map", "/tmp"], "map is over k_r and k_d"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, argv, says):
     out = tmp_path / "out"

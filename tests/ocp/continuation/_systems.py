@@ -76,3 +76,22 @@ def duffing():
     s = W / w
     f = s * ca.vertcat(x[1], -c * x[1] - x[0] - g * x[0] ** 3 + F * ca.cos(W * t))
     return ca.Function("duffing", [x, t, p], [f], ["x", "t", "p"], ["xdot"])
+
+
+def stuart_landau_pitchfork():
+    """The forced Hopf normal form with a transverse coordinate y:
+    ``y' = (mu - c |z|^2) y - y^3`` beside ``_systems.stuart_landau``'s z; state (x, y_z, y),
+    p = (a, w, b, F, mu, c).
+
+    ``f(S x, t + 1/2) = S f(x, t)`` with ``S = -I`` (the forcing changes sign over half a
+    period): the forced cycle with y = 0 is symmetric, and its transverse multiplier
+    ``exp(mu - c R)`` (R = |z|^2, constant on the cycle) passes +1 with the antisymmetric
+    eigenvector (0, 0, 1) where ``mu = c R``: a symmetry-breaking pitchfork, exactly.
+    """
+    x, t, p = ca.SX.sym("x", 3), ca.SX.sym("t"), ca.SX.sym("p", 6)
+    a, w, b, F, mu, c = (p[i] for i in range(6))
+    r2 = x[0] ** 2 + x[1] ** 2
+    f = ca.vertcat(a * x[0] - w * x[1] - (x[0] - b * x[1]) * r2 + F * ca.cos(W * t),
+                   w * x[0] + a * x[1] - (b * x[0] + x[1]) * r2 + F * ca.sin(W * t),
+                   (mu - c * r2) * x[2] - x[2] ** 3)
+    return ca.Function("stuart_landau_pitchfork", [x, t, p], [f], ["x", "t", "p"], ["xdot"])

@@ -24,8 +24,8 @@ N_HARMONICS, N_SAMPLES = 25, 128
 class HarmonicBalance:
     """x(t) = a0 + sum_k a_k cos(k w t) + b_k sin(k w t), k = 1..N: coefficients (a0, a_1..a_N, b_1..b_N)."""
 
-    def __init__(self, n=N_HARMONICS, m=N_SAMPLES):
-        self.n = n
+    def __init__(self, n=N_HARMONICS, m=N_SAMPLES, forcing=F):
+        self.n, self.F = n, forcing
         th = 2 * np.pi * np.arange(m) / m
         k = np.arange(1, n + 1)
         self.T = np.hstack([np.ones((m, 1)), np.cos(np.outer(th, k)), np.sin(np.outer(th, k))])
@@ -45,7 +45,7 @@ class HarmonicBalance:
 
     def residual(self, c, w):
         f = np.zeros(2 * self.n + 1)
-        f[1] = F
+        f[1] = self.F
         return self.linear(w) @ c + self.P @ (G * (self.T @ c) ** 3) - f
 
     def jacobian(self, c, w):
@@ -61,14 +61,14 @@ class HarmonicBalance:
         kappa = 1 + 0.75 * G * A ** 2
         den = (kappa - w ** 2) ** 2 + (C * w) ** 2
         c = np.zeros(2 * self.n + 1)
-        c[1], c[self.n + 1] = F * (kappa - w ** 2) / den, F * C * w / den
+        c[1], c[self.n + 1] = self.F * (kappa - w ** 2) / den, self.F * C * w / den
         return c
 
     def folds(self):
         """The two folds in w: [(w, coefficients)] by increasing w."""
         A = np.linspace(0.05, 3.0, 20001)
         kappa = 1 + 0.75 * G * A ** 2
-        disc = (2 * kappa - C ** 2) ** 2 - 4 * (kappa ** 2 - (F / A) ** 2)
+        disc = (2 * kappa - C ** 2) ** 2 - 4 * (kappa ** 2 - (self.F / A) ** 2)
         ok = disc >= 0
         w = np.sqrt(((2 * kappa - C ** 2) + np.sqrt(np.where(ok, disc, 0))) / 2)
         w[~ok] = np.nan
@@ -149,3 +149,43 @@ def test_the_folds_change_stability_and_transients_confirm_it(branch):
     stable = [p.stable for p in br.points if not p.label]
     runs = [s for i, s in enumerate(stable) if i == 0 or s != stable[i - 1]]
     assert runs == [True, False, True]
+
+
+@pytest.fixture(scope="module")
+def fold_curves(branch):
+    """Both folds of the branch continued in (w, F), F from 0.05 to 1.2."""
+    from ocp.continuation.curves import CurveOptions, CurveSystem, follow_curve
+
+    br, _ = branch
+    out = []
+    for fold in br.bifurcations:
+        cs = CurveSystem(duffing(), [0.8, C, G, F], (0, 3), "fold", names=("w", "F"))
+        out.append(follow_curve(cs, fold.point.x0, (fold.parameter, F), ((0.5, 4.0), (0.05, 1.2)),
+                                CurveOptions(arclength=ArclengthOptions(step=0.05, max_step=0.2, max_points=300))))
+    return out
+
+
+def test_the_fold_curves_agree_with_harmonic_balance(fold_curves):
+    for curve in fold_curves:
+        assert curve.outcome.ok, curve.outcome
+        # from F = 0.5 up to the box's edge F = 1.2, and down to the cusp where the two folds meet
+        assert [e.kind for e in curve.ends] == ["cusp", "boundary"]
+        assert curve.points[-1].parameters[1] == pytest.approx(1.2, abs=1e-12)
+        # near the cusp too (3 % above its forcing: the first-harmonic seeds of the reference
+        # have folds there)
+        pts = [p for p in curve.points if p.parameters[1] >= 1.03 * curve.points[0].parameters[1]]
+        for p in [pts[0], pts[len(pts) // 3], pts[2 * len(pts) // 3], pts[-1]]:
+            w, forcing = p.parameters
+            hb = HarmonicBalance(forcing=forcing)
+            w_ref, c_ref = min(hb.folds(), key=lambda f: abs(f[0] - w))
+            assert abs(w - w_ref) < 1e-4
+            assert np.max(np.abs(p.x0 - hb.state(c_ref, w_ref))) < 1e-4
+            assert abs(p.critical - 1) < 1e-6
+
+
+def test_the_two_fold_curves_end_at_the_same_cusp(fold_curves):
+    cusps = [c.specials[0] for c in fold_curves]
+    assert all(s.kind == "cusp" and s.outcome.ok for s in cusps)
+    (w1, F1), (w2, F2) = (s.point.parameters for s in cusps)
+    assert abs(w1 - w2) < 1e-6 and abs(F1 - F2) < 1e-6
+    assert 0.05 < F1 < 0.5  # the hysteresis closes at a small forcing
