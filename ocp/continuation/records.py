@@ -32,8 +32,21 @@ def count_outside(multipliers, tol: float = CIRCLE_TOL) -> int:
     return int(np.sum(np.abs(np.asarray(multipliers)) > 1.0 + tol))
 
 
+class _Multiplied:
+    """What a record with ``multipliers`` (an orbit's Floquet multipliers) derives from them."""
+
+    @property
+    def max_modulus(self) -> float:
+        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
+
+    @property
+    def n_unstable(self) -> int:
+        """Multipliers outside the unit circle (by more than :data:`CIRCLE_TOL`)."""
+        return count_outside(self.multipliers)
+
+
 @dataclass(frozen=True)
-class BranchPoint:
+class BranchPoint(_Multiplied):
     """One periodic orbit on a branch.
 
     Attributes
@@ -85,14 +98,6 @@ class BranchPoint:
     label: str = ""
     measures: dict = field(default_factory=dict)
 
-    @property
-    def max_modulus(self) -> float:
-        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
-
-    @property
-    def n_unstable(self) -> int:
-        """Multipliers outside the unit circle (by more than :data:`CIRCLE_TOL`)."""
-        return count_outside(self.multipliers)
 
     @property
     def stable(self) -> bool:
@@ -320,7 +325,7 @@ corrector failing at the smallest step."""
 
 
 @dataclass(frozen=True)
-class CurvePoint:
+class CurvePoint(_Multiplied):
     """One orbit on a curve of bifurcations in two parameters.
 
     Attributes
@@ -377,13 +382,6 @@ class CurvePoint:
     label: str = ""
     measures: dict = field(default_factory=dict)
 
-    @property
-    def max_modulus(self) -> float:
-        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
-
-    @property
-    def n_unstable(self) -> int:
-        return count_outside(self.multipliers)
 
     def row(self, names=("p1", "p2")) -> dict:
         """Flat dict: the two parameters under their names, arclength, critical multiplier, test
