@@ -442,6 +442,87 @@ class Checks:
         res.status, res.success = str(outcome), outcome.ok
         return res, ""
 
+    def polish(self, objective: str, result: PeriodicResult):
+        """The best wingbeat reached from rest near a rejected candidate (:mod:`ocp.optimize.polish`).
+
+        :func:`ocp.optimize.polish.local_search` from ``result.params`` over the free stiffnesses
+        (their Table III box), PL, L and the half peak-to-peak amplitudes those of the check
+        transient from rest by the compiled RK4 at ``StiffnessOptions.polish_rk4_refinement`` x the
+        screening steps; then, at the best point, the CVODES transient from rest and the exact
+        orbit from its last state (:meth:`exact_orbit`). Where the exact orbit's L falls below
+        min_lift by more than :data:`LIFT_SLACK` (the RK4 transient's error), the search runs once
+        more from there with the bound raised by that shortfall. The point counts as every
+        reported orbit does: residual <= ``refine_tol``, L >= min_lift, amplitudes within bound
+        on the CVODES orbit, stable with the margin, the CVODES transient from rest on it.
+
+        Returns ``(PeriodicResult or None, Verification or None, why)`` as :meth:`refine`;
+        the orbit's ``message`` says how it was found. A max-PL search only.
+        """
+        from ocp.optimize.polish import local_search  # scipy's optimizer: loaded when a polish runs
+
+        o, t = self.options, self.template
+        if objective != "max_PL":
+            raise ValueError(f"Checks.polish: a max_PL search only, got {objective!r}")
+        steps = max(1, math.ceil(o.scan_rk4_steps_per_wingbeat / o.verification.transient.samples_per_wingbeat))
+        sim = self._rk4_simulator(steps * o.polish_rk4_refinement)
+        if sim is None:
+            return None, None, "polish: no compiled RK4 transient here"
+        free = list(t.free)
+        base = {n: float(result.params[n]) for n in PARAM_NAMES}
+        lo = np.log([t.bounds[n][0] for n in free])
+        hi = np.log([t.bounds[n][1] for n in free])
+        bounds = dict(self.solvers.amplitude_bounds)
+        rows = {"phi": 0, "theta": 1, "psi": 2}
+
+        def params_at(u) -> dict:
+            return {**base, **{n: float(math.exp(v)) for n, v in zip(free, u)}}
+
+        def evaluate(u):
+            r = sim.run(**params_at(u))
+            if not r.success:
+                return math.nan, math.nan, {}
+            _, x = r.last_cycles(1)
+            return r.PL, r.L, {a: 0.5 * float(np.ptp(x[rows[a]])) for a in bounds}
+
+        u0 = np.clip(np.log([base[n] for n in free]), lo, hi)
+        shift, n_runs, notes = 0.0, 0, []
+        for _ in range(2):
+            found = local_search(evaluate, u0, lo, hi, t.min_lift + shift, bounds, step=o.polish_step,
+                                 max_evaluations=o.polish_max_evaluations)
+            n_runs += found.n_evaluations
+            if found.best is None:
+                return None, None, (f"polish: no transient from rest with L >= {t.min_lift + shift:.6g} within the "
+                                    f"amplitude bounds among {found.n_evaluations} ({found.message})")
+            p = params_at(found.best.u)
+            tr = self.run_transient(p)
+            if not tr.success:
+                return None, None, f"polish: CVODES transient from rest {tr.status}"
+            seed = PeriodicResult(status="ok", params=p, t=tr.t[-1:], x=tr.x[:, -1:])
+            r, why = self.exact_orbit(objective, seed, tr)
+            if r is None:
+                return None, None, f"polish: {why}"
+            if r.L >= t.min_lift - LIFT_SLACK or not r.success:
+                break
+            notes.append(f"L {r.L:.8g} on the CVODES orbit after the RK4 search: searched again with the bound "
+                         f"raised by {t.min_lift - r.L:.2g}")
+            shift += t.min_lift - r.L + LIFT_SLACK
+            u0 = np.asarray(found.best.u)
+        if not r.success:
+            return None, None, f"polish: exact orbit {r.status}"
+        if not r.periodicity_residual <= o.verification.refine_tol:
+            return None, None, f"polish: residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}"
+        if r.L < t.min_lift - LIFT_SLACK:
+            return None, None, f"polish: L = {r.L:.8g} < {t.min_lift:g} on the CVODES orbit"
+        over = [a for a, b in bounds.items() if r.amplitudes.get(a, 0.0) > b]
+        if over:
+            return None, None, f"polish: breaks the amplitude bound of {', '.join(over)}"
+        v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet, tr)
+        start = ", ".join(f"{n} {base[n]:.6g}" for n in free)
+        r.message = (f"polished from rest: COBYLA over {', '.join(free)} from the candidate's {start} on the RK4 "
+                     f"transient from rest ({n_runs} transients), then the exact orbit"
+                     + (f" ({'; '.join(notes)})" if notes else ""))
+        return r, v, "" if v.accepted else f"polish: {v.verdict}"
+
     def bounded(self, result: PeriodicResult) -> bool:
         """Whether ``result`` came from a collocation NLP with the amplitude constraints enforced
         (its half peak-to-peak max/min variables are in its decision vector)."""

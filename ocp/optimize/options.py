@@ -132,6 +132,27 @@ class StiffnessOptions:
         made from the stable orbit the transient from rest reached at each rejected candidate's
         stiffnesses (it lies on the stable branch), plus, in category B, a deviation-suppressed
         start (the first start's k_s, k_r with k_d at its upper bound).
+    polish_starts : int
+        How many of the max-PL candidates the checks rejected, of higher PL than the accepted
+        optimum (or all, when none was accepted), seed a polish (default 2; 0: none): a local
+        search for the best wingbeat reached from rest beside each (``ocp.optimize.checks.Checks.polish``,
+        :mod:`ocp.optimize.polish`), distinct candidates only (``agree_tol``). A verified polish
+        of higher PL than the accepted optimum is reported instead, its orbit the exact CVODES
+        one (not refined further: it is not a KKT point of the NLP, whose optimum beside it is
+        the rejected candidate). Why: the NLP has no stability constraint, and where several
+        orbits coexist its best candidates are unstable ones while the wing started from rest
+        settles on a stable orbit of the same stiffnesses, with less lift: the best wingbeat
+        reached from rest lies beside the candidate, where the recovery starts (NLP solves, so
+        drawn back to the unstable orbit) do not stop.
+    polish_max_evaluations : int
+        COBYLA's evaluations per polish at most (default 300).
+    polish_step : float
+        COBYLA's initial step in the logarithms of the free stiffnesses (default 0.05: 5 %).
+    polish_rk4_refinement : int
+        The polish's RK4 transient has this many times the screening transient's steps
+        (``scan_rk4_steps_per_wingbeat``), so that its L is close enough to CVODES's for a
+        constraint on it (default 4; RK4's error falls as the 4th power of the step); the exact orbit is then
+        CVODES's, and a shortfall below min_lift is searched again once with the bound raised.
     refine : {"shooting", "none"}
         Accuracy of the reported orbit. "shooting" (default): the accepted collocation optimum
         is re-solved (same objective, constraints and free stiffnesses) by CVODES shooting
@@ -226,6 +247,10 @@ class StiffnessOptions:
     verification: VerificationOptions = field(default_factory=VerificationOptions)
     candidate_transient: str = "rk4"
     recovery_starts: int = 4
+    polish_starts: int = 2
+    polish_max_evaluations: int = 300
+    polish_step: float = 0.05
+    polish_rk4_refinement: int = 4
     refine: str = "shooting"
     refine_gain_rtol: float = 1e-5
     refine_intervals: int = 1
@@ -286,6 +311,12 @@ class StiffnessOptions:
         if not (len(self.refine_trust) >= 1 and all(v >= 0 for v in self.refine_trust)):
             raise ValueError(f"StiffnessOptions.refine_trust must be a non-empty tuple of numbers >= 0, "
                              f"got {self.refine_trust!r}")
+        for name in ("polish_starts", "polish_max_evaluations", "polish_rk4_refinement"):
+            v, least = getattr(self, name), 0 if name == "polish_starts" else 1
+            if not (isinstance(v, (int, np.integer)) and v >= least):
+                raise ValueError(f"StiffnessOptions.{name} must be an integer >= {least}, got {v!r}")
+        if not (isinstance(self.polish_step, (int, float)) and math.isfinite(self.polish_step) and self.polish_step > 0):
+            raise ValueError(f"StiffnessOptions.polish_step must be a number > 0, got {self.polish_step!r}")
         if not (isinstance(self.recovery_starts, (int, np.integer)) and self.recovery_starts >= 0):
             raise ValueError(f"StiffnessOptions.recovery_starts must be an integer >= 0, got {self.recovery_starts!r}")
         if not self.threshold_growth > 1:

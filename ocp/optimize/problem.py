@@ -155,6 +155,9 @@ class OptimumDetails:
         The shooting orbit reported after refinement.
     refine_trust : str
         Which trust region the refinement accepted.
+    polished, polish_s : bool, float
+        The reported orbit is a polish (``StiffnessOptions.polish_starts``): the best wingbeat
+        reached from rest beside a rejected candidate, in ``refined_periodic``; the polishes' time.
     max_L, max_L_result : float, PeriodicResult
         Largest attainable L at this C_in and its orbit (where computed).
     backward_iterations : int
@@ -200,6 +203,8 @@ class OptimumDetails:
     collocation: object = _UNSET
     refined_periodic: object = _UNSET
     refine_trust: object = _UNSET
+    polished: object = _UNSET
+    polish_s: object = _UNSET
     max_L: object = _UNSET
     max_L_result: object = _UNSET
     backward_iterations: object = _UNSET

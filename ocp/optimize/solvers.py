@@ -188,6 +188,10 @@ class StartSolvers:
         """:meth:`ocp.optimize.checks.Checks.refine`."""
         return self.checks.refine(objective, result, trust, transient)
 
+    def polish(self, objective: str, result: PeriodicResult):
+        """:meth:`ocp.optimize.checks.Checks.polish`."""
+        return self.checks.polish(objective, result)
+
     def run_transient(self, params: dict):
         """:meth:`ocp.optimize.checks.Checks.run_transient`."""
         return self.checks.run_transient(params)

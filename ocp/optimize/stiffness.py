@@ -283,6 +283,14 @@ class StiffnessOptimizer:
         tried = any(a.result is best_lift.result for a in prior)  # its verified record may be a new Attempt
         attempts += pl_attempts + self._attempts(self.starts.max_PL(new, None if tried else lr, previous, C))
         best, attempts = self._best("max_PL", attempts, C, check)
+        polished, polish_note = self._polish(best, attempts) if check else (None, "")
+        if polished is not None:
+            seed, pr, v, polish_s = polished
+            res = self._result(problem, case, seed, attempts, "max_PL", tic, check)
+            res = self._refined(res, pr, v, "", polish_s, how="polished")
+            res.extra.update(polished=True, polish_s=polish_s, refine_s=0.0, max_L_result=lr, max_L=max_L)
+            res.message += lift_note + (f"; other polishes: {polish_note}" if polish_note else "")
+            return res
         if best is None:
             res = self._result(problem, case, best_lift, attempts, "max_L", tic, check)
             pl = [a for a in attempts if a.objective == "max_PL"]
@@ -292,15 +300,50 @@ class StiffnessOptimizer:
                 why = "no max-PL orbit passed the checks"
             res.status = f"failed: {why} although max L = {max_L:.4g} >= {self.min_lift:g}: " + \
                 self._verdicts(attempts, "max_PL")
-            res.message += lift_note
+            res.message += lift_note + (f"; polish: {polish_note}" if polish_note else "")
             res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
             return res
         res = self._result(problem, case, best, attempts, "max_PL", tic, check)
-        res.message += lift_note
+        res.message += lift_note + (f"; polish not reported: {polish_note}" if polish_note else "")
         res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
         if refine:
             res = self.refine([res])[0]
         return res
+
+    def _polish(self, best: Attempt | None, attempts: list[Attempt]):
+        """Polish the rejected max-PL candidates of higher PL than ``best`` (``StiffnessOptions.polish_starts``).
+
+        Returns ``((seed, orbit, verification, seconds) or None, note)``: the polish of largest PL
+        that was accepted and beats ``best``, with the candidate it started from and the wall
+        time of all polishes; ``note`` says what each polish gave.
+        """
+        n = self.options.polish_starts
+        limit = best.result.PL if best is not None else -math.inf
+        seeds = []
+        for a in self._ranked("max_PL", attempts):
+            if len(seeds) >= n or not a.result.PL > limit:
+                break
+            if a.verification is None or a.verification.accepted or any(self._same(a, b, "PL") for b in seeds):
+                continue
+            seeds.append(a)
+        if not seeds:
+            return None, ""
+        tic = time.perf_counter()
+        outs = self._side.run([(StartSolvers.polish, ("max_PL", a.result)) for a in seeds])
+        wall = time.perf_counter() - tic
+        good, notes = [], []
+        for a, (pr, v, why) in zip(seeds, outs):
+            if pr is not None and v is not None and v.accepted and pr.PL > limit:
+                good.append((a, pr, v))
+                notes.append(f"from '{a.start}': PL {pr.PL:.6g}, L {pr.L:.6g}")
+            elif pr is not None and v is not None and v.accepted:
+                notes.append(f"from '{a.start}': PL {pr.PL:.6g} <= the accepted {limit:.6g}")
+            else:
+                notes.append(f"from '{a.start}': {why}")
+        if not good:
+            return None, "; ".join(notes)
+        seed, pr, v = max(good, key=lambda g: g[1].PL)
+        return (seed, pr, v, wall), "; ".join(note for a, note in zip(seeds, notes) if a is not seed)
 
     def _feasible(self, objective: str, a: Attempt) -> bool:
         return a.success and (objective == "max_L" or a.result.L >= self.min_lift - LIFT_SLACK)
@@ -567,9 +610,11 @@ class StiffnessOptimizer:
             out[i] = self._refined(results[i], *out_i, share)
         return out
 
-    def _refined(self, res: OptimumResult, pr: PeriodicResult | None, v, why: str, share: float) -> OptimumResult:
+    def _refined(self, res: OptimumResult, pr: PeriodicResult | None, v, why: str, share: float,
+                 how: str = "refined by shooting") -> OptimumResult:
         """A new record of ``res`` after its shooting refinement (``pr``, its checks ``v``, or
-        ``why`` not), ``share`` [s] of the refinement's wall time added; ``res`` is not changed."""
+        ``why`` not), ``share`` [s] of the refinement's wall time added; ``res`` is not changed.
+        ``how`` names what made ``pr`` in the message (a polish: "polished")."""
         o = self.options
         extra = replace(res.extra)  # shallow: the orbits, attempts and checks it holds are shared, not changed
         extra["refine_s"] = share
@@ -606,7 +651,7 @@ class StiffnessOptimizer:
                       deviation_amp_deg=math.degrees(pr.amplitudes["theta"]),
                       stable=bool(v.floquet.stable), max_floquet_modulus=float(v.floquet.max_modulus),
                       L_transient=v.transient.L, PL_transient=v.transient.PL, solve_s=solve_s, extra=extra,
-                      message=res.message + f"; refined by shooting ({pr.message}, {pr.iterations} iterations): "
+                      message=res.message + f"; {how} ({pr.message}, {pr.iterations} iterations): "
                       f"PL changed by {100 * gap:.2g} %, periodicity residual {v.residual:.2g}")
         return new.confirm_ok()  # the refined orbit's numbers replaced the collocation ones
 
