@@ -38,6 +38,12 @@ of the optimum."""
 NEWTON_TARGET = 0.1
 """:meth:`Checks.exact_orbit` stops once the residual is below this fraction of ``VerificationOptions.refine_tol``."""
 RK4_NOTE = " (transient from rest by the compiled RK4)"
+POLISH_TRIES = 3
+"""Points of a polish's search verified at most, best first (:meth:`Checks.polish`)."""
+POLISH_SPACING = 0.1
+"""A polish's next point verified is at least this fraction of ``polish_step`` away (in the
+logarithms of the stiffnesses) from those tried: COBYLA's last iterates differ by its tolerance and
+would fail alike."""
 """Appended to the verdict of a candidate rejected on a screening transient (:meth:`Checks.screen`)."""
 
 
@@ -449,10 +455,11 @@ class Checks:
         (their Table III box), PL, L and the half peak-to-peak amplitudes those of the check
         transient from rest by the compiled RK4 at ``StiffnessOptions.polish_rk4_refinement`` x the
         screening steps; then, at the best point, the CVODES transient from rest and the exact
-        orbit from its last state (:meth:`exact_orbit`). Where the exact orbit's L falls below
-        min_lift by more than :data:`LIFT_SLACK` (the RK4 transient's error), the search runs once
-        more from there with the bound raised by that shortfall. The point counts as every
-        reported orbit does: residual <= ``refine_tol``, L >= min_lift, amplitudes within bound
+        orbit from its last state (:meth:`exact_orbit`). Where that orbit does not count, the next
+        best feasible point of the search at least :data:`POLISH_SPACING` x ``polish_step`` away
+        from those tried is, up to :data:`POLISH_TRIES` points; where one fell below min_lift on the
+        CVODES orbit (RK4's lift error), the search runs once more from it with the bound raised by
+        that shortfall. The point counts as every reported orbit does: residual <= ``refine_tol``, L >= min_lift, amplitudes within bound
         on the CVODES orbit, stable with the margin, the CVODES transient from rest on it.
 
         Returns ``(PeriodicResult or None, Verification or None, why)`` as :meth:`refine`;
@@ -485,43 +492,66 @@ class Checks:
             return r.PL, r.L, {a: 0.5 * float(np.ptp(x[rows[a]])) for a in bounds}
 
         u0 = np.clip(np.log([base[n] for n in free]), lo, hi)
-        shift, n_runs, notes = 0.0, 0, []
-        for _ in range(2):
-            found = local_search(evaluate, u0, lo, hi, t.min_lift + shift, bounds, step=o.polish_step,
+        where = ", ".join(f"{n} {base[n]:.6g}" for n in free)
+        bound, notes, n_runs = t.min_lift, [], 0
+        for round_ in range(2):
+            found = local_search(evaluate, u0, lo, hi, bound, bounds, step=o.polish_step,
                                  max_evaluations=o.polish_max_evaluations)
             n_runs += found.n_evaluations
-            if found.best is None:
-                return None, None, (f"polish: no transient from rest with L >= {t.min_lift + shift:.6g} within the "
-                                    f"amplitude bounds among {found.n_evaluations} ({found.message})")
-            p = params_at(found.best.u)
-            tr = self.run_transient(p)
-            if not tr.success:
-                return None, None, f"polish: CVODES transient from rest {tr.status}"
-            seed = PeriodicResult(status="ok", params=p, t=tr.t[-1:], x=tr.x[:, -1:])
-            r, why = self.exact_orbit(objective, seed, tr)
-            if r is None:
-                return None, None, f"polish: {why}"
-            if r.L >= t.min_lift - LIFT_SLACK or not r.success:
+            if not found.feasible:
+                notes.append(f"no transient from rest with L >= {bound:.8g} within the amplitude bounds among "
+                             f"{found.n_evaluations} ({found.message})")
                 break
-            notes.append(f"L {r.L:.8g} on the CVODES orbit after the RK4 search: searched again with the bound "
-                         f"raised by {t.min_lift - r.L:.2g}")
-            shift += t.min_lift - r.L + LIFT_SLACK
-            u0 = np.asarray(found.best.u)
+            # the best point may fail on the exact orbit (a multiplier past the margin, Newton
+            # stalled near a kink of the wingbeat map): the next best, set apart, is tried
+            tried, short = [], None
+            for e in found.feasible:
+                if len(tried) == POLISH_TRIES:
+                    break
+                if any(np.max(np.abs(np.subtract(e.u, f.u))) < POLISH_SPACING * o.polish_step for f in tried):
+                    continue
+                tried.append(e)
+                r, v, why = self._polished_orbit(objective, params_at(e.u), bounds)
+                if v is not None and v.accepted:
+                    r.message = (f"polished from rest: COBYLA over {', '.join(free)} from the candidate's {where} on "
+                                 f"the RK4 transient from rest ({n_runs} transients), then the exact orbit"
+                                 + (f" (before: {'; '.join(notes)})" if notes else ""))
+                    return r, v, ""
+                notes.append(why)
+                if short is None and r is not None and r.success and r.L < t.min_lift - LIFT_SLACK:
+                    short = (t.min_lift - r.L, e)
+            if short is None or round_:
+                break
+            # RK4's lift error put the best point below the bound on the CVODES orbit: once more
+            # from there with the bound raised by that shortfall
+            bound += short[0] + LIFT_SLACK
+            u0 = np.asarray(short[1].u)
+            notes.append(f"searched again with the bound raised to {bound:.8g}")
+        return None, None, "polish: " + "; ".join(notes)
+
+    def _polished_orbit(self, objective: str, params: dict, bounds: dict):
+        """The exact orbit at a polish's point from its CVODES transient from rest, and its verdict:
+        ``(PeriodicResult, Verification, "")`` when it counts, else ``(result or None, verification
+        or None, why)``."""
+        t, tol = self.template, self.options.verification.refine_tol
+        tr = self.run_transient(params)
+        if not tr.success:
+            return None, None, f"CVODES transient from rest {tr.status}"
+        seed = PeriodicResult(status="ok", params=params, t=tr.t[-1:], x=tr.x[:, -1:])
+        r, why = self.exact_orbit(objective, seed, tr)
+        if r is None:
+            return None, None, why
         if not r.success:
-            return None, None, f"polish: exact orbit {r.status}"
-        if not r.periodicity_residual <= o.verification.refine_tol:
-            return None, None, f"polish: residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}"
+            return r, None, f"exact orbit {r.status}"
+        if not r.periodicity_residual <= tol:
+            return r, None, f"residual {r.periodicity_residual:.2g} > {tol:g}"
         if r.L < t.min_lift - LIFT_SLACK:
-            return None, None, f"polish: L = {r.L:.8g} < {t.min_lift:g} on the CVODES orbit"
+            return r, None, f"L = {r.L:.8g} < {t.min_lift:g} on the CVODES orbit"
         over = [a for a, b in bounds.items() if r.amplitudes.get(a, 0.0) > b]
         if over:
-            return None, None, f"polish: breaks the amplitude bound of {', '.join(over)}"
+            return r, None, f"breaks the amplitude bound of {', '.join(over)}"
         v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet, tr)
-        start = ", ".join(f"{n} {base[n]:.6g}" for n in free)
-        r.message = (f"polished from rest: COBYLA over {', '.join(free)} from the candidate's {start} on the RK4 "
-                     f"transient from rest ({n_runs} transients), then the exact orbit"
-                     + (f" ({'; '.join(notes)})" if notes else ""))
-        return r, v, "" if v.accepted else f"polish: {v.verdict}"
+        return r, v, "" if v.accepted else v.verdict
 
     def bounded(self, result: PeriodicResult) -> bool:
         """Whether ``result`` came from a collocation NLP with the amplitude constraints enforced

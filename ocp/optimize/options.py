@@ -152,7 +152,7 @@ class StiffnessOptions:
         The polish's RK4 transient has this many times the screening transient's steps
         (``scan_rk4_steps_per_wingbeat``), so that its L is close enough to CVODES's for a
         constraint on it (default 4; RK4's error falls as the 4th power of the step); the exact orbit is then
-        CVODES's, and a shortfall below min_lift is searched again once with the bound raised.
+        CVODES's, and where it falls short of min_lift the next best point of the search is tried.
     refine : {"shooting", "none"}
         Accuracy of the reported orbit. "shooting" (default): the accepted collocation optimum
         is re-solved (same objective, constraints and free stiffnesses) by CVODES shooting

@@ -44,7 +44,7 @@ class Evaluation:
 
     @property
     def ok(self) -> bool:
-        return math.isfinite(self.PL) and math.isfinite(self.L) and all(map(math.isfinite, self.amplitudes.values()))
+        return all(map(math.isfinite, (self.PL, self.L, *self.amplitudes.values())))
 
     def feasible(self, min_lift: float, bounds: dict) -> bool:
         """L >= min_lift and every amplitude within its bound [rad]."""
@@ -57,8 +57,8 @@ class SearchOutcome:
 
     Attributes
     ----------
-    best : Evaluation or None
-        The feasible evaluation of largest PL (None: no evaluated point was feasible).
+    feasible : tuple of Evaluation
+        Every feasible evaluation, by decreasing PL.
     start : Evaluation
         The evaluation at ``u0``.
     n_evaluations : int
@@ -67,10 +67,15 @@ class SearchOutcome:
         COBYLA's message.
     """
 
-    best: Evaluation | None
+    feasible: tuple
     start: Evaluation
     n_evaluations: int
     message: str
+
+    @property
+    def best(self) -> Evaluation | None:
+        """The feasible evaluation of largest PL (None: no evaluated point was feasible)."""
+        return self.feasible[0] if self.feasible else None
 
 
 def local_search(evaluate, u0, lower, upper, min_lift: float, amplitude_bounds: dict | None = None, *,
@@ -117,7 +122,7 @@ def local_search(evaluate, u0, lower, upper, min_lift: float, amplitude_bounds: 
             try:
                 PL, L, amps = evaluate(u)
                 amps = {a: float(amps[a]) for a in names}
-            except (ArithmeticError, RuntimeError, ValueError):
+            except (ArithmeticError, RuntimeError, ValueError, KeyError):  # KeyError: no amplitudes
                 PL, L, amps = math.nan, math.nan, {a: math.nan for a in names}
             seen[key] = Evaluation(key, float(PL), float(L), amps)
         return seen[key]
@@ -137,6 +142,5 @@ def local_search(evaluate, u0, lower, upper, min_lift: float, amplitude_bounds: 
     start = at(u0)
     out = minimize(objective, u0, method="COBYLA", constraints=[{"type": "ineq", "fun": constraints}] + box,
                    options=dict(rhobeg=step, maxiter=int(max_evaluations), tol=tol))
-    feasible = [e for e in seen.values() if e.feasible(min_lift, bounds)]
-    best = max(feasible, key=lambda e: e.PL) if feasible else None
-    return SearchOutcome(best=best, start=start, n_evaluations=len(seen), message=str(out.message))
+    feasible = sorted((e for e in seen.values() if e.feasible(min_lift, bounds)), key=lambda e: -e.PL)
+    return SearchOutcome(feasible=tuple(feasible), start=start, n_evaluations=len(seen), message=str(out.message))

@@ -2,6 +2,7 @@
 optima, and of Checks.polish / the optimizer's polish on the wing (slow)."""
 import math
 
+import numpy as np
 import pytest
 
 from ocp.optimize.options import StiffnessOptions
@@ -77,10 +78,10 @@ def test_an_evaluation_is_feasible_only_with_every_number():
 
 
 # --- on the wing ----------------------------------------------------------------------------
-# paper-implied category B at C_in = 27: a collocation candidate whose orbit is unstable (max |mu|
-# 1.98) while the wing started from rest settles on a stable orbit of the same stiffnesses with
-# L 0.977 (docs/performance.md, issue 25's head to head)
-B27_CANDIDATE = dict(k_s=141.081, k_r=12.6251, k_d=60.5704, C_in=27.0)
+# paper-implied category B at C_in = 27: a collocation candidate of the main job (started by
+# continuation from C_in = 25) whose orbit is unstable, while the wing started from rest settles on
+# a stable orbit of the same stiffnesses with less lift
+B27_CANDIDATE = dict(k_s=140.778, k_r=12.2959, k_d=60.1235, C_in=27.0)
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +101,7 @@ def test_a_polish_beside_an_unstable_candidate_is_a_verified_wingbeat_on_the_lif
 
     checks = b_optimizer.solvers.checks
     start = checks.run_transient(B27_CANDIDATE)
-    assert start.success and start.L < 0.99  # what the wing reaches from rest at the candidate
+    assert start.success and start.L < 1.0  # what the wing reaches from rest at the candidate
     r, v, why = checks.polish("max_PL", PeriodicResult(status="ok", params=dict(B27_CANDIDATE)))
     assert r is not None and v.accepted, why
     assert why == ""
@@ -137,5 +138,8 @@ def test_the_optimizer_reports_the_polish_when_it_beats_the_accepted_optimum(b_o
     assert with_polish.extra["verification"].accepted and with_polish.max_floquet_modulus <= 0.98
     assert with_polish.L >= 1.0 - 1e-6 and with_polish.extra["periodicity_residual"] <= 1e-6
     assert with_polish.PL > without.PL
-    # the Table IV column is the polished orbit's: its stroke amplitude is the orbit's first harmonic
-    assert with_polish.extra["fourier"]["A_phi1"] == pytest.approx(with_polish.stroke_amp_deg, rel=0.1)
+    # the Table IV column is the polished orbit's: A_phi1 is the first harmonic of its stroke
+    orbit = with_polish.extra["refined_periodic"]
+    phi = np.asarray(orbit.x[0, :-1])  # a uniform grid over one wingbeat, the end point dropped
+    first = 2.0 * abs(np.fft.rfft(phi)[1]) / phi.size
+    assert with_polish.extra["fourier"]["A_phi1_deg"] == pytest.approx(math.degrees(first), rel=1e-6)
