@@ -38,6 +38,8 @@ of the optimum."""
 NEWTON_TARGET = 0.1
 """:meth:`Checks.exact_orbit` stops once the residual is below this fraction of ``VerificationOptions.refine_tol``."""
 RK4_NOTE = " (transient from rest by the compiled RK4)"
+POLISH_BISECTIONS = 6
+"""Bisections of :meth:`Checks._bisected` (the segment known to 1/64 of its length)."""
 POLISH_TRIES = 3
 """Points of a polish's search verified at most, best first (:meth:`Checks.polish`)."""
 POLISH_SPACING = 0.1
@@ -459,7 +461,9 @@ class Checks:
         best feasible point of the search at least :data:`POLISH_SPACING` x ``polish_step`` away
         from those tried is, up to :data:`POLISH_TRIES` points; where one fell below min_lift on the
         CVODES orbit (RK4's lift error), the search runs once more from it with the bound raised by
-        that shortfall. The point counts as every reported orbit does: residual <= ``refine_tol``, L >= min_lift, amplitudes within bound
+        that shortfall; where one was unstable on the CVODES orbit and none counts, the segment from
+        the candidate's stiffnesses to it is bisected (:meth:`_bisected`). The point counts as every
+        reported orbit does: residual <= ``refine_tol``, L >= min_lift, amplitudes within bound
         on the CVODES orbit, stable with the margin, the CVODES transient from rest on it.
 
         Returns ``(PeriodicResult or None, Verification or None, why)`` as :meth:`refine`;
@@ -493,7 +497,7 @@ class Checks:
 
         u0 = np.clip(np.log([base[n] for n in free]), lo, hi)
         where = ", ".join(f"{n} {base[n]:.6g}" for n in free)
-        bound, notes, n_runs = t.min_lift, [], 0
+        bound, notes, n_runs, unstable = t.min_lift, [], 0, None
         for round_ in range(2):
             found = local_search(evaluate, u0, lo, hi, bound, bounds, step=o.polish_step,
                                  max_evaluations=o.polish_max_evaluations)
@@ -520,6 +524,9 @@ class Checks:
                 notes.append(why)
                 if short is None and r is not None and r.success and r.L < t.min_lift - LIFT_SLACK:
                     short = (t.min_lift - r.L, e)
+                if unstable is None and v is not None and v.floquet is not None \
+                        and v.floquet.max_modulus > 1.0 - o.verification.stability_margin:
+                    unstable = e
             if short is None or round_:
                 break
             # RK4's lift error put the best point below the bound on the CVODES orbit: once more
@@ -527,7 +534,36 @@ class Checks:
             bound += short[0] + LIFT_SLACK
             u0 = np.asarray(short[1].u)
             notes.append(f"searched again with the bound raised to {bound:.8g}")
+        if unstable is not None:
+            # RK4's wingbeat map can be more stable than CVODES's near a kink of the loads: between
+            # the candidate's stiffnesses (the wing settles there, below the lift bound) and the
+            # point CVODES finds unstable, bisect for the last point that counts
+            r, v, steps = self._bisected(objective, np.log([base[n] for n in free]), np.asarray(unstable.u),
+                                         params_at, bounds)
+            if v is not None:
+                r.message = (f"polished from rest: COBYLA over {', '.join(free)} from the candidate's {where} on "
+                             f"the RK4 transient from rest ({n_runs} transients), then the exact orbit, bisected "
+                             f"{steps} times toward the candidate ({'; '.join(notes)})")
+                return r, v, ""
+            notes.append(f"no point that counts in {steps} bisections toward the candidate")
         return None, None, "polish: " + "; ".join(notes)
+
+    def _bisected(self, objective: str, u_in, u_out, params_at, bounds: dict):
+        """The point that counts nearest ``u_out`` on the segment to it from ``u_in``, by
+        :data:`POLISH_BISECTIONS` bisections: a point that counts, or whose CVODES orbit falls
+        below min_lift, moves the inner end outward; any other failure the outer end inward.
+        Returns ``(PeriodicResult or None, Verification or None, bisections)``."""
+        lo, hi, found = 0.0, 1.0, (None, None)
+        for _ in range(POLISH_BISECTIONS):
+            s = 0.5 * (lo + hi)
+            r, v, _ = self._polished_orbit(objective, params_at((1.0 - s) * u_in + s * u_out), bounds)
+            if v is not None and v.accepted:
+                found, lo = (r, v), s
+            elif r is not None and r.success and r.L < self.template.min_lift - LIFT_SLACK:
+                lo = s
+            else:
+                hi = s
+        return found[0], found[1], POLISH_BISECTIONS
 
     def _polished_orbit(self, objective: str, params: dict, bounds: dict):
         """The exact orbit at a polish's point from its CVODES transient from rest, and its verdict:

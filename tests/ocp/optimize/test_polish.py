@@ -143,3 +143,28 @@ def test_the_optimizer_reports_the_polish_when_it_beats_the_accepted_optimum(b_o
     phi = np.asarray(orbit.x[0, :-1])  # a uniform grid over one wingbeat, the end point dropped
     first = 2.0 * abs(np.fft.rfft(phi)[1]) / phi.size
     assert with_polish.extra["fourier"]["A_phi1_deg"] == pytest.approx(math.degrees(first), rel=1e-6)
+
+
+def test_the_bisection_toward_the_candidate_stops_at_the_last_point_that_counts():
+    # on the segment s in [0, 1]: below s = 0.3 the orbit falls short of the lift bound, above
+    # s = 0.6 it is unstable; the bisection ends within 1/64 below 0.6 on a point that counts
+    from types import SimpleNamespace
+
+    from ocp.optimize.checks import LIFT_SLACK, POLISH_BISECTIONS, Checks
+    from ocp.verification import Verification
+
+    checks = Checks.__new__(Checks)  # only the template and the orbit check are used
+    checks.template = SimpleNamespace(min_lift=1.0)
+    seen = []
+
+    def orbit(objective, params, bounds):
+        s = params["s"]
+        seen.append(s)
+        r = SimpleNamespace(success=True, L=1.0 - 10 * LIFT_SLACK if s < 0.3 else 1.0, s=s)
+        ok = 0.3 <= s <= 0.6
+        return r, Verification(ok, "accepted" if ok else "rejected: unstable"), ""
+
+    checks._polished_orbit = orbit
+    r, v, n = checks._bisected("max_PL", np.zeros(1), np.ones(1), lambda u: {"s": float(u[0])}, {})
+    assert n == POLISH_BISECTIONS == len(seen)
+    assert v.accepted and 0.6 - 1 / 64 <= r.s <= 0.6
