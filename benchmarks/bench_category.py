@@ -1,11 +1,26 @@
 """Benchmark: the six-C_in category B optimization by collocation, or (--before-after) one A optimization before/after.
 
 Without ``--before-after``: the full six-C_in category B optimization. With it: one category-A
-optimization per C_in before and after the speed-ups of issue 25 (below).
+optimization per C_in before and after the speed-ups of issue 25 (below). With
+``--strategy-compare``: categories A and B by both strategies of the studies (below).
 
     python benchmarks/bench_category.py [--category B] [--c-in 17 19 21 23 25 27] [--min-lift 1]
         [--quick] [--threshold] [--workers 1] [--cache-dir DIR]
     python benchmarks/bench_category.py --before-after [--category A] [--c-in 17 21 27] [--repeat 2]
+    python benchmarks/bench_category.py --strategy-compare [--category A|B] [--c-in 17 19 21 23 25 27] [--quick]
+
+``--strategy-compare`` (issue 22, item 4): for each category (both unless ``--category``), the
+studies' problem (``studies.category.stiffness_options``, warm NLP cache: the NLPs are built once
+untimed first) by the multi-start (``optimize_category``: every C_in, the backward pass, the
+refinement) and by continuation (``ocp.continuation.optima.follow_category`` with
+``studies.category.CONTINUATION_OPTIONS``: the multi-start at the first C_in, the rest followed,
+the same refinement), each with a fresh optimizer, in one run. Prints per C_in both PL (the
+reported, refined rows), their gap, the largest relative stiffness gap (same branch when it is
+at most ``OptimaOptions.jump_rtol``), then per strategy the Ipopt solves (every
+``PeriodicSolver.solve`` call of the run: starts, the discarded relaxed solves, the shooting
+refinement; counted in this process, so ``--workers 1``), the build and run wall times, and the
+ratios; and the targets: PL within ``PL_ATOL`` at every C_in on the same branch, at least
+``SOLVE_RATIO`` x fewer Ipopt solves, the six-C_in B study (build + run) within ``STUDY_TARGET_S``.
 
 ``--before-after``: ``StiffnessOptimizer.optimize`` (refinement included) on the studies' problem
 (``studies.category.stiffness_options``, warm NLP cache, a fresh optimizer per run, its build not
@@ -47,6 +62,12 @@ from studies import paper
 from studies.category import stiffness_options
 
 TARGET_S = 30.0
+PL_ATOL = 1e-4
+"""--strategy-compare: continuation reproduces the multi-start when PL agrees within this [s/m] (issue 22)."""
+SOLVE_RATIO = 3.0
+"""--strategy-compare: the multi-start's Ipopt solves over continuation's it needs [-] (issue 22)."""
+STUDY_TARGET_S = 20.0
+"""--strategy-compare: wall time of the six-C_in category B study by continuation (build + run, warm cache) [s]."""
 BEFORE_AFTER_C_IN = (17.0, 21.0, 27.0)
 PHASES = ("nlp_load_s", "ipopt_s", "other_optimize_s", "candidate_checks_s", "refine_s", "wall_s")
 """The columns of one ``--before-after`` run [s]: the first five add up to ``wall_s`` (to bookkeeping)."""
@@ -125,11 +146,138 @@ def before_after(args, model) -> int:
     return 0
 
 
+class IpoptCount:
+    """Counts every ``PeriodicSolver.solve`` call (one Ipopt run each) made in this process while
+    entered: the class method is wrapped, and restored on exit."""
+
+    def __enter__(self):
+        from ocp.periodic.problem import PeriodicSolver
+
+        self.n, self._cls, self._orig = 0, PeriodicSolver, PeriodicSolver.solve
+        counter = self
+
+        def solve(solver, *args, **kwargs):
+            counter.n += 1
+            return counter._orig(solver, *args, **kwargs)
+
+        PeriodicSolver.solve = solve
+        return self
+
+    def __exit__(self, *exc):
+        self._cls.solve = self._orig
+
+
+def strategy_rows(multistart, continuation, jump_rtol: float) -> list[dict]:
+    """Per C_in: both strategies' reported PL, the gap (continuation - multi-start; relative too),
+    the largest relative stiffness gap, whether that is one branch (gap <= ``jump_rtol``) and
+    whether PL agrees within PL_ATOL; ``multistart`` and ``continuation`` are OptimumResult lists
+    in the same C_in order."""
+    from ocp.continuation.optima import stiffness_gap
+
+    rows = []
+    for m, c in zip(multistart, continuation):
+        k = lambda r: dict(k_s=r.k_s, k_r=r.k_r, k_d=r.k_d)  # noqa: E731
+        gap = c.PL - m.PL
+        kgap = stiffness_gap(k(c), k(m))
+        both = m.status == "ok" and c.status == "ok"
+        rows.append(dict(case=m.case, C_in=m.C_in, PL_multistart=m.PL, PL_continuation=c.PL, PL_gap=gap,
+                         PL_rel_gap=gap / m.PL if m.PL else float("nan"), k_gap=kgap,
+                         same_branch=both and kgap <= jump_rtol, PL_met=both and abs(gap) <= PL_ATOL,
+                         status_multistart=m.status, status_continuation=c.status,
+                         k_d_multistart=m.k_d, k_d_continuation=c.k_d))
+    return rows
+
+
+def strategy_compare(args, model) -> int:
+    """The ``--strategy-compare`` run: both strategies per category, then the comparison."""
+    from ocp.continuation.optima import CollocationStepper, follow_category
+    from studies.category import CONTINUATION_OPTIONS
+
+    cats = [args.category] if args.category else ["A", "B"]
+    c_ins = args.c_in or list(paper.TABLE_IV_C_IN)
+    print(f"categories {' '.join(cats)}, C_in {' '.join(f'{c:g}' for c in c_ins)}, min_lift {args.min_lift:g}, "
+          f"workers {args.workers}, {'quick' if args.quick else 'full'} settings, BLAS threads "
+          f"{os.environ.get('OPENBLAS_NUM_THREADS')}; load average at start "
+          f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}", flush=True)
+    if args.workers != 1:
+        print("  (workers > 1: Ipopt solves in the worker processes are not counted)")
+    summary = []
+    for cat in cats:
+        options = stiffness_options(args.quick, args.workers, "")
+        StiffnessOptimizer(cat, model, options, min_lift=args.min_lift, **paper.problem_args(cat)).close()  # warm cache
+        cases = paper.case_names(cat, c_ins)
+        runs = {}
+        for strategy in ("multistart", "continuation"):
+            opt = StiffnessOptimizer(cat, model, options, min_lift=args.min_lift, **paper.problem_args(cat))
+            try:
+                with IpoptCount() as count:
+                    tic = time.perf_counter()
+                    if strategy == "multistart":
+                        results, recorded = optimize_category(opt, c_ins, cases=cases), None
+                    else:
+                        cont = follow_category(CollocationStepper(opt), c_ins, cases=cases,
+                                               options=CONTINUATION_OPTIONS)
+                        results, recorded = list(cont.results), cont
+                    wall = time.perf_counter() - tic
+            finally:
+                opt.close()
+            runs[strategy] = dict(results=results, wall=wall, build=opt.build_s, solves=count.n, cont=recorded)
+            print(f"category {cat} {strategy}: build {opt.build_s:.2f} s, run {wall:.2f} s, {count.n} Ipopt solves",
+                  flush=True)
+        ms, co = runs["multistart"], runs["continuation"]
+        cont = co["cont"]
+        rows = strategy_rows(ms["results"], co["results"], CONTINUATION_OPTIONS.jump_rtol)
+        print(f"\nCategory {cat}: per C_in (PL of the reported rows [s/m]; gap = continuation - multi-start; "
+              f"k gap: largest relative stiffness difference):\n")
+        print("| case | C_in | PL multi-start | PL continuation | gap | rel. gap | k gap | k_d multi-start | "
+              "k_d continuation | same branch | PL within 1e-4 | status (ms / cont) |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['case']} | {r['C_in']:g} | {r['PL_multistart']:.7f} | {r['PL_continuation']:.7f} | "
+                  f"{r['PL_gap']:+.2e} | {r['PL_rel_gap']:+.2e} | {r['k_gap']:.2e} | {r['k_d_multistart']:.5g} | "
+                  f"{r['k_d_continuation']:.5g} | {'yes' if r['same_branch'] else 'NO'} | "
+                  f"{'yes' if r['PL_met'] else 'NO'} | {r['status_multistart'][:30]} / "
+                  f"{r['status_continuation'][:30]} |")
+        print(f"\ncontinuation: {len(cont.branches)} branch(es), {len(cont.branches) + len(cont.failed_seeds)} "
+              f"multi-start(s), {cont.ipopt_solves} Ipopt solves in its records (seeds and steps; the rest of the "
+              f"{co['solves']} counted is the refinement)")
+        for b in cont.branches:
+            lo, hi = b.c_range
+            print(f"  branch {b.name}: C_in {lo:.6g}..{hi:.6g}, {len(b.points)} points, {len(b.trials)} trials, "
+                  f"{b.ipopt_solves} solves; " + "; ".join(str(e) for e in b.ends))
+        for x in cont.crossings:
+            print(f"  crossing: {x}")
+        ratio = ms["solves"] / co["solves"] if co["solves"] else float("nan")
+        t_ms, t_co = ms["build"] + ms["wall"], co["build"] + co["wall"]
+        print(f"\n| category {cat} | multi-start | continuation | ratio ms / cont |")
+        print("|---|---|---|---|")
+        print(f"| Ipopt solves | {ms['solves']} | {co['solves']} | {ratio:.2f} |")
+        print(f"| run wall [s] | {ms['wall']:.2f} | {co['wall']:.2f} | {ms['wall'] / co['wall']:.2f} |")
+        print(f"| build wall [s] | {ms['build']:.2f} | {co['build']:.2f} | |")
+        print(f"| study (build + run) [s] | {t_ms:.2f} | {t_co:.2f} | {t_ms / t_co:.2f} |\n", flush=True)
+        summary.append(dict(cat=cat, rows=rows, ratio=ratio, study_s=t_co, n=len(c_ins)))
+    print(f"load average at end {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print("\nTargets (issue 22):")
+    for s_ in summary:
+        pl_ok = all(r["PL_met"] and r["same_branch"] for r in s_["rows"])
+        bad = [r["case"] for r in s_["rows"] if not (r["PL_met"] and r["same_branch"])]
+        print(f"  category {s_['cat']}: PL within {PL_ATOL:g} on the same branch at every C_in: "
+              f"{'met' if pl_ok else 'NOT met (' + ', '.join(bad) + ')'}; Ipopt solves ratio {s_['ratio']:.2f} "
+              f"(target >= {SOLVE_RATIO:g}): {'met' if s_['ratio'] >= SOLVE_RATIO else 'NOT met'}")
+        if s_["cat"] == "B":
+            print(f"  category B study by continuation ({s_['n']} C_in, build + run): {s_['study_s']:.2f} s "
+                  f"(target <= {STUDY_TARGET_S:g} s on 2 cores, warm cache): "
+                  f"{'met' if s_['study_s'] <= STUDY_TARGET_S else 'NOT met'}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before-after", action="store_true",
                     help="one optimization per C_in before and after the speed-ups (default category A, C_in 17 21 27)")
     ap.add_argument("--repeat", type=int, default=2, help="--before-after: runs per mode and C_in")
+    ap.add_argument("--strategy-compare", action="store_true",
+                    help="categories A and B (or --category) by multi-start and by continuation, in one run")
     ap.add_argument("--category", choices=("A", "B"), default=None)
     ap.add_argument("--c-in", type=float, nargs="+", default=None)
     ap.add_argument("--min-lift", type=float, default=1.0)
@@ -142,6 +290,8 @@ def main(argv=None) -> int:
     if args.before_after:
         args.category = args.category or "A"
         return before_after(args, build_model())
+    if args.strategy_compare:
+        return strategy_compare(args, build_model())
     args.category = args.category or "B"
     args.c_in = args.c_in or list(paper.TABLE_IV_C_IN)
 

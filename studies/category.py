@@ -2,7 +2,7 @@
 
 ``python -m studies.category_a`` / ``python -m studies.category_b`` with
 ``[--out DIR] [--c-in 17 19 ...] [--quick] [--method {collocation,ga-nm,both}] [--min-lift V]
-[--other DIR] [--no-threshold] [--workers N] [--insect NAME]`` (and for category A
+[--other DIR] [--no-threshold] [--workers N] [--insect NAME] [--strategy S]`` (and for category A
 ``--deviation {spring,held}``) optimize every C_in (collocation: ``ocp.optimize.stiffness``; ga-nm:
 ``ocp.optimize.baseline``) and write into DIR:
 
@@ -22,6 +22,17 @@
   against wall time, the collocation optima as points at their solve time); a one-paragraph
   comparison is printed last.
 
+``--strategy continuation`` (collocation only): the first C_in by the multi-start, the rest followed
+by warm-started solves (``ocp.continuation.optima.follow_category``, :data:`CONTINUATION_OPTIONS`;
+a branch that ends before the last C_in gets a multi-start at the first C_in it did not reach,
+and a seed in another basin is followed back down past the others' range; ``--follow-rejected``
+also follows a branch past the checks, as unverified points); the same files, plus
+``branches.csv`` (every followed point: stiffnesses, PL, L, active set and its changes, max |mu|,
+verified, Ipopt solves, how each side ended) and, for category B, ``branches_pl.png`` (PL against
+C_in of every branch, crossings and losses of verification marked); ``summary.json`` gains
+``continuation`` (the branches, their crossings, the Ipopt solves). The default ``multistart``
+is ``optimize_category``'s multi-start at every C_in with its backward pass.
+
 ``--deviation held`` (category A) holds theta = 0 by a prescription (``dynamics.prescribed``)
 instead of the paper's stiff spring: the spring's infinitely stiff limit, with no deviation mode
 left to flutter. The rows then still report Table III's k_d, which acts on nothing.
@@ -37,6 +48,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +56,7 @@ import pandas as pd
 
 from dynamics.prescribed import Prescription
 from ocp.analysis import Analysis, reading_name
+from ocp.continuation.optima import CollocationStepper, OptimaOptions, follow_category
 from ocp.fourier import EXTRA_FOURIER_ROWS, TABLE_IV_ROWS, fourier_table
 from ocp.interrupt import deferred_interrupt
 from ocp.optimize import compare
@@ -58,6 +71,7 @@ from . import paper
 from .atomic import atomic_write_text, strict_json, write_csv
 from .cli import analysis_from_args, check_c_in, check_positive, check_workers, make_parser, spec_from_args
 from .plots.category import figure_optima, figure_pl_vs_wall_time, figure_wing
+from .plots.optima import figure_branches
 from .records import prepare_out, same_model, write_run_record
 from .reproduction import line_fit
 
@@ -70,6 +84,15 @@ EXTRA_COLUMNS = ("lift_active", "max_L", "L_diff", "PL_diff", "periodicity_resid
                  "refined", "n_rejected", "rejected")
 FIGURES = ("fig8_optima.png", "fig9_wing.png")
 COMPARISON_FILES = ("methods.csv", "pl_vs_wall_time.png")
+STRATEGIES = ("multistart", "continuation")
+"""``--strategy``: the multi-start at every C_in (``optimize_category``) or the continuation of optima
+(``ocp.continuation.optima.follow_category``)."""
+CONTINUATION_FILES = ("branches.csv", "branches_pl.png")
+"""What ``--strategy continuation`` writes besides the multi-start's files (the figure: category B only)."""
+CONTINUATION_OPTIONS = OptimaOptions()
+"""The study's step control: ``OptimaOptions``'s defaults; ``--follow-rejected`` sets its
+``follow_rejected`` (branches followed past the checks as unverified points, never a row, so that
+a branch that loses stability is still followed past its rival's range)."""
 QUICK_C_IN = (19.0, 21.0)
 PL_RTOL = 0.005
 """Head-to-head target (the project's, not the paper's; ``ocp.optimize.compare`` judges it): collocation's
@@ -434,6 +457,54 @@ def summary_text(s: dict) -> str:
     return "\n".join(lines)
 
 
+BRANCH_COLUMNS = ("branch", "point", "C_in", "k_s", "k_r", "k_d", "PL", "L", "lift_active", "active_bounds",
+                  "active_set", "changes", "max_floquet_modulus", "verified", "verdict", "ipopt_solves", "step",
+                  "seed", "target", "selected", "end")
+"""Columns of branches.csv (``--strategy continuation``), in order."""
+
+
+def branches_frame(cont) -> pd.DataFrame:
+    """branches.csv: one row per followed point of every branch (``CategoryContinuation.rows``)."""
+    return pd.DataFrame(cont.rows(), columns=list(BRANCH_COLUMNS))
+
+
+def continuation_summary(cont) -> dict:
+    """summary.json's ``continuation``: Ipopt solves, wall time, the branches and their crossings."""
+    branches = [dict(name=b.name, seed_C_in=b.seed_C_in, C_in_range=list(b.c_range), n_points=len(b.points),
+                     n_verified=sum(p.verified for p in b.points), ipopt_solves=b.ipopt_solves,
+                     ends=[str(e) for e in b.ends],
+                     verification_changes=[list(v) for v in b.verification_changes],
+                     active_set_changes=[str(c) for c in b.changes])
+                for b in cont.branches]
+    crossings = [dict(C_in=x.C_in, PL=x.PL, first=x.first, second=x.second, bracket=list(x.bracket),
+                      above=x.above, verified=x.verified) for x in cont.crossings]
+    return dict(ipopt_solves=cont.ipopt_solves, wall_s=cont.wall_s, branches=branches, crossings=crossings,
+                failed_seeds=[f"C_in = {c.C_in:g}: {c.outcome}" for c in cont.failed_seeds])
+
+
+def continuation_text(cont) -> str:
+    """The console lines of ``--strategy continuation``: each branch, its ends, crossings, solves."""
+    lines = [f"Continuation: {len(cont.branches)} branch(es), {cont.ipopt_solves} Ipopt solves (seeds and steps, "
+             f"the refinement not counted), {cont.wall_s:.1f} s"]
+    for b in cont.branches:
+        lo, hi = b.c_range
+        lines.append(f"  branch {b.name}: C_in {lo:.6g}..{hi:.6g}, {len(b.points)} points "
+                     f"({sum(p.verified for p in b.points)} verified), {b.ipopt_solves} Ipopt solves; "
+                     + "; ".join(str(e) for e in b.ends))
+        for c0, c1, ok in b.verification_changes:
+            lines.append(f"    {'verified again' if ok else 'turned down by the checks'} between C_in = {c0:.6g} "
+                         f"and {c1:.6g}")
+        for c in b.changes:
+            lines.append(f"    active set: {c}")
+    for x in cont.crossings:
+        lines.append(f"  crossing: {x}")
+    if len(cont.branches) > 1 and not cont.crossings:
+        lines.append("  the branches' PL do not cross where both were followed")
+    for C, name, r in zip(cont.c_ins, cont.chosen, cont.results):
+        lines.append(f"  row C_in = {C:g}: {r.case} from branch {name or '(failed multi-start)'}")
+    return "\n".join(lines)
+
+
 OTHER_FILES = ("optima.csv", "run.json")
 """What a ``--other`` folder must hold: the other category's optima and the run record that says
 which model made them (without it they are not used, :func:`studies.records.same_model`)."""
@@ -465,6 +536,13 @@ def parse(category: str, argv):
                              f"quick: {' '.join(f'{c:g}' for c in QUICK_C_IN)})")
     parser.add_argument("--method", choices=METHODS, default="collocation",
                         help="collocation (ocp.optimize.stiffness), ga-nm (ocp.optimize.baseline) or both")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="multistart",
+                        help="collocation: the multi-start at every C_in (default), or 'continuation': the first "
+                             "C_in by the multi-start, the rest followed by warm starts (ocp.continuation.optima; "
+                             "also writes branches.csv and, for B, branches_pl.png)")
+    parser.add_argument("--follow-rejected", action="store_true",
+                        help="--strategy continuation: follow a branch past the checks (its KKT point, unstable "
+                             "or not reached from rest, recorded unverified in branches.csv; never a row)")
     parser.add_argument("--min-lift", type=float, default=1.0, help="lower bound on L (paper: 1)")
     parser.add_argument("--amplitude-bound", type=float, default=math.degrees(StiffnessOptions.amplitude_bound),
                         metavar="DEG", help="Table III bound on the stroke, rotation and deviation amplitudes "
@@ -492,6 +570,10 @@ def parse(category: str, argv):
     if args.c_in is not None:
         check_c_in(parser, args.c_in)
     check_positive(parser, args.min_lift, "--min-lift")
+    if args.strategy == "continuation" and args.method == "ga-nm":
+        parser.error("--strategy continuation follows collocation optima; use it with --method collocation or both")
+    if args.follow_rejected and args.strategy != "continuation":
+        parser.error("--follow-rejected is an option of --strategy continuation")
     check_workers(parser, args.workers, args.force_workers, zero_means_all=True)
     if not (math.isfinite(args.amplitude_bound) and 0 < args.amplitude_bound <= 180):
         parser.error(f"--amplitude-bound must lie in (0, 180] deg, got {args.amplitude_bound:g}")
@@ -509,6 +591,9 @@ def parse(category: str, argv):
     stiffness.pop("nlp_cache", None)
     numbers = dict(c_in=list(args.c_ins), method=args.method, min_lift=args.min_lift,
                    threshold=not args.no_threshold, stiffness=stiffness)
+    if args.strategy != "multistart":  # the default's settings (and folders) stay as they were
+        numbers["strategy"] = args.strategy
+        numbers["follow_rejected"] = args.follow_rejected
     if args.method != "collocation":
         try:
             numbers["ga_nm"] = {k: v for k, v in ga_nm_options(args.quick, 1, args.analysis, args.amplitude_bound_rad)
@@ -544,8 +629,16 @@ def main_for(category: str, argv=None) -> int:
     say(f"built in {optimizer.build_s:.1f} s ({optimizer.n_workers} worker process(es) beside this one); "
         f"C_in = {', '.join(f'{c:g}' for c in c_ins)}, method {args.method}")
     results, thresholds, coll, base = [], {}, [], []
+    cont = None
     if args.method in ("collocation", "both"):
-        coll = optimize_category(optimizer, c_ins, progress=say, cases=paper.case_names(category, c_ins))
+        if args.strategy == "continuation":
+            cont = follow_category(CollocationStepper(optimizer), c_ins, cases=paper.case_names(category, c_ins),
+                                   options=replace(CONTINUATION_OPTIONS, follow_rejected=args.follow_rejected),
+                                   progress=say)
+            coll = list(cont.results)
+            say(continuation_text(cont))
+        else:
+            coll = optimize_category(optimizer, c_ins, progress=say, cases=paper.case_names(category, c_ins))
         results += coll
         if not args.no_threshold:
             # from the largest C_in: continuation carries the best basin found upwards
@@ -595,6 +688,8 @@ def main_for(category: str, argv=None) -> int:
         tables[other_cat] = pd.read_csv(sib / "table_iv.csv", index_col="row")
     summ = summarize(frames, thresholds, args.min_lift, tables)
     summ["thresholds"] = thresholds
+    if cont is not None:
+        summ["continuation"] = continuation_summary(cont)
     say(final_rows_console(frame))
     say(table_iv_console(table, primary, category))
     say(summary_text(summ))
@@ -630,12 +725,19 @@ def main_for(category: str, argv=None) -> int:
         if args.method == "both":
             write_csv(cframe, out / COMPARISON_FILES[0], index=False)
             figure_pl_vs_wall_time(coll, base, out / COMPARISON_FILES[1], args.min_lift)
+        if cont is not None:
+            branches = branches_frame(cont)
+            write_csv(branches, out / CONTINUATION_FILES[0], index=False)
+            if category == "B":
+                figure_branches(branches, cont.crossings, out / CONTINUATION_FILES[1], args.min_lift,
+                                title=f"category {category}: optima followed in C_in")
         written = write_run_record(out, study, spec=args.spec, analysis=options.analysis,
                                    solver_options=options.as_dict(), started=started,
                                    extra=dict(c_in=list(c_ins), method=args.method, min_lift=args.min_lift,
                                               build_s=optimizer.build_s, summary=summ,
                                               per_c_in_s={r.case + " " + r.method: r.solve_s for r in results},
-                                              ga_nm_workers=args.workers, comparison=comparison))
+                                              ga_nm_workers=args.workers, comparison=comparison,
+                                              **({} if cont is None else dict(strategy=args.strategy))))
     written = sorted(written + ["run.json"])  # fingerprint.json, the folder's settings, aside
     say(f"wrote {len(written)} files to {out.resolve()}: {', '.join(written)}")
     return 0

@@ -127,6 +127,16 @@ def test_summary_json_keys_are_the_documented_ones():
                             k_d=900.0, path=[[17.0, 1.1, "ok"], [16.2, 1.0, "ok"]])}
     summ = category.summarize(frames, thresholds, 1.0, tables)
     summ["thresholds"] = thresholds  # as main_for adds it before writing summary.json
+    # and, with --strategy continuation, the branches (one branch, one crossing, one failed seed)
+    from types import SimpleNamespace
+    branch = SimpleNamespace(name="B1@17", seed_C_in=17.0, c_range=(17.0, 21.0), points=[SimpleNamespace(verified=True)],
+                             ipopt_solves=3, ends=["minimum step"], verification_changes=[(19.0, 19.5, False)],
+                             changes=["lift inactive"])
+    cross = SimpleNamespace(C_in=20.0, PL=0.4, first="B1@17", second="B3@21", bracket=(19.5, 20.5), above="B3@21",
+                            verified=True)
+    cont = SimpleNamespace(ipopt_solves=5, wall_s=1.0, branches=[branch], crossings=[cross],
+                           failed_seeds=[SimpleNamespace(C_in=23.0, outcome="failed: no start converged")])
+    summ["continuation"] = category.continuation_summary(cont)
     keys = json_keys(json.loads(strict_json(summ)))
     assert "categories.A.k_s_fit.constant" in keys and "categories.A.threshold" in keys
     assert "categories.B.kinematics.delta_theta_deg.mean_diff" in keys and "thresholds.B.path" in keys
