@@ -38,6 +38,7 @@ of the optimum."""
 NEWTON_TARGET = 0.1
 """:meth:`Checks.exact_orbit` stops once the residual is below this fraction of ``VerificationOptions.refine_tol``."""
 RK4_NOTE = " (transient from rest by the compiled RK4)"
+"""Appended to the verdict of a candidate rejected on a screening transient (:meth:`Checks.screen`)."""
 POLISH_BISECTIONS = 6
 """Bisections of :meth:`Checks._bisected` (the segment known to 1/64 of its length)."""
 POLISH_TRIES = 3
@@ -46,7 +47,6 @@ POLISH_SPACING = 0.1
 """A polish's next point verified is at least this fraction of ``polish_step`` away (in the
 logarithms of the stiffnesses) from those tried: COBYLA's last iterates differ by its tolerance and
 would fail alike."""
-"""Appended to the verdict of a candidate rejected on a screening transient (:meth:`Checks.screen`)."""
 
 
 def refine_gain(multiplier: float, L: float, min_lift: float) -> float:
@@ -241,8 +241,7 @@ class Checks:
         """
         from ocp.optimize.starts import FINER_RK4  # starts imports this module's users
 
-        steps = max(1, math.ceil(self.options.scan_rk4_steps_per_wingbeat /
-                                    self.options.verification.transient.samples_per_wingbeat))
+        steps = self._rk4_steps()
         for k in (steps, FINER_RK4 * steps):
             sim = self._rk4_simulator(k)
             if sim is None:
@@ -251,6 +250,11 @@ class Checks:
             if res.success:
                 return res
         return None
+
+    def _rk4_steps(self) -> int:
+        """RK4 steps per output sample of the screening transient (``scan_rk4_steps_per_wingbeat``, at least one)."""
+        o = self.options
+        return max(1, math.ceil(o.scan_rk4_steps_per_wingbeat / o.verification.transient.samples_per_wingbeat))
 
     def _rk4_simulator(self, steps_per_sample: int):
         """The RK4 check transient at ``steps_per_sample``, built on first use (None: RK4 cannot be built)."""
@@ -466,24 +470,23 @@ class Checks:
         reported orbit does: residual <= ``refine_tol``, L >= min_lift, amplitudes within bound
         on the CVODES orbit, stable with the margin, the CVODES transient from rest on it.
 
-        Returns ``(PeriodicResult or None, Verification or None, why)`` as :meth:`refine`;
-        the orbit's ``message`` says how it was found. A max-PL search only.
+        Returns ``(PeriodicResult or None, Verification or None, why)`` as :meth:`refine`: an orbit
+        only when it counts (its ``message`` says how it was found), else ``why``. A max-PL search
+        only.
         """
         from ocp.optimize.polish import local_search  # scipy's optimizer: loaded when a polish runs
 
         o, t = self.options, self.template
         if objective != "max_PL":
             raise ValueError(f"Checks.polish: a max_PL search only, got {objective!r}")
-        steps = max(1, math.ceil(o.scan_rk4_steps_per_wingbeat / o.verification.transient.samples_per_wingbeat))
-        sim = self._rk4_simulator(steps * o.polish_rk4_refinement)
+        sim = self._rk4_simulator(self._rk4_steps() * o.polish_rk4_refinement)
         if sim is None:
             return None, None, "polish: no compiled RK4 transient here"
         free = list(t.free)
         base = {n: float(result.params[n]) for n in PARAM_NAMES}
-        lo = np.log([t.bounds[n][0] for n in free])
-        hi = np.log([t.bounds[n][1] for n in free])
-        bounds = dict(self.solvers.amplitude_bounds)
-        rows = {"phi": 0, "theta": 1, "psi": 2}
+        lo, hi = np.log([t.bounds[n][0] for n in free]), np.log([t.bounds[n][1] for n in free])
+        amplitude = {"phi": "stroke_amp", "theta": "deviation_amp", "psi": "rotation_amp"}
+        bounds = self.solvers.amplitude_bounds
 
         def params_at(u) -> dict:
             return {**base, **{n: float(math.exp(v)) for n, v in zip(free, u)}}
@@ -492,12 +495,11 @@ class Checks:
             r = sim.run(**params_at(u))
             if not r.success:
                 return math.nan, math.nan, {}
-            _, x = r.last_cycles(1)
-            return r.PL, r.L, {a: 0.5 * float(np.ptp(x[rows[a]])) for a in bounds}
+            return r.PL, r.L, {a: getattr(r, amplitude[a]) for a in bounds}
 
-        u0 = np.clip(np.log([base[n] for n in free]), lo, hi)
-        where = ", ".join(f"{n} {base[n]:.6g}" for n in free)
-        bound, notes, n_runs, unstable = t.min_lift, [], 0, None
+        u_seed = np.clip(np.log([base[n] for n in free]), lo, hi)
+        u0, bound, notes, n_runs, unstable = u_seed, t.min_lift, [], 0, None
+        found_at = None
         for round_ in range(2):
             found = local_search(evaluate, u0, lo, hi, bound, bounds, step=o.polish_step,
                                  max_evaluations=o.polish_max_evaluations)
@@ -515,79 +517,86 @@ class Checks:
                 if any(np.max(np.abs(np.subtract(e.u, f.u))) < POLISH_SPACING * o.polish_step for f in tried):
                     continue
                 tried.append(e)
-                r, v, why = self._polished_orbit(objective, params_at(e.u), bounds)
+                r, v, why, kind = self._polished_orbit(params_at(e.u))
                 if v is not None and v.accepted:
-                    r.message = (f"polished from rest: COBYLA over {', '.join(free)} from the candidate's {where} on "
-                                 f"the RK4 transient from rest ({n_runs} transients), then the exact orbit"
-                                 + (f" (before: {'; '.join(notes)})" if notes else ""))
-                    return r, v, ""
+                    found_at = (r, v, "")
+                    break
                 notes.append(why)
-                if short is None and r is not None and r.success and r.L < t.min_lift - LIFT_SLACK:
+                if kind == "short" and short is None:
                     short = (t.min_lift - r.L, e)
-                if unstable is None and v is not None and v.floquet is not None \
-                        and v.floquet.max_modulus > 1.0 - o.verification.stability_margin:
+                if kind == "unstable" and unstable is None:
                     unstable = e
-            if short is None or round_:
+            if found_at is not None or short is None or round_:
                 break
             # RK4's lift error put the best point below the bound on the CVODES orbit: once more
             # from there with the bound raised by that shortfall
             bound += short[0] + LIFT_SLACK
             u0 = np.asarray(short[1].u)
             notes.append(f"searched again with the bound raised to {bound:.8g}")
-        if unstable is not None:
+        if found_at is None and unstable is not None:
             # RK4's wingbeat map can be more stable than CVODES's near a kink of the loads: between
             # the candidate's stiffnesses (the wing settles there, below the lift bound) and the
             # point CVODES finds unstable, bisect for the last point that counts
-            r, v, steps = self._bisected(objective, np.log([base[n] for n in free]), np.asarray(unstable.u),
-                                         params_at, bounds)
+            r, v = self._bisected(u_seed, np.asarray(unstable.u), params_at)
             if v is not None:
-                r.message = (f"polished from rest: COBYLA over {', '.join(free)} from the candidate's {where} on "
-                             f"the RK4 transient from rest ({n_runs} transients), then the exact orbit, bisected "
-                             f"{steps} times toward the candidate ({'; '.join(notes)})")
-                return r, v, ""
-            notes.append(f"no point that counts in {steps} bisections toward the candidate")
-        return None, None, "polish: " + "; ".join(notes)
+                found_at = (r, v, f"bisected {POLISH_BISECTIONS} times toward the candidate")
+            else:
+                notes.append(f"no point that counts in {POLISH_BISECTIONS} bisections toward the candidate")
+        if found_at is None:
+            return None, None, "polish: " + "; ".join(notes)
+        r, v, how = found_at
+        where = ", ".join(f"{n} {base[n]:.6g}" for n in free)
+        r.message = (f"polished from rest: COBYLA over {', '.join(free)} from the candidate's {where} on the RK4 "
+                     f"transient from rest ({n_runs} transients), then the exact orbit"
+                     + (f", {how}" if how else "") + (f" (before: {'; '.join(notes)})" if notes else ""))
+        return r, v, ""
 
-    def _bisected(self, objective: str, u_in, u_out, params_at, bounds: dict):
+    def _bisected(self, u_in, u_out, params_at):
         """The point that counts nearest ``u_out`` on the segment to it from ``u_in``, by
         :data:`POLISH_BISECTIONS` bisections: a point that counts, or whose CVODES orbit falls
-        below min_lift, moves the inner end outward; any other failure the outer end inward.
-        Returns ``(PeriodicResult or None, Verification or None, bisections)``."""
+        short of min_lift, moves the inner end outward; any other outcome the outer end inward.
+        Returns ``(PeriodicResult, Verification)``, or ``(None, None)`` when no point counted."""
         lo, hi, found = 0.0, 1.0, (None, None)
         for _ in range(POLISH_BISECTIONS):
             s = 0.5 * (lo + hi)
-            r, v, _ = self._polished_orbit(objective, params_at((1.0 - s) * u_in + s * u_out), bounds)
+            r, v, _, kind = self._polished_orbit(params_at((1.0 - s) * u_in + s * u_out))
             if v is not None and v.accepted:
                 found, lo = (r, v), s
-            elif r is not None and r.success and r.L < self.template.min_lift - LIFT_SLACK:
+            elif kind == "short":
                 lo = s
             else:
                 hi = s
-        return found[0], found[1], POLISH_BISECTIONS
+        return found
 
-    def _polished_orbit(self, objective: str, params: dict, bounds: dict):
-        """The exact orbit at a polish's point from its CVODES transient from rest, and its verdict:
-        ``(PeriodicResult, Verification, "")`` when it counts, else ``(result or None, verification
-        or None, why)``."""
-        t, tol = self.template, self.options.verification.refine_tol
+    def _polished_orbit(self, params: dict):
+        """The exact orbit at a polish's point from its CVODES transient from rest, and its verdict.
+
+        Returns ``(PeriodicResult or None, Verification or None, why, kind)``: ``why`` "" and
+        ``kind`` "counts" when the orbit counts; else ``kind`` "short" (its L below min_lift),
+        "unstable" (a multiplier past the margin) or "failed" (anything else), ``why`` saying it.
+        """
+        t, o = self.template, self.options.verification
         tr = self.run_transient(params)
         if not tr.success:
-            return None, None, f"CVODES transient from rest {tr.status}"
+            return None, None, f"CVODES transient from rest {tr.status}", "failed"
         seed = PeriodicResult(status="ok", params=params, t=tr.t[-1:], x=tr.x[:, -1:])
-        r, why = self.exact_orbit(objective, seed, tr)
+        r, why = self.exact_orbit("max_PL", seed, tr)
         if r is None:
-            return None, None, why
+            return None, None, why, "failed"
         if not r.success:
-            return r, None, f"exact orbit {r.status}"
-        if not r.periodicity_residual <= tol:
-            return r, None, f"residual {r.periodicity_residual:.2g} > {tol:g}"
+            return r, None, f"exact orbit {r.status}", "failed"
+        if not r.periodicity_residual <= o.refine_tol:
+            return r, None, f"residual {r.periodicity_residual:.2g} > {o.refine_tol:g}", "failed"
         if r.L < t.min_lift - LIFT_SLACK:
-            return r, None, f"L = {r.L:.8g} < {t.min_lift:g} on the CVODES orbit"
-        over = [a for a, b in bounds.items() if r.amplitudes.get(a, 0.0) > b]
+            return r, None, f"L = {r.L:.8g} < {t.min_lift:g} on the CVODES orbit", "short"
+        over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b]
         if over:
-            return r, None, f"breaks the amplitude bound of {', '.join(over)}"
+            return r, None, f"breaks the amplitude bound of {', '.join(over)}", "failed"
         v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet, tr)
-        return r, v, "" if v.accepted else v.verdict
+        if v.accepted:
+            return r, v, "", "counts"
+        unstable = r.floquet is not None and r.floquet.max_modulus > 1.0 - o.stability_margin
+        return r, v, v.verdict, "unstable" if unstable else "failed"
 
     def bounded(self, result: PeriodicResult) -> bool:
         """Whether ``result`` came from a collocation NLP with the amplitude constraints enforced

@@ -2,8 +2,7 @@
 transient from rest (the "polish" of :class:`ocp.optimize.stiffness.StiffnessOptimizer`).
 
 The collocation NLP has no stability constraint. Where several orbits coexist at the same
-stiffnesses (category B at C_in = 23-27 under the paper-implied reading), its best candidates are
-unstable orbits, and the wing started from rest settles on another, stable orbit of the same
+stiffnesses, its best candidates can be unstable orbits, and the wing started from rest settles on another, stable orbit of the same
 stiffnesses with less lift. The best wingbeat the paper's measure (a transient from rest) can
 reach then lies beside the candidate, on the stable orbit the wing does reach, where no KKT
 condition of the NLP holds. :func:`local_search` finds it: max PL s.t. L >= min_lift and the

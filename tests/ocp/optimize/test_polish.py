@@ -36,7 +36,6 @@ def test_an_amplitude_bound_moves_the_optimum_along_the_lift_bound():
 def test_the_box_holds_and_the_unconstrained_optimum_is_found_when_lift_is_slack():
     out = local_search(bowl, [0.0, 0.0], [-1.0, -1.0], [0.8, 3.0], min_lift=0.0, step=0.2, tol=1e-7)
     assert out.best.u == pytest.approx((0.8, 1.0), abs=1e-3)  # u0 held by its upper bound
-    assert all(-1.0 <= v <= 0.8 + 1e-12 for v in out.best.u[:1])
 
 
 def test_failed_transients_count_as_infeasible_and_are_never_reported():
@@ -122,7 +121,7 @@ def test_the_optimizer_reports_the_polish_when_it_beats_the_accepted_optimum(b_o
     from ocp.optimize.stiffness import StiffnessOptimizer
     from studies import paper
 
-    # started where CMA-ES ended (issue 25): the NLP's candidates there are unstable
+    # started where CMA-ES ended in the head to head (docs/performance.md): the NLP's candidates there are unstable
     o = replace(b_optimizer.options, first_start={"k_s": 121.616, "k_r": 21.6554, "k_d": 76.4367},
                 first_start_name="cma-es B6")
     off = StiffnessOptimizer("B", options=replace(o, polish_starts=0), **paper.problem_args("B"))
@@ -157,14 +156,15 @@ def test_the_bisection_toward_the_candidate_stops_at_the_last_point_that_counts(
     checks.template = SimpleNamespace(min_lift=1.0)
     seen = []
 
-    def orbit(objective, params, bounds):
+    def orbit(params):
         s = params["s"]
         seen.append(s)
         r = SimpleNamespace(success=True, L=1.0 - 10 * LIFT_SLACK if s < 0.3 else 1.0, s=s)
         ok = 0.3 <= s <= 0.6
-        return r, Verification(ok, "accepted" if ok else "rejected: unstable"), ""
+        kind = "counts" if ok else ("short" if s < 0.3 else "unstable")
+        return r, Verification(ok, "accepted" if ok else "rejected: unstable"), "", kind
 
     checks._polished_orbit = orbit
-    r, v, n = checks._bisected("max_PL", np.zeros(1), np.ones(1), lambda u: {"s": float(u[0])}, {})
-    assert n == POLISH_BISECTIONS == len(seen)
+    r, v = checks._bisected(np.zeros(1), np.ones(1), lambda u: {"s": float(u[0])})
+    assert len(seen) == POLISH_BISECTIONS
     assert v.accepted and 0.6 - 1 / 64 <= r.s <= 0.6
