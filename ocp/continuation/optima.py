@@ -13,8 +13,15 @@ NLP solves, one per step, each verified by the optimizer's own checks:
   from the same point; below ``min_step`` that side of the branch ends, the last trial saying why
   (:class:`BranchEnd`). With ``OptimaOptions.follow_rejected`` a KKT point the checks turn down is
   kept as an unverified point (after the halving has located where the checks stop passing), so
-  a branch is followed past its loss of stability. A seed that is no KKT point of the NLP (the
-  multi-start's polish, ``StiffnessOptions.polish_starts``) is not followed at all.
+  a branch is followed past its loss of stability.
+- A *polished* point (the multi-start's polish, ``StiffnessOptions.polish_starts``: the best
+  wingbeat reached from rest beside a KKT point the checks turned down, itself no KKT point) is
+  followed by polishing, with the same step control: at the new C_in the stepper polishes from
+  the point's stiffnesses (``stepper.polish``), also tries the NLP step from the point's
+  collocation orbit (the rejected KKT point beside it) and, when the checks turn that step's
+  candidate down, polishes beside it too; the accepted one of highest PL is kept (a polished
+  branch is not followed past the checks). Each point records how it was found (:class:`Found`).
+  A stepper without ``polish`` does not follow a polished seed (nor any seed that is no KKT point).
 - Each point records C_in, the stiffnesses, PL, L, its active set (:class:`Constraint`: the lift
   bound, the amplitude bounds ``ocp.optimize.checks.amplitude_active`` reports, stiffness bounds),
   max |mu|, whether it was verified and the Ipopt solves spent reaching it; where the active set
@@ -32,8 +39,11 @@ NLP solves, one per step, each verified by the optimizer's own checks:
 The optimizer is reached through a *stepper* (:class:`CollocationStepper` for the real model;
 the tests use closed-form fakes): ``seed(C_in, case, previous) -> Candidate`` (the multi-start,
 with the nearest verified points of the branches so far as continuation starts),
-``step(C_in, start: OptimumPoint) -> Candidate`` (one warm-started solve, verified) and
-``finish(rows) -> rows`` (the shooting refinement of the reported rows).
+``step(C_in, start: OptimumPoint) -> Candidate`` (one warm-started solve, verified),
+optionally ``polish(C_in, origin, near) -> Candidate`` (the best wingbeat reached from rest at
+C_in beside ``origin``'s stiffnesses, verified; ``near``: the NLP step at C_in whose collocation
+orbit the record keeps, or None) and ``finish(rows) -> rows`` (the shooting refinement of the
+reported rows).
 
 Units: C_in, the stiffnesses, L are dimensionless; PL in s/m.
 """
@@ -181,8 +191,9 @@ class Candidate:
         Ipopt solves it took (kept and discarded).
     followable : bool
         It is a KKT point of the NLP, which a warm start can follow (False: e.g. the multi-start's
-        polish, a wingbeat beside a rejected KKT point, ``StiffnessOptions.polish_starts``: no step
-        is tried from it).
+        polish, a wingbeat beside a rejected KKT point, ``StiffnessOptions.polish_starts``).
+    polished : bool
+        It is such a polish: :func:`follow` follows it by polish steps (``stepper.polish``).
     payload : object
         The stepper's own record (an ``OptimumResult`` for :class:`CollocationStepper`): the
         warm start of the next step, the row of a study. Not compared.
@@ -198,7 +209,16 @@ class Candidate:
     verified: bool = False
     ipopt_solves: int = 0
     followable: bool = True
+    polished: bool = False
     payload: object = field(default=None, compare=False, repr=False)
+
+
+class Found(enum.Enum):
+    """How a point of a branch was found: the optimum of an NLP solve (the seed's multi-start, a
+    warm-started step) or a polish (the multi-start's, or a polish step from a polished point)."""
+
+    NLP = "NLP step"
+    POLISH = "polish"
 
 
 class StepVerdict(enum.Enum):
@@ -213,13 +233,18 @@ class StepVerdict(enum.Enum):
 
 @dataclass(frozen=True)
 class StepTrial:
-    """One step tried: from ``C_from`` (the last accepted point) to ``C_in``, its verdict and why."""
+    """One step tried: from ``C_from`` (the last accepted point) to ``C_in``, its verdict and why.
+
+    ``found``: how the point it gave was found (None when refused). From a polished point ``why``
+    says what each try gave (the NLP step, the polishes), also when accepted.
+    """
 
     C_from: float
     C_in: float
     verdict: StepVerdict
     why: str
     ipopt_solves: int
+    found: Found | None = None
 
     @property
     def step(self) -> float:
@@ -249,6 +274,10 @@ class OptimumPoint:
         A C_in the caller asked for (a row of the study).
     changes : tuple of ActiveSetChange
         How its active set differs from the point before it on its side of the seed.
+    found : Found
+        An NLP optimum or a polish (the seed: what its multi-start reported). A polish's active
+        set is that of its CVODES orbit: the search's constraints hold on the RK4 transient, so
+        a binding one may read as inactive there.
     payload : object
         The stepper's record (not compared).
     """
@@ -268,7 +297,12 @@ class OptimumPoint:
     seed: bool = False
     target: bool = False
     changes: tuple = ()
+    found: Found = Found.NLP
     payload: object = field(default=None, compare=False, repr=False)
+
+    @property
+    def polished(self) -> bool:
+        return self.found is Found.POLISH
 
     @property
     def lift_active(self) -> bool:
@@ -290,7 +324,7 @@ class EndReason(enum.Enum):
     COVERED = "covered"            # every target on that side reached
     MIN_STEP = "minimum step"      # the step was halved below min_step; the last trial says why
     MAX_TRIALS = "too many trials"
-    NOT_FOLLOWABLE = "not a KKT point"  # the seed is no KKT point of the NLP (a polish): no step tried
+    NOT_FOLLOWABLE = "not a KKT point"  # no KKT point of the NLP, and no polish step to follow it by
 
 
 @dataclass(frozen=True)
@@ -425,14 +459,16 @@ class Crossing:
 # --- following ---------------------------------------------------------------------------
 def point_of(c: Candidate, *, step: float = 0.0, seed: bool = False, target: bool = False, solves: int | None = None,
              changes: tuple = ()) -> OptimumPoint:
-    """An :class:`OptimumPoint` from an accepted (or, unverified, a rejected) candidate."""
+    """An :class:`OptimumPoint` from an accepted (or, unverified, a rejected) candidate (a polish
+    when ``c.polished``)."""
     k = {n: float(c.stiffness.get(n, math.nan)) for n in STIFFNESSES}
     verified = bool(c.verified) and c.outcome.ok
     return OptimumPoint(C_in=float(c.C_in), **k, PL=float(c.PL), L=float(c.L), active=_sorted(c.active),
                         max_floquet_modulus=float(c.max_floquet_modulus), verified=verified,
                         verdict="accepted" if verified else str(c.outcome),
                         ipopt_solves=int(c.ipopt_solves if solves is None else solves), step=float(step), seed=seed,
-                        target=target, changes=tuple(changes), payload=c.payload)
+                        target=target, changes=tuple(changes), found=Found.POLISH if c.polished else Found.NLP,
+                        payload=c.payload)
 
 
 def stiffness_gap(new: dict, ref: dict) -> float:
@@ -472,6 +508,45 @@ def _close(a: float, b: float) -> bool:
     return abs(a - b) <= 1e-12 * max(1.0, abs(a), abs(b))
 
 
+def _followed_by_polish(stepper, point) -> bool:
+    return point.polished and callable(getattr(stepper, "polish", None))
+
+
+def _trial(stepper, C: float, last: OptimumPoint, options: OptimaOptions):
+    """One step from ``last`` to ``C``: ``(candidate, verdict, why, found, ipopt_solves)``, the
+    candidate the one kept (or, refused, the last one tried).
+
+    From a KKT point: the NLP step, judged by :func:`_judge`. From a polished point (and a
+    stepper that polishes): the NLP step from its collocation orbit, a polish beside that step's
+    candidate when the checks turn it down, and a polish from ``last``'s stiffnesses; each is
+    judged (as without ``follow_rejected``: a polish is no KKT point to follow past the checks),
+    and the accepted one of highest PL is kept. Refused, the verdict is *jumped* when one of
+    them was verified in another basin, else the polish from ``last``'s (the branch's own step).
+    """
+    c = stepper.step(C, last)
+    if not _followed_by_polish(stepper, last):
+        verdict, why = _judge(c, last, options)
+        return c, verdict, why, Found.NLP, int(c.ipopt_solves)
+    strict = replace(options, follow_rejected=False)
+    tries = [("NLP step", c)]
+    # the collocation orbit a polish record keeps (the next NLP step's warm start): this step's,
+    # unless it converged in another basin
+    near = c if c.payload is not None and stiffness_gap(c.stiffness, last.stiffness) <= options.jump_rtol else None
+    if c.outcome.status is Status.REJECTED and c.payload is not None:
+        tries.append(("polish beside its candidate", stepper.polish(C, c, c)))
+    tries.append((f"polish from C_in = {last.C_in:.6g}", stepper.polish(C, last, near)))
+    judged = [(name, t, *_judge(t, last, strict)) for name, t in tries]
+    solves = sum(int(t.ipopt_solves) for _, t in tries)
+    said = "; ".join(f"{name}: " + (f"PL {t.PL:.6g}" if v is StepVerdict.ACCEPTED
+                                     else v.value + (f" ({w})" if w else "")) for name, t, v, w in judged)
+    ok = [j for j in judged if j[2] is StepVerdict.ACCEPTED]
+    if ok:
+        name, t, v, _ = max(ok, key=lambda j: j[1].PL)
+        return t, v, f"{name} kept ({said})", Found.POLISH if t.polished else Found.NLP, solves
+    verdict = StepVerdict.JUMPED if any(j[2] is StepVerdict.JUMPED for j in judged) else judged[-1][2]
+    return judged[-1][1], verdict, said, None, solves
+
+
 def _walk(stepper, seed_point: OptimumPoint, targets: list, direction: int, options: OptimaOptions, say):
     """Follow one side: returns (points in walking order without the seed, trials, BranchEnd)."""
     points, trials = [], []
@@ -488,20 +563,21 @@ def _walk(stepper, seed_point: OptimumPoint, targets: list, direction: int, opti
         dist = abs(nxt - last.C_in)
         lands = h >= dist
         C = nxt if lands else last.C_in + direction * h
-        c = stepper.step(C, last)
-        verdict, why = _judge(c, last, options)
+        c, verdict, why, found, solves = _trial(stepper, C, last, options)
         locate = abs(C - last.C_in) * options.shrink >= options.min_step
         if verdict is StepVerdict.UNVERIFIED and last.verified and locate:
             # where the KKT point stops passing the checks is located as a branch end would be:
             # the step is halved until the next halving would fall below min_step
             verdict, why = StepVerdict.REJECTED, why + " (locating where the checks stop passing)"
-        trials.append(StepTrial(last.C_in, C, verdict, why, int(c.ipopt_solves)))
-        spent += int(c.ipopt_solves)
-        say(f"  C_in {last.C_in:.6g} -> {C:.6g}: {verdict.value}" + (f" ({why})" if why else "")
+        kept = verdict in (StepVerdict.ACCEPTED, StepVerdict.UNVERIFIED)
+        trials.append(StepTrial(last.C_in, C, verdict, why, solves, found if kept else None))
+        spent += solves
+        say(f"  C_in {last.C_in:.6g} -> {C:.6g}: {verdict.value}" + (f" by {found.value}" if kept else "")
+            + (f" ({why})" if why else "")
             + (f"; PL = {c.PL:.6g}, L = {c.L:.6g}, k = {c.stiffness.get('k_s', math.nan):.5g}, "
                f"{c.stiffness.get('k_r', math.nan):.5g}, {c.stiffness.get('k_d', math.nan):.5g}"
                if verdict in (StepVerdict.ACCEPTED, StepVerdict.UNVERIFIED) else ""))
-        if verdict in (StepVerdict.ACCEPTED, StepVerdict.UNVERIFIED):
+        if kept:
             p = point_of(c, step=C - last.C_in, target=lands, solves=spent,
                          changes=_changes(last, c.active, last.C_in, C))
             for ch in p.changes:
@@ -528,9 +604,11 @@ def follow(stepper, seed: Candidate, targets, options: OptimaOptions | None = No
     ----------
     stepper : object
         ``step(C_in, start: OptimumPoint) -> Candidate``: one warm-started solve from ``start``,
-        verified (see the module docstring).
+        verified; optionally ``polish(C_in, origin, near) -> Candidate``, which follows a
+        polished seed (see the module docstring).
     seed : Candidate
-        An accepted optimum (``seed.outcome.ok``), e.g. of the multi-start.
+        An accepted optimum (``seed.outcome.ok``), e.g. of the multi-start (a polish when
+        ``seed.polished``: followed by polish steps).
     targets : iterable of float
         C_in to land on; those below the seed's are walked down to, those above up to (a target
         equal to the seed's is the seed).
@@ -563,7 +641,7 @@ def follow(stepper, seed: Candidate, targets, options: OptimaOptions | None = No
     for direction, side in ((-1, below), (+1, above)):
         if not side:
             continue
-        if not seed.followable:
+        if not seed.followable and not _followed_by_polish(stepper, s):
             ends.append(BranchEnd(direction, EndReason.NOT_FOLLOWABLE, s.C_in,
                                   Outcome(Status.FAILED, "the seed is no KKT point of the NLP (a polish)")))
             continue
@@ -707,7 +785,7 @@ def follow_category(stepper, c_ins, cases=None, options: OptimaOptions | None = 
     stepper : object
         ``seed(C_in, case, previous) -> Candidate`` (``previous``: payloads of verified points at other
         C_in, continuation starts of the multi-start), ``step(C_in, start) -> Candidate``,
-        ``finish(rows) -> rows``.
+        optionally ``polish(C_in, origin, near) -> Candidate`` (:func:`follow`), ``finish(rows) -> rows``.
     c_ins : sequence of float
         Finite, > 0, each once (any order: rows come back in this order).
     cases : sequence of str, optional
@@ -805,13 +883,18 @@ class CollocationStepper:
       ``optimizer.solvers.attempt``; the max-L phase and the other starts of ``optimize`` are not
       run: the warm start is what follows the KKT point, where ``optimize`` would keep the best of
       several basins), then the optimizer's checks: the screening transient first where
-      ``candidate_transient="rk4"`` (as the multi-start's candidates), then
-      ``optimizer.check_result`` (Floquet, the CVODES transient from rest, the Fourier column);
+      ``candidate_transient="rk4"`` (as the multi-start's candidates), then the checks of
+      ``optimizer.record`` (Floquet, the CVODES transient from rest, the Fourier column), which
+      makes the record as ``optimize`` makes its winner's;
+    - ``polish``: ``optimizer.solvers.polish`` (``Checks.polish``: COBYLA on the RK4 transient
+      from rest, then the exact CVODES orbit, verified) from a point's stiffnesses at the new
+      C_in, recorded by ``optimizer.polished_record`` as ``optimize`` records its polish, beside
+      the NLP step's collocation orbit;
     - ``finish``: ``optimizer.refine`` of the rows (``StiffnessOptions.refine``), as
-      ``optimize_category`` does.
+      ``optimize_category`` does (a polish is refined already: left as it is).
 
     A followed row's ``extra`` has no ``max_L`` (no max-L solve is run); its ``starts`` names the
-    warm start.
+    warm start or the polish.
 
     Parameters
     ----------
@@ -842,7 +925,13 @@ class CollocationStepper:
         if res.extra.get("lift_active"):
             out.add(lift_constraint())
         pr = res.extra.get("periodic")
-        if pr is not None and getattr(pr, "w", None) is not None and np.size(pr.w):
+        if res.extra.get("polished") is True:
+            # a polish is no point of the NLP: its amplitudes are those of its CVODES orbit
+            orbit = res.extra.get("refined_periodic")
+            ext = dict(getattr(orbit, "extremes", None) or {})
+            out.update(Constraint(ConstraintKind.AMPLITUDE, a)
+                       for a in amplitude_active(ext, opt.solvers.amplitude_bounds))
+        elif pr is not None and getattr(pr, "w", None) is not None and np.size(pr.w):
             solvers = opt.solvers
             objective = res.extra.get("objective", "max_PL")
             # the NLP that produced the orbit (its decision vector): with the amplitude
@@ -881,9 +970,10 @@ class CollocationStepper:
         # a rejected one is a KKT point too: its active set is known (OptimaOptions.follow_rejected)
         known = outcome.ok or outcome.status is Status.REJECTED
         # a polish (StiffnessOptions.polish_starts) is reported beside the NLP's rejected KKT point:
-        # a warm start from the result's collocation orbit would follow that rejected point
-        polished = getattr(res.extra, "polished", None) is True
-        return Candidate(C_in=float(res.C_in), outcome=outcome, followable=not polished,
+        # a warm start from the result's collocation orbit follows that rejected point, not the
+        # polish (follow polishes from it too)
+        polished = res.extra.get("polished") is True
+        return Candidate(C_in=float(res.C_in), outcome=outcome, followable=not polished, polished=polished,
                          stiffness=dict(k_s=res.k_s, k_r=res.k_r, k_d=res.k_d), PL=res.PL, L=res.L,
                          active=self.active(res) if known else frozenset(),
                          max_floquet_modulus=res.max_floquet_modulus, verified=verified, ipopt_solves=int(solves),
@@ -909,20 +999,17 @@ class CollocationStepper:
         return c
 
     def step(self, C_in: float, start: OptimumPoint) -> Candidate:
-        """One warm-started max-PL solve at ``C_in`` from ``start``'s orbit, verified."""
+        """One warm-started max-PL solve at ``C_in`` from ``start``'s collocation orbit (a polish's:
+        the KKT point beside it), verified; recorded by ``optimizer.record`` as ``optimize``
+        records its winner."""
         from ocp.optimize.checks import LIFT_SLACK
-        from ocp.optimize.problem import OptimumResult
         from ocp.optimize.starts import Start
-        from ocp.optimize.stiffness import METHOD
-        from ocp.periodic.problem import describe_transcription
 
         opt = self.optimizer
-        o = opt.options
         prev = start.payload
         pr = prev.extra.get("periodic")
         tic = time.perf_counter()
         name = f"continuation({prev.C_in:g})"
-        problem = opt.problem(C_in)
         a = opt.solvers.attempt(Start("max_PL", {**pr.params, "C_in": float(C_in)}, pr, name))
         solves = 1 + len(a.discarded)
         r = a.result
@@ -933,42 +1020,65 @@ class CollocationStepper:
                                                                  f"(L = {r.L:.6g} < {opt.min_lift:g})"),
                              dict(k_s=r.params["k_s"], k_r=r.params["k_r"], k_d=r.params["k_d"]), PL=r.PL, L=r.L,
                              ipopt_solves=solves)
-        t_opt = time.perf_counter() - tic
-        v = None
-        if o.candidate_transient == "rk4":
-            # the multi-start's candidates are screened so too: a rejection there is final
+        t_check = time.perf_counter()
+        if opt.options.candidate_transient == "rk4":
+            # the multi-start's candidates are screened so too: a rejection there is final (the
+            # record keeps it, its orbit the warm start of an unverified next step)
             v, screened = opt.solvers.screen("max_PL", r)
             a = replace(a, verification=v, screened=screened)
-        p = r.params
-        res = OptimumResult(case=self.case_of(C_in), category=problem.category, C_in=float(C_in), method=METHOD,
-                            status="ok", k_s=p["k_s"], k_r=p["k_r"], k_d=p["k_d"], PL=r.PL, L=r.L,
-                            stroke_amp_deg=math.degrees(r.amplitudes["phi"]),
-                            rotation_amp_deg=math.degrees(r.amplitudes["psi"]),
-                            deviation_amp_deg=math.degrees(r.amplitudes["theta"]),
-                            starts=f"followed (max_PL: {name})", n_evaluations=1,
-                            history=[(a.start, a.objective, r.status, r.L, r.PL, a.verdict)])
-        res.extra = dict(periodic=r, attempts=[a], objective="max_PL",
-                         lift_active=r.L - opt.min_lift <= o.lift_active_tol, ipopt_status=r.solver_status,
-                         iterations=r.iterations, best_start=name, amplitude_constraints=a.amplitude_constraints,
-                         rejected=[], mesh=describe_transcription(r.transcription), refined=False,
-                         scan_scheme=opt.starts.scheme, optimize_s=t_opt, check_s=0.0)
+        res = opt.record(opt.problem(C_in), self.case_of(C_in), a, [a], "max_PL", tic=tic,
+                         verify_s=time.perf_counter() - t_check)
+        v = res.extra["verification"]
+        if not v.accepted and res.status == "ok":
+            res.status = f"failed: the optimum did not pass the checks ({v.verdict})"
+        res.starts, res.n_evaluations = f"followed (max_PL: {name})", 1
         res.message = (f"max_PL: followed from C_in = {prev.C_in:g} by one warm start (ocp.continuation.optima), "
                        f"Ipopt {r.solver_status} in {r.iterations} iterations; amplitude constraints "
                        f"{a.amplitude_constraints}")
-        if v is not None and not v.accepted:
-            # turned down on the screening transient: recorded as the multi-start records a
-            # rejected candidate (its orbit kept: the warm start of an unverified next step)
-            res.extra.update(verification=v, periodicity_residual=v.residual)
-            if v.floquet is not None:
-                res.stable, res.max_floquet_modulus = bool(v.floquet.stable), float(v.floquet.max_modulus)
-            res.status = f"failed: the optimum did not pass the checks ({v.verdict})"
-            res.solve_s = time.perf_counter() - tic
-            res.extra["check_s"] = res.solve_s - t_opt
-            return self.candidate(res, solves)
-        res.solve_s = time.perf_counter() - tic
-        res.extra["check_s"] = res.solve_s - t_opt
-        res = opt.check_result(res.confirm_ok())
         return self.candidate(res, solves)
+
+    def polish(self, C_in: float, origin, near: Candidate | None = None) -> Candidate:
+        """The best wingbeat reached from rest at ``C_in`` beside ``origin``'s stiffnesses, verified.
+
+        ``optimizer.solvers.polish("max_PL", ...)`` (``ocp.optimize.checks.Checks.polish``) from the
+        stiffnesses ``origin`` reports (an :class:`OptimumPoint` or :class:`Candidate` of this
+        stepper: a polish's polished ones, an NLP candidate's own) at ``C_in``, recorded by
+        ``optimizer.polished_record`` as ``optimize`` records its polish. ``near``: the NLP step at
+        ``C_in`` whose collocation orbit (and its verdict) the record keeps as ``extra["periodic"]``,
+        the KKT point beside the polish and the warm start of the next NLP step; None (or no
+        record): ``origin``'s. No Ipopt solve (``ipopt_solves`` 0); FAILED with the polish's
+        reason when no point counted.
+        """
+        from ocp.periodic.problem import PeriodicResult
+
+        opt = self.optimizer
+        C = float(C_in)
+        src = origin.payload
+        base = src.extra.get("refined_periodic") if src.extra.get("polished") else src.extra.get("periodic")
+        tic = time.perf_counter()
+        pr, v, why = opt.solvers.polish("max_PL", PeriodicResult(status="ok", params={**base.params, "C_in": C}))
+        polish_s = time.perf_counter() - tic
+        if pr is None or v is None or not v.accepted:
+            return Candidate(C, Outcome(Status.FAILED, why or "polish: no point counted"), {})
+        beside = (near if near is not None and near.payload is not None else origin).payload
+        seed = self._beside(beside)
+        # polish_s is added to the record's check_s and solve_s by polished_record
+        res = opt.polished_record(opt.problem(C), self.case_of(C), seed, [seed], pr, v, polish_s)
+        # from a candidate at this C_in (the NLP step's), or from a point of the branch
+        what = f"beside {seed.start}" if _close(origin.C_in, C) else f"from C_in = {origin.C_in:g}"
+        res.starts, res.n_evaluations = f"followed (polish {what})", 1
+        res.message = (f"max_PL: polished {what} (ocp.continuation.optima), beside the collocation orbit of "
+                       f"'{seed.start}' at C_in = {seed.result.params['C_in']:g}: {pr.message}")
+        return self.candidate(res, 0)
+
+    @staticmethod
+    def _beside(res):
+        """The Attempt of ``res``'s collocation orbit (``extra["periodic"]``), with the verdict it had."""
+        pr = res.extra.get("periodic")
+        a = next((a for a in res.extra.get("attempts", ()) if a.result is pr), None)
+        if a is None:
+            raise ValueError(f"the record at C_in = {res.C_in:g} holds no attempt of its collocation orbit")
+        return a
 
     def finish(self, rows) -> list:
         """The rows refined by shooting (``StiffnessOptions.refine``; none: as they are)."""

@@ -286,9 +286,8 @@ class StiffnessOptimizer:
         polished, polish_note = self._polish(best, attempts) if check else (None, "")
         if polished is not None:
             seed, pr, v, polish_s = polished
-            res = self._result(problem, case, seed, attempts, "max_PL", tic, check)
-            res = self._refined(res, pr, v, "", polish_s, how="polished")
-            res.extra.update(polished=True, polish_s=polish_s, refine_s=0.0, max_L_result=lr, max_L=max_L)
+            res = self._polished(problem, case, seed, attempts, pr, v, polish_s, tic)
+            res.extra.update(max_L_result=lr, max_L=max_L)
             res.message += lift_note + (f"; other polishes: {polish_note}" if polish_note else "")
             return res
         if best is None:
@@ -463,6 +462,42 @@ class StiffnessOptimizer:
                              n_evaluations=len(attempts), message=status,
                              extra=dict(attempts=attempts, optimize_s=wall, check_s=0.0,
                                         scan_scheme=self.starts.scheme, rejected=_rejected(attempts)))
+
+    def record(self, problem: StiffnessProblem, case: str, attempt: Attempt, attempts, objective: str,
+               check: bool = True, *, tic: float | None = None, verify_s: float = 0.0) -> OptimumResult:
+        """The record ``optimize`` makes of its winner, for an ``attempt`` run elsewhere (e.g. a
+        warm start of ``ocp.continuation.optima``).
+
+        With ``check``, ``attempt`` is verified as ``optimize``'s winner is (its verdict kept when
+        it has one; a screened acceptance confirmed by the CVODES transient) and analysed (Fourier);
+        the record's status stays "ok" whatever the verdict (``extra["verification"]`` holds it).
+        ``attempts``: every attempt behind it (``attempt`` among them); ``tic``: when the work
+        began (``time.perf_counter()``; default now), ``verify_s`` [s] of it already spent on
+        checks (counted as ``check_s``, not ``optimize_s``).
+        """
+        self._check_problem(problem)
+        self._verify_s = float(verify_s)
+        return self._result(problem, case, attempt, list(attempts), objective,
+                            time.perf_counter() if tic is None else tic, check)
+
+    def polished_record(self, problem: StiffnessProblem, case: str, seed: Attempt, attempts, orbit: PeriodicResult,
+                        verification, polish_s: float, *, tic: float | None = None,
+                        verify_s: float = 0.0) -> OptimumResult:
+        """The record ``optimize`` makes of a polish (``ocp.optimize.checks.Checks.polish``): the
+        verified ``orbit`` (``verification`` accepted), found in ``polish_s`` [s] (added to the
+        record's ``solve_s`` and ``check_s``) beside the candidate ``seed`` (an Attempt of
+        ``attempts``, verified already, else verified here: its collocation orbit stays
+        ``extra["periodic"]``); ``extra["polished"]`` True. ``tic``, ``verify_s`` as :meth:`record`."""
+        self._check_problem(problem)
+        self._verify_s = float(verify_s)
+        return self._polished(problem, case, seed, list(attempts), orbit, verification, polish_s,
+                              time.perf_counter() if tic is None else tic)
+
+    def _polished(self, problem, case, seed: Attempt, attempts, orbit, verification, polish_s, tic) -> OptimumResult:
+        res = self._result(problem, case, seed, attempts, "max_PL", tic, True)
+        res = self._refined(res, orbit, verification, "", polish_s, how="polished")
+        res.extra.update(polished=True, polish_s=polish_s, refine_s=0.0)
+        return res
 
     def _result(self, problem, case, winner: Attempt, attempts, objective, tic, check) -> OptimumResult:
         best = winner.result

@@ -6,7 +6,7 @@ from dataclasses import replace
 import pytest
 
 from ocp.continuation.optima import (
-    ActiveSetChange, Candidate, Constraint, ConstraintKind, EndReason, OptimaOptions, StepVerdict, crossings,
+    ActiveSetChange, Candidate, Constraint, ConstraintKind, EndReason, Found, OptimaOptions, StepVerdict, crossings,
     follow, follow_category, lift_constraint)
 from ocp.status import Outcome, Status
 
@@ -326,6 +326,105 @@ def test_a_seed_that_is_no_kkt_point_is_not_followed_and_every_c_in_gets_its_mul
     assert [tuple(p[1] for p in prev) for prev in t.previous] == [(), (17.0,), (17.0, 19.0)]  # one per branch
 
 
+class PolishLine(LineStepper):
+    """A LineStepper whose KKT point the checks turn down over ``unstable`` (lo, hi) (REJECTED), with a
+    polish step in closed form: from ``origin``'s stiffnesses at C, it converges within ``reach`` of
+    origin's C_in (else FAILED) to k_s - 1 and PL of the KKT point less ``beside_gap`` (polished
+    beside an NLP candidate, ``origin`` a Candidate) or ``last_gap`` (from a point of the branch).
+    ``seed`` is the polish at C beside the KKT point; ``polishes`` records (origin C_in, C, near C_in)."""
+
+    def __init__(self, *, unstable=(-math.inf, math.inf), beside_gap=0.004, last_gap=0.01, **kw):
+        super().__init__(**kw)
+        self.unstable, self.beside_gap, self.last_gap = unstable, beside_gap, last_gap
+        self.polishes, self.seeds = [], []
+
+    def polished(self, C, gap) -> Candidate:
+        c = self.optimum(C)
+        return replace(c, stiffness={**c.stiffness, "k_s": c.stiffness["k_s"] - 1.0}, PL=c.PL - gap, followable=False,
+                       polished=True, ipopt_solves=0, payload=("polish", C, gap))
+
+    def step(self, C, start):
+        c = super().step(C, start)
+        if c.outcome.ok and self.unstable[0] < C < self.unstable[1]:
+            return replace(c, outcome=Outcome(Status.REJECTED, "unstable (max |mu| = 1.1 > 0.98)"), verified=False)
+        return c
+
+    def polish(self, C, origin, near=None):
+        self.polishes.append((origin.C_in, C, None if near is None else near.C_in))
+        if abs(C - origin.C_in) > self.reach:
+            return Candidate(C, Outcome(Status.FAILED, "polish: no transient from rest with L >= 1"), {})
+        return self.polished(C, self.beside_gap if isinstance(origin, Candidate) else self.last_gap)
+
+    def seed(self, C, case, previous=()):
+        self.seeds.append(C)
+        return replace(self.polished(C, self.beside_gap), ipopt_solves=10)
+
+    def finish(self, rows):
+        return list(rows)
+
+
+def test_a_polished_seed_is_followed_by_polish_steps_with_the_same_step_control():
+    s = PolishLine(reach=0.6)  # the KKT point unstable everywhere
+    b = follow(s, s.polished(17.0, 0.004), [19.0], OptimaOptions(min_step=0.1))
+    A, F = StepVerdict.ACCEPTED, StepVerdict.FAILED
+    # the same halved and grown steps as NLP steps of the same reach
+    assert steps(b) == [(2.0, F), (1.0, F), (0.5, A), (0.75, F), (0.375, A), (0.5625, A), (0.5625, A)]
+    assert [p.C_in for p in b.points] == [17.0, 17.5, 17.875, 18.4375, 19.0]
+    assert all(p.polished and p.verified for p in b.points) and b.end(+1).reason is EndReason.COVERED
+    # each point the better polish: beside the NLP step's rejected candidate (PL 0.004 below the KKT
+    # point's), not from the last point's stiffnesses (0.01 below)
+    for p in b.points:
+        assert p.PL == pytest.approx(1 - 0.02 * p.C_in - 0.004) and p.k_s == pytest.approx(9 + 2 * p.C_in)
+    kept = [t for t in b.trials if t.verdict is A]
+    assert all(t.found is Found.POLISH and t.why.startswith("polish beside its candidate kept") for t in kept)
+    assert all("NLP step: rejected (unstable" in t.why for t in kept)
+    # a refused step: the warm start and the polish from the last point failed, both said
+    refused = b.trials[0]
+    assert refused.found is None and "NLP step: failed" in refused.why
+    assert "polish from C_in = 17: failed (polish: no transient from rest" in refused.why
+    # every trial: one NLP step (2 solves, the polishes and this seed none); two polishes where it
+    # converged (beside its candidate, from the last point with the candidate as the orbit beside), else one
+    assert b.ipopt_solves == 2 * 7 and len(s.calls) == 7
+    assert s.polishes[:3] == [(17.0, 19.0, None), (17.0, 18.0, None), (17.5, 17.5, 17.5)]
+    assert s.polishes[3] == (17.0, 17.5, 17.5) and len(s.polishes) == 3 * 1 + 4 * 2
+
+
+def test_the_better_verified_of_nlp_step_and_polish_is_kept():
+    # the KKT point is turned down only over (18.5, 20.5): there a polish, elsewhere the NLP step
+    # (of higher PL than the polish from the last point) is kept; from a KKT point no polish runs
+    s = PolishLine(unstable=(18.5, 20.5))
+    b = follow(s, s.polished(19.0, 0.004), [17.0, 23.0], OptimaOptions(max_step=1.0))
+    assert [p.C_in for p in b.points] == [17.0, 18.0, 19.0, 20.0, 21.0, 22.0, 23.0]
+    P, N = Found.POLISH, Found.NLP
+    assert [p.found for p in b.points] == [N, N, P, P, N, N, N] and all(p.verified for p in b.points)
+    gap = {N: 0.0, P: 0.004}
+    assert all(p.PL == pytest.approx(1 - 0.02 * p.C_in - gap[p.found]) for p in b.points)
+    assert b.at(18.0).payload == ("line", 18.0) and b.at(20.0).payload == ("polish", 20.0, 0.004)
+    t21 = next(t for t in b.trials if t.C_in == 21.0)
+    assert t21.found is N and t21.why == "NLP step kept (NLP step: PL 0.58; polish from C_in = 20: PL 0.57)"
+    # polishes only from the polished points (19 down and up, 20 up): beside the rejected candidate at 20
+    assert sorted(s.polishes) == [(19.0, 18.0, 18.0), (19.0, 20.0, 20.0), (20.0, 20.0, 20.0), (20.0, 21.0, 21.0)]
+    # a verified NLP step in another basin (k_d x 100, PL higher) is refused as a jump: the polish
+    # from the last point is kept, and it keeps no orbit of the other basin beside it
+    s = PolishLine(unstable=(0.0, 0.0), jump_above=20.5)
+    b = follow(s, s.polished(20.0, 0.004), [21.0, 22.0], OptimaOptions())
+    assert [p.found for p in b.points] == [P, P, P] and all(p.k_d == 60.0 for p in b.points)
+    assert b.at(21.0).PL == pytest.approx(1 - 0.02 * 21 - 0.01)
+    assert s.polishes == [(20.0, 21.0, None), (21.0, 22.0, None)]
+    assert all(t.why.startswith("polish from C_in") and "NLP step: jumped (stiffnesses moved" in t.why
+               for t in b.trials)
+
+
+def test_category_polished_seeds_are_followed_and_need_one_multi_start():
+    s = PolishLine(reach=3.0)
+    out = follow_category(s, [17.0, 19.0, 21.0, 23.0], options=OptimaOptions())
+    assert s.seeds == [17.0]
+    (b,) = out.branches
+    assert [p.C_in for p in b.points] == [17.0, 19.0, 21.0, 23.0] and all(p.polished for p in b.points)
+    assert out.results == tuple(("polish", C, 0.004) for C in (17.0, 19.0, 21.0, 23.0))
+    assert out.ipopt_solves == 10 + 2 * 3
+
+
 @pytest.mark.slow
 def test_a_short_category_a_branch_is_the_multi_starts_optima():
     from dynamics import build_model
@@ -354,3 +453,44 @@ def test_a_short_category_a_branch_is_the_multi_starts_optima():
     assert out.ipopt_solves == b.ipopt_solves < sum(len(r.extra["attempts"]) for r in ms)
     # the lift bound is active along category A's optima (as the multi-start finds)
     assert all(p.lift_active for p in b.points) and all(m.extra["lift_active"] for m in ms)
+
+
+@pytest.mark.slow
+def test_category_b_is_followed_from_b5s_polished_optimum_with_verified_points():
+    from dynamics import build_model
+    from ocp.continuation.optima import CollocationStepper
+    from ocp.optimize.stiffness import StiffnessOptimizer
+    from studies import paper
+    from studies.category import stiffness_options
+
+    optimizer = StiffnessOptimizer("B", build_model(), stiffness_options(False), **paper.problem_args("B"))
+    try:
+        stepper = CollocationStepper(optimizer, cases={25.0: "B5", 27.0: "B6"})
+        seed = stepper.seed(25.0, "B5")
+        # B5's multi-start optimum is a polish (its NLP's best candidates are unstable orbits)
+        assert seed.outcome.ok and seed.polished and not seed.followable
+        b = follow(stepper, seed, [25.0, 27.0], OptimaOptions(), "B5")
+        rows = stepper.finish([p.payload for p in b.points])
+    finally:
+        optimizer.close()
+    assert [p.C_in for p in b.points] == [25.0, 27.0] and b.end(+1).reason is EndReason.COVERED
+    assert all(p.verified for p in b.points) and b.points[0].polished
+    (kept,) = [t for t in b.trials if t.verdict is StepVerdict.ACCEPTED]
+    p = b.at(27.0)
+    assert kept.found is p.found and p.found in (Found.NLP, Found.POLISH)
+    r = p.payload
+    v = r.extra["verification"]
+    # verified as every reported orbit: periodic on CVODES, stable with the margin, on the lift
+    # bound's side, reached from rest (the CVODES transient's L and PL within 1 %)
+    assert r.success and r.case == "B6" and v.accepted and r.max_floquet_modulus <= 0.98
+    assert r.L >= 1.0 - 1e-6 and abs(v.transient.L - r.L) <= 0.01 * r.L and abs(v.transient.PL - r.PL) <= 0.01 * r.PL
+    assert r.starts.startswith("followed (")
+    if p.polished:
+        orbit = r.extra["refined_periodic"]
+        assert r.extra["polished"] and r.extra["periodicity_residual"] <= 1e-6
+        assert (r.PL, r.L, r.k_s) == (orbit.PL, orbit.L, orbit.params["k_s"])
+        assert r.extra["periodic"].params["C_in"] == 27.0  # the NLP step's collocation orbit beside it
+    # the same basin as B5's (weak deviation), PL falling with C_in as along Table IV's B column
+    assert 40.0 < p.k_d < 100.0 and p.PL < b.at(25.0).PL
+    # finish (the refinement) leaves a polish as it is
+    assert all(a is c for a, c in zip(rows, [q.payload for q in b.points]) if c.extra.get("polished"))
