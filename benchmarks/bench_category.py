@@ -9,7 +9,7 @@ optimization per C_in before and after the speed-ups of issue 25 (below). With
     python benchmarks/bench_category.py --before-after [--category A] [--c-in 17 21 27] [--repeat 2]
     python benchmarks/bench_category.py --strategy-compare [--category A|B] [--c-in 17 19 21 23 25 27] [--quick]
 
-``--strategy-compare`` (issue 22, item 4): for each category (both unless ``--category``), the
+``--strategy-compare``: for each category (both unless ``--category``), the
 studies' problem (``studies.category.stiffness_options``, warm NLP cache: the NLPs are built once
 untimed first) by the multi-start (``optimize_category``: every C_in, the backward pass, the
 refinement) and by continuation (``ocp.continuation.optima.follow_category`` with
@@ -63,9 +63,9 @@ from studies.category import stiffness_options
 
 TARGET_S = 30.0
 PL_ATOL = 1e-4
-"""--strategy-compare: continuation reproduces the multi-start when PL agrees within this [s/m] (issue 22)."""
+"""--strategy-compare: continuation reproduces the multi-start when PL agrees within this [s/m]."""
 SOLVE_RATIO = 3.0
-"""--strategy-compare: the multi-start's Ipopt solves over continuation's it needs [-] (issue 22)."""
+"""--strategy-compare: the multi-start's Ipopt solves over continuation's it needs [-]."""
 STUDY_TARGET_S = 20.0
 """--strategy-compare: wall time of the six-C_in category B study by continuation (build + run, warm cache) [s]."""
 BEFORE_AFTER_C_IN = (17.0, 21.0, 27.0)
@@ -257,7 +257,7 @@ def strategy_compare(args, model) -> int:
         print(f"| study (build + run) [s] | {t_ms:.2f} | {t_co:.2f} | {t_ms / t_co:.2f} |\n", flush=True)
         summary.append(dict(cat=cat, rows=rows, ratio=ratio, study_s=t_co, n=len(c_ins)))
     print(f"load average at end {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    print("\nTargets (issue 22):")
+    print("\nTargets:")
     for s_ in summary:
         pl_ok = all(r["PL_met"] and r["same_branch"] for r in s_["rows"])
         bad = [r["case"] for r in s_["rows"] if not (r["PL_met"] and r["same_branch"])]

@@ -1,6 +1,6 @@
 """Continuation of stiffness optima over C_in: the KKT point of max PL s.t. L >= min_lift followed.
 
-Issue 22, item 4. A branch starts from an optimum (a *seed*, found by the multi-start of
+A branch starts from an optimum (a *seed*, found by the multi-start of
 :meth:`ocp.optimize.stiffness.StiffnessOptimizer.optimize`) and is followed in C_in by warm-started
 NLP solves, one per step, each verified by the optimizer's own checks:
 
@@ -57,6 +57,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ocp.status import Outcome, Status
+from ocp.verification import relative_gap
 
 STIFFNESSES = ("k_s", "k_r", "k_d")
 
@@ -474,12 +475,8 @@ def point_of(c: Candidate, *, step: float = 0.0, seed: bool = False, target: boo
 def stiffness_gap(new: dict, ref: dict) -> float:
     """Largest change of k_s, k_r, k_d from ``ref`` to ``new``, relative to ``ref``'s [-] (names
     absent or not finite in either are skipped; 0 when none is left)."""
-    gaps = []
-    for n in STIFFNESSES:
-        x, y = new.get(n, math.nan), ref.get(n, math.nan)
-        if math.isfinite(x) and math.isfinite(y):
-            gaps.append(abs(x - y) / max(abs(y), 1e-300))
-    return max(gaps, default=0.0)
+    pairs = ((new.get(n, math.nan), ref.get(n, math.nan)) for n in STIFFNESSES)
+    return max((relative_gap(x, y) for x, y in pairs if math.isfinite(x) and math.isfinite(y)), default=0.0)
 
 
 def _judge(c: Candidate, last: OptimumPoint, options: OptimaOptions) -> tuple[StepVerdict, str]:

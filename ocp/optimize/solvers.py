@@ -43,6 +43,9 @@ class Attempt:
     ``screened``: ``verification`` judged a transient from rest by the compiled RK4
     (``StiffnessOptions.candidate_transient``): an acceptance that still needs the CVODES
     transient before this orbit is reported (:meth:`StartSolvers.confirm`).
+    ``polish``: what :meth:`StartSolvers.polish` gave beside this rejected candidate,
+    ``(orbit or None, verification or None, why)`` (None: not polished), kept so that a pass that
+    meets the candidate again (the backward pass of ``optimize_category``) does not polish it again.
     """
 
     start: str
@@ -52,6 +55,7 @@ class Attempt:
     verification: "Verification | None" = None
     discarded: tuple = ()
     screened: bool = False
+    polish: tuple | None = None
 
     @property
     def success(self) -> bool:

@@ -283,7 +283,7 @@ class StiffnessOptimizer:
         tried = any(a.result is best_lift.result for a in prior)  # its verified record may be a new Attempt
         attempts += pl_attempts + self._attempts(self.starts.max_PL(new, None if tried else lr, previous, C))
         best, attempts = self._best("max_PL", attempts, C, check)
-        polished, polish_note = self._polish(best, attempts) if check else (None, "")
+        polished, polish_note, attempts = self._polish(best, attempts) if check else (None, "", attempts)
         if polished is not None:
             seed, pr, v, polish_s = polished
             res = self._polished(problem, case, seed, attempts, pr, v, polish_s, tic)
@@ -312,9 +312,12 @@ class StiffnessOptimizer:
     def _polish(self, best: Attempt | None, attempts: list[Attempt]):
         """Polish the rejected max-PL candidates of higher PL than ``best`` (``StiffnessOptions.polish_starts``).
 
-        Returns ``((seed, orbit, verification, seconds) or None, note)``: the polish of largest PL
-        that was accepted and beats ``best``, with the candidate it started from and the wall
-        time of all polishes; ``note`` says what each polish gave.
+        A candidate polished before (its ``Attempt.polish``) is not polished again.
+
+        Returns ``((seed, orbit, verification, seconds) or None, note, attempts)``: the polish of
+        largest PL that beats ``best``, with the candidate it started from and the wall time of
+        the polishes run; ``note`` says what each polish gave; ``attempts`` a new list with each
+        seed replaced by its record holding the polish.
         """
         n = self.options.polish_starts
         limit = best.result.PL if best is not None else -math.inf
@@ -322,27 +325,32 @@ class StiffnessOptimizer:
         for a in self._ranked("max_PL", attempts):
             if len(seeds) >= n or not a.result.PL > limit:
                 break
-            if a.verification is None or a.verification.accepted or any(self._same(a, b, "PL") for b in seeds):
-                continue
-            seeds.append(a)
+            # every candidate ranked above the accepted one was verified (and rejected) by _pick
+            if not a.verification.accepted and not any(self._same(a, b, "PL") for b in seeds):
+                seeds.append(a)
         if not seeds:
-            return None, ""
+            return None, "", attempts
         tic = time.perf_counter()
-        outs = self._side.run([(StartSolvers.polish, ("max_PL", a.result)) for a in seeds])
+        todo = [a for a in seeds if a.polish is None]
+        outs = iter(self._side.run([(StartSolvers.polish, ("max_PL", a.result)) for a in todo]))
+        polished = {id(a): (a if a.polish is not None else replace(a, polish=tuple(next(outs)))) for a in seeds}
         wall = time.perf_counter() - tic
+        attempts = [polished.get(id(a), a) for a in attempts]
+        seeds = [polished[id(a)] for a in seeds]
         good, notes = [], []
-        for a, (pr, v, why) in zip(seeds, outs):
-            if pr is not None and v is not None and v.accepted and pr.PL > limit:
+        for a in seeds:
+            pr, v, why = a.polish  # an orbit comes back only when it counts
+            if pr is not None and pr.PL > limit:
                 good.append((a, pr, v))
                 notes.append(f"from '{a.start}': PL {pr.PL:.6g}, L {pr.L:.6g}")
-            elif pr is not None and v is not None and v.accepted:
+            elif pr is not None:
                 notes.append(f"from '{a.start}': PL {pr.PL:.6g} <= the accepted {limit:.6g}")
             else:
                 notes.append(f"from '{a.start}': {why}")
         if not good:
-            return None, "; ".join(notes)
+            return None, "; ".join(notes), attempts
         seed, pr, v = max(good, key=lambda g: g[1].PL)
-        return (seed, pr, v, wall), "; ".join(note for a, note in zip(seeds, notes) if a is not seed)
+        return (seed, pr, v, wall), "; ".join(note for a, note in zip(seeds, notes) if a is not seed), attempts
 
     def _feasible(self, objective: str, a: Attempt) -> bool:
         return a.success and (objective == "max_L" or a.result.L >= self.min_lift - LIFT_SLACK)

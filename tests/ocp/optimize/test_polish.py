@@ -168,3 +168,45 @@ def test_the_bisection_toward_the_candidate_stops_at_the_last_point_that_counts(
     r, v = checks._bisected(np.zeros(1), np.ones(1), lambda u: {"s": float(u[0])})
     assert len(seen) == POLISH_BISECTIONS
     assert v.accepted and 0.6 - 1 / 64 <= r.s <= 0.6
+
+
+def test_a_candidate_polished_once_is_not_polished_again():
+    # the optimizer's choice of seeds and its memory of their polishes, on fake records: the
+    # backward pass of optimize_category meets the same rejected candidates again
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from ocp.optimize.solvers import Attempt
+    from ocp.optimize.stiffness import StiffnessOptimizer
+    from ocp.periodic.problem import PeriodicResult
+    from ocp.verification import Verification
+
+    calls = []
+
+    class Side:
+        def run(self, jobs):
+            calls.extend(jobs)
+            return [(PeriodicResult(status="ok", success=True, params={}, PL=0.36, L=1.0), Verification(True, "accepted"),
+                     "") for _ in jobs]
+
+    opt = StiffnessOptimizer.__new__(StiffnessOptimizer)
+    opt.options = StiffnessOptions(polish_starts=2)
+    opt.template = SimpleNamespace(free=("k_s", "k_r"), min_lift=1.0)
+    opt._side = Side()
+
+    def attempt(name, PL, k_s, ok):
+        r = PeriodicResult(status="ok", success=True, params=dict(k_s=k_s, k_r=10.0, k_d=5e4, C_in=21.0), PL=PL, L=1.0)
+        return Attempt(name, "max_PL", r, verification=Verification(ok, "accepted" if ok else "rejected: unstable"))
+
+    best = attempt("best", 0.30, 20.0, True)
+    attempts = [attempt("a", 0.40, 50.0, False), attempt("b", 0.38, 60.0, False), attempt("twin of a", 0.40, 50.0, False),
+                attempt("c", 0.35, 70.0, False), best]
+    found, note, after = opt._polish(best, attempts)
+    assert len(calls) == 2  # the two best distinct rejected candidates; a's twin and the third not polished
+    seed, orbit, v, _ = found
+    assert seed.start == "a" and orbit.PL == 0.36 and v.accepted
+    assert [a.polish is not None for a in after] == [True, True, False, False, False]
+    assert attempts[0].polish is None  # the given records are not changed
+    again, _, _ = opt._polish(best, after)  # the same candidates met again: nothing is run
+    assert len(calls) == 2 and again[1] is orbit
+    assert opt._polish(replace(best, result=replace(best.result, PL=0.5)), after)[0] is None  # none above the best
