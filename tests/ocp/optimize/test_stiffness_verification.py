@@ -118,7 +118,9 @@ def test_unstable_best_start_is_rejected_and_a_verified_optimum_reported():
     assert any(r["PL"] > res.PL for r in rejected if r["objective"] == "max_PL")  # a better one was turned down
     assert res.max_floquet_modulus <= 1 - opt.options.verification.stability_margin
     assert res.L_transient == pytest.approx(res.L, rel=0.01) and res.PL_transient == pytest.approx(res.PL, rel=0.01)
-    assert res.L >= 1 - 1e-6 and res.extra["lift_active"]
+    # an NLP optimum on its lift bound, or a polish beside the planted candidate: the best wingbeat
+    # reached from rest there, which stops on the bound to the RK4 transient's accuracy
+    assert res.L >= 1 - 1e-6 and (res.extra["lift_active"] or (res.extra.get("polished") and res.L <= 1.002))
     assert "rejected by the checks" in res.message
     # verifying the planted candidate and the winner is checking time, not optimizing time
     assert res.extra["check_s"] > 0 and res.extra["optimize_s"] > 0
