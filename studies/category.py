@@ -458,7 +458,7 @@ def summary_text(s: dict) -> str:
 
 
 BRANCH_COLUMNS = ("branch", "point", "C_in", "k_s", "k_r", "k_d", "PL", "L", "lift_active", "active_bounds",
-                  "active_set", "changes", "max_floquet_modulus", "verified", "verdict", "ipopt_solves", "step",
+                  "active_set", "changes", "max_floquet_modulus", "verified", "verdict", "found", "ipopt_solves", "step",
                   "seed", "target", "selected", "end")
 """Columns of branches.csv (``--strategy continuation``), in order."""
 

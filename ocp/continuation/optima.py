@@ -420,7 +420,7 @@ class OptimumBranch:
     def rows(self) -> list[dict]:
         """One dict per point (``branches.csv``): branch, point, C_in, stiffnesses, PL, L,
         lift_active, active_bounds and active_set (";"-joined), changes, max_floquet_modulus,
-        verified, verdict, ipopt_solves, step, seed, target, end (the end of the side this point closes)."""
+        verified, verdict, found (:class:`Found`'s value), ipopt_solves, step, seed, target, end (the end of the side this point closes)."""
         rows = []
         first, last = 0, len(self.points) - 1
         for i, p in enumerate(self.points):
@@ -430,7 +430,7 @@ class OptimumBranch:
                              active_set="; ".join(str(c) for c in p.active),
                              changes="; ".join(str(c) for c in p.changes),
                              max_floquet_modulus=p.max_floquet_modulus, verified=p.verified, verdict=p.verdict,
-                             ipopt_solves=p.ipopt_solves, step=p.step, seed=p.seed, target=p.target,
+                             found=p.found.value, ipopt_solves=p.ipopt_solves, step=p.step, seed=p.seed, target=p.target,
                              end="; ".join(str(e) for e in ends)))
         return rows
 
