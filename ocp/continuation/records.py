@@ -44,6 +44,13 @@ class _Multiplied:
         """Multipliers outside the unit circle (by more than :data:`CIRCLE_TOL`)."""
         return count_outside(self.multipliers)
 
+    def spectrum_columns(self) -> dict:
+        """The CSV columns of the multipliers' moduli (``mu_abs_1`` ...) and of the test
+        functions (``test_<name>``), for the record's ``row``."""
+        d = {f"mu_abs_{i}": float(abs(mu)) for i, mu in enumerate(self.multipliers, start=1)}
+        d.update({f"test_{k}": float(v) for k, v in self.tests.items()})
+        return d
+
 
 @dataclass(frozen=True)
 class BranchPoint(_Multiplied):
@@ -110,10 +117,7 @@ class BranchPoint(_Multiplied):
         d = {"point": self.index, name: self.parameter, "arclength": self.arclength,
              "max_modulus": self.max_modulus, "n_unstable": self.n_unstable, "stable": self.stable,
              "label": self.label}
-        for i, mu in enumerate(self.multipliers, start=1):
-            d[f"mu_abs_{i}"] = float(abs(mu))
-        for k, v in self.tests.items():
-            d[f"test_{k}"] = float(v)
+        d.update(self.spectrum_columns())
         d.update(tangent_parameter=self.tangent_parameter, residual=self.residual,
                  iterations=self.iterations, step=self.step)
         d.update(self.measures)
@@ -391,10 +395,7 @@ class CurvePoint(_Multiplied):
              "critical_re": float(np.real(self.critical)), "critical_im": float(np.imag(self.critical)),
              "critical_abs": float(abs(self.critical)), "max_modulus": self.max_modulus,
              "n_unstable": self.n_unstable, "n_unstable_other": self.n_unstable_other}
-        for i, mu in enumerate(self.multipliers, start=1):
-            d[f"mu_abs_{i}"] = float(abs(mu))
-        for k, v in self.tests.items():
-            d[f"test_{k}"] = float(v)
+        d.update(self.spectrum_columns())
         d.update({f"tangent_{names[0]}": self.tangent[0], f"tangent_{names[1]}": self.tangent[1],
                   "residual": self.residual, "iterations": self.iterations, "step": self.step})
         d.update(self.measures)

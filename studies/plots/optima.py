@@ -16,14 +16,15 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from studies.atomic import save_figure
+from studies.measurements import as_flag
 
 _LOG_RATIO = 10.0
 """The k_d panel is logarithmic only when its values span more than this factor."""
 
 
 def _flag(values) -> np.ndarray:
-    """A boolean column, also when read back from a CSV as text."""
-    return np.asarray([str(v).lower() in ("true", "1", "1.0") for v in values], bool)
+    """A boolean column, also when read back from a CSV as text (unknown reads as False)."""
+    return np.asarray([as_flag(v) is True for v in values], bool)
 
 
 def figure_branches(frame: pd.DataFrame, crossings, path: Path, min_lift: float = 1.0, title: str = ""):
