@@ -12,9 +12,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 from ocp.analysis import Analysis
-from ocp.simulate.shooting import ShootingOptions
+from ocp.simulate.shooting import ShootingOptions, SimulationResult
+
+if TYPE_CHECKING:  # ocp.periodic imports this module
+    from ocp.periodic.floquet import FloquetResult
 
 
 REFINE_TOL = 1e-6
@@ -105,8 +109,8 @@ class Verification:
     accepted: bool
     verdict: str
     residual: float = math.nan
-    floquet: object = None
-    transient: object = None
+    floquet: FloquetResult | None = None
+    transient: SimulationResult | None = None
 
 
 def judge(L: float, PL: float, residual: float, floquet, transient, stability_margin: float,

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dynamics import Conventions, build_model, insects
+from dynamics import Conventions, Model, build_model, insects
 from ocp.analysis import Analysis, with_analysis
 from ocp.fourier import TABLE_IV_ROWS, wrap_deg
 from ocp.interrupt import deferred_interrupt
@@ -235,7 +235,7 @@ class ReadingRun:
     label: str
     conventions: Conventions
     analysis: Analysis
-    model: object
+    model: Model
     table_ii: pd.DataFrame
     kinematics: pd.DataFrame
     cycles: pd.DataFrame | None

@@ -35,6 +35,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -51,6 +52,9 @@ from studies.regions import classify_regions, region_shares
 from . import paper
 from .measurements import (CategoryMeasures, CycleMeasures, MapStatistics, Measurements, OptimumMeasures,
                            TableIIMeasures, TransientMeasures, flatten)
+
+if TYPE_CHECKING:  # the optimizer is imported only where an optimization runs
+    from ocp.optimize.options import StiffnessOptions
 
 EXTRA_FLIPS = (("smoothing", 0.0),)
 """Numerical devices flipped beside the discrete choices: smoothing 0 is the exact non-smooth model."""
@@ -76,14 +80,14 @@ class Choice:
     ----------
     name : str
         The flipped field of ``conventions`` or ``analysis`` ("default" for none).
-    value : object
+    value : str, int, float or None
         Its value (None for the default).
     conventions : Conventions
     analysis : ocp.analysis.Analysis
     """
 
     name: str
-    value: object
+    value: str | int | float | None
     conventions: Conventions
     analysis: Analysis = field(default_factory=Analysis)
 
@@ -452,7 +456,7 @@ class MeasureOptions:
     cycle_mesh: Collocation | None = Collocation(n_intervals=20, degree=4)
     map_k_r: tuple = (2.0, 8.0, 14.0, 20.0)
     map_k_d: tuple = (30.0, 230.0, 630.0, 1410.0, 2010.0)
-    stiffness: object = None
+    stiffness: StiffnessOptions | None = None
     c_in_B: tuple = (17.0, 21.0, 25.0)
     c_in_A: tuple = (21.0,)
     min_lift: float = 0.08

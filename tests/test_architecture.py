@@ -6,7 +6,13 @@ inside a function, is collected: ``import x``, ``from x import y``, relative imp
 against the module's package, and ``importlib.import_module`` / ``__import__`` calls whose
 name starts with a literal. ``dynamics`` may import neither ``ocp``, ``studies``,
 ``benchmarks`` nor ``tests``; ``ocp`` neither ``studies``, ``benchmarks`` nor ``tests``.
+
+The modules of ``ocp/`` and ``studies/`` are also held to two rules of their records (issue 23):
+no class-level field annotated ``object`` (a record says what it holds), and no decision on a
+status prefix (``.startswith("ok")``, ``("failed")``, ``("infeasible")``: ``ocp.status.Status.parse``
+reads the kind).
 """
+import ast
 from pathlib import Path
 
 import pytest
@@ -73,3 +79,70 @@ def test_every_layer_has_modules_to_check():
 @pytest.mark.parametrize("layer", sorted(FORBIDDEN))
 def test_no_layer_imports_a_layer_above_it(layer):
     assert upward_imports(layer) == []
+
+
+TYPED_LAYERS = ("ocp", "studies")
+"""The layers whose records must be typed and whose code must not read status prefixes."""
+STATUS_WORDS = ("ok", "failed", "infeasible")
+"""Status kinds whose text prefix must not be tested (``ocp.status.Status.parse`` reads them)."""
+
+
+def _is_object(annotation) -> bool:
+    return (isinstance(annotation, ast.Name) and annotation.id == "object") or \
+        (isinstance(annotation, ast.Constant) and annotation.value == "object")
+
+
+def _status_prefix(call) -> bool:
+    """``call`` is ``<x>.startswith(...)`` with a status word (or a tuple holding one) as its prefix."""
+    if not (isinstance(call.func, ast.Attribute) and call.func.attr == "startswith" and call.args):
+        return False
+    arg = call.args[0]
+    texts = arg.elts if isinstance(arg, ast.Tuple) else [arg]
+    return any(isinstance(t, ast.Constant) and isinstance(t.value, str) and t.value.startswith(STATUS_WORDS)
+               for t in texts)
+
+
+def untyped_or_prefix_reads(source: str, where: str) -> list[str]:
+    """``"where:line ..."`` for every class-level field annotated ``object`` (the bare name or the
+    string) and every ``.startswith`` of a status word in ``source``."""
+    bad = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ClassDef):
+            bad += [f"{where}:{stmt.lineno} {node.name}.{ast.unparse(stmt.target)}: object"
+                    for stmt in node.body if isinstance(stmt, ast.AnnAssign) and _is_object(stmt.annotation)]
+        elif isinstance(node, ast.Call) and _status_prefix(node):
+            bad.append(f"{where}:{node.lineno} {ast.unparse(node)}: decide on ocp.status.Status, not a prefix")
+    return sorted(bad, key=lambda b: (b.split(":")[0], int(b.split(":")[1].split()[0])))
+
+
+def test_the_record_rules_find_what_they_forbid():
+    src = ("from dataclasses import dataclass\n"
+           "@dataclass\n"
+           "class R:\n"
+           "    a: object\n"
+           "    b: 'object' = None\n"
+           "    c: object | None = None\n"  # a union names what else it is: not the bare name
+           "    d: int = 0\n"
+           "    class Inner:\n"
+           "        e: object = 1\n"
+           "    def f(self, s):\n"
+           "        x: object = s\n"  # a local, not a field
+           "        return s.startswith('ok') or s.startswith(('failed', 'x')) or s.startswith('infeasible:')\n"
+           "def g(s):\n"
+           "    return s.startswith('identifiable') or s.startswith(('a', 'b'))\n")
+    assert untyped_or_prefix_reads(src, "m.py") == [
+        "m.py:4 R.a: object", "m.py:5 R.b: object", "m.py:9 Inner.e: object",
+        "m.py:12 s.startswith('ok'): decide on ocp.status.Status, not a prefix",
+        "m.py:12 s.startswith(('failed', 'x')): decide on ocp.status.Status, not a prefix",
+        "m.py:12 s.startswith('infeasible:'): decide on ocp.status.Status, not a prefix"]
+    assert untyped_or_prefix_reads("class S:\n    a: float = 0.0\n", "m.py") == []
+
+
+@pytest.mark.parametrize("layer", TYPED_LAYERS)
+def test_records_are_typed_and_no_status_prefix_is_read(layer):
+    modules = package_modules(ROOT / layer, layer)
+    assert len(modules) > 5  # an empty walk would check nothing
+    bad = []
+    for _, path, _ in modules:
+        bad += untyped_or_prefix_reads(path.read_text(), str(path.relative_to(ROOT)))
+    assert bad == []

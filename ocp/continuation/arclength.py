@@ -30,11 +30,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from ocp.interrupt import reraise_interrupt
 from ocp.status import Outcome, Status
+
+if TYPE_CHECKING:  # the systems' evaluation records only: those modules import this one
+    from ocp.continuation.curves import CurveData
+    from ocp.continuation.periodic import Shooting
 
 PREDICTORS = ("tangent", "secant")
 CORRECTOR_LIMIT = 2.0
@@ -53,14 +58,24 @@ class Evaluation:
     F : ndarray (n,)
     F_u : ndarray (n, n)
     F_lam : ndarray (n,)
-    extra : object
-        Whatever else the system computed there (the periodic system: the full monodromy).
+    extra : ndarray, Shooting, CurveData or None
+        Whatever else the system computed there: the periodic system's full monodromy (an
+        ndarray (n, n), or a :class:`ocp.continuation.periodic.Shooting` with multiple shooting),
+        a curve system's :class:`ocp.continuation.curves.CurveData`.
     """
 
     F: np.ndarray
     F_u: np.ndarray
     F_lam: np.ndarray
-    extra: object = None
+    extra: np.ndarray | Shooting | CurveData | None = None
+
+
+class System(Protocol):
+    """What :class:`Arclength` continues: a residual and its Jacobians at ``(u, lam)``
+    (:class:`ocp.continuation.periodic.PeriodicOrbitSystem`, :class:`ocp.continuation.curves.CurveSystem`)."""
+
+    def evaluate(self, u: np.ndarray, lam: float) -> Evaluation:
+        """The :class:`Evaluation` at ``(u, lam)``; raises RuntimeError where it cannot be evaluated."""
 
 
 @dataclass(frozen=True)
@@ -191,12 +206,12 @@ class Arclength:
 
     Parameters
     ----------
-    system : object
+    system : System
         ``evaluate(u, lam) -> Evaluation``.
     options : ArclengthOptions, optional
     """
 
-    def __init__(self, system, options: ArclengthOptions | None = None):
+    def __init__(self, system: System, options: ArclengthOptions | None = None):
         self.system = system
         self.options = options or ArclengthOptions()
         self.evaluations = 0

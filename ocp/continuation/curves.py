@@ -125,15 +125,15 @@ class CurveData:
         ``g`` there, unscaled (``Reference.scale`` aside).
     reference : Reference
         The reference ``g`` was computed with (bordered vectors, or the torus pair).
-    parts : object
+    parts : _Parts or None
         The integration itself (its intervals' transition matrices), reused by :meth:`CurveSystem.fresh`.
     """
 
     monodromy: np.ndarray
     critical_matrix: np.ndarray
     test: float
-    reference: object
-    parts: object = None
+    reference: Reference
+    parts: _Parts | None = None
 
 
 def _bordered(A, b, c):
@@ -582,7 +582,7 @@ class _Node:
     """An accepted point of a run, with the reference and gradient of ``g`` computed there."""
 
     point: ArcPoint
-    reference: object
+    reference: Reference
     gradient: np.ndarray
     label: str = ""
     uid: int = -1

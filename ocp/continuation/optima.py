@@ -53,6 +53,7 @@ import enum
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -195,7 +196,7 @@ class Candidate:
         polish, a wingbeat beside a rejected KKT point, ``StiffnessOptions.polish_starts``).
     polished : bool
         It is such a polish: :func:`follow` follows it by polish steps (``stepper.polish``).
-    payload : object
+    payload : Any
         The stepper's own record (an ``OptimumResult`` for :class:`CollocationStepper`): the
         warm start of the next step, the row of a study. Not compared.
     """
@@ -211,7 +212,8 @@ class Candidate:
     ipopt_solves: int = 0
     followable: bool = True
     polished: bool = False
-    payload: object = field(default=None, compare=False, repr=False)
+    # Any: the stepper's own record, passed through untouched (None: it has none)
+    payload: Any = field(default=None, compare=False, repr=False)
 
 
 class Found(enum.Enum):
@@ -279,8 +281,8 @@ class OptimumPoint:
         An NLP optimum or a polish (the seed: what its multi-start reported). A polish's active
         set is that of its CVODES orbit: the search's constraints hold on the RK4 transient, so
         a binding one may read as inactive there.
-    payload : object
-        The stepper's record (not compared).
+    payload : Any
+        The stepper's record, its candidate's ``payload`` (not compared).
     """
 
     C_in: float
@@ -299,7 +301,8 @@ class OptimumPoint:
     target: bool = False
     changes: tuple = ()
     found: Found = Found.NLP
-    payload: object = field(default=None, compare=False, repr=False)
+    # Any: the stepper's own record, passed through untouched (None: it has none)
+    payload: Any = field(default=None, compare=False, repr=False)
 
     @property
     def polished(self) -> bool:
@@ -599,7 +602,7 @@ def follow(stepper, seed: Candidate, targets, options: OptimaOptions | None = No
 
     Parameters
     ----------
-    stepper : object
+    stepper : CollocationStepper, or any object with the methods it uses
         ``step(C_in, start: OptimumPoint) -> Candidate``: one warm-started solve from ``start``,
         verified; optionally ``polish(C_in, origin, near) -> Candidate``, which follows a
         polished seed (see the module docstring).
@@ -779,7 +782,7 @@ def follow_category(stepper, c_ins, cases=None, options: OptimaOptions | None = 
 
     Parameters
     ----------
-    stepper : object
+    stepper : CollocationStepper, or any object with the methods it uses
         ``seed(C_in, case, previous) -> Candidate`` (``previous``: payloads of verified points at other
         C_in, continuation starts of the multi-start), ``step(C_in, start) -> Candidate``,
         optionally ``polish(C_in, origin, near) -> Candidate`` (:func:`follow`), ``finish(rows) -> rows``.

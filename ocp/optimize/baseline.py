@@ -68,7 +68,7 @@ import numpy as np
 from dynamics.equations import PARAM_NAMES
 
 from ocp.interrupt import interruptible
-from ocp.optimize.problem import OptimumResult, StiffnessProblem
+from ocp.optimize.problem import GANelderMeadDetails, OptimumResult, StiffnessProblem
 from ocp.parallel.workers import SideBySide
 from ocp.periodic.problem import describe_transcription, shooting_solver
 from ocp.simulate.shooting import ShootingOptions, Simulator
@@ -500,10 +500,10 @@ def optimize_ga_nm(problem: StiffnessProblem, options: GANelderMeadOptions | Non
                           starts=f"ga {options.population}x{options.generations} (seed {options.seed}) + nm")
     res.message = (f"{evals.n} evaluations ({n_ga} GA, {evals.n - n_ga} Nelder-Mead, {evals.n_failed} failed); "
                    f"Nelder-Mead: {nm_message}")
-    res.extra = dict(ga_best=evaluation_dict(ga_best, problem), best=evaluation_dict(best, problem),
-                     n_ga_evaluations=n_ga, n_nm_evaluations=evals.n - n_ga, n_failed=evals.n_failed,
-                     nm_message=nm_message, nm_iterations=nm_nit, options=options.as_dict(),
-                     amplitude_bound=amplitude_bound)
+    res.extra = GANelderMeadDetails(ga_best=evaluation_dict(ga_best, problem), best=evaluation_dict(best, problem),
+                                    n_ga_evaluations=n_ga, n_nm_evaluations=evals.n - n_ga, n_failed=evals.n_failed,
+                                    nm_message=nm_message, nm_iterations=nm_nit, options=options.as_dict(),
+                                    amplitude_bound=amplitude_bound)
     return verify_reported(res, problem.full_params(best.values), objective, options, tic)
 
 

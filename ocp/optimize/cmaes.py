@@ -63,7 +63,7 @@ from ocp.interrupt import interruptible
 from ocp.optimize.baseline import (Evaluations, GANelderMeadOptions, Measurement, TransientObjective, UnitBox,
                                    evaluation_dict, reported_result, verify_reported)
 from ocp.optimize.options import StiffnessOptions, check_first_start
-from ocp.optimize.problem import OptimumResult, StiffnessProblem
+from ocp.optimize.problem import CMAESDetails, OptimumResult, StiffnessProblem
 from ocp.simulate.rk4 import SweepOptions
 from ocp.verification import VerificationOptions
 
@@ -351,8 +351,8 @@ def optimize_cmaes(problem: StiffnessProblem, options: CMAESOptions | None = Non
                                  + (f", {len(stops) - 1} restart(s)" if len(stops) > 1 else ""))
     fallback = f", {sweep.n_fallback} rerun by CVODES after RK4 failed" if sweep is not None else ""
     res.message = f"{evals.n} evaluations ({evals.n_failed} failed{fallback}); " + "; ".join(stops)
-    res.extra = dict(best=evaluation_dict(best, problem), n_failed=evals.n_failed, options=options.as_dict(),
-                     amplitude_bound=amplitude_bound)
+    res.extra = CMAESDetails(best=evaluation_dict(best, problem), n_failed=evals.n_failed, options=options.as_dict(),
+                             amplitude_bound=amplitude_bound)
     # verified as the GA's optimum is (the CVODES transient, its orbit by shooting, Floquet); the
     # verification's CVODES transient, not the RK4 one, is reported as the transient
     return verify_reported(res, problem.full_params(best.values), sweep.cvodes if sweep is not None else objective,

@@ -15,10 +15,18 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from dynamics.equations import PARAM_NAMES
+
+if TYPE_CHECKING:  # the details' field types only: these modules import this one
+    from ocp.optimize.solvers import Attempt
+    from ocp.periodic.floquet import FloquetResult
+    from ocp.periodic.problem import PeriodicResult
+    from ocp.simulate.shooting import SimulationResult
+    from ocp.verification import Verification
 
 CATEGORIES = ("A", "B")
 OPTIMA_COLUMNS = ("case", "C_in", "k_s", "k_r", "k_d", "PL", "L", "stroke_amp_deg", "rotation_amp_deg",
@@ -111,15 +119,86 @@ _UNSET = _Unset.UNSET
 
 @dataclass
 class OptimumDetails:
-    """What a method found beyond the :class:`OptimumResult` row, by name.
+    """What a method found beyond the :class:`OptimumResult` row, by name: the fields every
+    method fills, and the mapping interface of every method's details.
 
-    A field that was never set reads as absent: ``details["x"]`` raises KeyError and
-    ``details.get("x", default)`` gives the default, as for a dict. A name that is not a field
-    raises KeyError everywhere (``get`` and ``in`` included), so a misspelt key fails where it
-    is written instead of reading as "not there". Times in s.
+    Each method has its own subclass (:class:`CollocationDetails`, :class:`GANelderMeadDetails`,
+    :class:`CMAESDetails`), its fields annotated with their real types. Every field defaults to
+    the marker ``_UNSET`` (whatever its annotation): a field never set reads as absent, so
+    ``details["x"]`` raises KeyError and ``details.get("x", default)`` gives the default, as
+    for a dict. Writing (``details["x"] = v``, ``update``, a mapping given to
+    :class:`OptimumResult`) accepts only this class's fields: any other name raises KeyError,
+    so a misspelt key, or another method's, fails where it is written (the constructor raises
+    TypeError, Python's own). Reading (``[]``, ``get``, ``in``) a field of another method's
+    details reads as absent, so code reading results of several methods asks one question of
+    all; a name that is no method's field raises KeyError there too. Times in s.
 
-    Attributes (collocation: :mod:`ocp.optimize.stiffness`)
-    ----------------------------------------------
+    Attributes
+    ----------
+    optimize_s, check_s : float
+        Time finding the optimum; verifying it (and, for collocation, refining it).
+    """
+
+    METHOD: ClassVar[str | None] = None
+    """The ``OptimumResult.method`` these details belong to (None: no method's)."""
+
+    optimize_s: float = _UNSET
+    check_s: float = _UNSET
+
+    @classmethod
+    def names(cls) -> tuple:
+        """This class's field names, in order."""
+        return tuple(f.name for f in fields(cls))
+
+    def _name(self, key: str, write: bool = False) -> str:
+        if key in self.names() or (not write and key in known_detail_names()):
+            return key
+        why = "another method's field" if key in known_detail_names() else "misspelt?"
+        raise KeyError(f"{type(self).__name__} has no field {key!r} ({why}); fields: {', '.join(self.names())}")
+
+    def _value(self, key: str):
+        key = self._name(key)
+        return getattr(self, key) if key in self.names() else _UNSET  # another method's: not set here
+
+    def __getitem__(self, key: str):
+        value = self._value(key)
+        if value is _UNSET:
+            raise KeyError(key)
+        return value
+
+    def __setitem__(self, key: str, value) -> None:
+        setattr(self, self._name(key, write=True), value)
+
+    def __contains__(self, key: str) -> bool:
+        return self._value(key) is not _UNSET
+
+    def get(self, key: str, default=None):
+        value = self._value(key)
+        return default if value is _UNSET else value
+
+    def update(self, other=(), **changes) -> None:
+        for key, value in {**dict(other), **changes}.items():
+            self[key] = value
+
+    def keys(self) -> list:
+        return [n for n in self.names() if getattr(self, n) is not _UNSET]
+
+    def reported_orbit(self) -> PeriodicResult | None:
+        """The orbit the result reports (:meth:`OptimumResult.confirm_ok` holds it to the model's
+        range), or None: none for these details."""
+        return None
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(self.keys())})"
+
+
+@dataclass(repr=False)
+class CollocationDetails(OptimumDetails):
+    """The details of the collocation optimizer (:mod:`ocp.optimize.stiffness`): the fields
+    of :class:`OptimumDetails` and these.
+
+    Attributes
+    ----------
     periodic : PeriodicResult
         The collocation orbit of the winning start.
     attempts : list of Attempt
@@ -131,15 +210,15 @@ class OptimumDetails:
     ipopt_status, iterations, best_start, amplitude_constraints : str, int, str, str
         Of the winning start.
     rejected : list of dict
-        Every candidate turned down by the checks: objective, start, L, PL, why.
+        Every candidate turned down by the checks: objective, start, L, PL, params, why.
     mesh : str
         The transcription of the reported orbit.
     refined : bool
         The reported orbit is the CVODES-shooting refinement of the collocation one.
     scan_scheme : str
         Integrator of the coarse scan.
-    optimize_s, check_s, refine_s : float
-        Time finding the optimum; verifying and refining it; of which refining.
+    refine_s : float
+        Of ``check_s``, the time refining.
     verification : Verification
         The accepted candidate's checks (Floquet multipliers, the transient from rest).
     periodicity_residual : float
@@ -150,7 +229,8 @@ class OptimumDetails:
     fourier : dict
         Table IV column of the reported wingbeat (``ocp.fourier.fourier_table``).
     collocation : dict
-        PL, L and stiffnesses of the collocation optimum when a refinement replaced it.
+        PL, L, stiffnesses, residual and orbit of the collocation optimum when a refinement
+        replaced it.
     refined_periodic : PeriodicResult
         The shooting orbit reported after refinement.
     refine_trust : str
@@ -162,98 +242,122 @@ class OptimumDetails:
         Largest attainable L at this C_in and its orbit (where computed).
     backward_iterations : int
         Ipopt iterations of the backward continuation pass that replaced this result.
+    """
 
-    Attributes (GA + Nelder-Mead: :mod:`ocp.optimize.baseline`)
-    ---------------------------------------------------
-    ga_best, best : dict
-        The GA's best and the final point (stiffnesses, L, PL).
-    n_ga_evaluations, n_nm_evaluations, n_failed : int
-        Transients evaluated by each phase, and how many failed.
-    nm_message : str
-    nm_iterations : int
+    METHOD: ClassVar[str | None] = "collocation"
+
+    periodic: PeriodicResult = _UNSET
+    attempts: list[Attempt] = _UNSET
+    objective: str = _UNSET
+    lift_active: bool = _UNSET
+    ipopt_status: str = _UNSET
+    iterations: int = _UNSET
+    best_start: str = _UNSET
+    amplitude_constraints: str = _UNSET
+    rejected: list[dict] = _UNSET
+    mesh: str = _UNSET
+    refined: bool = _UNSET
+    scan_scheme: str = _UNSET
+    refine_s: float = _UNSET
+    verification: Verification = _UNSET
+    periodicity_residual: float = _UNSET
+    floquet: FloquetResult = _UNSET
+    transient: SimulationResult = _UNSET
+    fourier: dict = _UNSET
+    collocation: dict = _UNSET
+    refined_periodic: PeriodicResult = _UNSET
+    refine_trust: str = _UNSET
+    polished: bool = _UNSET
+    polish_s: float = _UNSET
+    max_L: float = _UNSET
+    max_L_result: PeriodicResult = _UNSET
+    backward_iterations: int = _UNSET
+
+    def reported_orbit(self) -> PeriodicResult | None:
+        """The shooting refinement's orbit when refined, else the collocation one (None: neither)."""
+        return self.get("refined_periodic") if self.get("refined") else self.get("periodic")
+
+
+@dataclass(repr=False)
+class SearchDetails(OptimumDetails):
+    """The details a black-box search's result carries (``ocp.optimize.baseline.reported_result``
+    and ``verify_reported``, shared by :class:`GANelderMeadDetails` and :class:`CMAESDetails`):
+    the fields of :class:`OptimumDetails` and these.
+
+    Attributes
+    ----------
+    best : dict
+        The reported point (stiffnesses, L, PL, ...: ``ocp.optimize.baseline.evaluation_dict``).
+    n_failed : int
+        Transients evaluated that failed.
     options : dict
-        The baseline's options.
+        The method's options (``as_dict()``).
     amplitude_bound : float
         The amplitude bound it penalized [rad].
     orbit : dict
-        The Floquet verdict of the periodic orbit through the optimum's transient.
-    orbit_result : PeriodicResult
+        The Floquet verdict of the periodic orbit through the optimum's transient
+        (``ocp.optimize.baseline.check_orbit``, its ``result`` moved to ``orbit_result``), or
+        ``accepted`` None and why it was not assessed.
+    orbit_result : PeriodicResult or None
+        That orbit (None where single shooting found none).
     """
 
-    periodic: object = _UNSET
-    attempts: object = _UNSET
-    objective: object = _UNSET
-    lift_active: object = _UNSET
-    ipopt_status: object = _UNSET
-    iterations: object = _UNSET
-    best_start: object = _UNSET
-    amplitude_constraints: object = _UNSET
-    rejected: object = _UNSET
-    mesh: object = _UNSET
-    refined: object = _UNSET
-    scan_scheme: object = _UNSET
-    optimize_s: object = _UNSET
-    check_s: object = _UNSET
-    refine_s: object = _UNSET
-    verification: object = _UNSET
-    periodicity_residual: object = _UNSET
-    floquet: object = _UNSET
-    transient: object = _UNSET
-    fourier: object = _UNSET
-    collocation: object = _UNSET
-    refined_periodic: object = _UNSET
-    refine_trust: object = _UNSET
-    polished: object = _UNSET
-    polish_s: object = _UNSET
-    max_L: object = _UNSET
-    max_L_result: object = _UNSET
-    backward_iterations: object = _UNSET
-    ga_best: object = _UNSET
-    best: object = _UNSET
-    n_ga_evaluations: object = _UNSET
-    n_nm_evaluations: object = _UNSET
-    n_failed: object = _UNSET
-    nm_message: object = _UNSET
-    nm_iterations: object = _UNSET
-    options: object = _UNSET
-    amplitude_bound: object = _UNSET
-    orbit: object = _UNSET
-    orbit_result: object = _UNSET
+    best: dict = _UNSET
+    n_failed: int = _UNSET
+    options: dict = _UNSET
+    amplitude_bound: float = _UNSET
+    orbit: dict = _UNSET
+    orbit_result: PeriodicResult | None = _UNSET
 
-    @classmethod
-    def names(cls) -> tuple:
-        return tuple(f.name for f in fields(cls))
+    def reported_orbit(self) -> PeriodicResult | None:
+        return self.get("orbit_result")
 
-    def _name(self, key: str) -> str:
-        if key not in self.names():
-            raise KeyError(f"OptimumDetails has no field {key!r} (misspelt?); fields: {', '.join(self.names())}")
-        return key
 
-    def __getitem__(self, key: str):
-        value = getattr(self, self._name(key))
-        if value is _UNSET:
-            raise KeyError(key)
-        return value
+@dataclass(repr=False)
+class GANelderMeadDetails(SearchDetails):
+    """The details of the GA + Nelder-Mead baseline (:mod:`ocp.optimize.baseline`): the fields
+    of :class:`SearchDetails` and these.
 
-    def __setitem__(self, key: str, value) -> None:
-        setattr(self, self._name(key), value)
+    Attributes
+    ----------
+    ga_best : dict
+        The GA's best point (stiffnesses, L, PL, ...), where Nelder-Mead started.
+    n_ga_evaluations, n_nm_evaluations : int
+        Transients evaluated by each phase.
+    nm_message : str
+        Why Nelder-Mead stopped (scipy's message).
+    nm_iterations : int
+    """
 
-    def __contains__(self, key: str) -> bool:
-        return getattr(self, self._name(key)) is not _UNSET
+    METHOD: ClassVar[str | None] = "ga-nm"
 
-    def get(self, key: str, default=None):
-        value = getattr(self, self._name(key))
-        return default if value is _UNSET else value
+    ga_best: dict = _UNSET
+    n_ga_evaluations: int = _UNSET
+    n_nm_evaluations: int = _UNSET
+    nm_message: str = _UNSET
+    nm_iterations: int = _UNSET
 
-    def update(self, other=(), **changes) -> None:
-        for key, value in {**dict(other), **changes}.items():
-            self[key] = value
 
-    def keys(self) -> list:
-        return [n for n in self.names() if getattr(self, n) is not _UNSET]
+@dataclass(repr=False)
+class CMAESDetails(SearchDetails):
+    """The details of the CMA-ES search (:mod:`ocp.optimize.cmaes`): the fields of
+    :class:`SearchDetails`, none of its own (its restarts are told in the result's message)."""
 
-    def __repr__(self) -> str:
-        return f"OptimumDetails({', '.join(self.keys())})"
+    METHOD: ClassVar[str | None] = "cma-es"
+
+
+METHOD_DETAILS = (CollocationDetails, GANelderMeadDetails, CMAESDetails)
+"""The details class of each method (its ``METHOD``, an ``OptimumResult.method``)."""
+
+
+def details_class(method: str) -> type[OptimumDetails]:
+    """The details class of ``method`` (``OptimumDetails`` itself for a method of none)."""
+    return next((c for c in METHOD_DETAILS if c.METHOD == method), OptimumDetails)
+
+
+def known_detail_names() -> frozenset:
+    """Every field name of any method's details: reading one another method has is no misspelling."""
+    return frozenset(n for c in (OptimumDetails, *METHOD_DETAILS) for n in c.names())
 
 
 @dataclass
@@ -264,6 +368,12 @@ class OptimumResult:
     every number it reports is finite and its orbit stays inside the model's range
     (:meth:`confirm_ok`); anything else says what went wrong and the numbers must not be used
     as an optimum. Angles in degrees, PL in s/m.
+
+    ``extra`` is the method's details (``details_class(method)``, e.g. :class:`CollocationDetails`;
+    empty by default). A mapping given instead (to the constructor, ``dataclasses.replace``
+    or ``res.extra = {...}``) becomes the details class of the one it replaces, else of
+    ``method``, a name that is not its field raising KeyError; details of another method's class
+    raise TypeError.
     """
 
     case: str
@@ -288,14 +398,15 @@ class OptimumResult:
     n_evaluations: int = 0
     message: str = ""
     history: list = field(default_factory=list, repr=False)
-    extra: OptimumDetails = field(default_factory=OptimumDetails, repr=False)
-
-    def __post_init__(self):
-        self.extra = self.extra if isinstance(self.extra, OptimumDetails) else as_details(self.extra)
+    extra: OptimumDetails = field(default_factory=dict, repr=False)
 
     def __setattr__(self, name, value):
-        if name == "extra" and not isinstance(value, OptimumDetails):
-            value = as_details(value)
+        if name == "extra":
+            kind = details_class(self.method)
+            if not isinstance(value, OptimumDetails):  # a mapping: the class of the details it replaces
+                value = as_details(value, type(self.__dict__.get("extra", kind())))
+            elif not isinstance(value, kind):
+                raise TypeError(f"a {self.method!r} result holds {kind.__name__}, not {type(value).__name__}")
         object.__setattr__(self, name, value)
 
     @property
@@ -328,8 +439,7 @@ class OptimumResult:
         if not self.success:
             return self
         outcome = finite_outcome(self.reported_numbers())
-        orbit = self.extra.get("refined_periodic") if self.extra.get("refined") else \
-            self.extra.get("periodic", self.extra.get("orbit_result"))
+        orbit = self.extra.reported_orbit()
         t, x = getattr(orbit, "t", None), getattr(orbit, "x", None)
         if outcome.ok and t is not None and x is not None and np.size(x):  # a number not finite is named first
             outcome = motion_outcome(outside_range(np.asarray(t), np.asarray(x)), {},
@@ -345,8 +455,9 @@ class OptimumResult:
         return row
 
 
-def as_details(values) -> OptimumDetails:
-    """An :class:`OptimumDetails` from a mapping of its field names (an unknown name raises KeyError)."""
-    d = OptimumDetails()
+def as_details(values, kind: type[OptimumDetails] = OptimumDetails) -> OptimumDetails:
+    """A ``kind`` (an :class:`OptimumDetails` class) from a mapping of its field names (a name
+    that is not a field of ``kind`` raises KeyError)."""
+    d = kind()
     d.update(values or {})
     return d

@@ -65,7 +65,7 @@ class Start:
 
     objective: str
     params: dict
-    guess: object
+    guess: tuple[np.ndarray, np.ndarray] | PeriodicResult | str
     name: str
 
     def __post_init__(self):

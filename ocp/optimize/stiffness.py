@@ -72,7 +72,7 @@ from ocp.fourier import fourier_table
 from ocp.interrupt import interruptible
 from ocp.optimize.checks import LIFT_SLACK, amplitude_active
 from ocp.optimize.options import StiffnessOptions
-from ocp.optimize.problem import OptimumResult, StiffnessProblem
+from ocp.optimize.problem import CollocationDetails, OptimumResult, StiffnessProblem
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
 from ocp.optimize.starts import Start, Starts
 from ocp.parallel.workers import SideBySide, resolve_workers
@@ -468,8 +468,8 @@ class StiffnessOptimizer:
         return OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
                              status=status, starts=f"0/{len(attempts)}", solve_s=wall,
                              n_evaluations=len(attempts), message=status,
-                             extra=dict(attempts=attempts, optimize_s=wall, check_s=0.0,
-                                        scan_scheme=self.starts.scheme, rejected=_rejected(attempts)))
+                             extra=CollocationDetails(attempts=attempts, optimize_s=wall, check_s=0.0,
+                                                      scan_scheme=self.starts.scheme, rejected=_rejected(attempts)))
 
     def record(self, problem: StiffnessProblem, case: str, attempt: Attempt, attempts, objective: str,
                check: bool = True, *, tic: float | None = None, verify_s: float = 0.0) -> OptimumResult:
@@ -519,10 +519,12 @@ class StiffnessOptimizer:
                             history=[(a.start, a.objective, a.result.status, a.result.L, a.result.PL, a.verdict)
                                      for a in attempts])
         lift_active = objective == "max_PL" and best.L - self.min_lift <= self.options.lift_active_tol
-        res.extra = dict(periodic=best, attempts=attempts, objective=objective, lift_active=lift_active,
-                         ipopt_status=best.solver_status, iterations=best.iterations, best_start=winner.start,
-                         amplitude_constraints=winner.amplitude_constraints, rejected=_rejected(attempts),
-                         mesh=describe_transcription(best.transcription), refined=False)
+        res.extra = CollocationDetails(periodic=best, attempts=attempts, objective=objective,
+                                       lift_active=lift_active, ipopt_status=best.solver_status,
+                                       iterations=best.iterations, best_start=winner.start,
+                                       amplitude_constraints=winner.amplitude_constraints,
+                                       rejected=_rejected(attempts), mesh=describe_transcription(best.transcription),
+                                       refined=False)
         res.message = (f"{objective}: best from start '{winner.start}', Ipopt {best.solver_status} in {best.iterations} "
                        f"iterations; amplitude constraints {winner.amplitude_constraints}")
         n_rej = len(res.extra["rejected"])

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Callable
 
 import casadi as ca
+import numpy as np
 
 
 @dataclass
@@ -22,13 +24,13 @@ class Discretized:
     ----------
     constraints : list of (name, expr, lb, ub)
         Dynamics, continuity, periodicity, event conditions.
-    integrals : (n_quad,)
+    integrals : casadi.MX or casadi.SX, (n_quad,)
         Integral over one wingbeat of the model's quad (lift [N], power [W], aero_power [W]).
-    x0 : (6,)
+    x0 : casadi.MX or casadi.SX, (6,)
         State at the cycle start ``t0``.
-    t0 : expression or float
-        Start time of the cycle [wingbeats].
-    points : (6, M)
+    t0 : casadi.MX, casadi.SX or float
+        Start time of the cycle [wingbeats] (a float where it is not free).
+    points : casadi.MX or casadi.SX, (6, M)
         States at every point where the transcription has them (for pointwise bounds).
     state_blocks : tuple of str
         ``w`` blocks whose rows are the 6 states (simple bounds go on these).
@@ -45,14 +47,14 @@ class Discretized:
     """
 
     constraints: list
-    integrals: object
-    x0: object
-    t0: object
-    points: object
+    integrals: ca.MX | ca.SX
+    x0: ca.MX | ca.SX
+    t0: ca.MX | ca.SX | float
+    points: ca.MX | ca.SX
     state_blocks: tuple
-    guess: object
-    trajectory: object
-    start: object
+    guess: Callable[[Callable[[np.ndarray], np.ndarray], np.ndarray], dict]
+    trajectory: Callable[[dict, np.ndarray], np.ndarray]
+    start: Callable[[dict], float]
     lbx: dict
     ubx: dict
     keep: tuple = ()

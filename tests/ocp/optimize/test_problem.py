@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from ocp.optimize.problem import OPTIMA_COLUMNS, OptimumDetails, OptimumResult, StiffnessProblem, as_details
+from ocp.optimize.problem import (METHOD_DETAILS, OPTIMA_COLUMNS, CMAESDetails, CollocationDetails, GANelderMeadDetails,
+                                  OptimumDetails, OptimumResult, SearchDetails, StiffnessProblem, as_details,
+                                  details_class)
 
 BOUNDS = {"k_s": (10.0, 1000.0), "k_r": (0.0, 4.0), "k_d": (1.0, 100.0)}
 """Bounds of no paper: the problem has none of its own."""
@@ -56,7 +58,7 @@ def test_row_has_the_optima_columns_in_order():
 
 
 def test_details_are_named_and_a_misspelt_name_fails_where_it_is_written():
-    d = OptimumDetails(max_L=1.2)
+    d = CollocationDetails(max_L=1.2)
     assert d["max_L"] == 1.2 and d.get("max_L") == 1.2 and "max_L" in d
     assert "fourier" not in d and d.get("fourier", {}) == {}  # a field never set reads as absent
     with pytest.raises(KeyError):
@@ -66,18 +68,68 @@ def test_details_are_named_and_a_misspelt_name_fails_where_it_is_written():
         with pytest.raises(KeyError, match="no field"):
             misuse()
     d.update(check_s=2.0, lift_active=True)
-    assert d.keys() == ["lift_active", "check_s", "max_L"]
+    assert d.keys() == ["check_s", "lift_active", "max_L"]
+    with pytest.raises(TypeError):
+        CollocationDetails(maxL=1.0)  # the constructor's own refusal
 
 
-def test_a_result_turns_a_mapping_of_details_into_the_typed_details():
-    res = OptimumResult(case="B3", category="B", C_in=21.0, method="ga-nm", status="ok", extra={"max_L": 0.2})
-    assert isinstance(res.extra, OptimumDetails) and res.extra.max_L == 0.2
+def test_each_method_has_its_details_and_another_methods_field_is_not_written():
+    assert details_class("collocation") is CollocationDetails and details_class("ga-nm") is GANelderMeadDetails
+    assert details_class("cma-es") is CMAESDetails and details_class("elsewhere") is OptimumDetails
+    assert issubclass(GANelderMeadDetails, SearchDetails) and issubclass(CMAESDetails, SearchDetails)
+    shared = {"optimize_s", "check_s"}
+    assert set(OptimumDetails.names()) == shared
+    # every field has one owner: the methods' own fields do not overlap
+    own = {c: set(c.names()) - shared for c in METHOD_DETAILS}
+    assert own[CollocationDetails].isdisjoint(own[GANelderMeadDetails] | own[CMAESDetails])
+    assert own[CMAESDetails] == set(SearchDetails.names()) - shared < own[GANelderMeadDetails]
+    ga = GANelderMeadDetails(n_failed=2)
+    # reading another method's field: absent, so code reading every method's rows asks one question
+    assert ga.get("periodic") is None and "lift_active" not in ga and ga.get("max_L", 0.5) == 0.5
+    with pytest.raises(KeyError, match="GANelderMeadDetails has no field 'periodic' \\(another method's field\\)"):
+        ga["periodic"] = 1.0
+    with pytest.raises(KeyError, match="another method's field"):
+        ga.update(fourier={})
+    with pytest.raises(KeyError, match="no field 'perodic' \\(misspelt\\?\\)"):
+        ga.get("perodic")
+    with pytest.raises(TypeError):
+        CollocationDetails(ga_best={})
+    assert repr(ga) == "GANelderMeadDetails(n_failed)"
+
+
+def test_the_methods_details_name_the_methods_results():
+    from ocp.optimize import baseline, cmaes, stiffness
+    assert [c.METHOD for c in METHOD_DETAILS] == [stiffness.METHOD, baseline.METHOD, cmaes.METHOD]
+
+
+def test_a_result_turns_a_mapping_of_details_into_its_methods_details():
+    res = OptimumResult(case="B3", category="B", C_in=21.0, method="ga-nm", status="ok", extra={"n_failed": 2})
+    assert type(res.extra) is GANelderMeadDetails and res.extra.n_failed == 2
     res.extra = dict(orbit={"accepted": None}, optimize_s=1.0)
-    assert isinstance(res.extra, OptimumDetails) and res.extra["optimize_s"] == 1.0 and "max_L" not in res.extra
+    assert type(res.extra) is GANelderMeadDetails and res.extra["optimize_s"] == 1.0 and "n_failed" not in res.extra
+    assert type(OptimumResult(case="B3", category="B", C_in=21.0, method="collocation", status="ok").extra) is \
+        CollocationDetails
     with pytest.raises(KeyError, match="no field 'maxL'"):
-        OptimumResult(case="B3", category="B", C_in=21.0, method="ga-nm", status="ok", extra={"maxL": 0.2})
+        OptimumResult(case="B3", category="B", C_in=21.0, method="collocation", status="ok", extra={"maxL": 0.2})
+    with pytest.raises(KeyError, match="GANelderMeadDetails has no field 'max_L'"):
+        OptimumResult(case="B3", category="B", C_in=21.0, method="ga-nm", status="ok", extra={"max_L": 0.2})
+    with pytest.raises(TypeError, match="'ga-nm' result holds GANelderMeadDetails, not CollocationDetails"):
+        OptimumResult(case="B3", category="B", C_in=21.0, method="ga-nm", status="ok", extra=CollocationDetails())
     with pytest.raises(KeyError, match="no field"):
-        as_details({"nope": 1})
+        as_details({"nope": 1}, CollocationDetails)
+    assert type(as_details({"best": {}}, CMAESDetails)) is CMAESDetails
+
+
+def test_a_mapping_replacing_details_keeps_the_results_class():
+    from dataclasses import replace
+    res = OptimumResult(case="x", category="B", C_in=21.0, method="cma-es", status="ok",
+                        extra=CMAESDetails(n_failed=1))
+    new = replace(res, extra={"best": {"k_s": 1.0}})
+    assert type(new.extra) is CMAESDetails and new.extra["best"] == {"k_s": 1.0} and "n_failed" not in new.extra
+    with pytest.raises(KeyError, match="CMAESDetails has no field 'ga_best'"):
+        res.extra = {"ga_best": {}}
+    copy = replace(res, extra=replace(res.extra))
+    assert type(copy.extra) is CMAESDetails and copy.extra is not res.extra and copy.extra["n_failed"] == 1
 
 
 def test_an_undriven_problem_is_refused_saying_why():
@@ -119,12 +171,17 @@ def test_ok_is_held_to_the_reported_orbit_staying_in_the_models_range():
     refined = _ok(extra={"periodic": SimpleNamespace(t=t, x=x), "refined": True,
                          "refined_periodic": SimpleNamespace(t=t, x=np.zeros((6, 5)))})
     assert refined.confirm_ok().success
+    # a search's reported orbit is the one found through its optimum's transient
+    search = OptimumResult(case="B3", category="B", C_in=21.0, method="ga-nm", status="ok", k_s=40.0, k_r=8.0,
+                           k_d=1000.0, PL=0.3, L=1.0, stroke_amp_deg=70.0, rotation_amp_deg=60.0,
+                           deviation_amp_deg=5.0, extra={"orbit_result": SimpleNamespace(t=t, x=x)})
+    assert search.confirm_ok().status == "failed: the orbit left the model's range: stroke 190 deg"
 
 
 def test_unset_details_stay_unset_through_pickling_and_copying():
     import copy
     import pickle
-    d = OptimumDetails(lift_active=True)
+    d = CollocationDetails(lift_active=True)
     for twin in (pickle.loads(pickle.dumps(d)), copy.deepcopy(d), copy.copy(d)):
         assert "lift_active" in twin and twin["lift_active"] is True
         assert "periodic" not in twin and twin.get("attempts", "none") == "none"
