@@ -14,12 +14,12 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from threadpoolctl import threadpool_limits
 
 from dynamics import Conventions, ModelSpec, insects
 from dynamics.conventions import NAME_OR_NUMBER, READINGS
 from ocp.analysis import Analysis
 from ocp.interrupt import reraise_interrupt
+from ocp.parallel.workers import one_thread
 
 from .records import FINGERPRINT
 
@@ -256,14 +256,16 @@ def run_main(main, argv=None) -> int:
     status :data:`INTERRUPTED`: outputs are written whole or not at all (:func:`studies.atomic.atomic_path`),
     so the folder keeps what was finished before and nothing half done.
 
-    The study runs with single-threaded BLAS (``threadpoolctl``): its linear algebra is small
-    (Fourier fits of 1000 x 21, 6 x 6 monodromies), where a multithreaded BLAS only spins and,
-    on a loaded machine, slows every fit (``docs/performance.md``); the worker processes start
-    single-threaded too (``ocp.parallel.workers.single_threaded_blas_env``).
+    The study runs with single-threaded BLAS (``ocp.parallel.workers.one_thread``: numpy's and
+    CasADi's OpenBLAS, the one Ipopt's MUMPS uses): its linear algebra is small (Fourier fits of
+    1000 x 21, 6 x 6 monodromies), where a multithreaded BLAS only spins and, on a loaded
+    machine, slows every fit (``docs/performance.md``); and a long Ipopt solve factorized with
+    another thread count can end at another local optimum, so a study's answer would depend on
+    the machine's cores. The worker processes run single-threaded too.
     """
     try:
         # an error that escapes after Ctrl-C is the interrupt's
-        with reraise_interrupt(), threadpool_limits(limits=1, user_api="blas"):
+        with reraise_interrupt(), one_thread():
             return main(argv) or 0
     except KeyboardInterrupt:
         print(f"{_prog(main)}: interrupted; the results folder keeps what was finished", file=sys.stderr)

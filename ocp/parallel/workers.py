@@ -6,7 +6,11 @@ is a method call on an object that is expensive to build (its NLPs) and cheap to
 spawned workers, then runs a list of calls at once: while fewer than ``n - 1`` calls are
 in the workers, the next call goes to a worker, otherwise this process runs it itself. The
 results come back in the order of the calls, whoever ran them, so a run does not depend on
-the number of workers (the calls are deterministic).
+the number of workers (the calls are deterministic). Every call runs with one BLAS/OpenMP thread
+(:func:`one_thread`), here and in the workers: the summation order of a multithreaded BLAS
+depends on its thread count, and a long Ipopt solve that MUMPS factorizes with it can end at
+another local optimum (measured: one category B start ended at PL 0.389 with two BLAS threads
+and at 0.266 with one), so a call would otherwise depend on where it ran.
 
 A call is ``(func, args)``: ``func(obj, *args)`` on the object of whichever process runs it,
 ``func`` a picklable callable (a module-level function, or an unbound method such as
@@ -20,6 +24,7 @@ worker dies, the calls it had are run here again and the pool is not used any mo
 from __future__ import annotations
 
 import contextlib
+import glob
 import multiprocessing
 import os
 import threading
@@ -29,6 +34,8 @@ import weakref
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
+
+import threadpoolctl
 
 
 def default_workers() -> int:
@@ -122,12 +129,47 @@ def _hold(parent: int, factory: Callable, args: tuple):
     _HELD.fill(factory(*args))
 
 
+class CasadiOpenBLAS(threadpoolctl.OpenBLASController):
+    """threadpoolctl's OpenBLAS controller for the copy CasADi ships for Ipopt's MUMPS
+    (``libcasadi-tp-openblas``), whose file name threadpoolctl does not know."""
+
+    filename_prefixes = ("libcasadi-tp-openblas",)
+
+
+# once per process (a module is imported once): threadpoolctl then limits CasADi's OpenBLAS too
+threadpoolctl.register(CasadiOpenBLAS)
+
+
+def one_thread():
+    """Context: BLAS (numpy's and CasADi's OpenBLAS) and OpenMP limited to one thread in this
+    process while it is open.
+
+    :class:`SideBySide` runs every call inside it, in this process and in the workers, so that
+    a call's floating-point result does not depend on the process (or the thread count its
+    environment gave it) that ran it. CasADi's OpenBLAS is loaded with its Ipopt plugin; where
+    CasADi ships it and it is not loaded yet, the plugin is loaded first, so that a call that
+    builds its first Ipopt solver is limited too (threadpoolctl limits only libraries loaded
+    when the context opens).
+    """
+    import casadi
+
+    controller = threadpoolctl.ThreadpoolController()
+    if not any(isinstance(c, CasadiOpenBLAS) for c in controller.lib_controllers):
+        shipped = glob.glob(os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas*"))
+        if shipped:
+            casadi.load_nlpsol("ipopt")
+            controller = threadpoolctl.ThreadpoolController()
+    return controller.limit(limits=1)
+
+
 def call_held(func: Callable, args: tuple = ()):
-    """Pool task: ``func(obj, *args)`` on the object this worker built (:func:`spawn_holding_pool`).
+    """Pool task: ``func(obj, *args)`` on the object this worker built (:func:`spawn_holding_pool`),
+    with one BLAS/OpenMP thread (:func:`one_thread`).
 
     ``func`` and ``args`` are pickled with the task; the object never travels.
     """
-    return func(_HELD.get(), *args)
+    with one_thread():
+        return func(_HELD.get(), *args)
 
 
 def _ping() -> bool:
@@ -262,7 +304,8 @@ class SideBySide:
                 i = todo.pop(0)
                 try:
                     func, args = calls[i]
-                    results[i] = func(self.local, *args)
+                    with one_thread():
+                        results[i] = func(self.local, *args)
                 except Exception as err:
                     errors[i] = err
                 for j, f in list(inflight.items()):

@@ -323,21 +323,28 @@ def test_every_study_takes_insect(module, capsys):
 
 
 def test_a_study_runs_with_single_threaded_blas_and_gives_the_threads_back():
+    """numpy's OpenBLAS and CasADi's (Ipopt's MUMPS) run one thread while a study runs, and
+    every library's count is back afterwards."""
     import numpy  # noqa: F401  (BLAS loaded, so that threadpoolctl sees it)
     from threadpoolctl import threadpool_info
 
     from studies.cli import run_main
 
     def blas_threads():
-        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+        return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
 
     before = blas_threads()
-    seen = []
+    seen = {}
 
     def main(argv):
-        seen.extend(blas_threads())
+        seen.update(blas_threads())
         return 0
 
     assert run_main(main, []) == 0
-    assert seen and set(seen) == {1}
-    assert blas_threads() == before  # the limit holds only while the study runs
+    assert seen and set(seen.values()) == {1}
+    import glob, os
+    import casadi
+    if glob.glob(os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas*")):
+        assert any("libcasadi-tp-openblas" in path for path in seen)
+    after = blas_threads()
+    assert {p: after[p] for p in before} == before  # the limit holds only while the study runs

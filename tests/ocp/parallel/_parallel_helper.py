@@ -41,3 +41,15 @@ def slow_who(obj: Doubler, x):
 def environment(obj, names):
     """The values of the environment variables ``names`` in the process that runs it (None: unset)."""
     return {n: os.environ.get(n) for n in names}
+
+
+def blas_threads(obj, _=None):
+    """The thread counts of the OpenBLAS copies loaded in the process that runs it (CasADi's,
+    loaded by building an Ipopt solver here, and numpy's), by file name."""
+    import casadi as ca
+    from threadpoolctl import threadpool_info
+
+    x = ca.MX.sym("x")
+    ca.nlpsol("s", "ipopt", {"x": x, "f": x ** 2}, {"print_time": False, "ipopt.print_level": 0})(x0=1.0)
+    return {os.path.basename(d["filepath"]): d["num_threads"] for d in threadpool_info()
+            if d["internal_api"] == "openblas"}

@@ -5,7 +5,7 @@ import pytest
 
 from ocp.parallel.workers import SideBySide, call_held, resolve_workers
 
-from tests.ocp.parallel._parallel_helper import Doubler, environment, failing_factory, slow_who
+from tests.ocp.parallel._parallel_helper import Doubler, blas_threads, environment, failing_factory, slow_who
 
 
 def test_resolve_workers():
@@ -109,3 +109,20 @@ def test_held_workers_start_with_a_single_threaded_blas(monkeypatch):
         pool.shutdown(wait=True)
     assert env == {v: "1" for v in BLAS_THREAD_VARIABLES}
     assert not any(v in os.environ for v in BLAS_THREAD_VARIABLES)
+
+
+@pytest.mark.parametrize("n_processes", [1, 2])
+def test_every_call_runs_with_one_blas_thread_including_casadis_openblas(monkeypatch, n_processes):
+    """A call's result must not depend on the process that ran it: a multithreaded BLAS sums in
+    another order, and a long Ipopt solve then can end elsewhere. So every call sees one thread
+    in every OpenBLAS loaded, CasADi's copy for MUMPS included (threadpoolctl does not know its
+    name by itself), wherever it runs and whatever the environment asked for."""
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")  # what a caller's environment may say
+    side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), n_processes)
+    try:
+        counts = side.run([(blas_threads, (i,)) for i in range(3)])
+    finally:
+        side.close()
+    for c in counts:
+        assert any(name.startswith("libcasadi-tp-openblas") for name in c), c
+        assert set(c.values()) == {1}, c
