@@ -12,7 +12,9 @@ Four comparisons, each a function returning one table (rows of dicts):
   planform puts it (the root-tip line), the hinge stiffness calibrated so that the passive
   pitch's first harmonic has the measured amplitude; then the predicted pitch phase and the
   timing of pitch reversal relative to stroke reversal against the measured ones (Muijres et
-  al. 2014).
+  al. 2014), and what the form's added mass adds to the calibrated wingbeat's mean lift and
+  aerodynamic power (:func:`added_mass_share`). The deviation is held at 0 (Ke et al. have
+  none), or with ``deviation=True`` it is the measured one (``studies.validation_data``).
 - :func:`paper_kinematics`: Table IV's twelve columns prescribed (first harmonics), every angle
   prescribed, for each form on the paper's wing (Table I): L, PL and power against the paper's.
 - :func:`r3_prescribed`: R3's coefficients with the stroke prescribed at the paper's 72.2 deg:
@@ -25,6 +27,7 @@ import math
 import numpy as np
 
 from dynamics import Conventions, build_model, insects
+from dynamics.equations import PARAM_NAMES
 from dynamics.prescribed import AngleSeries, Prescription
 from ocp.prescribed import PrescribedPeriodic, calibrate_stiffness, inverse_dynamics, solve_periodic
 from ocp.status import Outcome, Status
@@ -160,9 +163,52 @@ def leading_edge_wing():
                                     x0_hat=0.0, source=f"{vd.CITATION}; flat plate about the leading edge")
 
 
-def _measured_model(conv: Conventions, insect):
+def _measured_model(conv: Conventions, insect, deviation: bool = False):
     morph = insects.get(insect) if insect else leading_edge_wing()
-    return build_model(conv, morph, prescribed=vd.measured_prescription(free_pitch=True))
+    return build_model(conv, morph, prescribed=vd.measured_prescription(free_pitch=True, deviation=deviation))
+
+
+def added_mass_share(model, orbit) -> dict:
+    """What the model's added mass adds over one wingbeat of ``orbit`` (periodic, uniform grid).
+
+    The loads are additive and the circulatory ones depend on the state alone, so the added
+    mass's lift and aerodynamic power at each sample are the model's minus those of the same model
+    without added mass (``added_mass = "none"``, same wing, terms and prescription) at the same
+    state. Kirchhoff's load is the rate of the air's impulse and its power is minus the rate of the
+    air's kinetic energy, so over a periodic wingbeat both means vanish; a form that is not an
+    inertia can leave a mean.
+
+    Returns
+    -------
+    dict
+        ``added_mass_lift_fraction`` [-]: the added mass's mean lift over the mean total lift;
+        ``added_mass_power_W`` [W]: its mean aerodynamic power on the simulated wing (< 0: taken
+        from the wing).
+    """
+    conv = model.conventions
+    if conv.added_mass == "none":
+        return {"added_mass_lift_fraction": 0.0, "added_mass_power_W": 0.0}
+    bare = build_model(conv.with_(added_mass="none"), model.morphology, prescribed=model.prescription)
+    t, x = orbit.t[:-1], orbit.x[:, :-1]  # one period, the end point excluded
+    p = [orbit.params[k] for k in PARAM_NAMES]
+    full, without = (m.outputs.map(t.size)(x, t, p) for m in (model, bare))
+    lift, lift_am = np.array(full[0]).ravel(), np.array(full[0] - without[0]).ravel()
+    power_am = np.array(full[3] - without[3]).ravel()
+    return {"added_mass_lift_fraction": float(lift_am.mean() / lift.mean()),
+            "added_mass_power_W": float(power_am.mean())}
+
+
+def _wrap_deg(a: float) -> float:
+    """``a`` [deg] wrapped to (-180, 180]."""
+    return 180.0 - (180.0 - a) % 360.0
+
+
+def timing_rms_error(pred: dict, meas: dict) -> float:
+    """Root mean square [deg] of the three timing errors against the measured: the dorsal and the
+    ventral reversal leads and the first pitch harmonic's phase (delta_psi, wrapped to +-180 deg)."""
+    errs = (pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"], pred["ventral_lead_deg"] - meas["ventral_lead_deg"],
+            _wrap_deg(pred["delta_psi_deg"] - meas["delta_psi_deg"]))
+    return math.sqrt(sum(e * e for e in errs) / len(errs))
 
 
 def stiffness_scan(orbits: PrescribedPeriodic, grid_uN_um=SCAN_UN_UM) -> list:
@@ -197,22 +243,39 @@ def calibrate_on_scan(orbits: PrescribedPeriodic, scan, target: float):
     return k_r * scale, orbit
 
 
-def against_measurement(quick: bool = False) -> tuple[list[dict], dict, list[dict]]:
+MEASUREMENT_TABLES = {False: "measurement", True: "measurement_deviation"}
+"""The ``table`` of :func:`against_measurement`'s rows: deviation held at 0, or the measured one prescribed."""
+DEVIATION_AXES = AXES[1:]
+"""The axes of the comparison with the measured deviation prescribed: the leading edge only. On the
+root-tip line no form reaches the measured amplitude with the deviation at 0, and its scans would
+double the study's time."""
+
+
+def against_measurement(quick: bool = False, deviation: bool = False,
+                        axes=None) -> tuple[list[dict], dict, list[dict]]:
     """Each form on each axis (:data:`AXES`) calibrated to the measured pitch amplitude; its timing
-    against the measured. Returns the rows, ``(axis, form) -> orbit`` and the scan's rows."""
+    against the measured and its added mass's mean lift and power (:func:`added_mass_share`). The
+    measured stroke is prescribed, the deviation held at 0 or, with ``deviation``, the measured one
+    prescribed too. ``axes``: a subset of :data:`AXES` (default all, the leading edge only when
+    ``quick``). Returns the rows (``table`` :data:`MEASUREMENT_TABLES`), ``(axis, form) -> orbit`` and
+    the scan's rows."""
     meas = measured_timing()
     solve = dict(n_wingbeats=20 if quick else 30)
     grid = SCAN_UN_UM[::3] if quick else SCAN_UN_UM
+    table = MEASUREMENT_TABLES[deviation]
     rows, orbits, scans = [], {}, []
-    for axis, insect in AXES[1:] if quick else AXES:
+    axes = (AXES[1:] if quick else AXES) if axes is None else axes
+    for axis, insect in axes:
         for label, changes in (forms()[::3] if quick else forms()):
-            model = PrescribedPeriodic(_measured_model(Conventions(**changes), insect), **solve)
+            built = _measured_model(Conventions(**changes), insect, deviation)
+            model = PrescribedPeriodic(built, **solve)
             scan = stiffness_scan(model, grid)
             for k, o in scan:
-                scans.append({"table": "scan", "axis": axis, "form": label, "k_h_uN_um": k * 1e12, "status": o.status,
+                scans.append({"table": "scan", "deviation": "measured" if deviation else "0", "axis": axis,
+                              "form": label, "k_h_uN_um": k * 1e12, "status": o.status,
                               "A_psi1_deg_ours": _psi_amplitude(o) if o.success else math.nan,
                               "max_floquet_modulus": o.max_floquet_modulus})
-            row = {"table": "measurement", "axis": axis, "form": label, **changes,
+            row = {"table": table, "axis": axis, "form": label, **changes,
                    **{f"{key}_measured": v for key, v in meas.items()}}
             k_h, orbit = calibrate_on_scan(model, scan, meas["A_psi1_deg"])
             if k_h is None:
@@ -227,6 +290,8 @@ def against_measurement(quick: bool = False) -> tuple[list[dict], dict, list[dic
             row["reversal_error_deg"] = max(abs(pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"]),
                                             abs(pred["ventral_lead_deg"] - meas["ventral_lead_deg"]))
             row["timing_within_tolerance"] = bool(row["reversal_error_deg"] <= TIMING_TOL_DEG)
+            row["timing_rms_error_deg"] = timing_rms_error(pred, meas)
+            row.update(added_mass_share(built, orbit))
             rows.append(row)
     return rows, orbits, scans
 

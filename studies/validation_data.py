@@ -15,6 +15,11 @@ other it would be trailing edge first. The peer's own ODE state is ``-psi_exp`` 
 ``-x(:,1)`` against ``psi_exp``), and in our frame that state is ``psi``: the peer's simulated
 wing, whose pitch axis its code places off the chord, flies trailing edge first, and only the
 magnitude of its pitch is compared with the measurement. The stroke has the same sign in both.
+
+The measured deviation of the same wingbeat, which Ke et al. do not use, is ``measured_deviation.csv``:
+the free-flight fits in the public repository FlyRanch/flycity (its header names file, commit and
+variables). Its stroke and rotation are the ones above (the stroke's constant rounded to 3.9), so
+its deviation belongs to the same series; its sign (tip above the stroke plane) is ours.
 """
 from __future__ import annotations
 
@@ -31,6 +36,11 @@ CITATION = ("Ke, Zhang, Shi & Chen 2021, Aerospace Science and Technology 110:10
             "measured kinematics: Muijres, Elzinga, Melis & Dickinson 2014, Science 344:172-177")
 PITCH_SIGN = 1.0
 """Our rotation psi = PITCH_SIGN * the measured psi_exp (module docstring)."""
+DEVIATION_SIGN = 1.0
+"""Our deviation theta = DEVIATION_SIGN * the source's theta (``measured_deviation.csv``'s header)."""
+DEVIATION_FILE = "measured_deviation.csv"
+DEVIATION_SOURCE = ("FlyRanch/flycity @ 4a942857f6756ee86ec9d36a2b01ff755227d36a, "
+                    "flytracker_tethered/muscle_analysis/workbook_20140412.ipynb: p_dev_free")
 
 
 def _rows(name: str) -> list[dict]:
@@ -49,29 +59,50 @@ def value(name: str) -> float:
     return parameters()[name][0]
 
 
-def measured_series() -> dict:
-    """``angle -> AngleSeries`` [rad, wingbeats] of the measured stroke and pitch, in our sign."""
+def _series(name: str, signs: dict) -> dict:
+    """``angle -> AngleSeries`` [rad, wingbeats] of a file of rows ``angle, harmonic, cos_deg, sin_deg``,
+    each angle times its sign in ``signs`` (1 where absent)."""
     coef: dict = {}
-    for r in _rows("measured_kinematics.csv"):
+    for r in _rows(name):
         coef.setdefault(r["angle"], {})[int(r["harmonic"])] = (float(r["cos_deg"]), float(r["sin_deg"]))
     out = {}
     for angle, by_n in coef.items():
         n_max = max(by_n)
-        sign = PITCH_SIGN if angle == "psi" else 1.0
+        sign = signs.get(angle, 1.0)
         c = [math.radians(sign * by_n.get(n, (0.0, 0.0))[0]) for n in range(1, n_max + 1)]
         s = [math.radians(sign * by_n.get(n, (0.0, 0.0))[1]) for n in range(1, n_max + 1)]
         out[angle] = AngleSeries(math.radians(sign * by_n[0][0]), tuple(c), tuple(s))
     return out
 
 
-def measured_prescription(free_pitch: bool = False) -> Prescription:
-    """The measured stroke (and, unless ``free_pitch``, the measured pitch), deviation held at 0."""
+def measured_series() -> dict:
+    """``angle -> AngleSeries`` [rad, wingbeats] of the measured stroke and pitch, in our sign."""
+    return _series("measured_kinematics.csv", {"psi": PITCH_SIGN})
+
+
+def deviation_source_series() -> dict:
+    """``angle -> AngleSeries`` [rad, wingbeats] of ``measured_deviation.csv`` as its source gives them
+    (``phi``, ``psi``, ``theta``; our signs, which are the source's): the stroke and rotation only to
+    check that it is :func:`measured_series`'s wingbeat."""
+    return _series(DEVIATION_FILE, {"theta": DEVIATION_SIGN})
+
+
+def measured_deviation() -> AngleSeries:
+    """The measured deviation theta [rad, wingbeats] of the same wingbeat (8 harmonics), in our sign."""
+    return deviation_source_series()["theta"]
+
+
+def measured_prescription(free_pitch: bool = False, deviation: bool = False) -> Prescription:
+    """The measured stroke (and, unless ``free_pitch``, the measured pitch); the deviation held at 0,
+    or with ``deviation`` the measured one (:func:`measured_deviation`)."""
     m = measured_series()
-    angles = {"phi": m["phi"], "theta": AngleSeries(0.0, (), ())}
+    theta = measured_deviation() if deviation else AngleSeries(0.0, (), ())
+    angles = {"phi": m["phi"], "theta": theta}
     if not free_pitch:
         angles["psi"] = m["psi"]
-    return Prescription.fourier(source="measured fruit fly (Muijres et al. 2014 as given by Ke et al. 2021), "
-                                       "deviation 0", **angles)
+    what = f"measured deviation ({DEVIATION_SOURCE})" if deviation else "deviation 0"
+    return Prescription.fourier(source=f"measured fruit fly (Muijres et al. 2014 as given by Ke et al. 2021), {what}",
+                                **angles)
 
 
 def fig6a() -> tuple[np.ndarray, np.ndarray]:

@@ -382,3 +382,33 @@ def test_axis_acceleration_form_is_the_no_munk_form_plus_the_axis_points_centrip
     A = np.array(added_mass_tensor(morph, conv))
     kirchhoff_y = -(A @ wd_val)[1] - np.cross(w_val, A @ w_val)[1]
     assert M[1] == pytest.approx(kirchhoff_y - A[2, 2] * w_val[0] * w_val[2], rel=1e-12)
+
+
+@pytest.mark.parametrize("form,conserved", [("flat_plate", True), ("flat_plate_no_munk", True),
+                                            ("flat_plate_axis_acceleration", False)])
+def test_energy_with_springs_is_conserved_by_the_inertial_forms_only(form, conserved):
+    """Air's circulatory loads, gravity and drive off, springs on, a 3-D transient from a nonzero state
+    (the shipped CVODES simulator, ocp.simulate): the total energy (wing kinetic + springs + the
+    air's kinetic energy ``1/2 omega . A omega``, the ``energy`` output) is conserved to the
+    integration error with Kirchhoff's load and without its Munk terms, and drifts far above it with
+    the load from the pitch-axis point's acceleration (its centripetal part ``r w_x w_y`` does work:
+    dynamics/added_mass.py)."""
+    from ocp import ShootingOptions, Simulator
+
+    conv = Conventions(added_mass=form, include_aerodynamics=False, include_gravity=False)
+    model = build_model(conv)
+    x0 = [0.3, 0.05, -0.4, 1.0, -0.5, 2.0]
+    drifts = []
+    for tol in (1e-10, 1e-13):
+        sim = Simulator(model, ShootingOptions(n_wingbeats=10, n_average=1, rtol=tol, atol=tol))
+        res = sim.run(*P_R3[:3], 0.0, x0=x0)
+        assert res.in_range, res.status  # undriven: the status says only that PL is undefined
+        assert np.abs(res.x[1]).max() < 1.0  # far from the gimbal singularity theta = pi/2
+        E = sim.dense_outputs(res)["energy"]
+        drifts.append(np.max(np.abs(E - E[0])) / abs(E[0]))
+    if conserved:
+        assert drifts[-1] < 1e-8
+        assert drifts[-1] < drifts[0]  # the drift is the integrator's: it falls with the tolerance
+    else:
+        assert drifts[-1] > 1e-2  # a million times the conservative forms' drift
+        assert drifts[-1] == pytest.approx(drifts[0], rel=1e-3)  # the model's, not the integrator's

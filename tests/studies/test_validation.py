@@ -7,6 +7,7 @@ import pytest
 from tests.studies import _ke2021_reference as ref
 from tests.studies._columns import check_folder
 
+from dynamics import Conventions, build_model
 from dynamics.aerodynamics import _damping_chord_moment
 from studies import validate
 from studies import validation as v
@@ -64,8 +65,58 @@ def test_quick_study_writes_what_it_documents(tmp_path):
     check_folder(tmp_path, "validate")
     text = (out / "validation.md").read_text()
     assert "## 1. The peer reproduced" in text and "## 4. R3" in text
+    assert "## 2b. Against the measured fruit fly, measured deviation prescribed" in text
+    assert text.count("Ranked by it (leading-edge axis, smallest first)") == 2
+    import pandas as pd
+
+    df = pd.read_csv(out / "validation.csv")
+    for table in ("measurement", "measurement_deviation"):
+        ok = df[(df.table == table) & (df.status == "ok")]
+        assert len(ok) >= 1, table
+        assert ok[["timing_rms_error_deg", "added_mass_lift_fraction", "added_mass_power_W"]].notna().all().all()
+        assert (ok[ok.added_mass == "none"].added_mass_lift_fraction == 0).all()
     for name in ("fig_peer.png", "fig_scan.png", "fig_measured.png", "run.json"):
         assert (out / name).is_file()
+
+
+def test_timing_rms_error_is_the_rms_of_the_three_errors():
+    meas = {"dorsal_lead_deg": 1.0, "ventral_lead_deg": -3.0, "delta_psi_deg": -84.0}
+    pred = {"dorsal_lead_deg": 4.0, "ventral_lead_deg": 1.0, "delta_psi_deg": -96.0}  # errors 3, 4, -12
+    assert v.timing_rms_error(pred, meas) == pytest.approx(math.sqrt((9 + 16 + 144) / 3), rel=1e-15)
+    # the phase error is wrapped: -84 - 266 = -350 is 10 deg
+    wrapped = dict(pred, delta_psi_deg=-84.0 + 350.0)
+    assert v.timing_rms_error(wrapped, meas) == pytest.approx(math.sqrt((9 + 16 + 100) / 3), rel=1e-12)
+    assert v.timing_rms_error(meas, meas) == 0.0
+
+
+def _prescribed_wingbeat(added_mass, n=400):
+    """Every angle of the measured wingbeat prescribed (stroke, pitch, deviation) on the leading-edge
+    wing: the model and a periodic 'orbit' (its states on a uniform grid of one wingbeat)."""
+    from types import SimpleNamespace
+
+    pres = vd.measured_prescription(deviation=True)
+    model = build_model(Conventions(added_mass=added_mass), v.leading_edge_wing(), prescribed=pres)
+    t = np.linspace(0.0, 1.0, n + 1)
+    x = np.column_stack([pres.state(float(tk)) for tk in t])
+    return model, SimpleNamespace(t=t, x=x, params=dict(k_s=0.0, k_r=0.0, k_d=0.0, C_in=0.0))
+
+
+def test_added_mass_share_vanishes_for_kirchhoff_and_not_for_the_strip_forms():
+    """Over a periodic wingbeat Kirchhoff's load (the rate of the air's impulse; its power minus the rate of
+    the air's kinetic energy) has zero mean lift and power; without the Munk terms the power still
+    has zero mean (they are gyroscopic) but the lift does not; Ke et al.'s form has a mean power too."""
+    shares = {am: v.added_mass_share(*_prescribed_wingbeat(am)) for am in
+              ("none", "flat_plate", "flat_plate_no_munk", "flat_plate_axis_acceleration")}
+    model, orbit = _prescribed_wingbeat("none")
+    aero = np.array(model.outputs.map(orbit.t.size - 1)(orbit.x[:, :-1], orbit.t[:-1], [0] * 4)[3]).ravel()
+    scale = np.abs(aero).mean()  # W, the circulatory air's power
+    assert shares["none"] == {"added_mass_lift_fraction": 0.0, "added_mass_power_W": 0.0}
+    assert abs(shares["flat_plate"]["added_mass_lift_fraction"]) < 1e-9
+    assert abs(shares["flat_plate"]["added_mass_power_W"]) < 1e-9 * scale
+    assert abs(shares["flat_plate_no_munk"]["added_mass_power_W"]) < 1e-9 * scale
+    assert abs(shares["flat_plate_no_munk"]["added_mass_lift_fraction"]) > 0.01
+    assert abs(shares["flat_plate_axis_acceleration"]["added_mass_lift_fraction"]) > 0.01
+    assert abs(shares["flat_plate_axis_acceleration"]["added_mass_power_W"]) > 1e-3 * scale
 
 
 def test_study_refuses_model_options(tmp_path):
