@@ -26,7 +26,12 @@ _CHOICES = {
     "added_mass": ("none", "flat_plate", "flat_plate_no_munk", "flat_plate_axis_acceleration"),
 }
 THIN_AIRFOIL = "thin_airfoil"
-"""``Conventions.rotational_coefficient``'s named value (its default); any other value is a number."""
+"""``Conventions.rotational_coefficient``'s named value: the paper's thin-airfoil ``pi (3/4 - x0)``;
+any other value is a number."""
+KE2021_ROTATIONAL_COEFFICIENT = 0.775
+"""``Conventions.rotational_coefficient``'s default [-]: Ke, Zhang, Shi & Chen 2021's constant
+(their C_R = 1.55 with a factor 1/2 rho, i.e. 0.775 in our ``C_rot rho |U| w_y c^2``), the
+published coefficient that predicts the measured fruit fly's pitch timing (docs/validation.md)."""
 NAME_OR_NUMBER = {"rotational_coefficient": (THIN_AIRFOIL,)}
 """Fields that take one of these names or else a number (a command line's ``--set NAME=VALUE``
 reads any other text of them as a float)."""
@@ -40,7 +45,8 @@ the smooth abs/sign stop approximating the model (see the field)."""
 
 READINGS = {
     "paper-implied": {},
-    "literal": {"drive_reference": "f_squared"},
+    "paper-pitch": {"rotational_coefficient": THIN_AIRFOIL},
+    "literal": {"drive_reference": "f_squared", "rotational_coefficient": THIN_AIRFOIL},
 }
 """Named readings of the paper: the Conventions fields each one changes from the defaults (the
 analysis fields they change are ``ocp.analysis.READINGS``)."""
@@ -179,16 +185,24 @@ class Conventions(OpenChoices):
         the wing moves in an ideal fluid and the system stays conservative.
     rotational_coefficient : "thin_airfoil" or float
         The coefficient ``C_rot`` [-] of the rotational force ``C_rot rho |U| w_y c^2 dr``
-        (Sane & Dickinson 2002, ``dynamics.aerodynamics.RotationalForce``). ``"thin_airfoil"``
-        (default): ``C_rot = pi (3/4 - x0)`` on every strip, with ``x0`` the strip's pitch-axis
-        chord fraction (``Morphology.x0_hat`` or a planform table's axis), the thin-airfoil value
-        the paper's model takes. A nonzero finite number: a fitted constant, the same on every
-        strip and for every pitch axis (Ke et al. 2021 use 1.55 with a factor 1/2 rho in their
-        formula, i.e. 0.775 in ours). A negative number turns the force the other way, against
-        thin-airfoil theory's sign; it is there to express a peer's equation as written (Ke et
-        al.'s rotational moment, ``-C_R/2 rho psi' |U| Y_cp ...``, opposes the pitch rate wherever
-        their centre of pressure lies ahead of their axis, which in our frame is ``-0.775``).
-        Flipping to a number changes the size of the rotational force and its moments, and
+        (Sane & Dickinson 2002, ``dynamics.aerodynamics.RotationalForce``). A nonzero finite
+        number: a fitted constant, the same on every strip and for every pitch axis. Default
+        :data:`KE2021_ROTATIONAL_COEFFICIENT` (0.775: Ke et al. 2021 use 1.55 with a factor 1/2
+        rho in their formula). ``"thin_airfoil"``: ``C_rot = pi (3/4 - x0)`` on every strip,
+        with ``x0`` the strip's pitch-axis chord fraction (``Morphology.x0_hat`` or a planform
+        table's axis), the thin-airfoil value the paper's model takes (3/4 pi on its
+        leading-edge axis; the readings ``paper-pitch`` and ``literal``). Why the default is not
+        the paper's: calibrated to the measured fruit fly's pitch amplitude with its measured
+        stroke and deviation prescribed, the paper's coefficient cannot reach that amplitude
+        with a stable wingbeat, and without the deviation it reverses the pitch 23 deg of the
+        wingbeat late; 0.775 reverses it within 3 deg with the measured deviation (5 deg
+        without), and of the forms that do, it is the only one whose loads conserve the air's
+        impulse and energy (``python -m studies.validate``; docs/validation.md section 5). A
+        negative number turns the force the other way, against thin-airfoil theory's sign; it
+        is there to express a peer's equation as written (Ke et al.'s rotational moment,
+        ``-C_R/2 rho psi' |U| Y_cp ...``, opposes the pitch rate wherever their centre of
+        pressure lies ahead of their axis, which in our frame is ``-0.775``). A number changes
+        the size of the rotational force and its moments from thin-airfoil theory's, and
         removes their dependence on the pitch axis.
     """
 
@@ -204,7 +218,7 @@ class Conventions(OpenChoices):
     include_aerodynamics: bool = True
     include_gravity: bool = True
     added_mass: str = "none"
-    rotational_coefficient: str | float = THIN_AIRFOIL
+    rotational_coefficient: str | float = KE2021_ROTATIONAL_COEFFICIENT
 
     _choices = _CHOICES
     _readings = READINGS

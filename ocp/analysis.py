@@ -29,6 +29,7 @@ _CHOICES = {
 
 READINGS = {
     "paper-implied": {},
+    "paper-pitch": {},
     "literal": {"fourier_basis": "sin"},
 }
 """Named readings of the paper: the Analysis fields each changes from the defaults (their

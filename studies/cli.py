@@ -77,7 +77,8 @@ def make_parser(study: str, description: str, insect_help: str | None = None) ->
                         help=f"write into --out even if its {FINGERPRINT} records other settings")
     parser.add_argument("--reading", choices=tuple(READINGS), default=DEFAULT_READING,
                         help=f"named reading of the paper the model follows (default {DEFAULT_READING}; "
-                             "literal: tau_0 = C_in I_xx f^2)")
+                             "paper-pitch: the paper's thin-airfoil rotational coefficient instead of the "
+                             "evidence-chosen 0.775; literal: that and tau_0 = C_in I_xx f^2)")
     parser.add_argument("--set", dest="set", action="append", default=[], metavar="NAME=VALUE",
                         help="change one dynamics.Conventions or ocp.analysis.Analysis field after the "
                              "reading, e.g. drive_reference=f_squared or lift_wings=1 (repeatable; the last "
