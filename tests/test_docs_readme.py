@@ -125,16 +125,15 @@ def test_table_ii_from_rest(table_ii):
     p3 = table_ii["default"].loc["R3"]
     says(f"R3 flaps at {table_ii['literal'].loc['R3', 'stroke_amp_deg']:.0f} deg",
          f"R3 overshoots to a {p3['stroke_amp_deg']:.0f} deg stroke with L = {p3['L']:.2f} "
-         f"(paper {paper.R3_KINEMATICS['stroke_amp_deg']:.0f} deg, L = {p3['L_paper']:.2f})")
+         f"(paper {paper.R3_KINEMATICS['stroke_amp_deg']:.0f} deg, L = {p3['L_paper']:.2f};")
     am = table_ii["added mass"]
     r3, k = am.loc["R3"], paper.R3_KINEMATICS
-    assert am.loc["R1", "status"].startswith("failed: left the model's range")
-    r2, r4 = am.loc["R2"], am.loc["R4"]
+    r1, r2, r4 = am.loc["R1"], am.loc["R2"], am.loc["R4"]
     says(f"R3 then strokes {r3['stroke_amp_deg']:.1f} deg with rotation {r3['rotation_amp_deg']:.1f} deg, maximum "
          f"deviation {r3['deviation_max_deg']:.1f} deg, L = {r3['L']:.2f} and PL = {r3['PL']:.3f} (paper "
          f"{k['stroke_amp_deg']:.1f}, {k['rotation_amp_deg']:.1f}, {k['deviation_max_deg']:.1f} deg, "
          f"{r3['L_paper']:.2f}, {r3['PL_paper']:.3f}), but R2 gives L = {r2['L']:.2f} (paper {r2['L_paper']:.2f}), "
-         f"R4 L = {r4['L']:.2f} (paper {r4['L_paper']:.2f}) and R1 leaves the model's range")
+         f"R4 L = {r4['L']:.2f} (paper {r4['L_paper']:.2f}) and R1 L = {r1['L']:.2f} (paper {r1['L_paper']:.2f})")
 
 
 def _section(text: str, number: int) -> str:
@@ -170,16 +169,26 @@ def test_the_validation_numbers_are_those_of_docs_validation_md():
     assert timed == {"added mass without Munk, C_rot thin airfoil",
                      "added mass from the axis point, C_rot thin airfoil"}
     assert all(r[2].startswith("not reached") for (axis, _), r in forms.items() if axis.startswith("as published"))
-    says("our default (no added mass, thin-airfoil rotational coefficient) reverses the pitch after the fly does and "
+    says("the paper's form (no added mass, thin-airfoil rotational coefficient) reverses the pitch after the fly does and "
          "its pitch harmonic lags the measured one; with the thin-airfoil coefficient, added mass without its Munk "
          "moment", "and Ke et al.'s form are the only ones within 5 deg of the measured reversal timing",
          "On the axis Ke et al. publish (the root-tip line) no form reaches the measured amplitude with a stable orbit")
 
+    with_deviation = text[text.index("\n## 2b. "):text.index("\n## 3. ")]
+    rows_2b = {r[1]: r for r in _rows(with_deviation)}
+    assert rows_2b["no added mass, C_rot thin airfoil"][2].startswith("not reached")
+    within = {form for form, r in rows_2b.items() if r[-1] == "yes"}
+    assert within == {"no added mass, C_rot 0.775", "added mass from the axis point, C_rot thin airfoil"}
+    lead_err = {f: float(re.search(re.escape(f) + r" \(([-+][\d.]+) deg\)", with_deviation).group(1)) for f in within}
+    says("With the measured deviation the paper's form cannot reach the measured amplitude with a stable wingbeat",
+         f"are Ke et al.'s ({lead_err['added mass from the axis point, C_rot thin airfoil']:+.1f} deg) and no added "
+         f"mass with Ke et al.'s rotational coefficient 0.775 ({lead_err['no added mass, C_rot 0.775']:+.1f} deg)")
+
     prescribed = {r[0]: r for r in _rows(_section(text, 3))}
-    ours = prescribed["no added mass, C_rot thin airfoil"]
+    ours = prescribed["no added mass, C_rot 0.775"]  # the default's row
     assert all(float(r[1].split("-")[-1]) < 1 for r in prescribed.values())  # no form reaches L = 1
     says(f"our loads give L = {ours[1]} where the paper reports 1, and PL {ours[2]} against its category means "
-         f"{ours[3]} (no added mass;", "no form reaches L = 1.")
+         f"{ours[3]} (no added mass, C_rot 0.775;", "no form reaches L = 1.")
     assert ours[3] == span(paper.MEAN_PL.values(), ".4f")
 
 
