@@ -1,4 +1,4 @@
-"""The reproduction report: every number of the paper beside ours, under both readings of the paper.
+"""The reproduction report: every number of the paper beside ours, under each named reading of the paper.
 
 ``python -m studies.reproduce [--out DIR] [--quick] [--sweep-csv FILE] [--min-lift-extra V] [--workers N]
 [--reading NAME] [--set NAME=VALUE ...]`` writes into DIR (``--insect`` other than the fruit fly
@@ -499,10 +499,10 @@ def default_reading_section(primary: str) -> list[str]:
 
 def readings_section(runs: list, plan: Plan, t2_side: pd.DataFrame, iv_side: pd.DataFrame | None,
                      claims_side: pd.DataFrame, min_lift: float) -> list[str]:
-    """Markdown lines of "Both readings side by side": Table II, Section IV's summary, the claims."""
+    """Markdown lines of "The readings side by side": Table II, Section IV's summary, the claims."""
     labels = [r.label for r in runs]
     head = " | ".join(f"**{lab}**{' (primary)' if i == 0 else ''}" for i, lab in enumerate(labels))
-    L = ["## Both readings side by side", "",
+    L = ["## The readings side by side", "",
          f"Columns: {head}; each model is measured the same way ({plan.label} plan), and a column per reading holds "
          "ours. `paper` is the paper's number (blank where it quotes none; `relation` > means the paper gives a lower "
          "bound).", "", "### Table II: L, PL and the amplitudes of R1-R4 (from rest)", "",
@@ -853,9 +853,9 @@ def main(argv=None) -> int:
                                         verdict_counts={lab: claims.verdict_counts(claims_side.to_dict("records"), lab)
                                                         for lab in labels},
                                         scale_fit=fits.to_dict("records")))
-    say("\nTable II, both readings:\n" + t2_side[["case", "quantity", "paper"] + labels].to_string(index=False))
+    say("\nTable II, every reading:\n" + t2_side[["case", "quantity", "paper"] + labels].to_string(index=False))
     if iv_side is not None:
-        say("\nSection IV, both readings:\n" + iv_side[["category", "quantity", "paper"] + labels].to_string(index=False))
+        say("\nSection IV, every reading:\n" + iv_side[["category", "quantity", "paper"] + labels].to_string(index=False))
     say("\nClaims:\n" + claims_side[["id"] + [f"verdict {lab}" for lab in labels]].to_string(index=False))
     for lab in labels:
         say(f"verdicts {lab}: " + ", ".join(f"{k} {v}" for k, v in

@@ -6,6 +6,11 @@ equal to ``RTOL`` relative (``ATOL`` absolute near zero). Wall-time columns and 
 quotes them are left out: they are the only outputs that may change from run to run. Set
 ``WINGBEAT_RECORD_REGRESSION=1`` to (re)write the records instead (with a warning; nothing is
 compared in that run, so a record is never made and checked by the same run).
+
+``check(folder, name, relabel)`` compares a run whose named readings are labelled otherwise than
+when the record was made: ``relabel`` maps a written reading label to the recorded one, or to
+``None`` for a reading the record does not hold (its ``sweep_<label>.csv`` and its columns,
+``<label>`` or ``... <label>``, are left out). Such a record is never rewritten.
 """
 import os
 import re
@@ -40,12 +45,33 @@ def _frame(path: Path) -> pd.DataFrame:
     return df[[c for c in df.columns if c not in TIMING and not c.startswith("wall_") and not SECONDS.search(c)]]
 
 
-def check(folder, name: str) -> None:
+def _reading_of(column: str, labels) -> str | None:
+    """The reading label ``column`` is of (``<label>`` or ``... <label>``), or None."""
+    return next((lab for lab in labels if column == lab or column.endswith(" " + lab)), None)
+
+
+def _relabelled(df: pd.DataFrame, relabel: dict) -> pd.DataFrame:
+    """``df`` with each reading's columns renamed to the recorded label, or dropped (``None``)."""
+    names = {}
+    for c in df.columns:
+        lab = _reading_of(c, relabel)
+        if lab is None:
+            names[c] = c
+        elif relabel[lab] is not None:
+            names[c] = c[:len(c) - len(lab)] + relabel[lab]
+    return df[list(names)].rename(columns=names)
+
+
+def check(folder, name: str, relabel: dict | None = None) -> None:
     folder = Path(folder)
-    written = sorted(p for p in folder.glob("*.csv") if p.name not in SKIP_FILES)
+    relabel = relabel or {}
+    new = {f"sweep_{lab}.csv" for lab, to in relabel.items() if to is None}
+    written = sorted(p for p in folder.glob("*.csv") if p.name not in SKIP_FILES | new)
     assert written, f"{folder} holds no CSV"
     target = RECORDS / name
     if os.environ.get("WINGBEAT_RECORD_REGRESSION") == "1":
+        # a relabelled record's labels are not the run's: rewriting it under the run's would break the relabelling
+        assert not relabel, f"{name}: compared under relabelled readings {relabel}; not re-recorded"
         target.mkdir(parents=True, exist_ok=True)
         for p in written:
             _frame(p).to_csv(target / p.name, index=False)
@@ -54,7 +80,7 @@ def check(folder, name: str) -> None:
     recorded = sorted(p.name for p in target.glob("*.csv"))
     assert [p.name for p in written] == recorded, f"{name}: files differ from the record"
     for p in written:
-        ours, ref = _frame(p), _frame(target / p.name)
+        ours, ref = _relabelled(_frame(p), relabel), _frame(target / p.name)
         assert list(ours.columns) == list(ref.columns), f"{name}/{p.name}: columns differ"
         if p.name.startswith("sweep"):  # rows land in the order parallel workers finish them
             ours, ref = (f.sort_values(list(f.columns[:4]), ignore_index=True) for f in (ours, ref))

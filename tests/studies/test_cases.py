@@ -112,9 +112,10 @@ def test_failing_case_is_reported_and_the_rest_continue(tmp_path, table):
 
 
 def test_a_chosen_model_is_the_runs_and_is_recorded(tmp_path, table):
-    # --set drive_reference=f_squared --set fourier_basis=sin is the literal reading: tau_0 2 pi smaller
+    # these three --set are the literal reading: tau_0 2 pi smaller, the paper's thin-airfoil
+    # rotational coefficient, the sine basis
     assert cases.main(["--out", str(tmp_path), "--quick", "--set", "drive_reference=f_squared",
-                       "--set", "fourier_basis=sin"]) == 0
+                       "--set", "rotational_coefficient=thin_airfoil", "--set", "fourier_basis=sin"]) == 0
     ours = pd.read_csv(tmp_path / "table_ii.csv").set_index("case")
     default = table.set_index("case")
     assert (ours["status"] == "ok").all()

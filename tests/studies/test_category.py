@@ -92,13 +92,15 @@ def test_the_chosen_reading_is_recorded(runs):
 def test_the_other_category_of_another_model_is_left_out(runs, tmp_path, capsys):
     a, b = runs
     out = tmp_path / "category_b"
+    # paper-pitch (the paper-implied drive with the paper's thin-airfoil rotational coefficient, the
+    # default before issue 21): the record category_b_default holds that model's numbers
     assert category_b.main(["--out", str(out), "--quick", "--c-in", "21", "--min-lift", "0.05", "--no-threshold",
-                            "--other", str(a)]) == 0
+                            "--other", str(a), "--reading", "paper-pitch"]) == 0
     assert f"not using {a}" in capsys.readouterr().out
     s = json.loads((out / "summary.json").read_text())
     assert set(s["categories"]) == {"B"} and s["thresholds"] == {}
-    assert json.loads((out / "run.json").read_text())["reading"] == "paper-implied"
-    # the default model's B3 is not the literal one's (the quick paper-implied run may even fail to optimize)
+    assert json.loads((out / "run.json").read_text())["reading"] == "paper-pitch"
+    # this model's B3 is not the literal one's (the quick paper-pitch run may even fail to optimize)
     ours = pd.read_csv(out / "optima.csv").set_index("case").loc["B3"]
     literal = pd.read_csv(b / "optima.csv").set_index("case").loc["B3"]
     assert literal["status"] == "ok"

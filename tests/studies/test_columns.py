@@ -51,14 +51,16 @@ def test_dictionary_is_well_formed():
 
 @pytest.mark.parametrize("study, module", [("sweep", sweep), ("cases", cases)])
 def test_quick_outputs_are_all_described(tmp_path, study, module):
-    assert module.main(["--quick", "--out", str(tmp_path / study)]) == 0
+    # paper-pitch: the regression records hold the numbers of the paper's rotational coefficient
+    assert module.main(["--quick", "--reading", "paper-pitch", "--out", str(tmp_path / study)]) == 0
     check_folder(tmp_path, study)
     regression.check(tmp_path / study, f"{study}_quick")
 
 
 @pytest.mark.slow
 def test_limit_cycles_quick_outputs_are_all_described(tmp_path):
-    assert limit_cycles.main(["--quick", "--out", str(tmp_path / "limit_cycles")]) == 0
+    # paper-pitch: the regression record holds the numbers of the paper's rotational coefficient
+    assert limit_cycles.main(["--quick", "--reading", "paper-pitch", "--out", str(tmp_path / "limit_cycles")]) == 0
     check_folder(tmp_path, "limit_cycles")
     regression.check(tmp_path / "limit_cycles", "limit_cycles_quick")
 

@@ -35,10 +35,15 @@ def test_default_is_the_paper_implied_reading():
 def test_reading_then_set_in_order_with_each_fields_type():
     assert _both("--reading", "literal") == reading("literal")
     # --set routes each name to its dataclass
-    assert _both("--set", "drive_reference=f_squared", "--set", "fourier_basis=sin") == reading("literal")
-    # --set applies after the reading, and the last of a name wins
+    assert _both("--set", "drive_reference=f_squared", "--set", "rotational_coefficient=thin_airfoil",
+                 "--set", "fourier_basis=sin") == reading("literal")
+    # --set applies after the reading, and the last of a name wins: literal less its drive scale
+    # and sine basis is paper-pitch (it keeps the literal's thin-airfoil rotational coefficient)
     assert _both("--reading", "literal", "--set", "drive_reference=f_omega",
-                 "--set", "fourier_basis=sin", "--set", "fourier_basis=cos") == (Conventions(), Analysis())
+                 "--set", "fourier_basis=sin", "--set", "fourier_basis=cos") == reading("paper-pitch")
+    assert _both("--reading", "literal", "--set", "drive_reference=f_omega", "--set", "fourier_basis=cos",
+                 "--set", "rotational_coefficient=thin_airfoil",
+                 "--set", "rotational_coefficient=0.775") == (Conventions(), Analysis())
     conv, an = _both("--set", "chord_side=1", "--set", "lift_wings=1", "--set", "smoothing=0",
                      "--set", "include_gravity=false",
                      "--set", "include_aerodynamics=1", "--set", "n_blade_elements=40",
@@ -52,7 +57,7 @@ def test_reading_then_set_in_order_with_each_fields_type():
     # a field that takes a name or a number
     assert _conventions("--set", "rotational_coefficient=0.775").rotational_coefficient == 0.775
     assert _conventions("--set", "rotational_coefficient=2").rotational_coefficient == 2.0
-    assert _conventions("--set", "rotational_coefficient=thin_airfoil") == Conventions()
+    assert _conventions("--set", "rotational_coefficient=thin_airfoil") == Conventions.reading("paper-pitch")
     assert _conventions("--set", "added_mass=flat_plate_no_munk").added_mass == "flat_plate_no_munk"
 
 

@@ -1,7 +1,8 @@
 """``python -m studies.continuation``: a quick branch through a torus bifurcation, its curve in two
 parameters over a small map, its outputs, and bad input.
 
-The quick run follows R3's wingbeat (k_s = 33.92, k_r = 8, C_in = 21) in k_d from 330 down to 250,
+The quick run (under ``--reading paper-pitch``, the paper's rotational coefficient, where these
+numbers were found) follows R3's wingbeat (k_s = 33.92, k_r = 8, C_in = 21) in k_d from 330 down to 250,
 where a complex pair of multipliers leaves the unit circle near k_d = 289.7 (found by the full
 k_d run of docs/continuation.md), and continues that torus in (k_d, k_r) over k_r in [7.9, 8.1]:
 there the curve runs from k_d ~ 292.7 (k_r = 7.9) to ~ 286.6 (k_r = 8.1). The map it is drawn
@@ -45,9 +46,11 @@ def made_up_map(folder):
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "continuation"
     grid = made_up_map(tmp_path_factory.mktemp("map"))
+    # paper-pitch: the torus's place (289.68, CURVE_K_D, the map) was found with the paper's
+    # thin-airfoil rotational coefficient
     assert continuation.main(["--param", "k_d", "--from", "330", "--to", "250", "--quick", "--two-param", "k_r",
                               "--from2", "7.9", "--to2", "8.1", "--kinds", "torus", "--map", str(grid),
-                              "--out", str(out)]) == 0
+                              "--reading", "paper-pitch", "--out", str(out)]) == 0
     return out
 
 

@@ -141,17 +141,21 @@ def test_power_audit_section_states_both_readings():
 
 @pytest.mark.slow
 def test_table_ii_side_by_side_is_each_readings_own_model(smoke):
-    """The literal column of R3's L is the literal model's transient, the paper-implied one the default's."""
+    """The literal column of R3's L is the literal model's transient, the paper-pitch one the paper-pitch
+    model's, the paper-implied one the default's."""
     shooting = make_plan("smoke", 0.08).shooting
     r3 = paper.table_ii().loc["R3"]
     literal = Simulator(build_model(Conventions.reading("literal")), shooting).run(r3.k_s, r3.k_r, r3.k_d, r3.C_in)
+    pitch = Simulator(build_model(Conventions.reading("paper-pitch")), shooting).run(r3.k_s, r3.k_r, r3.k_d, r3.C_in)
     default = Simulator(options=shooting).run(r3.k_s, r3.k_r, r3.k_d, r3.C_in)
     assert abs(default.L - literal.L) > 0.1 * abs(literal.L)  # the columns differ: a real test
+    assert abs(default.L - pitch.L) > 1e-3 * abs(pitch.L)
     side = pd.read_csv(smoke / "readings_table_ii.csv")
     assert list(side.columns[:5]) == ["case", "quantity", "unit", "relation", "paper"]
-    assert list(side.columns[5:]) == ["paper-implied", "literal"]
+    assert list(side.columns[5:]) == ["paper-implied", "paper-pitch", "literal"]
     side = side.set_index(["case", "quantity"])
     assert side.loc[("R3", "L"), "literal"] == pytest.approx(literal.L, rel=1e-12)
+    assert side.loc[("R3", "L"), "paper-pitch"] == pytest.approx(pitch.L, rel=1e-12)
     assert side.loc[("R3", "L"), "paper-implied"] == pytest.approx(default.L, rel=1e-12)
     assert side.loc[("R3", "PL"), "literal"] == pytest.approx(literal.PL, rel=1e-12)
     assert side.loc[("R3", "L"), "paper"] == 1.56 and side.loc[("R3", "stroke_amp_deg"), "paper"] == 72.2
@@ -161,16 +165,16 @@ def test_table_ii_side_by_side_is_each_readings_own_model(smoke):
     t2 = pd.read_csv(smoke / "table_ii.csv").set_index("case")
     assert t2.loc["R3", "L"] == pytest.approx(default.L, rel=1e-12)  # the primary's own sections: the default
     md = (smoke / "reproduction.md").read_text()
-    assert "## Both readings side by side" in md
-    assert "| case | quantity | unit | relation | paper | paper-implied | literal |" in md
-    assert f"| R3 | L | - | = | 1.56 | {default.L:.4g} | {literal.L:.4g} |" in md
+    assert "## The readings side by side" in md
+    assert "| case | quantity | unit | relation | paper | paper-implied | paper-pitch | literal |" in md
+    assert f"| R3 | L | - | = | 1.56 | {default.L:.4g} | {pitch.L:.4g} | {literal.L:.4g} |" in md
 
 
 @pytest.mark.slow
 def test_claims_side_by_side_have_both_readings(smoke):
     side = pd.read_csv(smoke / "readings_claims.csv")
     assert list(side["id"]) == [c.id for c in claims.CLAIMS]
-    for lab in ("paper-implied", "literal"):
+    for lab in ("paper-implied", "paper-pitch", "literal"):
         assert set(side[f"verdict {lab}"]) <= set(claims.VERDICTS)
         assert side[f"evidence {lab}"].notna().all()
     # the primary's claims section is the paper-implied column
@@ -182,9 +186,9 @@ def test_claims_side_by_side_have_both_readings(smoke):
     assert f"L {t2.loc[('R3', 'L'), 'literal']:.4g} vs 1.56" in ev["evidence literal"]
     assert f"L {t2.loc[('R3', 'L'), 'paper-implied']:.4g} vs 1.56" in ev["evidence paper-implied"]
     md = (smoke / "reproduction.md").read_text()
-    assert "| id | claim | paper-implied | literal |" in md
+    assert "| id | claim | paper-implied | paper-pitch | literal |" in md
     record = json.loads((smoke / "run.json").read_text())
-    assert set(record["claims_by_reading"]) == {"paper-implied", "literal"}
+    assert set(record["claims_by_reading"]) == {"paper-implied", "paper-pitch", "literal"}
     assert record["verdict_counts"]["literal"] == claims.verdict_counts(side.to_dict("records"), "literal")
     assert sum(record["verdict_counts"]["paper-implied"].values()) == len(claims.CLAIMS)
     assert record["reading"] == "paper-implied"
@@ -193,7 +197,7 @@ def test_claims_side_by_side_have_both_readings(smoke):
 @pytest.mark.slow
 def test_the_report_says_the_default_is_the_paper_implied_reading(smoke):
     md = (smoke / "reproduction.md").read_text()
-    head = md.split("## Both readings side by side")[0]
+    head = md.split("## The readings side by side")[0]
     assert "the **paper-implied** reading (primary; the default `dynamics.Conventions()` is the paper-implied" in head
     assert "## Which reading is the default, and why" in head and "Power audit" in head
     assert "default are the literal" not in md and "defaults stay the literal" not in md
@@ -218,7 +222,19 @@ def test_every_written_column_is_in_the_data_dictionary(smoke):
     check_folder(None, "reproduce", smoke)
 
 
+@pytest.fixture(scope="module")
+def smoke_paper_pitch(tmp_path_factory):
+    """One smoke run of the paper-pitch reading: the record reproduce_smoke holds the numbers of the
+    paper's rotational coefficient (the default before issue 21)."""
+    out = tmp_path_factory.mktemp("reproduce_smoke_paper_pitch")
+    assert main(["--smoke", "--out", str(out), "--reading", "paper-pitch"]) == 0
+    return out
+
+
 @pytest.mark.slow
-def test_numbers_are_those_recorded_before_the_refactor(smoke):
+def test_numbers_are_those_recorded_before_the_refactor(smoke_paper_pitch):
     from tests.studies._regression import check
-    check(smoke, "reproduce_smoke")
+    # the record's primary was labelled paper-implied, the name its model (the paper-implied drive
+    # with the paper's thin-airfoil rotational coefficient) had then; the 0.775 reading that now
+    # holds that name is new beside it and not in the record
+    check(smoke_paper_pitch, "reproduce_smoke", relabel={"paper-pitch": "paper-implied", "paper-implied": None})

@@ -232,12 +232,14 @@ def test_table_ii_max_change_handles_sign_flips():
 
 def test_readings_beside_puts_the_primary_first_then_the_other_named_readings():
     from studies.reproduction import readings_beside
-    assert [lab for lab, *_ in readings_beside(Conventions())] == ["paper-implied", "literal"]
+    assert [lab for lab, *_ in readings_beside(Conventions())] == ["paper-implied", "paper-pitch", "literal"]
     lit = readings_beside(*reading("literal"))
-    assert [lab for lab, *_ in lit] == ["literal", "paper-implied"] and lit[1][1:] == reading("paper-implied")
+    assert [lab for lab, *_ in lit] == ["literal", "paper-implied", "paper-pitch"]
+    assert lit[1][1:] == reading("paper-implied") and lit[2][1:] == reading("paper-pitch")
     assert lit[0][2] == Analysis(fourier_basis="sin")  # each reading measured in its own basis
+    assert readings_beside(*reading("paper-pitch"))[0][1].rotational_coefficient == "thin_airfoil"
     custom = readings_beside(Conventions(), Analysis(lift_wings=1))
-    assert [lab for lab, *_ in custom] == ["custom", "paper-implied", "literal"]
+    assert [lab for lab, *_ in custom] == ["custom", "paper-implied", "paper-pitch", "literal"]
     assert custom[0][1:] == (Conventions(), Analysis(lift_wings=1))
 
 

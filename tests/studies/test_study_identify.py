@@ -18,9 +18,10 @@ def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("identify") / "identify"
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
-        # the shipped target's features were synthesized without added mass: fit that model
-        assert identify.main(["--target", "synthetic_r3", "--quick", "--set", "added_mass=none", "--out", str(out),
-                              "--no-nlp-cache"]) == 0
+        # the shipped target's features were synthesized without added mass and with the paper's
+        # thin-airfoil rotational coefficient (the default before issue 21): fit that model
+        assert identify.main(["--target", "synthetic_r3", "--quick", "--reading", "paper-pitch",
+                              "--set", "added_mass=none", "--out", str(out), "--no-nlp-cache"]) == 0
     return out, printed.getvalue()
 
 

@@ -173,7 +173,7 @@ def test_dask_workers_run_the_chosen_model(tmp_path):
                                   dashboard_address=None) as cluster:
         assert main(["--quick", "--out", str(out), "--executor", "dask", "--scheduler", cluster.scheduler_address,
                      "--scheme", "cvodes", "--set", "drive_reference=f_squared",
-                     "--set", "fourier_basis=sin", *TWO_CASES]) == 0
+                     "--set", "rotational_coefficient=thin_airfoil", "--set", "fourier_basis=sin", *TWO_CASES]) == 0
     _check_literal_map(out, "cvodes")
 
 
