@@ -59,8 +59,8 @@ def rotational_coefficient(morph: Morphology, conv: Conventions | None = None, x
     """``C_rot`` [-] of a strip whose pitch axis is ``x0`` chords behind the leading edge.
 
     ``pi (3/4 - x0)`` (Sane & Dickinson 2002) for ``Conventions.rotational_coefficient =
-    "thin_airfoil"`` (default), else that field's constant. ``x0`` defaults to
-    ``morph.x0_hat`` (a number or a CasADi symbol).
+    "thin_airfoil"`` (the paper's), else that field's constant (default 0.775). ``x0`` defaults
+    to ``morph.x0_hat`` (a number or a CasADi symbol).
     """
     value = (conv or Conventions()).rotational_coefficient
     if value != THIN_AIRFOIL:

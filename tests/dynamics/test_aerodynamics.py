@@ -9,11 +9,15 @@ import pytest
 import scipy.integrate
 
 from dynamics import Conventions, Morphology, aerodynamics, build_model, frames
+from dynamics.conventions import KE2021_ROTATIONAL_COEFFICIENT, THIN_AIRFOIL
 
 from . import _tables
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 EXACT = Conventions(smoothing=0.0)
+THIN = EXACT.with_(rotational_coefficient=THIN_AIRFOIL)
+"""``EXACT`` with the paper's rotational coefficient ``pi (3/4 - x0)``, for the closed forms of
+thin-airfoil theory (the default is Ke et al. 2021's constant)."""
 
 
 def aero(conv=EXACT, morph=None):
@@ -56,11 +60,15 @@ def test_centre_of_pressure_and_rotational_coefficient():
     assert aerodynamics.centre_of_pressure_fraction(0.0) == pytest.approx(0.05)
     assert aerodynamics.centre_of_pressure_fraction(math.pi / 2) == pytest.approx(0.46)
     fly = Morphology.fruit_fly()
-    assert aerodynamics.rotational_coefficient(fly) == pytest.approx(0.75 * math.pi)
-    assert aerodynamics.rotational_coefficient(fly.with_(x0_hat=0.25)) == pytest.approx(0.5 * math.pi)
-    assert aerodynamics.rotational_coefficient(fly, EXACT, x0=0.5) == pytest.approx(0.25 * math.pi)
-    fitted = EXACT.with_(rotational_coefficient=0.775)
-    assert aerodynamics.rotational_coefficient(fly.with_(x0_hat=0.25), fitted) == 0.775
+    # the default is Ke et al. 2021's constant, on every pitch axis
+    assert aerodynamics.rotational_coefficient(fly) == KE2021_ROTATIONAL_COEFFICIENT == 0.775
+    assert aerodynamics.rotational_coefficient(fly.with_(x0_hat=0.25), EXACT, x0=0.5) == 0.775
+    # the paper's thin-airfoil pi (3/4 - x0) follows the axis
+    assert aerodynamics.rotational_coefficient(fly, THIN) == pytest.approx(0.75 * math.pi)
+    assert aerodynamics.rotational_coefficient(fly.with_(x0_hat=0.25), THIN) == pytest.approx(0.5 * math.pi)
+    assert aerodynamics.rotational_coefficient(fly, THIN, x0=0.5) == pytest.approx(0.25 * math.pi)
+    fitted = EXACT.with_(rotational_coefficient=1.55)
+    assert aerodynamics.rotational_coefficient(fly.with_(x0_hat=0.25), fitted) == 1.55
 
 
 @pytest.mark.parametrize("chord_side", [-1, 1])
@@ -228,8 +236,8 @@ def morph_of(monkeypatch):
 @pytest.mark.parametrize("morph_name", list(MORPHS))
 @pytest.mark.parametrize("conv", [EXACT, Conventions().with_(rotational_force_point="mid_chord", chord_side=1,
                                                              aoa_range="folded"),
-                                  EXACT.with_(rotational_coefficient=0.775)],
-                         ids=["default", "flipped", "fitted_C_rot"])
+                                  THIN],
+                         ids=["default", "flipped", "thin_airfoil_C_rot"])
 def test_blade_elements_converge_to_the_exact_chord_moments(conv, morph_name, morph_of):
     """Midpoint sums over span (and chord, for the damping) approach the closed form, for every
     pitch axis (each load's arm, the damping's chord limits and C_rot follow it), a root offset
@@ -267,7 +275,8 @@ def test_the_pitching_moment_about_an_offset_axis_by_hand():
     rect = Morphology.fruit_fly().with_(R=3e-3, c_bar=1e-3, r1_hat=0.5, r2_hat=1 / math.sqrt(3), x0_hat=0.25,
                                         C_rd=0.0)
     np.testing.assert_allclose(rect.chord([0.1, 0.5, 0.9]), 1e-3, rtol=1e-13)  # a rectangle
-    conv = EXACT.with_(rotational_force_point="mid_chord")
+    # the hand values take the paper's rotational coefficient pi (3/4 - x0)
+    conv = THIN.with_(rotational_force_point="mid_chord")
     C_D = 1.92 - 1.55 * math.cos(math.radians(2.04 * 90 - 9.82))
     F_drag = 0.5 * 1.225 * C_D * 500.0 ** 2 * 1e-3 * (3e-3) ** 3 / 3
     F_rot = math.pi / 2 * 1.225 * 500.0 * 200.0 * (1e-3) ** 2 * (3e-3) ** 2 / 2
@@ -335,7 +344,7 @@ def test_thin_airfoil_coefficient_follows_a_span_varying_axis(monkeypatch):
     ``pi rho |u| |w_y| int (3/4 - x0) r c^2 dr`` (by quadrature of the table's chord and axis)."""
     _tables.install(monkeypatch, _tables.AXIS, _tables.axis_text())
     morph = Morphology.fruit_fly().with_(C_rd=0.0, planform=_tables.AXIS)
-    f = aero(EXACT, morph)
+    f = aero(THIN, morph)  # the paper's rotational coefficient, the one that follows the axis
     omega = omega_for(math.radians(30.0), 700.0)
     F0, _, _ = f(omega)
     omega[1] = 400.0

@@ -54,8 +54,10 @@ def _row(model, x, t, p):
 @pytest.mark.parametrize("reading", ["paper-implied", "literal"])
 @pytest.mark.parametrize("span", ["exact", "blade_element"])
 def test_every_number_is_the_one_recorded_before_the_refactor(reading, span):
-    # recorded from the model without added mass (the readings' default when they were printed)
-    model = build_model(Conventions.reading(reading).with_(span_integration=span, added_mass="none"))
+    # recorded from the model without added mass and with the paper's rotational coefficient (the
+    # readings' defaults when they were printed): reference numbers of the paper's rotational coefficient
+    model = build_model(Conventions.reading(reading).with_(span_integration=span, added_mass="none",
+                                                           rotational_coefficient="thin_airfoil"))
     X, T, P = _states()
     got = np.array([_row(model, X[i], T[i], P[i]) for i in range(20)])
     ref = reference(reading, span)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from dynamics import Conventions, build_model
+from dynamics.conventions import KE2021_ROTATIONAL_COEFFICIENT, THIN_AIRFOIL
 
 R3 = dict(k_s=33.92, k_r=8.0, k_d=1410.0, C_in=21.0)
 P_R3 = list(R3.values())
@@ -31,7 +32,7 @@ RHS_FLIPS = {
     "include_aerodynamics": (Conventions(), dict(include_aerodynamics=False)),
     "include_gravity": (Conventions(), dict(include_gravity=False)),
     "added_mass": (Conventions(), dict(added_mass="flat_plate")),
-    "rotational_coefficient": (Conventions(), dict(rotational_coefficient=0.775)),
+    "rotational_coefficient": (Conventions(), dict(rotational_coefficient=THIN_AIRFOIL)),  # 0.775 -> the paper's
 }
 EXTRA_FLIPS = {"added_mass": (Conventions(added_mass="flat_plate"), dict(added_mass="flat_plate_no_munk"))}
 """Further values of a choice that change the rhs from another base (Kirchhoff's added mass -> no Munk)."""
@@ -121,22 +122,27 @@ def test_drive_factor_is_2pi_or_1():
 
 
 def test_unknown_reading_raises_naming_the_choices():
-    with pytest.raises(ValueError, match=r"'no-such-reading'.*paper-implied.*literal"):
+    with pytest.raises(ValueError, match=r"'no-such-reading'.*paper-implied.*paper-pitch.*literal"):
         Conventions.reading("no-such-reading")
 
 
-def test_the_two_readings_differ_only_in_drive_reference():
-    # (their analysis halves differ in the Fourier basis: tests/ocp/test_analysis.py)
-    implied, literal = Conventions.reading("paper-implied"), Conventions.reading("literal")
+def test_the_readings_differ_in_drive_reference_and_rotational_coefficient():
+    # (the literal analysis half differs in the Fourier basis: tests/ocp/test_analysis.py)
+    implied, pitch, literal = (Conventions.reading(n) for n in ("paper-implied", "paper-pitch", "literal"))
     assert implied == Conventions()
-    a, b = implied.as_dict(), literal.as_dict()
-    assert {k for k in a if a[k] != b[k]} == {"drive_reference"}
-    assert (a["drive_reference"], b["drive_reference"]) == ("f_omega", "f_squared")
-    assert literal == implied.with_(drive_reference="f_squared")
+    a, p, b = implied.as_dict(), pitch.as_dict(), literal.as_dict()
+    # paper-pitch: only the paper's rotational coefficient; literal: that and the paper's drive
+    assert {k for k in a if a[k] != p[k]} == {"rotational_coefficient"}
+    assert {k for k in p if p[k] != b[k]} == {"drive_reference"}
+    assert {k for k in a if a[k] != b[k]} == {"drive_reference", "rotational_coefficient"}
+    assert (a["rotational_coefficient"], p["rotational_coefficient"]) == (KE2021_ROTATIONAL_COEFFICIENT, THIN_AIRFOIL)
+    assert (p["drive_reference"], b["drive_reference"]) == ("f_omega", "f_squared")
+    assert pitch == implied.with_(rotational_coefficient=THIN_AIRFOIL)
+    assert literal == pitch.with_(drive_reference="f_squared")
 
 
 def test_reading_name_round_trips():
-    for name in ("paper-implied", "literal"):
+    for name in ("paper-implied", "paper-pitch", "literal"):
         assert Conventions.reading(name).reading_name() == name
     assert Conventions().reading_name() == "paper-implied"
     assert Conventions(chord_side=1).reading_name() == "custom"
@@ -145,7 +151,9 @@ def test_reading_name_round_trips():
 
 @pytest.fixture(scope="module")
 def reading_models():
-    return build_model(Conventions.reading("paper-implied")), build_model(Conventions.reading("literal"))
+    # the two readings that differ in the drive alone (paper-implied differs from literal in the
+    # rotational coefficient too)
+    return build_model(Conventions.reading("paper-pitch")), build_model(Conventions.reading("literal"))
 
 
 def test_input_power_is_2pi_times_under_f_omega(reading_models):
@@ -174,13 +182,15 @@ def test_rhs_differs_only_through_the_drive(reading_models):
 
 
 def test_rotational_coefficient_is_a_name_or_a_nonzero_number():
-    assert Conventions().rotational_coefficient == "thin_airfoil"
-    fitted = Conventions(rotational_coefficient=0.775)
-    assert fitted.rotational_coefficient == 0.775 and fitted.reading_name() == "custom"
+    assert Conventions().rotational_coefficient == KE2021_ROTATIONAL_COEFFICIENT == 0.775
+    assert Conventions(rotational_coefficient="thin_airfoil").reading_name() == "paper-pitch"
+    fitted = Conventions(rotational_coefficient=1.55)
+    assert fitted.rotational_coefficient == 1.55 and fitted.reading_name() == "custom"
     two = Conventions(rotational_coefficient=2)
     assert type(two.rotational_coefficient) is float and two == Conventions(rotational_coefficient=2.0)
     assert hash(two) == hash(Conventions(rotational_coefficient=2.0))
-    assert fitted.as_dict()["rotational_coefficient"] == 0.775
+    assert fitted.as_dict()["rotational_coefficient"] == 1.55
+    assert Conventions().as_dict()["rotational_coefficient"] == 0.775
     assert Conventions(rotational_coefficient=-0.775).rotational_coefficient == -0.775  # a peer's sign
     with pytest.raises(ValueError, match=r"Conventions\.rotational_coefficient must be 'thin_airfoil' or a nonzero"):
         Conventions(rotational_coefficient="thin-airfoil")

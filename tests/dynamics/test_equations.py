@@ -205,7 +205,10 @@ def test_smoothing_converges_to_the_exact_rhs_away_from_rest():
 
 def test_transient_cycle_means_converge_as_smoothing_decreases():
     opts = ShootingOptions(n_wingbeats=20, n_average=5, rtol=1e-10, atol=1e-10)
-    res = {s: Simulator(build_model(Conventions(smoothing=s)), opts).run(**R3) for s in (1e-2, 1e-3, 1e-4, 0.0)}
+    # the scenario was built with the paper's rotational coefficient (with 0.775 the exact model,
+    # smoothing 0, stops at t = 0.82 wingbeat on CVODES' CV_TOO_MUCH_WORK)
+    paper = Conventions(rotational_coefficient="thin_airfoil")
+    res = {s: Simulator(build_model(paper.with_(smoothing=s)), opts).run(**R3) for s in (1e-2, 1e-3, 1e-4, 0.0)}
     assert all(r.success for r in res.values())
     for attr in ("L", "PL", "stroke_amp", "rotation_amp"):
         v = {s: getattr(r, attr) for s, r in res.items()}

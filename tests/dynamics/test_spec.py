@@ -95,13 +95,14 @@ def test_the_pitch_axis_choices_are_part_of_the_record_and_the_digest():
     """The root offset, the planform and the rotational coefficient are fields like any other: in
     ``to_dict`` (so a sweep or fingerprint of another wing is not resumed) and in the digest."""
     data = ModelSpec().to_dict()
-    assert data["conventions"]["rotational_coefficient"] == "thin_airfoil"
+    assert data["conventions"]["rotational_coefficient"] == 0.775  # the default, Ke et al. 2021's constant
     assert (data["morphology"]["r0"], data["morphology"]["planform"]) == (0.0, "beta")
     specs = [ModelSpec(Conventions(rotational_coefficient=2.0)),
+             ModelSpec(Conventions(rotational_coefficient="thin_airfoil")),  # the paper's, by name
              ModelSpec(morphology=Morphology.fruit_fly().with_(r0=1e-4)),
              ModelSpec(morphology=Morphology.fruit_fly().with_(planform="beta_check")),
              ModelSpec(Conventions(added_mass="flat_plate_no_munk"))]
-    assert len({s.digest() for s in specs} | {ModelSpec().digest()}) == 5
+    assert len({s.digest() for s in specs} | {ModelSpec().digest()}) == 6
     for spec in specs:
         assert ModelSpec.from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
 

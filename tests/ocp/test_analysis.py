@@ -104,14 +104,17 @@ def test_options_refuse_what_is_not_an_analysis():
 def test_readings_pair_the_physics_and_the_analysis():
     assert set(READINGS) == set(PHYSICS_READINGS)  # the two tables name the same readings
     assert reading("paper-implied") == (Conventions(), Analysis())
+    # paper-pitch: the paper's rotational coefficient, the default analysis
+    assert reading("paper-pitch") == (Conventions(rotational_coefficient="thin_airfoil"), Analysis())
     conv, an = reading("literal")
-    assert conv == Conventions(drive_reference="f_squared")
+    assert conv == Conventions(drive_reference="f_squared", rotational_coefficient="thin_airfoil")
     assert an == Analysis(fourier_basis="sin")  # Table IV's basis as printed
     for name in READINGS:
         assert reading_name(*reading(name)) == name
     assert reading_name(Conventions(), Analysis(fourier_basis="sin")) == "custom"
     assert reading_name(Conventions(drive_reference="f_squared"), Analysis()) == "custom"
-    with pytest.raises(ValueError, match=r"'nope'.*paper-implied.*literal"):
+    assert reading_name(conv, Analysis()) == "custom"  # the literal physics with the cosine basis
+    with pytest.raises(ValueError, match=r"'nope'.*paper-implied.*paper-pitch.*literal"):
         Analysis.reading("nope")
 
 

@@ -49,12 +49,23 @@ def _target(feats, start, name="S"):
     return Target.from_features(name, {k: (feats[k], s) for k, s in SIGMAS.items()}, coefficients=start)
 
 
+def _recover(conventions=None):
+    """k_r and k_d fitted to the features of the orbit at TRUTH, from k_r = 6, k_d = 1000."""
+    feats, orbit = synthesize(TRUTH, conventions)
+    target = _target(feats, dict(TRUTH, k_r=6.0, k_d=1000.0))
+    ident = Identifier([target], free=("k_r", "k_d"), conventions=conventions)
+    return feats, orbit, ident, ident.fit()
+
+
 @pytest.fixture(scope="module")
 def recovery():
-    feats, orbit = synthesize(TRUTH)
-    target = _target(feats, dict(TRUTH, k_r=6.0, k_d=1000.0))
-    ident = Identifier([target], free=("k_r", "k_d"))
-    return feats, orbit, ident, ident.fit()
+    return _recover()
+
+
+@pytest.fixture(scope="module")
+def paper_recovery():
+    # the paper's rotational coefficient: the orbit the 0.05 deg feature agreement was measured on
+    return _recover(Conventions(rotational_coefficient="thin_airfoil"))
 
 
 def test_synthetic_recovery_default_reading(recovery):
@@ -70,8 +81,8 @@ def test_synthetic_recovery_default_reading(recovery):
         assert abs(row["weighted_residual_checked"]) < 0.1, row
 
 
-def test_nlp_features_are_those_measured_on_the_same_orbit(recovery):
-    _, _, ident, fit = recovery
+def test_nlp_features_are_those_measured_on_the_same_orbit(paper_recovery):
+    _, _, ident, fit = paper_recovery
     t, x = ident.orbit(fit, 0, n=2000)
     measured = measured_features(t, x, ident.options.analysis)
     nlp = fit.nlp_features["S"]

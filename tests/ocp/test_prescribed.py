@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dynamics import build_model
+from dynamics import Conventions, build_model
 from dynamics.prescribed import TRACKING_RATE, AngleSeries, Prescription
 from ocp.fourier import fourier_table
 from ocp.periodic.floquet import OnePeriod
@@ -120,7 +120,9 @@ def test_table_iv_column_reads_back_as_the_table():
 def test_collocation_and_shooting_find_the_same_prescribed_orbit():
     from ocp.periodic.collocation import Collocation
 
-    model = build_model(prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0)))
+    # the agreement to the 40x4 mesh error was measured with the paper's rotational coefficient
+    model = build_model(Conventions(rotational_coefficient="thin_airfoil"),
+                        prescribed=Prescription.fourier(phi=AngleSeries.harmonic(0, np.radians(72.2), 0.0)))
     shot = solve_periodic(model, **R3, n_wingbeats=20)
     coll = solve_periodic(model, **R3, n_wingbeats=20, transcription=Collocation(n_intervals=40, degree=4))
     assert shot.success and coll.success, (shot.status, coll.status)
@@ -226,9 +228,12 @@ def test_a_prescribed_orbit_is_ok_only_inside_the_range_with_finite_numbers():
 def test_held_deviation_is_the_stiff_deviation_springs_limit():
     # theta held at 0 by a prescription is the k_d -> infinity limit of the free wing: the cycle
     # means of the spring's wingbeat approach the held one's as 1/k_d (category A's stiff point)
+    # the decades of k_d were chosen with the paper's rotational coefficient (with 0.775 the PL gap
+    # does not shrink from 1e4 to 1e5, then shrinks 9x to 1e6)
+    paper = Conventions(rotational_coefficient="thin_airfoil")
     opts = ShootingOptions(n_wingbeats=20, n_average=5)
-    held = Simulator(build_model(prescribed=Prescription.held("theta")), opts).run(86.36, 21.03, 5e4, 21.0)
-    free = Simulator(build_model(), opts)
+    held = Simulator(build_model(paper, prescribed=Prescription.held("theta")), opts).run(86.36, 21.03, 5e4, 21.0)
+    free = Simulator(build_model(paper), opts)
     assert held.status == "ok"
     gaps = []
     for k_d in (1e4, 1e5, 1e6):
@@ -240,5 +245,5 @@ def test_held_deviation_is_the_stiff_deviation_springs_limit():
         assert l2 < l1 / 5 and p2 < p1 / 4
     assert gaps[-1][0] < 2e-5 * held.L and gaps[-1][1] < 2e-5 * held.PL
     # k_d acts on nothing once theta is held
-    assert Simulator(build_model(prescribed=Prescription.held("theta")), opts).run(86.36, 21.03, 30.0, 21.0).L \
+    assert Simulator(build_model(paper, prescribed=Prescription.held("theta")), opts).run(86.36, 21.03, 30.0, 21.0).L \
         == pytest.approx(held.L, rel=1e-9)

@@ -463,7 +463,17 @@ def test_category_b_is_followed_from_b5s_polished_optimum_with_verified_points()
     from studies import paper
     from studies.category import stiffness_options
 
-    optimizer = StiffnessOptimizer("B", build_model(), stiffness_options(False), **paper.problem_args("B"))
+    from dataclasses import replace
+
+    from dynamics import Conventions
+
+    # the weak-deviation basin of the paper's rotational coefficient (the scenario was found there),
+    # entered from the main job's B5 (docs/performance.md): solved alone from R3, B5's starts all
+    # lie in the stiff-deviation basin
+    options = replace(stiffness_options(False), first_start={"k_s": 124.03, "k_r": 12.82, "k_d": 60.38},
+                      first_start_name="B5 of the main job")
+    model = build_model(Conventions(rotational_coefficient="thin_airfoil"))
+    optimizer = StiffnessOptimizer("B", model, options, **paper.problem_args("B"))
     try:
         stepper = CollocationStepper(optimizer, cases={25.0: "B5", 27.0: "B6"})
         seed = stepper.seed(25.0, "B5")
@@ -489,7 +499,10 @@ def test_category_b_is_followed_from_b5s_polished_optimum_with_verified_points()
         orbit = r.extra["refined_periodic"]
         assert r.extra["polished"] and r.extra["periodicity_residual"] <= 1e-6
         assert (r.PL, r.L, r.k_s) == (orbit.PL, orbit.L, orbit.params["k_s"])
-        assert r.extra["periodic"].params["C_in"] == 27.0  # the NLP step's collocation orbit beside it
+        # the collocation orbit beside it: the NLP step's at 27, or, where that step gave no orbit
+        # and the polish started from the branch's point, that point's (CollocationStepper.polish)
+        beside = 25.0 if "polish from C_in = 25" in r.starts else 27.0
+        assert r.extra["periodic"].params["C_in"] == beside
     # the same basin as B5's (weak deviation), PL falling with C_in as along Table IV's B column
     assert 40.0 < p.k_d < 100.0 and p.PL < b.at(25.0).PL
     # finish (the refinement) leaves a polish as it is

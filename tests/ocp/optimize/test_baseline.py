@@ -127,6 +127,17 @@ def tiny_real():
     return optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, **SMALL))
 
 
+@pytest.fixture(scope="module")
+def paper_pitch_model():
+    # the paper's rotational coefficient: the model the optimum's Floquet numbers below were measured on
+    return build_model(Conventions(rotational_coefficient="thin_airfoil"))
+
+
+@pytest.fixture(scope="module")
+def tiny_paper_pitch(paper_pitch_model):
+    return optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, **SMALL), model=paper_pitch_model)
+
+
 def test_real_model_tiny_budget_is_feasible_and_improves_on_the_ga(tiny_real):
     res = tiny_real
     assert res.status == "ok", res.status
@@ -177,11 +188,11 @@ def test_parallel_workers_give_the_serial_result(tiny_real):
 
 
 @pytest.mark.slow
-def test_reported_optimum_carries_the_floquet_verdict_of_its_periodic_orbit(tiny_real):
+def test_reported_optimum_carries_the_floquet_verdict_of_its_periodic_orbit(tiny_paper_pitch, paper_pitch_model):
     # the optimum's orbit, by single shooting from the final transient's last wingbeat: measured
     # max |mu| = 0.394 (k_s = 200, k_r = 9.86), periodic to 1e-8, and the 6-wingbeat transient
-    # already on it (L, PL within 1e-6)
-    res, orbit = tiny_real, tiny_real.extra["orbit"]
+    # already on it (L, PL within 1e-6), with the paper's rotational coefficient
+    res, orbit = tiny_paper_pitch, tiny_paper_pitch.extra["orbit"]
     assert res.status == "ok" and orbit["accepted"] and orbit["verdict"] == "accepted"
     assert res.stable is True and 0 < res.max_floquet_modulus <= 1 - StiffnessOptions().verification.stability_margin
     assert res.max_floquet_modulus == pytest.approx(0.394, abs=5e-3)
@@ -190,7 +201,7 @@ def test_reported_optimum_carries_the_floquet_verdict_of_its_periodic_orbit(tiny
     assert res.row()["max_floquet_modulus"] == res.max_floquet_modulus and res.row()["stable"] is True
     # the same search with a margin the orbit misses: the point is no longer reported as "ok"
     strict = optimize_ga_nm(FEASIBLE_A, GANelderMeadOptions(seed=3, verification=VerificationOptions(stability_margin=0.7),
-                                                            **SMALL))
+                                                            **SMALL), model=paper_pitch_model)
     assert (strict.k_s, strict.k_r, strict.PL) == (res.k_s, res.k_r, res.PL)
     assert not strict.success
     assert strict.status == "failed: optimum's orbit rejected: unstable (max |mu| = 0.394 > 0.3)"

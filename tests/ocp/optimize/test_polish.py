@@ -118,14 +118,17 @@ def test_a_polish_beside_an_unstable_candidate_is_a_verified_wingbeat_on_the_lif
 def test_the_optimizer_reports_the_polish_when_it_beats_the_accepted_optimum(b_optimizer):
     from dataclasses import replace
 
+    from dynamics import Conventions, build_model
     from ocp.optimize.stiffness import StiffnessOptimizer
     from studies import paper
 
-    # started where CMA-ES ended in the head to head (docs/performance.md): the NLP's candidates there are unstable
+    # started where CMA-ES ended in the head to head (docs/performance.md): the NLP's candidates there are
+    # unstable, with the paper's rotational coefficient (the head to head's)
+    model = build_model(Conventions(rotational_coefficient="thin_airfoil"))
     o = replace(b_optimizer.options, first_start={"k_s": 121.616, "k_r": 21.6554, "k_d": 76.4367},
                 first_start_name="cma-es B6")
-    off = StiffnessOptimizer("B", options=replace(o, polish_starts=0), **paper.problem_args("B"))
-    on = StiffnessOptimizer("B", options=o, **paper.problem_args("B"))
+    off = StiffnessOptimizer("B", model, options=replace(o, polish_starts=0), **paper.problem_args("B"))
+    on = StiffnessOptimizer("B", model, options=o, **paper.problem_args("B"))
     try:
         without = off.optimize(off.problem(27.0), case="B6")
         with_polish = on.optimize(on.problem(27.0), case="B6")

@@ -185,7 +185,8 @@ def test_a_motion_that_leaves_the_range_at_the_finer_step_is_not_rerun_by_cvodes
     RK4 and CVODES all say so; the scan takes the finer RK4's word for it."""
     from dynamics import build_model
     from ocp.simulate.shooting import Simulator
-    model = build_model()
+    # the point was found to stroke over the top with the paper's rotational coefficient
+    model = build_model(Conventions(rotational_coefficient="thin_airfoil"))
     opts = StiffnessOptions(scan_scheme="rk4", scan_wingbeats=6, scan_average=2)
     st = Starts(model, opts, stiffness_problem("B", 21.0))
     params = st.params({"k_s": 25.0, "k_r": 4.0, "k_d": 50.0}, 21.0)

@@ -101,9 +101,10 @@ def test_attempts_are_records_that_do_not_change():
 def test_unstable_best_start_is_rejected_and_a_verified_optimum_reported():
     # paper-implied category B at C_in = 21: a max-PL start at these stiffnesses converges to an
     # unstable orbit (PL 0.4186, max |mu| 1.5) that the wing never settles on from rest (its
-    # transient reaches L = 0.957); planted as a prior attempt, it ranks first and must lose
-    opt = StiffnessOptimizer("B", build_model(), paper.r3_start(StiffnessOptions(refine="none")),
-                             **paper.problem_args("B"))
+    # transient reaches L = 0.957); planted as a prior attempt, it ranks first and must lose. The
+    # numbers are those of the paper's rotational coefficient: the reading paper-pitch
+    opt = StiffnessOptimizer("B", build_model(Conventions.reading("paper-pitch")),
+                             paper.r3_start(StiffnessOptions(refine="none")), **paper.problem_args("B"))
     try:
         params = dict(k_s=102.2, k_r=6.891, k_d=62.29, C_in=21.0)
         planted = opt.solvers.attempt(Start("max_PL", params, opt.transient.run(**params).last_cycles(1), "planted"))
@@ -132,8 +133,9 @@ def test_unstable_max_lift_orbits_do_not_stop_the_search_for_a_stable_optimum():
     # with Ke et al.'s added mass (the load from the pitch axis's acceleration) every max-L orbit of
     # category B at C_in = 21 is unstable (max |mu| 1.9 at the scan's point, its transient from rest
     # lands on L 1.63 instead of 2.12): max L cannot be verified, yet stable wingbeats with L >= 1
-    # exist, so phase 2 must still run and report its verified max-PL orbit
-    model = build_model(Conventions(added_mass="flat_plate_axis_acceleration"))
+    # exist, so phase 2 must still run and report its verified max-PL orbit (all found with the
+    # paper's rotational coefficient)
+    model = build_model(Conventions(added_mass="flat_plate_axis_acceleration", rotational_coefficient="thin_airfoil"))
     opt = StiffnessOptimizer("B", model, paper.r3_start(StiffnessOptions()), **paper.problem_args("B"))
     try:
         res = opt.optimize(opt.problem(21.0))
@@ -287,8 +289,9 @@ def test_optimum_on_the_stroke_bound_is_refined_by_shooting_between_reversals():
     # paper-implied category B at C_in = 15 (the benchmark's optimum after backward continuation:
     # k_s 53.74, k_r 8.774, k_d 55.59) lies on L >= 1 and on (max phi - min phi) / 2 <= pi/2. The
     # exact orbit at these stiffnesses misses L >= 1 by the discretization error; shooting with
-    # the stroke's extremes as nodes carries the bound and must meet every check
-    opt = StiffnessOptimizer("B", build_model(Conventions.reading("paper-implied")), paper.r3_start(StiffnessOptions()),
+    # the stroke's extremes as nodes carries the bound and must meet every check (the benchmark
+    # ran with the paper's rotational coefficient: the reading paper-pitch)
+    opt = StiffnessOptimizer("B", build_model(Conventions.reading("paper-pitch")), paper.r3_start(StiffnessOptions()),
                              min_lift=1.0, **paper.problem_args("B"))  # the full study's options
     try:
         params = dict(k_s=53.74, k_r=8.774, k_d=55.59, C_in=15.0)

@@ -45,7 +45,8 @@ def test_resume_drops_a_half_written_last_line(tmp_path):
 
 def test_resume_recomputes_every_row_that_is_not_a_finished_case(tmp_path):
     # the rows' statuses below (which cases of GRID finish "ok") are the model's without added mass
-    spec = ModelSpec(conventions=Conventions(added_mass="none"))
+    # and with the paper's rotational coefficient
+    spec = ModelSpec(conventions=Conventions(added_mass="none", rotational_coefficient="thin_airfoil"))
     path = tmp_path / "sweep.csv"
     run_sweep(GRID, path, FAST, workers=1, progress=False, spec=spec)
     good = path.read_text().splitlines()

@@ -44,7 +44,8 @@ def test_rk4_converges_to_cvodes_under_the_paper_implied_drive():
     """The default drive, 2 pi stronger, strokes the same cases 109-247 deg (over the top at
     k_r = 2, k_d = 70, where L is near 0): there RK4 at 1 step per sample is off CVODES by up to
     5e-2 rad, so only what holds for any drive is asserted: halving the step cuts the error."""
-    model = build_model()
+    # the cases were chosen with the paper's rotational coefficient (the paper-implied drive with it)
+    model = build_model(Conventions.reading("paper-pitch"))
     # (2, 70) spins over the top: both schemes must call it a motion out of the model's range
     for r in _rk4_against_cvodes(model, 2, 70):
         assert r.status.startswith("failed: left the model's range"), r.status
