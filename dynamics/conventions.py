@@ -191,13 +191,11 @@ class Conventions(OpenChoices):
         rho in their formula). ``"thin_airfoil"``: ``C_rot = pi (3/4 - x0)`` on every strip,
         with ``x0`` the strip's pitch-axis chord fraction (``Morphology.x0_hat`` or a planform
         table's axis), the thin-airfoil value the paper's model takes (3/4 pi on its
-        leading-edge axis; the readings ``paper-pitch`` and ``literal``). Why the default is not
-        the paper's: calibrated to the measured fruit fly's pitch amplitude with its measured
-        stroke and deviation prescribed, the paper's coefficient cannot reach that amplitude
-        with a stable wingbeat, and without the deviation it reverses the pitch 23 deg of the
-        wingbeat late; 0.775 reverses it within 3 deg with the measured deviation (5 deg
-        without), and of the forms that do, it is the only one whose loads conserve the air's
-        impulse and energy (``python -m studies.validate``; docs/validation.md section 5). A
+        leading-edge axis; the readings ``paper-pitch`` and ``literal``). The default is not the
+        paper's because of the measured fruit fly: of the forms whose loads conserve the air's
+        impulse and energy, it is the one whose pitch reverses with the measured wingbeat's,
+        which the paper's coefficient does not (``python -m studies.validate``; the rule and
+        the numbers are docs/validation.md section 5). A
         negative number turns the force the other way, against thin-airfoil theory's sign; it
         is there to express a peer's equation as written (Ke et al.'s rotational moment,
         ``-C_R/2 rho psi' |U| Y_cp ...``, opposes the pitch rate wherever their centre of

@@ -22,7 +22,8 @@ Free quantities. ``free`` names coefficients among k_s, k_r, k_d, C_in that are 
 every target separately (``"k_r[R3]"`` in the results); ``share`` names quantities fitted
 once for all targets: a coefficient (one value for every target), or a model quantity of
 :data:`SHARED_QUANTITIES`: ``drive_scale`` (multiplies every target's C_in), ``rho_air``
-[kg/m^3], ``C_rd`` [-], ``C_rot`` [-] (``pi (3/4 - x0_hat)``), ``I_yy`` [kg m^2] and ``m_body``
+[kg/m^3], ``C_rd`` [-], ``C_rot`` [-] (``pi (3/4 - x0_hat)``: only under
+``Conventions.rotational_coefficient = "thin_airfoil"``, the reading ``paper-pitch``), ``I_yy`` [kg m^2] and ``m_body``
 [kg] (the weight L is referred to). The aerodynamic and inertial ones become symbols of the
 model (``dynamics.build_model(symbolic=...)``); ``drive_scale`` and ``m_body`` act in the NLP
 (on C_in, on L).
@@ -69,10 +70,12 @@ from scipy import sparse
 from scipy.sparse import linalg as splinalg
 
 from dynamics import Conventions, Model, Morphology, build_model
+from dynamics.conventions import THIN_AIRFOIL
 from dynamics.equations import PARAM_NAMES
 
 from ocp.analysis import Analysis, coerce
 from ocp.interrupt import reraise_interrupt
+from ocp.threads import one_thread
 from ocp.periodic.collocation import Collocation
 from ocp.fourier import fourier_table, wrap_deg
 from ocp.packing import NamedVector
@@ -547,6 +550,12 @@ class Identifier:
         if not self.free and not self.share:
             raise ValueError("nothing to fit: give --free and/or --share quantities")
         self.conventions = conventions or Conventions()
+        if "C_rot" in self.share and self.conventions.rotational_coefficient != THIN_AIRFOIL:
+            # C_rot is fitted through the pitch axis of pi (3/4 - x0_hat); a fixed constant ignores it
+            raise ValueError(f"--share C_rot fits the thin-airfoil coefficient pi (3/4 - x0_hat), but the model's "
+                             f"rotational_coefficient is the constant {self.conventions.rotational_coefficient!r}: "
+                             "use --reading paper-pitch (or --set rotational_coefficient=thin_airfoil), or do not "
+                             "share C_rot")
         self.morphology = morphology or Morphology.fruit_fly()
         self.options = options or IdentifyOptions()
         self.symbolic = tuple(_SYMBOL[n] for n in self.share if n in _SYMBOL)
@@ -979,7 +988,7 @@ class Identifier:
             par = self.par_values(targets, sel)
             args = dict(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
             try:
-                with reraise_interrupt():  # Ctrl-C during the solve: not a failed solve
+                with reraise_interrupt(), one_thread():  # Ctrl-C during the solve: not a failed solve
                     sol = self.solver(**args)
             except RuntimeError as err:
                 status = f"failed: {str(err).strip().splitlines()[-1] if str(err).strip() else 'error'}"

@@ -14,12 +14,11 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-
 from dynamics import Conventions, ModelSpec, insects
 from dynamics.conventions import NAME_OR_NUMBER, READINGS
 from ocp.analysis import Analysis
 from ocp.interrupt import reraise_interrupt
-from ocp.parallel.workers import one_thread
+from ocp.threads import one_thread
 
 from .records import FINGERPRINT
 
@@ -257,7 +256,7 @@ def run_main(main, argv=None) -> int:
     status :data:`INTERRUPTED`: outputs are written whole or not at all (:func:`studies.atomic.atomic_path`),
     so the folder keeps what was finished before and nothing half done.
 
-    The study runs with single-threaded BLAS (``ocp.parallel.workers.one_thread``: numpy's and
+    The study runs with single-threaded BLAS (``ocp.threads.one_thread``: numpy's and
     CasADi's OpenBLAS, the one Ipopt's MUMPS uses): its linear algebra is small (Fourier fits of
     1000 x 21, 6 x 6 monodromies), where a multithreaded BLAS only spins and, on a loaded
     machine, slows every fit (``docs/performance.md``); and a long Ipopt solve factorized with

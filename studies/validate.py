@@ -66,7 +66,7 @@ def ranked_by_timing(rows: list[dict], axis: str) -> list[dict]:
 def _measurement_table(meas) -> list[str]:
     """The markdown table of :func:`studies.validation.against_measurement`'s rows, then the ranking."""
     lines = ["| axis | form | k_h [uN um/rad] | delta_psi ours | mean lead ours | dorsal / ventral ours | "
-             "timing rms error | added-mass share of mean lift | added-mass mean power [W] | timing within 5 deg |",
+             "timing rms error | added-mass share of mean lift | added-mass mean power [W] | mean lead within 5 deg |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in meas:
         if not r["outcome"].ok:

@@ -29,6 +29,7 @@ import numpy as np
 from dynamics import Conventions, build_model, insects
 from dynamics.equations import PARAM_NAMES
 from dynamics.prescribed import AngleSeries, Prescription
+from ocp.fourier import wrap_deg
 from ocp.prescribed import PrescribedPeriodic, calibrate_stiffness, inverse_dynamics, solve_periodic
 from ocp.status import Outcome, Status
 from ocp.timing import first_harmonic, reversal_lead
@@ -192,22 +193,18 @@ def added_mass_share(model, orbit) -> dict:
     t, x = orbit.t[:-1], orbit.x[:, :-1]  # one period, the end point excluded
     p = [orbit.params[k] for k in PARAM_NAMES]
     full, without = (m.outputs.map(t.size)(x, t, p) for m in (model, bare))
-    lift, lift_am = np.array(full[0]).ravel(), np.array(full[0] - without[0]).ravel()
-    power_am = np.array(full[3] - without[3]).ravel()
+    i_lift, i_power = (model.outputs.name_out().index(n) for n in ("lift", "aero_power"))
+    lift, lift_am = np.array(full[i_lift]).ravel(), np.array(full[i_lift] - without[i_lift]).ravel()
+    power_am = np.array(full[i_power] - without[i_power]).ravel()
     return {"added_mass_lift_fraction": float(lift_am.mean() / lift.mean()),
             "added_mass_power_W": float(power_am.mean())}
-
-
-def _wrap_deg(a: float) -> float:
-    """``a`` [deg] wrapped to (-180, 180]."""
-    return 180.0 - (180.0 - a) % 360.0
 
 
 def timing_rms_error(pred: dict, meas: dict) -> float:
     """Root mean square [deg] of the three timing errors against the measured: the dorsal and the
     ventral reversal leads and the first pitch harmonic's phase (delta_psi, wrapped to +-180 deg)."""
     errs = (pred["dorsal_lead_deg"] - meas["dorsal_lead_deg"], pred["ventral_lead_deg"] - meas["ventral_lead_deg"],
-            _wrap_deg(pred["delta_psi_deg"] - meas["delta_psi_deg"]))
+            wrap_deg(pred["delta_psi_deg"] - meas["delta_psi_deg"]))
     return math.sqrt(sum(e * e for e in errs) / len(errs))
 
 

@@ -7,7 +7,7 @@ against the module's package, and ``importlib.import_module`` / ``__import__`` c
 name starts with a literal. ``dynamics`` may import neither ``ocp``, ``studies``,
 ``benchmarks`` nor ``tests``; ``ocp`` neither ``studies``, ``benchmarks`` nor ``tests``.
 
-The modules of ``ocp/`` and ``studies/`` are also held to two rules of their records (issue 23):
+The modules of ``ocp/`` and ``studies/`` are also held to two rules of their records:
 no class-level field annotated ``object`` (a record says what it holds), and no decision on a
 status prefix (``.startswith("ok")``, ``("failed")``, ``("infeasible")``: ``ocp.status.Status.parse``
 reads the kind).

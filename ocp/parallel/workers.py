@@ -9,8 +9,8 @@ results come back in the order of the calls, whoever ran them, so a run does not
 the number of workers (the calls are deterministic). Every call runs with one BLAS/OpenMP thread
 (:func:`one_thread`), here and in the workers: the summation order of a multithreaded BLAS
 depends on its thread count, and a long Ipopt solve that MUMPS factorizes with it can end at
-another local optimum (measured: one category B start ended at PL 0.389 with two BLAS threads
-and at 0.266 with one), so a call would otherwise depend on where it ran.
+another local optimum (``docs/performance.md`` has a case), so a call would otherwise depend on
+where it ran.
 
 A call is ``(func, args)``: ``func(obj, *args)`` on the object of whichever process runs it,
 ``func`` a picklable callable (a module-level function, or an unbound method such as
@@ -24,7 +24,6 @@ worker dies, the calls it had are run here again and the pool is not used any mo
 from __future__ import annotations
 
 import contextlib
-import glob
 import multiprocessing
 import os
 import threading
@@ -35,7 +34,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
-import threadpoolctl
+from ocp.threads import one_thread
 
 
 def default_workers() -> int:
@@ -127,39 +126,6 @@ _HELD = _HeldSlot()  # the slot of this process (see _HeldSlot: filled in pool w
 def _hold(parent: int, factory: Callable, args: tuple):
     exit_with_parent(parent)
     _HELD.fill(factory(*args))
-
-
-class CasadiOpenBLAS(threadpoolctl.OpenBLASController):
-    """threadpoolctl's OpenBLAS controller for the copy CasADi ships for Ipopt's MUMPS
-    (``libcasadi-tp-openblas``), whose file name threadpoolctl does not know."""
-
-    filename_prefixes = ("libcasadi-tp-openblas",)
-
-
-# once per process (a module is imported once): threadpoolctl then limits CasADi's OpenBLAS too
-threadpoolctl.register(CasadiOpenBLAS)
-
-
-def one_thread():
-    """Context: BLAS (numpy's and CasADi's OpenBLAS) and OpenMP limited to one thread in this
-    process while it is open.
-
-    :class:`SideBySide` runs every call inside it, in this process and in the workers, so that
-    a call's floating-point result does not depend on the process (or the thread count its
-    environment gave it) that ran it. CasADi's OpenBLAS is loaded with its Ipopt plugin; where
-    CasADi ships it and it is not loaded yet, the plugin is loaded first, so that a call that
-    builds its first Ipopt solver is limited too (threadpoolctl limits only libraries loaded
-    when the context opens).
-    """
-    import casadi
-
-    controller = threadpoolctl.ThreadpoolController()
-    if not any(isinstance(c, CasadiOpenBLAS) for c in controller.lib_controllers):
-        shipped = glob.glob(os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas*"))
-        if shipped:
-            casadi.load_nlpsol("ipopt")
-            controller = threadpoolctl.ThreadpoolController()
-    return controller.limit(limits=1)
 
 
 def call_held(func: Callable, args: tuple = ()):

@@ -57,6 +57,7 @@ from dynamics.equations import PARAM_NAMES, STATE_NAMES
 
 from ocp.analysis import Analysis
 from ocp.interrupt import interruptible, reraise_interrupt
+from ocp.threads import one_thread
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.verification import REFINE_TOL
 from ocp.packing import NamedVector
@@ -713,7 +714,7 @@ class PeriodicSolver:
         args["x0"] = np.clip(args["x0"], lbx, ubx)
         tic = time.perf_counter()
         try:
-            with reraise_interrupt():  # Ctrl-C during the solve: not a failed solve
+            with reraise_interrupt(), one_thread():  # Ctrl-C during the solve: not a failed solve
                 sol = self.solver(**args)
             err = ""
         except RuntimeError as e:

@@ -161,7 +161,8 @@ def test_shared_model_quantities_recovered_from_two_targets():
 
     On the model without added mass, whose orbit the second target's stiffnesses (k_r = 4, k_d = 1800)
     were chosen on: under flat_plate_axis_acceleration its rotation leaves the model's range."""
-    conv = Conventions(added_mass="none")
+    # C_rot is fitted through pi (3/4 - x0_hat): the thin-airfoil coefficient (the default's constant is refused)
+    conv = Conventions(added_mass="none", rotational_coefficient="thin_airfoil")
     m0 = Morphology.fruit_fly()
     truth = {"rho_air": 1.4, "C_rot": 2.0}
     morph = m0.with_(rho_air=truth["rho_air"], x0_hat=0.75 - truth["C_rot"] / math.pi)
@@ -196,3 +197,11 @@ def test_fit_quality_says_when_a_converged_fit_does_not_match():
     assert fit_quality(0.5, 2, 2) == (1.0, "consistent: chi^2 = 0.5 for 0 degree(s) of freedom")
     assert fit_quality(CHI2_95 + 1, 2, 2)[0] == 0.0
     assert fit_quality(1.0, 2, 3)[1].startswith("not assessed") and math.isnan(fit_quality(math.nan, 3, 1)[0])
+
+
+def test_sharing_c_rot_is_refused_under_a_constant_rotational_coefficient():
+    """C_rot is fitted through the pitch axis of pi (3/4 - x0_hat); under a constant coefficient (the
+    default 0.775) that axis does not move it, so sharing it would fit something else under its name."""
+    target = Target.from_features("R3", {"L": (1.0, 0.02)}, coefficients=dict(TRUTH))
+    with pytest.raises(ValueError, match="--share C_rot fits the thin-airfoil coefficient.*paper-pitch"):
+        Identifier([target], share=("C_rot",), conventions=Conventions())

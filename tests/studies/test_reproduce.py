@@ -225,7 +225,7 @@ def test_every_written_column_is_in_the_data_dictionary(smoke):
 @pytest.fixture(scope="module")
 def smoke_paper_pitch(tmp_path_factory):
     """One smoke run of the paper-pitch reading: the record reproduce_smoke holds the numbers of the
-    paper's rotational coefficient (the default before issue 21)."""
+    paper's rotational coefficient (the default before 2026-12-21)."""
     out = tmp_path_factory.mktemp("reproduce_smoke_paper_pitch")
     assert main(["--smoke", "--out", str(out), "--reading", "paper-pitch"]) == 0
     return out

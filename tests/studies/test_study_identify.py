@@ -19,7 +19,7 @@ def quick_run(tmp_path_factory):
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
         # the shipped target's features were synthesized without added mass and with the paper's
-        # thin-airfoil rotational coefficient (the default before issue 21): fit that model
+        # thin-airfoil rotational coefficient (the default before 2026-12-21): fit that model
         assert identify.main(["--target", "synthetic_r3", "--quick", "--reading", "paper-pitch",
                               "--set", "added_mass=none", "--out", str(out), "--no-nlp-cache"]) == 0
     return out, printed.getvalue()

@@ -108,7 +108,8 @@ def test_added_mass_share_vanishes_for_kirchhoff_and_not_for_the_strip_forms():
     shares = {am: v.added_mass_share(*_prescribed_wingbeat(am)) for am in
               ("none", "flat_plate", "flat_plate_no_munk", "flat_plate_axis_acceleration")}
     model, orbit = _prescribed_wingbeat("none")
-    aero = np.array(model.outputs.map(orbit.t.size - 1)(orbit.x[:, :-1], orbit.t[:-1], [0] * 4)[3]).ravel()
+    i_power = model.outputs.name_out().index("aero_power")
+    aero = np.array(model.outputs.map(orbit.t.size - 1)(orbit.x[:, :-1], orbit.t[:-1], [0] * 4)[i_power]).ravel()
     scale = np.abs(aero).mean()  # W, the circulatory air's power
     assert shares["none"] == {"added_mass_lift_fraction": 0.0, "added_mass_power_W": 0.0}
     assert abs(shares["flat_plate"]["added_mass_lift_fraction"]) < 1e-9
@@ -124,3 +125,11 @@ def test_study_refuses_model_options(tmp_path):
         validate.main(["--quick", "--out", str(tmp_path / "x"), "--set", "added_mass=flat_plate"])
     assert err.value.code == 2
     assert not (tmp_path / "x").exists()
+
+
+def test_the_default_rotational_coefficient_is_the_peers_shipped_constant():
+    """dynamics' default (a literal, dynamics reads no studies data) is Ke et al.'s C_R / 2 as shipped."""
+    from dynamics import Conventions
+    from dynamics.conventions import KE2021_ROTATIONAL_COEFFICIENT
+
+    assert Conventions().rotational_coefficient == KE2021_ROTATIONAL_COEFFICIENT == v.peer_rotational_coefficient()
