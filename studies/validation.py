@@ -263,7 +263,7 @@ def against_measurement(quick: bool = False, deviation: bool = False,
     rows, orbits, scans = [], {}, []
     axes = (AXES[1:] if quick else AXES) if axes is None else axes
     for axis, insect in axes:
-        for label, changes in (forms()[::3] if quick else forms()):
+        for label, changes in (forms()[1::3] if quick else forms()):  # quick: the default's form among them
             built = _measured_model(Conventions(**changes), insect, deviation)
             model = PrescribedPeriodic(built, **solve)
             scan = stiffness_scan(model, grid)

@@ -67,6 +67,8 @@ def test_quick_study_writes_what_it_documents(tmp_path):
     assert "## 1. The peer reproduced" in text and "## 4. R3" in text
     assert "## 2b. Against the measured fruit fly, measured deviation prescribed" in text
     assert text.count("Ranked by it (leading-edge axis, smallest first)") == 2
+    # the quick run compares the default's form too, so the report says how it does
+    assert "The current default" in text and "not among the forms compared" not in text
     import pandas as pd
 
     df = pd.read_csv(out / "validation.csv")
