@@ -57,6 +57,13 @@ def test_quick_outputs_are_all_described(tmp_path, study, module):
     regression.check(tmp_path / study, f"{study}_quick")
 
 
+@pytest.mark.parametrize("study, module", [("sweep", sweep), ("cases", cases)])
+def test_quick_outputs_under_the_default_are_those_recorded(tmp_path, study, module):
+    # the default model (rotational coefficient 0.775), recorded when it became the default
+    assert module.main(["--quick", "--out", str(tmp_path / study)]) == 0
+    regression.check(tmp_path / study, f"{study}_quick_default")
+
+
 @pytest.mark.slow
 def test_limit_cycles_quick_outputs_are_all_described(tmp_path):
     # paper-pitch: the regression record holds the numbers of the paper's rotational coefficient
