@@ -151,9 +151,9 @@ class OptimumDetails:
         return tuple(f.name for f in fields(cls))
 
     def _name(self, key: str, write: bool = False) -> str:
-        if key in self.names() or (not write and key in known_detail_names()):
+        if key in self.names() or (not write and key in KNOWN_DETAIL_NAMES):
             return key
-        why = "another method's field" if key in known_detail_names() else "misspelt?"
+        why = "another method's field" if key in KNOWN_DETAIL_NAMES else "misspelt?"
         raise KeyError(f"{type(self).__name__} has no field {key!r} ({why}); fields: {', '.join(self.names())}")
 
     def _value(self, key: str):
@@ -355,9 +355,8 @@ def details_class(method: str) -> type[OptimumDetails]:
     return next((c for c in METHOD_DETAILS if c.METHOD == method), OptimumDetails)
 
 
-def known_detail_names() -> frozenset:
-    """Every field name of any method's details: reading one another method has is no misspelling."""
-    return frozenset(n for c in (OptimumDetails, *METHOD_DETAILS) for n in c.names())
+KNOWN_DETAIL_NAMES = frozenset(n for c in (OptimumDetails, *METHOD_DETAILS) for n in c.names())
+"""Every field name of any method's details: reading one another method has is no misspelling."""
 
 
 @dataclass
@@ -403,8 +402,8 @@ class OptimumResult:
     def __setattr__(self, name, value):
         if name == "extra":
             kind = details_class(self.method)
-            if not isinstance(value, OptimumDetails):  # a mapping: the class of the details it replaces
-                value = as_details(value, type(self.__dict__.get("extra", kind())))
+            if not isinstance(value, OptimumDetails):  # a mapping: this method's details
+                value = as_details(value, kind)
             elif not isinstance(value, kind):
                 raise TypeError(f"a {self.method!r} result holds {kind.__name__}, not {type(value).__name__}")
         object.__setattr__(self, name, value)
