@@ -292,7 +292,7 @@ class Checks:
         min_L = dict(min_L=float(self.template.min_lift)) if objective == "max_PL" else {}
         return dict(self.solvers.common, options=sopt, **min_L)
 
-    def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None):
+    def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None, multiplier=None):
         """Re-solve an accepted collocation optimum by CVODES shooting, warm-started from it.
 
         Trust regions ``StiffnessOptions.refine_trust`` are tried in turn: the free stiffnesses
@@ -320,13 +320,16 @@ class Checks:
         first-order PL gain below ``refine_gain_rtol`` x PL); otherwise the trust regions
         follow, from the collocation orbit as before.
 
+        ``multiplier``: the collocation NLP's multiplier of the lift bound at ``result``
+        (:meth:`lift_multiplier`, read by the caller that holds that NLP); None reads it here.
+
         Returns ``(PeriodicResult or None, Verification or None, why)``, ``why`` listing every
         trust region's outcome.
         """
         o = self.options
         notes = []
         if trust is None and o.refine_gain_rtol > 0:
-            r, v, why = self._exact_unless_moved(objective, result, transient)
+            r, v, why = self._exact_unless_moved(objective, result, transient, multiplier)
             if r is not None:
                 return r, v, why
             notes.append(f"exact orbit not reported ({why})")
@@ -341,13 +344,16 @@ class Checks:
             notes += more
         return r, v, "; ".join(notes)
 
-    def _exact_unless_moved(self, objective: str, result: PeriodicResult, transient):
+    def _exact_unless_moved(self, objective: str, result: PeriodicResult, transient, multiplier=None):
         """The exact orbit at the collocation stiffnesses with its Verification, when it passes the
         checks of a reported orbit and the re-solve is not needed (:func:`resolve_needed`); else
         ``(None, None, why)``. Nothing is integrated when the decision cannot be a skip."""
         o, t = self.options, self.template
         lift_active = objective == "max_PL" and result.L - t.min_lift <= o.lift_active_tol
-        multiplier = self.lift_multiplier(objective, result) if lift_active else math.nan
+        if not lift_active:
+            multiplier = math.nan
+        elif multiplier is None:
+            multiplier = self.lift_multiplier(objective, result)
         # first on the collocation optimum's own numbers (L on its bound): nothing is integrated
         # where the objective, the lift constraint or the multiplier already rule a skip out
         why = resolve_needed(objective=objective, lift_active=lift_active, L=result.L, PL=result.PL,
@@ -380,10 +386,12 @@ class Checks:
 
     def lift_multiplier(self, objective: str, result: PeriodicResult) -> float:
         """The multiplier of L >= min_lift at a collocation optimum of this optimizer's NLP (CasADi's
-        sign, PL per unit of L: <= 0 where the bound binds max PL); nan when ``result`` holds none."""
-        # an NLP this process has built (not one built for this): another one's multipliers do
-        # not fit the result, which then reads as no estimate (the re-solve runs)
-        solver = self.solvers.solver(objective)
+        sign, PL per unit of L: <= 0 where the bound binds max PL); nan when ``result`` holds none.
+
+        Read on the NLP that produced ``result`` (:meth:`bounded` says which), built on first use."""
+        # the NLP that produced it (with or without the amplitude constraints): the other one's
+        # multipliers do not fit the result, which then read as no estimate (the re-solve ran)
+        solver = self.solvers.nlp(objective, self.bounded(result))
         try:
             lam = solver.constraint_multipliers(result, "min_L")
         except KeyError:  # an NLP without the lift bound

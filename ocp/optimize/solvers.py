@@ -188,9 +188,9 @@ class StartSolvers:
         """:meth:`ocp.optimize.checks.Checks.confirm`."""
         return self.checks.confirm(result, screened)
 
-    def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None):
+    def refine(self, objective: str, result: PeriodicResult, trust=None, transient=None, multiplier=None):
         """:meth:`ocp.optimize.checks.Checks.refine`."""
-        return self.checks.refine(objective, result, trust, transient)
+        return self.checks.refine(objective, result, trust, transient, multiplier)
 
     def polish(self, objective: str, result: PeriodicResult):
         """:meth:`ocp.optimize.checks.Checks.polish`."""

@@ -524,6 +524,26 @@ def test_the_exact_orbit_is_the_fixed_stiffness_shooting_orbit(quick_a, quick_a_
 
 
 @pytest.mark.slow
+def test_an_optimum_of_the_nlp_with_amplitude_constraints_has_its_lift_multiplier_and_skips_the_re_solve(full_mesh_a):
+    opt, found = full_mesh_a
+    checks, pr = opt.solvers.checks, found.extra["periodic"]
+    assert not checks.bounded(pr)
+    # the same KKT point from the NLP with the amplitude constraints (all inactive): its
+    # multipliers are that NLP's, read there even with the NLP without them built (and first)
+    bounded = opt.solvers.nlp("max_PL", True).solve(**pr.params, guess=pr, check=False)
+    assert bounded.success and checks.bounded(bounded) and opt.solvers.nlp("max_PL", False) is not None
+    lam, lam_bounded = checks.lift_multiplier("max_PL", pr), checks.lift_multiplier("max_PL", bounded)
+    assert lam < 0 and lam_bounded == pytest.approx(lam, rel=1e-3)
+    # so the refinement skips the trust-region re-solve there too
+    transient = found.extra["verification"].transient
+    r, v, why = checks.refine("max_PL", bounded, None, transient)
+    assert why == "" and v.accepted and r.message.startswith("exact orbit at the collocation stiffnesses")
+    # and a multiplier the caller read is used as given
+    r, v, why = checks.refine("max_PL", bounded, None, transient, multiplier=-1e3)
+    assert why.startswith("exact orbit not reported (first-order PL gain") and r.message.startswith("trust region")
+
+
+@pytest.mark.slow
 def test_the_exact_orbit_is_reported_where_a_re_solve_would_gain_less_than_refine_gain_rtol(full_mesh_a):
     opt, found = full_mesh_a
     (res,) = opt.refine([found])
