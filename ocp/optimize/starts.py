@@ -9,7 +9,7 @@ makes them:
   geometric middle of the bounds, the studies give Table II's R3), guessed by a transient;
 - ``scan``: the best point of a coarse shooting scan over the free stiffnesses
   (``StiffnessOptions.scan``; by L for ``max_L``, by PL among the points with L >= min_lift for
-  ``max_PL``). By default the scan runs the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4`:
+  ``max_PL``, among the points within the amplitude bound where there are any). By default the scan runs the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4`:
   it only ranks starts, and every candidate is verified later;
 - ``continuation(C)``: an optimum of the same optimizer at another C_in;
 - ``max-L point``: phase 1's best orbit, as a start of phase 2;
@@ -88,6 +88,8 @@ class FreshStarts:
     best_L, best_PL : dict
         The scan points (:meth:`Starts.scan` rows) of the largest L, and of the largest PL
         among those with L >= min_lift (``best_L`` when there is none); amplitudes within bound.
+        Where no scan point is within the bound, ``best_L`` is the largest L among those whose
+        transient succeeded (a start beyond the bound, which the NLP then enforces).
     """
 
     first: dict
@@ -195,7 +197,10 @@ class Starts:
         """The first start and the scan at ``C_in`` (:class:`FreshStarts`)."""
         first = self.first_params(C_in)
         scan = self.scan(C_in)
-        best_l = max(scan, key=lambda r: r["L"] if r["amp_ok"] else -math.inf)
+        # where every point breaks the bound the largest L still ranks them (not the grid's first
+        # point, which a max over no admissible point returned before)
+        within = [r for r in scan if r["amp_ok"]] or scan
+        best_l = max(within, key=lambda r: r["L"])
         feas = [r for r in scan if r["amp_ok"] and r["L"] >= self.template.min_lift]
         best_pl = max(feas, key=lambda r: r["PL"]) if feas else best_l
         return FreshStarts(first, self.run(first), best_l, best_pl)

@@ -82,6 +82,18 @@ def test_fresh_starts_pick_the_scans_best_lift_and_best_feasible_power_loading(s
     assert new.first == {**R3, "C_in": 21.0} and new.first_run.success
 
 
+def test_a_scan_with_no_point_within_the_amplitude_bound_still_ranks_by_lift(starts):
+    tight = dataclasses.replace(starts.options, amplitude_bound=1e-3)  # every scan point breaks it
+    s = Starts(starts.model, tight, starts.template)
+    rows, new = s.scan(21.0), s.fresh(21.0)
+    assert not any(r["amp_ok"] for r in rows)
+    assert max(r["L"] for r in rows) > rows[0]["L"]  # the grid's first point is not the answer
+    assert new.best_L["L"] == max(r["L"] for r in rows)
+    assert new.best_PL is new.best_L  # no point with L >= min_lift within the bound
+    assert [st.name for st in s.max_L(new, [], 21.0)] == [s.first_name, "scan"]
+    assert s.max_L(new, [], 21.0)[1].params == new.best_L["params"]
+
+
 def _orbit(params):
     t = np.linspace(0, 1, 5)
     return PeriodicResult(status="ok", success=True, params=params, t=t, x=np.zeros((6, 5)))
