@@ -116,6 +116,11 @@ def resolve_needed(*, objective: str, lift_active: bool, L: float, PL: float, mi
     return ""
 
 
+LIFT_RAISE_MARGIN = 0.1
+"""Fraction by which :meth:`Checks._lift_raised` raises the collocation's lift bound beyond the
+exact orbit's deficit, so that the new exact orbit lands above min_lift rather than on it."""
+
+
 ACTIVE_RTOL = 1e-5
 """Relative distance of a half peak-to-peak amplitude from its bound under which the bound counts as active."""
 
@@ -318,7 +323,10 @@ class Checks:
         stiffnesses (:meth:`exact_orbit`) is returned when it passes the same checks and
         :func:`resolve_needed` finds that the re-solve would not move the optimum (its
         first-order PL gain below ``refine_gain_rtol`` x PL); otherwise the trust regions
-        follow, from the collocation orbit as before.
+        follow, from the collocation orbit as before. Where that exact orbit's L lies below
+        min_lift (the discretization error), the exact orbit tried instead is the one at the
+        optimum of the collocation NLP with the lift bound raised by the deficit
+        (:meth:`_lift_raised`), under the same checks.
 
         ``multiplier``: the collocation NLP's multiplier of the lift bound at ``result``
         (:meth:`lift_multiplier`, read by the caller that holds that NLP); None reads it here.
@@ -365,6 +373,14 @@ class Checks:
             return None, None, why
         if not r.success:
             return None, None, f"exact orbit {r.status}"
+        where = "at the collocation stiffnesses"
+        if lift_active and r.L < t.min_lift - LIFT_SLACK:
+            # the discretization left the exact orbit's L just below the bound: the collocation
+            # NLP once more with the bound raised by that deficit puts it above
+            r, multiplier, where = self._lift_raised(objective, result, r)
+            if r is None:
+                return None, None, where
+            transient = None
         if not r.periodicity_residual <= o.verification.refine_tol:
             return None, None, f"residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}"
         over = [a for a, b in self.solvers.amplitude_bounds.items()
@@ -380,9 +396,41 @@ class Checks:
         if not v.accepted:
             return None, None, v.verdict
         gain = refine_gain(multiplier, r.L, t.min_lift)
-        r.message = (f"exact orbit at the collocation stiffnesses, Newton from {r.guess}; trust-region re-solve "
-                     f"skipped: first-order PL gain {gain / r.PL:.2g} of PL < {o.refine_gain_rtol:g}")
+        r.message = (f"exact orbit {where}, Newton from {r.guess}; trust-region "
+                     f"re-solve skipped: first-order PL gain {gain / r.PL:.2g} of PL < {o.refine_gain_rtol:g}")
         return r, v, ""
+
+    def _lift_raised(self, objective: str, result: PeriodicResult, exact: PeriodicResult):
+        """The exact orbit at the stiffnesses of the collocation NLP re-solved from ``result`` with its
+        lift bound raised by ``exact``'s deficit (x (1 + :data:`LIFT_RAISE_MARGIN`)).
+
+        The discretization error of L changes little over so small a move of the stiffnesses, so
+        the new exact orbit's L lands just above min_lift, and its PL within the first-order
+        estimate of the optimum's (:func:`refine_gain`, checked by the caller as for any exact orbit).
+
+        Returns ``(orbit or None, multiplier, where)``: the exact orbit, the re-solve's multiplier
+        of the lift bound, and where it is, for the reported orbit's message (or why not, with None).
+        """
+        t = self.template
+        deficit = t.min_lift - exact.L
+        raised_to = t.min_lift + deficit * (1.0 + LIFT_RAISE_MARGIN)
+        nlp = self.solvers.nlp(objective, self.bounded(result))
+        try:
+            c = nlp.solve(**result.params, guess=result, check=False, min_L=raised_to)
+        except (RuntimeError, ValueError) as err:
+            return None, math.nan, f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}; collocation with the bound raised failed: {err}"
+        if not c.success:
+            return None, math.nan, (f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}; collocation with the "
+                                    f"bound raised to {raised_to:.8g}: {c.status}")
+        r, why = self.exact_orbit(objective, c)
+        if r is None or not r.success:
+            return None, math.nan, (f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}; with the bound raised: "
+                                    + (why if r is None else f"exact orbit {r.status}"))
+        if r.L < t.min_lift - LIFT_SLACK:
+            return None, math.nan, (f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}, and {r.L:.8g} with the "
+                                    f"collocation bound raised to {raised_to:.8g}")
+        return r, self.lift_multiplier(objective, c), (f"at the stiffnesses of the collocation optimum with L >= "
+                                                       f"{raised_to:.8g} (at the first one's, L = {exact.L:.8g})")
 
     def lift_multiplier(self, objective: str, result: PeriodicResult) -> float:
         """The multiplier of L >= min_lift at a collocation optimum of this optimizer's NLP (CasADi's

@@ -185,7 +185,9 @@ class StiffnessOptions:
         multiplier of L >= min_lift (-dPL*/d min_lift, the sensitivity of the optimal PL to
         the bound): the discretization leaves the exact orbit that much lift above the bound,
         which a re-solve would trade for PL; what remains is second order in the stiffnesses'
-        shift. Default 1e-5: a tenth of the 1e-4 within which the benchmarks count two PL as
+        shift. Where the discretization leaves it below the bound instead, the exact orbit tried
+        is the one at the collocation optimum with the bound raised by that deficit (one more
+        warm-started collocation solve). Default 1e-5: a tenth of the 1e-4 within which the benchmarks count two PL as
         the same optimum (``benchmarks/bench_head_to_head.py``, ``REACH_RTOL``). Anywhere else
         (max-L rows, a lift constraint not active, an amplitude bound active, a failed check,
         a larger estimate) the trust-region loop runs as before. 0: the re-solve always runs

@@ -636,7 +636,7 @@ class PeriodicSolver:
     # --- solve --------------------------------------------------------------------------
     @interruptible  # Ctrl-C in any of its CasADi calls (guess, solve, check) stops the run
     def solve(self, k_s, k_r, k_d, C_in, *, guess="shooting", check=True, bounds=None,
-              objective: str | None = None) -> PeriodicResult:
+              objective: str | None = None, min_L: float | None = None) -> PeriodicResult:
         """Find the periodic wingbeat for these coefficients (free ones: initial values).
 
         Parameters
@@ -654,6 +654,9 @@ class PeriodicSolver:
             (intersected with the problem's; ``lo == hi`` fixes one), e.g. a trust region.
         objective : str, optional
             Which of the problem's objectives (when ``problem.objective`` is a tuple; required then).
+        min_L : float, optional
+            The lift bound L >= min_L for this solve only [-], in place of ``problem.min_L``
+            (the NLP must have one; ``max_L`` frees it all the same).
 
         Raises
         ------
@@ -680,6 +683,13 @@ class PeriodicSolver:
                 if np.any(lbx[i] > ubx[i]):
                     raise ValueError(f"bounds for {n} {(lo, hi)} do not meet the problem's {self.problem.bounds[n]}")
         lbg = self.lbg
+        if min_L is not None:
+            if "min_L" not in self._g_slices:
+                raise ValueError("min_L given for an NLP without the lift bound (build it with PeriodicProblem(min_L=...))")
+            if not math.isfinite(min_L):
+                raise ValueError(f"min_L must be a finite number, got {min_L!r}")
+            lbg = lbg.copy()
+            lbg[self._g_slices["min_L"]] = float(min_L)
         if objective == "max_L" and "min_L" in self._g_slices:  # min_L binds the other objectives only
             lbg = lbg.copy()
             lbg[self._g_slices["min_L"]] = -math.inf

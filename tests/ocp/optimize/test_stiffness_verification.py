@@ -23,7 +23,7 @@ from ocp.fourier import fourier_table
 from ocp.periodic.problem import PeriodicResult
 from ocp.periodic.floquet import FloquetResult, OnePeriod
 from ocp.simulate.shooting import ShootingOptions, SimulationResult
-from ocp.optimize.checks import NEWTON_TARGET, refine_gain
+from ocp.optimize.checks import LIFT_SLACK, NEWTON_TARGET, refine_gain
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import OptimumResult
 from ocp.optimize.solvers import Attempt, StartSolvers
@@ -351,8 +351,13 @@ def refine_case(quick_a, monkeypatch):
         calls.append(("trust regions", regions, result))
         return None, None, ["+-5 %: planted"]
 
+    def lift_raised(objective, result, exact):
+        calls.append(("raised", exact.L))
+        return None, math.nan, f"the exact orbit's L = {exact.L:.8g} < 0.08; with the bound raised: planted"
+
     monkeypatch.setattr(checks, "exact_orbit", exact_orbit)
     monkeypatch.setattr(checks, "_refine_in", refine_in)
+    monkeypatch.setattr(checks, "_lift_raised", lift_raised)
     return checks, coll, transient, plan, calls
 
 
@@ -368,13 +373,17 @@ def test_re_solve_skipped_when_the_exact_orbit_passes_and_would_gain_too_little(
 
 @pytest.mark.parametrize("plan, why", [
     (dict(L=0.09, mu=0.3), "first-order PL gain 0.00077 of PL >= refine_gain_rtol 1e-05"),  # the optimum moves
-    (dict(L=0.08 - 1e-5, mu=0.3), "the exact orbit's L = 0.07999 < 0.08"),  # infeasible there
+    # infeasible there, and at the collocation optimum with the lift bound raised
+    (dict(L=0.08 - 1e-5, mu=0.3), "the exact orbit's L = 0.07999 < 0.08; with the bound raised: planted"),
     (dict(L=0.08 + 1e-6, mu=0.99), "rejected: unstable (max |mu| = 0.99 > 0.98)"),  # the margin binds
 ])
 def test_re_solve_runs_from_the_collocation_orbit_when_the_exact_orbit_does_not_do(refine_case, plan, why):
     checks, coll, transient, planned, calls = refine_case
     planned.update(plan)
     r, v, notes = checks.refine("max_PL", coll, None, transient)
+    raised = [c for c in calls if c[0] == "raised"]
+    assert raised == ([("raised", plan["L"])] if plan["L"] < 0.08 else [])  # only below the bound
+    calls[:] = [c for c in calls if c[0] != "raised"]
     assert [c[0] for c in calls] == ["exact", "trust regions"]
     assert calls[1][1] == checks.options.refine_trust and calls[1][2] is coll  # warm-started as before
     assert r is None and notes == f"exact orbit not reported ({why}); +-5 %: planted"
@@ -517,10 +526,15 @@ def test_the_exact_orbit_is_the_fixed_stiffness_shooting_orbit(quick_a, quick_a_
         assert exact.floquet.max_modulus == pytest.approx(shot.floquet.max_modulus, rel=1e-5)
         assert exact.params == pr.params and exact.t[0] == 0.0 and exact.t[-1] == 1.0
         np.testing.assert_allclose(exact.x[:, 0], shot.x[:, 0], atol=1e-6)
-    # and it is not reported, the exact orbit being below the lift bound
+    # and it is not reported, the exact orbit being below the lift bound: the one reported is at the
+    # collocation optimum with the bound raised, and its PL is the trust-region re-solve's
     r, v, why = checks.refine("max_PL", pr, None, tr)
-    assert why.startswith("exact orbit not reported (the exact orbit's L = 0.0799")
-    assert r is not None and r.message.startswith("trust region +-5 %")
+    assert why == "" and v.accepted and r.L >= 0.08 - LIFT_SLACK and r.transcription["solver"] == "newton"
+    assert r.message.startswith("exact orbit at the stiffnesses of the collocation optimum with L >= 0.08")
+    assert "(at the first one's, L = 0.0799" in r.message
+    shot, v, _ = checks._refine_in("max_PL", pr, quick_a.options.refine_trust, tr, reversal=False)
+    assert shot is not None and v.accepted and shot.message.startswith("trust region")
+    assert abs(r.PL - shot.PL) < quick_a.options.refine_gain_rtol * shot.PL
 
 
 @pytest.mark.slow
@@ -541,6 +555,26 @@ def test_an_optimum_of_the_nlp_with_amplitude_constraints_has_its_lift_multiplie
     # and a multiplier the caller read is used as given
     r, v, why = checks.refine("max_PL", bounded, None, transient, multiplier=-1e3)
     assert why.startswith("exact orbit not reported (first-order PL gain") and r.message.startswith("trust region")
+
+
+@pytest.mark.slow
+def test_an_exact_orbit_below_the_lift_bound_is_lifted_by_the_collocation_nlp_with_the_bound_raised(full_mesh_a):
+    opt, found = full_mesh_a
+    checks, pr = opt.solvers.checks, found.extra["periodic"]
+    exact, _ = checks.exact_orbit("max_PL", pr, found.extra["verification"].transient)
+    error = pr.L - exact.L  # the collocation's error in L at its optimum
+    # an exact orbit 1e-4 below where it is: the raise must bring it above the bound all the same
+    short = replace(exact, L=exact.L - 1e-4)
+    r, lam, where = checks._lift_raised("max_PL", pr, short)
+    raised_to = 1.0 + (1.0 - short.L) * 1.1
+    assert where.startswith(f"at the stiffnesses of the collocation optimum with L >= {raised_to:.8g}")
+    assert r is not None and r.success and r.transcription["solver"] == "newton"
+    assert r.params["k_s"] != pr.params["k_s"]  # a new optimum, not the old one's stiffnesses
+    # the discretization error of L hardly changed over the move
+    assert r.L == pytest.approx(raised_to - error, abs=1e-6) and r.L > 1.0
+    assert lam < 0 and lam == pytest.approx(checks.lift_multiplier("max_PL", pr), rel=0.05)
+    with pytest.raises(ValueError, match="min_L given for an NLP without the lift bound"):
+        checks.refiner("feasibility").solve(**pr.params, guess=(pr.t, pr.x), min_L=1.0)
 
 
 @pytest.mark.slow
