@@ -3,8 +3,8 @@
 The stiffness optimizer runs several Ipopt starts per phase and two checks per optimum; each
 is a method call on an object that is expensive to build (its NLPs) and cheap to call. A
 :class:`SideBySide` builds that object once in this process and once in each of ``n - 1``
-spawned workers, then runs a list of calls at once: while fewer than ``n - 1`` calls are
-in the workers, the next call goes to a worker, otherwise this process runs it itself. The
+spawned workers, then runs a list of calls at once: each worker takes the next call from the
+front of the list as soon as it is free, and this process takes calls from the back. The
 results come back in the order of the calls, whoever ran them, so a run does not depend on
 the number of workers (the calls are deterministic). Every call runs with one BLAS/OpenMP thread
 (:func:`one_thread`), here and in the workers: the summation order of a multithreaded BLAS
@@ -23,6 +23,7 @@ worker dies, the calls it had are run here again and the pool is not used any mo
 """
 from __future__ import annotations
 
+import collections
 import contextlib
 import multiprocessing
 import os
@@ -220,6 +221,8 @@ class SideBySide:
         return 0 if self._pool is None else self.n_processes - 1
 
     def _lose_pool(self, why: str):
+        if self._pool is None and self.broken:  # lost already: said once
+            return
         self.broken = why
         warnings.warn(f"worker processes lost ({why}); the remaining calls run in this process", RuntimeWarning,
                       stacklevel=3)
@@ -238,6 +241,10 @@ class SideBySide:
             ``args`` are pickled when a worker runs the call: ``func`` a module-level function
             or an unbound method (``Class.method``).
 
+        The workers take the calls from the front of the list, one each at a time, the next sent
+        the moment one ends (even while this process is inside a call); this process takes them
+        from the back. So no process waits while a call is left, whatever the calls' durations.
+
         An exception raised by a call is raised here (after the other calls finished). A ``func``
         that is not callable (e.g. a method's name) is refused (TypeError) before any call runs.
         """
@@ -245,41 +252,55 @@ class SideBySide:
         self.wait_ready()
         results: list = [None] * len(calls)
         errors: list = [None] * len(calls)
-        inflight: dict = {}
-        todo = list(range(len(calls)))
+        todo = collections.deque(range(len(calls)))
+        sent: dict = {}  # call index -> Future
+        lock = threading.RLock()  # a future already done runs its callback at once, in this thread
+        lost: list = []  # why the pool became unusable while feeding it
 
-        def collect(i, f):
+        def feed(_future=None):
+            # called here and by the pool's thread as a call ends: the next call goes to the free worker
+            with lock:
+                pool = self._pool
+                while todo and pool is not None and not lost \
+                        and sum(not f.done() for f in sent.values()) < self.n_workers:
+                    i = todo.popleft()
+                    try:
+                        f = pool.submit(call_held, *calls[i])
+                    except Exception as err:  # broken or shut down: this process runs the rest
+                        todo.appendleft(i)
+                        lost.append(f"worker died: {err}" if isinstance(err, BrokenProcessPool)
+                                    else f"worker pool unusable: {err}")
+                        return
+                    sent[i] = f
+                    f.add_done_callback(feed)
+
+        feed()
+        while True:
+            with lock:
+                i = todo.pop() if todo else None
+            if i is None:
+                break
             try:
-                results[i] = f.result()
+                func, args = calls[i]
+                with one_thread():
+                    results[i] = func(self.local, *args)
+            except Exception as err:
+                errors[i] = err
+        if lost:
+            self._lose_pool(lost[0])
+        for i in sorted(sent):
+            try:
+                results[i] = sent[i].result()
             except BrokenProcessPool as err:
                 self._lose_pool(f"worker died: {err}")
-                todo.append(i)  # run here instead
-            except Exception as err:  # a call's own error: raised below, like a local call's
-                errors[i] = err
-
-        while todo or inflight:
-            if todo and self._pool is not None and len(inflight) < self.n_workers:
-                i = todo.pop(0)
-                try:
-                    inflight[i] = self._pool.submit(call_held, *calls[i])
-                except (BrokenProcessPool, RuntimeError) as err:
-                    self._lose_pool(f"worker pool unusable: {err}")
-                    todo.insert(0, i)
-                continue
-            if todo:
-                i = todo.pop(0)
-                try:
+                try:  # run here instead
                     func, args = calls[i]
                     with one_thread():
                         results[i] = func(self.local, *args)
-                except Exception as err:
-                    errors[i] = err
-                for j, f in list(inflight.items()):
-                    if f.done():
-                        collect(j, inflight.pop(j))
-                continue
-            j = next(iter(inflight))
-            collect(j, inflight.pop(j))
+                except Exception as err2:
+                    errors[i] = err2
+            except Exception as err:  # a call's own error: raised below, like a local call's
+                errors[i] = err
         for err in errors:
             if err is not None:
                 raise err

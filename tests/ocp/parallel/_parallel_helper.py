@@ -53,3 +53,9 @@ def blas_threads(obj, _=None):
     ca.nlpsol("s", "ipopt", {"x": x, "f": x ** 2}, {"print_time": False, "ipopt.print_level": 0})(x0=1.0)
     return {os.path.basename(d["filepath"]): d["num_threads"] for d in threadpool_info()
             if d["internal_api"] == "openblas"}
+
+
+def nap(obj, seconds):
+    """Sleep ``seconds`` in the process that runs it; its pid."""
+    time.sleep(seconds)
+    return os.getpid()

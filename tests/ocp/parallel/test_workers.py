@@ -75,6 +75,21 @@ def test_calls_are_shared_with_a_worker_and_come_back_in_order():
 
 
 @pytest.mark.slow
+def test_a_worker_takes_the_next_call_while_this_process_is_inside_one():
+    from tests.ocp.parallel._parallel_helper import nap
+
+    side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), 2)
+    try:
+        side.wait_ready()
+        # the worker ends call 0 while this process is inside call 2 (taken from the back): the
+        # worker is sent call 1 then, instead of waiting for this process to be free
+        pids = side.run([(nap, (0.2,)), (nap, (1.0,)), (nap, (0.6,))])
+        assert pids[0] != os.getpid() and pids[1] == pids[0] and pids[2] == os.getpid()
+    finally:
+        side.close()
+
+
+@pytest.mark.slow
 def test_a_dead_worker_loses_time_not_results():
     side = SideBySide(Doubler(os.getpid()), Doubler, (os.getpid(),), 2)
     try:
