@@ -15,6 +15,9 @@ SNAPSHOT_STEP = 0.025
 """Spacing of the chord snapshots of Figures 6 and 9 [wingbeats] (the paper's 0.025/1)."""
 DOWN, UP = "tab:blue", "tab:red"
 """Downstroke and upstroke colours of Figures 6 and 9 and the tip paths."""
+LOG_RATIO = 10.0
+"""A stiffness axis (Figure 8's panels, the k_d panel of the branches' figure) is logarithmic only
+when its values span more than this factor."""
 
 
 def downstroke(phase) -> np.ndarray:

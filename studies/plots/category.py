@@ -23,7 +23,7 @@ from ocp.optimize.problem import OptimumResult
 from ocp.status import Status
 from studies import paper
 from studies.atomic import save_figure
-from studies.plots import DOWN, SNAPSHOT_STEP, UP, downstroke
+from studies.plots import DOWN, LOG_RATIO, SNAPSHOT_STEP, UP, downstroke
 
 CATEGORY_COLOURS = {"A": "tab:blue", "B": "tab:red"}
 """Figure 8: the colour of each category's series."""
@@ -78,8 +78,6 @@ def figure_pl_vs_wall_time(collocation: list[OptimumResult], baseline: list[Opti
 _MIN_REL_SPAN = 0.05
 """Figures 8 and 9: an axis spans at least +-5 % of the value it shows (or +-5 deg of angle), so
 that solver noise on a constant (k_s pinned at a bound, 20.0000002 vs 20) is not drawn as a trend."""
-_LOG_RATIO = 10.0
-"""Figure 8: a panel is logarithmic only when its values span more than this factor."""
 _BOUND_REACH = 2.0
 """Figure 8: a Table III bound joins the view when it lies within this many data spans of the data."""
 _METHOD_STYLE = {"collocation": ("o", "-"), "ga-nm": ("s", "--")}
@@ -140,7 +138,7 @@ def _fit_axis(ax, values, bounds=None, always=()):
     a bound within _BOUND_REACH data spans joins it. A bound in view is a dashed line with the
     forbidden side shaded; one out of view is not stretched to, so the data are not squashed:
     the returned panel title names the bounds and which lie outside the view. Logarithmic when
-    the values span more than _LOG_RATIO.
+    the values span more than LOG_RATIO.
     """
     v = np.asarray([*values, *always], float)
     v = v[np.isfinite(v)]
@@ -148,7 +146,7 @@ def _fit_axis(ax, values, bounds=None, always=()):
         v = np.asarray(bounds, float)  # nothing plotted: show the admissible range
     if not v.size:
         return ""
-    log = bool(np.all(v > 0) and v.max() / v.min() > _LOG_RATIO)
+    log = bool(np.all(v > 0) and v.max() / v.min() > LOG_RATIO)
     lo, hi = _widen(float(v.min()), float(v.max()), log)
     if bounds is not None:
         reach = _BOUND_REACH * _span(lo, hi, log)

@@ -17,9 +17,7 @@ from matplotlib.lines import Line2D
 
 from studies.atomic import save_figure
 from studies.measurements import as_flag
-
-_LOG_RATIO = 10.0
-"""The k_d panel is logarithmic only when its values span more than this factor."""
+from studies.plots import LOG_RATIO
 
 
 def _flag(values) -> np.ndarray:
@@ -64,7 +62,7 @@ def figure_branches(frame: pd.DataFrame, crossings, path: Path, min_lift: float 
     ax_pl.set_ylabel("PL [s/m]")
     kd = frame["k_d"].to_numpy(float)
     kd = kd[np.isfinite(kd) & (kd > 0)]
-    if kd.size and kd.max() > _LOG_RATIO * kd.min():  # rival basins decades apart in k_d
+    if kd.size and kd.max() > LOG_RATIO * kd.min():  # rival basins decades apart in k_d
         ax_kd.set_yscale("log")
         ax_kd.set_ylabel("k_d [-] (log)")
     else:
