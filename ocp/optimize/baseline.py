@@ -75,7 +75,7 @@ from ocp.simulate.shooting import ShootingOptions, Simulator
 from ocp.optimize.options import StiffnessOptions
 from ocp.verification import VerificationOptions
 
-METHOD = "ga-nm"
+METHOD = GANelderMeadDetails.METHOD
 FAILED_VIOLATION = 1.0e6
 """Total violation of a failed evaluation: worse than any measured violation."""
 AMPLITUDES = ("stroke_amp", "rotation_amp", "deviation_amp")

@@ -67,7 +67,7 @@ from ocp.optimize.problem import CMAESDetails, OptimumResult, StiffnessProblem
 from ocp.simulate.rk4 import SweepOptions
 from ocp.verification import VerificationOptions
 
-METHOD = "cma-es"
+METHOD = CMAESDetails.METHOD
 BATCH = 16
 """Most candidates measured per call between two budget checks."""
 

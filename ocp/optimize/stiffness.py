@@ -80,7 +80,7 @@ from ocp.periodic.problem import PeriodicResult, describe_transcription
 from ocp.verification import relative_gap
 from ocp.status import Status
 
-METHOD = "collocation"
+METHOD = CollocationDetails.METHOD
 
 
 @dataclass(frozen=True)
