@@ -7,6 +7,10 @@ quotes them are left out: they are the only outputs that may change from run to 
 ``WINGBEAT_RECORD_REGRESSION=1`` to (re)write the records instead (with a warning; nothing is
 compared in that run, so a record is never made and checked by the same run).
 
+Re-recorded since, each in its own commit saying why and by how much: ``category_a_both_literal``
+(2026-12-21, its A3 row is the exact orbit at the collocation optimum with the lift bound raised,
+``ocp.optimize.checks.Checks._lift_raised``: PL -4.7e-6 relative).
+
 ``check(folder, name, relabel)`` compares a run whose named readings are labelled otherwise than
 when the record was made: ``relabel`` maps a written reading label to the recorded one, or to
 ``None`` for a reading the record does not hold (its ``sweep_<label>.csv`` and its columns,
