@@ -415,20 +415,19 @@ class Checks:
         deficit = t.min_lift - exact.L
         raised_to = t.min_lift + deficit * (1.0 + LIFT_RAISE_MARGIN)
         nlp = self.solvers.nlp(objective, self.bounded(result))
+        short = f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}"
         try:
             c = nlp.solve(**result.params, guess=result, check=False, min_L=raised_to)
         except (RuntimeError, ValueError) as err:
-            return None, math.nan, f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}; collocation with the bound raised failed: {err}"
+            return None, math.nan, f"{short}; collocation with the bound raised failed: {err}"
         if not c.success:
-            return None, math.nan, (f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}; collocation with the "
-                                    f"bound raised to {raised_to:.8g}: {c.status}")
+            return None, math.nan, f"{short}; collocation with the bound raised to {raised_to:.8g}: {c.status}"
         r, why = self.exact_orbit(objective, c)
         if r is None or not r.success:
-            return None, math.nan, (f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}; with the bound raised: "
-                                    + (why if r is None else f"exact orbit {r.status}"))
+            why = why if r is None else f"exact orbit {r.status}"
+            return None, math.nan, f"{short}; with the bound raised: {why}"
         if r.L < t.min_lift - LIFT_SLACK:
-            return None, math.nan, (f"the exact orbit's L = {exact.L:.8g} < {t.min_lift:g}, and {r.L:.8g} with the "
-                                    f"collocation bound raised to {raised_to:.8g}")
+            return None, math.nan, f"{short}, and {r.L:.8g} with the collocation bound raised to {raised_to:.8g}"
         return r, self.lift_multiplier(objective, c), (f"at the stiffnesses of the collocation optimum with L >= "
                                                        f"{raised_to:.8g} (at the first one's, L = {exact.L:.8g})")
 

@@ -187,10 +187,10 @@ class StiffnessOptions:
         which a re-solve would trade for PL; what remains is second order in the stiffnesses'
         shift. Where the discretization leaves it below the bound instead, the exact orbit tried
         is the one at the collocation optimum with the bound raised by that deficit (one more
-        warm-started collocation solve). Default 1e-5: a tenth of the 1e-4 within which the benchmarks count two PL as
-        the same optimum (``benchmarks/bench_head_to_head.py``, ``REACH_RTOL``). Anywhere else
-        (max-L rows, a lift constraint not active, an amplitude bound active, a failed check,
-        a larger estimate) the trust-region loop runs as before. 0: the re-solve always runs
+        warm-started collocation solve). Default 1e-5: a tenth of the 1e-4 within which the
+        benchmarks count two PL as the same optimum (``benchmarks/bench_head_to_head.py``,
+        ``REACH_RTOL``). Anywhere else (max-L rows, a lift constraint not active, an amplitude
+        bound active, a failed check, a larger estimate) the trust-region loop runs as before. 0: the re-solve always runs
         (the behaviour before this option).
     refine_intervals, refine_max_iter : int
         Shooting intervals and Ipopt iterations of the refinement (limited-memory Hessian).

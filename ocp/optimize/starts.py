@@ -9,8 +9,9 @@ makes them:
   geometric middle of the bounds, the studies give Table II's R3), guessed by a transient;
 - ``scan``: the best point of a coarse shooting scan over the free stiffnesses
   (``StiffnessOptions.scan``; by L for ``max_L``, by PL among the points with L >= min_lift for
-  ``max_PL``, among the points within the amplitude bound where there are any). By default the scan runs the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4`:
-  it only ranks starts, and every candidate is verified later;
+  ``max_PL``, among the points within the amplitude bound where there are any). By default the
+  scan runs the compiled fixed-step RK4 of :mod:`ocp.simulate.rk4`: it only ranks starts, and
+  every candidate is verified later;
 - ``continuation(C)``: an optimum of the same optimizer at another C_in;
 - ``max-L point``: phase 1's best orbit, as a start of phase 2;
 - when no candidate passed the checks, recovery starts: ``stable-branch(...)``, the stable

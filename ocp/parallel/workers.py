@@ -275,17 +275,21 @@ class SideBySide:
                     f.add_done_callback(feed)
 
         feed()
-        while True:
+        try:
+            while True:
+                with lock:
+                    i = todo.pop() if todo else None
+                if i is None:
+                    break
+                try:
+                    func, args = calls[i]
+                    with one_thread():
+                        results[i] = func(self.local, *args)
+                except Exception as err:
+                    errors[i] = err
+        finally:  # an interrupt here: the workers are sent nothing more
             with lock:
-                i = todo.pop() if todo else None
-            if i is None:
-                break
-            try:
-                func, args = calls[i]
-                with one_thread():
-                    results[i] = func(self.local, *args)
-            except Exception as err:
-                errors[i] = err
+                todo.clear()
         if lost:
             self._lose_pool(lost[0])
         for i in sorted(sent):

@@ -685,7 +685,8 @@ class PeriodicSolver:
         lbg = self.lbg
         if min_L is not None:
             if "min_L" not in self._g_slices:
-                raise ValueError("min_L given for an NLP without the lift bound (build it with PeriodicProblem(min_L=...))")
+                raise ValueError("min_L given for an NLP without the lift bound "
+                                 "(build it with PeriodicProblem(min_L=...))")
             if not math.isfinite(min_L):
                 raise ValueError(f"min_L must be a finite number, got {min_L!r}")
             lbg = lbg.copy()
