@@ -694,6 +694,10 @@ class StiffnessOptimizer:
                                          o.analysis.deviation_phase, o.n_harmonics)
         extra["refine_trust"] = pr.message
         gap = relative_gap(pr.PL, res.PL)
+        # an orbit whose own message starts with how it was made (a polish's) is not said twice
+        said, detail = how, pr.message
+        if detail.startswith(how + " ") and ":" in detail:
+            said, detail = (part.strip() for part in detail.split(":", 1))
         p = pr.params
         new = replace(res, k_s=p["k_s"], k_r=p["k_r"], k_d=p["k_d"], PL=pr.PL, L=pr.L,
                       stroke_amp_deg=math.degrees(pr.amplitudes["phi"]),
@@ -701,7 +705,7 @@ class StiffnessOptimizer:
                       deviation_amp_deg=math.degrees(pr.amplitudes["theta"]),
                       stable=bool(v.floquet.stable), max_floquet_modulus=float(v.floquet.max_modulus),
                       L_transient=v.transient.L, PL_transient=v.transient.PL, solve_s=solve_s, extra=extra,
-                      message=res.message + f"; {how} ({pr.message}, {pr.iterations} iterations): "
+                      message=res.message + f"; {said} ({detail}, {pr.iterations} iterations): "
                       f"PL changed by {100 * gap:.2g} %, periodicity residual {v.residual:.2g}")
         return new.confirm_ok()  # the refined orbit's numbers replaced the collocation ones
 

@@ -140,6 +140,9 @@ def test_the_optimizer_reports_the_polish_when_it_beats_the_accepted_optimum(b_o
     assert with_polish.extra["verification"].accepted and with_polish.max_floquet_modulus <= 0.98
     assert with_polish.L >= 1.0 - 1e-6 and with_polish.extra["periodicity_residual"] <= 1e-6
     assert with_polish.PL > without.PL
+    # the message says how the reported orbit was made once ("polished from rest (COBYLA ...")
+    assert "; polished from rest (COBYLA over " in with_polish.message
+    assert "polished (polished" not in with_polish.message
     # the Table IV column is the polished orbit's: A_phi1 is the first harmonic of its stroke
     orbit = with_polish.extra["refined_periodic"]
     phi = np.asarray(orbit.x[0, :-1])  # a uniform grid over one wingbeat, the end point dropped
