@@ -93,7 +93,7 @@ def test_the_other_category_of_another_model_is_left_out(runs, tmp_path, capsys)
     a, b = runs
     out = tmp_path / "category_b"
     # paper-pitch (the paper-implied drive with the paper's thin-airfoil rotational coefficient, the
-    # default before 2026-12-21): the record category_b_default holds that model's numbers
+    # default before 2026-12-21): the record category_b_paper_pitch holds that model's numbers
     assert category_b.main(["--out", str(out), "--quick", "--c-in", "21", "--min-lift", "0.05", "--no-threshold",
                             "--other", str(a), "--reading", "paper-pitch"]) == 0
     assert f"not using {a}" in capsys.readouterr().out
@@ -106,7 +106,7 @@ def test_the_other_category_of_another_model_is_left_out(runs, tmp_path, capsys)
     assert literal["status"] == "ok"
     assert ours["status"] != "ok" or abs(ours["L_transient"] - literal["L_transient"]) > 0.1 * literal["L_transient"]
     from tests.studies._regression import check
-    check(out, "category_b_default")
+    check(out, "category_b_paper_pitch")
 
 
 @pytest.mark.slow
