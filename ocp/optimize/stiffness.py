@@ -645,12 +645,13 @@ class StiffnessOptimizer:
         # has one active, its exact orbit at fixed stiffnesses is tried first, then shooting
         # between the stroke reversals, which carries the stroke's bound (Checks.refine). An
         # optimum of the constrained NLP with every bound inactive is one of the NLP without them.
-        # the lift bound's multiplier is read here, on the NLP that produced the optimum (a worker
-        # may not hold that NLP): it decides whether the trust-region re-solve runs at all
+        # The lift bound's multiplier of a max-PL optimum is read here, on the NLP that produced it
+        # (a worker may not hold that NLP): it decides whether the trust-region re-solve runs at all.
         calls = []
         for r in (results[i] for i in todo):
             active = self._bound_active(r)
-            lam = None if active else self.solvers.checks.lift_multiplier(r.extra["objective"], r.extra["periodic"])
+            lam = (self.solvers.checks.lift_multiplier("max_PL", r.extra["periodic"])
+                   if not active and r.extra["objective"] == "max_PL" else None)
             calls.append((StartSolvers.refine, (r.extra["objective"], r.extra["periodic"], (0.0,) if active else None,
                                                 r.extra["verification"].transient, lam)))
         outs = self._side.run(calls)

@@ -274,6 +274,14 @@ class SideBySide:
                     sent[i] = f
                     f.add_done_callback(feed)
 
+        def run_here(i):
+            func, args = calls[i]
+            try:
+                with one_thread():
+                    results[i] = func(self.local, *args)
+            except Exception as err:  # raised below, after the other calls
+                errors[i] = err
+
         feed()
         try:
             while True:
@@ -281,12 +289,7 @@ class SideBySide:
                     i = todo.pop() if todo else None
                 if i is None:
                     break
-                try:
-                    func, args = calls[i]
-                    with one_thread():
-                        results[i] = func(self.local, *args)
-                except Exception as err:
-                    errors[i] = err
+                run_here(i)
         finally:  # an interrupt here: the workers are sent nothing more
             with lock:
                 todo.clear()
@@ -297,12 +300,7 @@ class SideBySide:
                 results[i] = sent[i].result()
             except BrokenProcessPool as err:
                 self._lose_pool(f"worker died: {err}")
-                try:  # run here instead
-                    func, args = calls[i]
-                    with one_thread():
-                        results[i] = func(self.local, *args)
-                except Exception as err2:
-                    errors[i] = err2
+                run_here(i)  # instead
             except Exception as err:  # a call's own error: raised below, like a local call's
                 errors[i] = err
         for err in errors:
