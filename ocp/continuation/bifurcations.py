@@ -26,8 +26,10 @@ conservative system, where the torus test is zero to rounding, from being taken 
 
 Each detected sign change is located by the Illinois variant of regula falsi on the arclength
 ``s`` between the two points: at each trial ``s`` the orbit is re-corrected on the hyperplane
-``tau_a^T W (y - y_a) = s`` of the earlier point (:meth:`Arclength.correct`), and the test
-function is evaluated there, until the bracket is below ``tol`` (arclength units).
+``tau_a^T W (y - y_a) = s`` of the earlier point (:meth:`Arclength.correct`), from the chord of
+the bracket's current ends, and the test function is evaluated there, until the bracket is below
+``tol`` (arclength units). A trial whose corrector fails is retried once at the bracket's
+midpoint.
 """
 from __future__ import annotations
 
@@ -152,15 +154,17 @@ def locate(arc: Arclength, kind: str, a: ArcPoint, b: ArcPoint, tol: float = 1e-
         def test(p):
             return test_functions(arc, p)[kind]
 
-    def trial(s):
-        w = s / h_b
-        guess = a.y + w * (b.y - a.y)
+    def trial(s, sa, pa, sb, pb):
+        # the guess interpolates the bracket's current ends, not the first two points: as the
+        # bracket shrinks it nears the branch, where Newton, slow at a branch point, needs it near
+        w = (s - sa) / (sb - sa)
+        guess = pa.y + w * (pb.y - pa.y)
         # the residual alone decides: at a branch point the bordered Jacobian is singular
         y, ev, _ = arc.correct(guess, a.y, tau_a, s, step_tol=math.inf)
         p = ArcPoint(y, arc.tangent(ev, tau_a), ev, a.arclength + s)
         return test(p), p
 
-    sa, sb = 0.0, h_b
+    sa, sb, pa, pb = 0.0, h_b, a, b
     fa, fb = test(a), test(b)
     best = (abs(fa), a) if abs(fa) <= abs(fb) else (abs(fb), b)
     it = 0
@@ -173,17 +177,27 @@ def locate(arc: Arclength, kind: str, a: ArcPoint, b: ArcPoint, tol: float = 1e-
             s = 0.5 * (sa + sb)
         it += 1
         try:
-            fs, p = trial(s)
+            fs, p = trial(s, sa, pa, sb, pb)
         except CorrectorFailed as err:
-            return Located(kind, best[1], Outcome(Status.FAILED, f"re-correction failed: {err}"), it)
+            # the regula falsi's point may sit next to the zero, where the corrector is slowest:
+            # the bracket's midpoint is tried once before giving up
+            mid = 0.5 * (sa + sb)
+            try:
+                if it == max_iterations or abs(mid - s) <= tol:
+                    raise err
+                it += 1
+                s = mid
+                fs, p = trial(s, sa, pa, sb, pb)
+            except CorrectorFailed as err2:
+                return Located(kind, best[1], Outcome(Status.FAILED, f"re-correction failed: {err2}"), it)
         if abs(fs) <= best[0]:
             best = (abs(fs), p)
         if fs == 0:
             return Located(kind, p, Outcome(Status.OK), it)
         # Illinois: the end that stays has its value halved, so that both ends move
         if fs * fb < 0:
-            sa, fa = sb, fb
+            sa, fa, pa = sb, fb, pb
         else:
             fa /= 2
-        sb, fb = s, fs
+        sb, fb, pb = s, fs, p
     return Located(kind, best[1], Outcome(Status.OK), it)
