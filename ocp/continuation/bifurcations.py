@@ -201,3 +201,92 @@ def locate(arc: Arclength, kind: str, a: ArcPoint, b: ArcPoint, tol: float = 1e-
             fa /= 2
         sb, fb, pb = s, fs, p
     return Located(kind, best[1], Outcome(Status.OK), it)
+
+
+@dataclass(frozen=True)
+class Switch:
+    """Newton from a branch point along the second direction of the Jacobian's null space.
+
+    Attributes
+    ----------
+    outcome : ocp.status.Outcome
+        OK when it converged on an orbit other than the first branch's at the same parameter (a
+        second branch crosses there); FAILED with the reason otherwise.
+    point : ArcPoint or None
+        The point it converged on (None when it failed).
+    separation : float
+        ``|u_2 - u_1| / |h|``: the distance between that point's unknowns and the first branch's
+        at the same parameter, per unit of the step (NaN when either failed).
+    singular_ratio : float
+        ``sigma_n / sigma_1`` of the (weighted) Jacobian ``[F_u F_lam]`` at the branch point:
+        how nearly its rank is ``n - 1``, as at a branch point (1 when ``n = 1``).
+    """
+
+    outcome: Outcome
+    point: ArcPoint | None
+    separation: float
+    singular_ratio: float
+
+
+SWITCH_SEPARATION = 0.25
+"""A switch found a second branch when the orbit it converged on is at least this many steps
+``|h|`` from the first branch's orbit at the same parameter (on the first branch itself that
+distance is Newton's tolerance)."""
+
+
+def second_direction(arc: Arclength, point: ArcPoint, tangent) -> tuple[np.ndarray, float]:
+    """The unit vector (weighted norm) of the Jacobian's two-dimensional null space at a branch
+    point that is orthogonal to the first branch's ``tangent``, and ``sigma_n / sigma_1`` of that
+    Jacobian.
+
+    The null space is taken as the span of the right singular vectors of the two smallest singular
+    values of ``[F_u F_lam] W^{-1/2}`` (exactly rank ``n - 1`` at a branch point). ``tangent`` is
+    the branch's tangent at a computed point beside the branch point: the tangent computed at the
+    branch point itself is any vector of that null space.
+    """
+    J = arc.jacobian(point.evaluation)
+    w = arc._weights(J.shape[0])
+    scale = 1.0 / np.sqrt(w)
+    _, sigma, vt = np.linalg.svd(J * scale[None, :])
+    null = vt[-2:] * scale[None, :]  # back to the unknowns' coordinates
+    tau = np.asarray(tangent, float) / arc.norm(tangent)
+    best = None
+    for v in null:  # the one least along tau, with tau's part removed (W inner product)
+        v = v - float(np.sum(w * v * tau)) * tau
+        if best is None or arc.norm(v) > arc.norm(best):
+            best = v
+    return best / arc.norm(best), float(sigma[-1] / sigma[0])
+
+
+def switch_branch(arc: Arclength, point: ArcPoint, tangent, h: float) -> Switch:
+    """A point of the second branch through the branch point ``point``, a step ``h`` (weighted
+    norm, either sign) from it along :func:`second_direction`; ``tangent`` is the first branch's
+    (at a computed point beside the branch point).
+
+    Newton solves ``F = 0`` on the hyperplane ``phi^T W (y - y_bp) = h`` from ``y_bp + h phi``,
+    as AUTO's branch switching does. Then the first branch's orbit at the parameter it reached
+    is solved for (Newton at that fixed parameter from the first branch's tangent predictor):
+    two orbits at one parameter, :data:`SWITCH_SEPARATION` steps apart or more, are two branches.
+    """
+    if not (math.isfinite(h) and h != 0):
+        raise ValueError(f"switch_branch: h must be a finite nonzero step, got {h!r}")
+    phi, ratio = second_direction(arc, point, tangent)
+    try:
+        y, ev, _ = arc.correct(point.y + h * phi, point.y, phi, h, step_tol=math.inf)
+    except CorrectorFailed as err:
+        return Switch(Outcome(Status.FAILED, f"Newton along the second direction failed: {err}"), None, math.nan,
+                      ratio)
+    new = ArcPoint(y, arc.tangent(ev, phi), ev, math.nan)
+    tau = np.asarray(tangent, float)
+    lam = float(y[-1])
+    guess = point.y + ((lam - point.y[-1]) / tau[-1]) * tau if abs(tau[-1]) > 1e-12 else point.y
+    try:
+        y1, _, _ = arc.correct_at_parameter(guess, lam)
+    except CorrectorFailed as err:
+        return Switch(Outcome(Status.FAILED, f"the first branch's orbit at the switch's parameter failed: {err}"),
+                      new, math.nan, ratio)
+    separation = float(np.linalg.norm(y[:-1] - y1[:-1])) / abs(h)
+    if separation < SWITCH_SEPARATION:
+        return Switch(Outcome(Status.FAILED, f"Newton along the second direction came back to the first branch "
+                                             f"({separation:.2g} steps from its orbit)"), new, separation, ratio)
+    return Switch(Outcome(Status.OK), new, separation, ratio)

@@ -132,7 +132,7 @@ def doubled_period(system: PeriodicOrbitSystem, point: BranchPoint, options: Con
 
 
 def confirm(system: PeriodicOrbitSystem, kind: str, located: BranchPoint, before: BranchPoint | None,
-            after: BranchPoint | None, options: ConfirmOptions | None = None) -> Confirmation:
+            after: BranchPoint | None, options: ConfirmOptions | None = None, switch=None) -> Confirmation:
     """Transients on both sides of a bifurcation of ``kind`` located at ``located``.
 
     Parameters
@@ -140,6 +140,10 @@ def confirm(system: PeriodicOrbitSystem, kind: str, located: BranchPoint, before
     before, after : BranchPoint or None
         Orbits of the branch on either side (the caller picks them: near the point, but with a
         dominant multiplier far enough from 1 for the transient to tell, ``ConfirmOptions.decisive``).
+    switch : ocp.continuation.bifurcations.Switch, optional
+        Branch point only: the search for its second branch. One found confirms the branch
+        point whatever the stability does across it (a pitchfork between two unstable orbits
+        changes no stability); none found leaves it unconfirmed.
 
     Returns
     -------
@@ -168,6 +172,21 @@ def confirm(system: PeriodicOrbitSystem, kind: str, located: BranchPoint, before
         notes.append(f"both transients {checks[0].observed}")
     if doubled is False:
         notes.append(f"the doubled period does not appear (|x(2T) - x(0)| / |x(T) - x(0)| = {ratio:.3g})")
+    second = dict(second_branch=None)
+    if kind == "branch_point" and switch is not None:
+        value = math.nan if switch.point is None else system.value(float(switch.point.lam))
+        second = dict(second_branch=bool(switch.outcome.ok), second_branch_value=value,
+                      second_branch_separation=switch.separation)
+        if switch.outcome.ok:
+            # a second branch is what a branch point is: no change of stability is needed
+            notes = [n for n in notes if not n.startswith("no change of stability")]
+            notes_ok = not notes
+            notes.append(f"a second branch crosses it: an orbit {switch.separation:.3g} steps from this "
+                         f"branch's at {value:.8g}")
+            return Confirmation(checks[0], checks[1], bool(change), doubled, ratio, notes_ok, "; ".join(notes),
+                                **second)
+        notes.append(f"no second branch found ({switch.outcome.reason})")
+        return Confirmation(checks[0], checks[1], bool(change), doubled, ratio, False, "; ".join(notes), **second)
     confirmed = not notes
     if not change and None not in checks and all(c.agrees for c in checks) and doubled is not False:
         confirmed = None  # nothing to confirm: the stability does not change there (the transients agree)

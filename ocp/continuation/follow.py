@@ -10,6 +10,7 @@ the wing (:mod:`ocp.continuation.wing`).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -37,8 +38,13 @@ class FollowOptions:
     locate_iterations : int
         Trial points per bifurcation at most.
     confirm : bool
-        Run the transients of :func:`ocp.continuation.confirm.confirm` for every bifurcation.
+        Run the transients of :func:`ocp.continuation.confirm.confirm` for every bifurcation,
+        and look for the second branch of every branch point.
     confirm_options : ConfirmOptions
+    switch_step : float
+        Step from a branch point along its second direction where its second branch is looked
+        for, each way (:func:`ocp.continuation.bifurcations.switch_branch`; the weighted norm of
+        the arclength steps).
     """
 
     arclength: ArclengthOptions = field(default_factory=ArclengthOptions)
@@ -47,11 +53,14 @@ class FollowOptions:
     locate_iterations: int = 40
     confirm: bool = True
     confirm_options: ConfirmOptions = field(default_factory=ConfirmOptions)
+    switch_step: float = 0.02
 
     def __post_init__(self):
         bad = [k for k in self.kinds if k not in KINDS]
         if bad:
             raise ValueError(f"FollowOptions.kinds must be among {KINDS}, got {bad}")
+        if not (math.isfinite(self.switch_step) and self.switch_step > 0):
+            raise ValueError(f"FollowOptions.switch_step must be a positive finite number, got {self.switch_step!r}")
 
 
 def _point(system: PeriodicOrbitSystem, arc: Arclength, p: ArcPoint, label: str = "") -> BranchPoint:
@@ -65,6 +74,13 @@ def _point(system: PeriodicOrbitSystem, arc: Arclength, p: ArcPoint, label: str 
 def _with(point: BranchPoint, **changes) -> BranchPoint:
     from dataclasses import replace
     return replace(point, **changes)
+
+
+def _second_branch(arc: Arclength, point: ArcPoint, tangent, h: float) -> bif.Switch:
+    """The second branch of a branch point looked for each way along its second direction: the
+    first switch that finds it, else the last one tried."""
+    sw = bif.switch_branch(arc, point, tangent, h)
+    return sw if sw.outcome.ok else bif.switch_branch(arc, point, tangent, -h)
 
 
 def _side(points: list, start: int, stop: int, step: int, options: ConfirmOptions):
@@ -163,26 +179,28 @@ def follow(system: PeriodicOrbitSystem, x0, value0: float, value_end: float, opt
             pt = _point(system, arc, loc.point, label=kind)
             if kind == "torus" and abs(abs(bif.critical_multiplier(kind, pt.multipliers)) - 1) > 1e-3:
                 continue  # a real pair with mu_i mu_j = 1 (neutral saddle), not a torus
-            located.append((k, kind, pt, loc))
-    points = sorted(computed + [pt for _, _, pt, _ in located], key=lambda p: (p.arclength, p.label))
+            located.append((k, kind, pt, loc, a))
+    points = sorted(computed + [pt for _, _, pt, _, _ in located], key=lambda p: (p.arclength, p.label))
     points = [_with(p, index=i) for i, p in enumerate(points)]
     if measure is not None:
         points = [_with(p, measures=dict(measure(p.x0, system.params(p.coordinate)))) for p in points]
     by_id = {(p.arclength, p.label): p for p in points}
     index_of = [next(q.index for q in points if q.arclength == c.arclength and not q.label) for c in computed]
     records = []
-    for k, kind, pt, loc in located:
+    for k, kind, pt, loc, a in located:
         pt = by_id[(pt.arclength, pt.label)]
         conf = None
         if options.confirm:
             before = _side(points, index_of[k], -1, -1, options.confirm_options)
             after = _side(points, index_of[k + 1], len(points), 1, options.confirm_options)
-            conf = confirm(system, kind, pt, before, after, options.confirm_options)
+            switch = _second_branch(arc, loc.point, a.tangent, options.switch_step) if kind == "branch_point" else None
+            conf = confirm(system, kind, pt, before, after, options.confirm_options, switch)
         b = Bifurcation(kind, pt, (index_of[k], index_of[k + 1]), bif.critical_multiplier(kind, pt.multipliers),
                         loc.outcome, loc.iterations, conf)
         records.append(b)
         if progress:
-            verdict = ("" if conf is None else "; confirmed by transients" if conf.confirmed else
+            verdict = ("" if conf is None else f"; confirmed ({conf.note})" if conf.confirmed and conf.second_branch
+                       else "; confirmed by transients" if conf.confirmed else
                        f"; {conf.note}" if conf.confirmed is None else f"; NOT confirmed: {conf.note}")
             progress(f"{kind} at {name} = {pt.parameter:.8g} (critical multiplier {b.critical:.6f}, "
                      f"{loc.outcome}){verdict}")

@@ -179,11 +179,21 @@ class Confirmation:
         That ratio (NaN for other kinds).
     confirmed : bool or None
         True: both transients did what the multipliers predict, the stability changes across
-        the point, and (period doubling) the doubled period appeared. None: the stability does
-        not change across it (e.g. a fold between two unstable orbits) and both transients did
-        what the multipliers predict, so there is no change to confirm. False otherwise.
+        the point, and (period doubling) the doubled period appeared; for a branch point, both
+        transients did what the multipliers predict and a second branch was found through it
+        (``second_branch``), whether or not the stability changes. None: the stability does not
+        change across it (e.g. a fold between two unstable orbits) and both transients did what
+        the multipliers predict, so there is no change to confirm. False otherwise.
     note : str
-        Why not, when not confirmed.
+        Why not, when not confirmed; for a branch point, where its second branch was found.
+    second_branch : bool or None
+        Branch point only (None for other kinds, or when not looked for): Newton from the located
+        orbit along the second direction of the Jacobian's null space converged on an orbit other
+        than this branch's at the same parameter (``ocp.continuation.bifurcations.switch_branch``).
+    second_branch_value : float
+        The parameter's value of that orbit (NaN when none).
+    second_branch_separation : float
+        Its distance from this branch's orbit at that value, in steps of the switch (NaN when none).
     """
 
     before: SideCheck | None
@@ -193,6 +203,9 @@ class Confirmation:
     period_two_ratio: float
     confirmed: bool | None
     note: str = ""
+    second_branch: bool | None = None
+    second_branch_value: float = math.nan
+    second_branch_separation: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -247,6 +260,9 @@ class Bifurcation:
              "stability_change": None if c is None else c.stability_change,
              "doubled_period": None if c is None else c.doubled_period,
              "period_two_ratio": math.nan if c is None else c.period_two_ratio,
+             "second_branch": None if c is None else c.second_branch,
+             "second_branch_value": math.nan if c is None else c.second_branch_value,
+             "second_branch_separation": math.nan if c is None else c.second_branch_separation,
              "note": "" if c is None else c.note}
         for side in ("before", "after"):
             s = getattr(c, side) if c is not None else None

@@ -297,3 +297,22 @@ def test_pair_helpers():
     d = np.array([-0.8193490 + 0.5732951j, -0.8193490 - 0.5732951j, -0.036, -0.0047, 4e-9, 3e-11])
     a, b = half_map_pair(d, mu)
     assert abs(a ** 2 - mu) < 1e-6 and b == np.conj(a) and a.imag < 0
+
+
+def test_a_pitchfork_is_confirmed_by_its_second_branch():
+    # the pitchfork's second branch is known exactly: the forced cycle with y = +-sqrt(mu - c R)
+    a, nu, b, F, c = 1.0, 1.0, 0.0, 0.5, 1.0
+    z0, R = forced_cycle(a, nu, b, F)
+    system = PeriodicOrbitSystem(stuart_landau_pitchfork(), [a, W + nu, b, F, 0.0, c], 4, name="mu")
+    br = follow(system, np.r_[z0, 0.0], 0.0, 1.0, FollowOptions(arclength=BRANCH.arclength, switch_step=0.05))
+    (bp,) = br.bifurcations
+    conf = bp.confirmation
+    assert bp.kind == "branch_point" and conf.second_branch is True, conf
+    assert conf.confirmed is True, conf.note
+    assert "a second branch crosses it" in conf.note
+    mu2 = conf.second_branch_value
+    assert mu2 > c * R  # the second branch is on the side where y = 0 is unstable
+    # its orbit differs from the symmetric cycle at mu2 in y only: by sqrt(mu2 - c R)
+    assert conf.second_branch_separation * 0.05 == pytest.approx(math.sqrt(mu2 - c * R), rel=1e-5)
+    row = bp.row()
+    assert row["second_branch"] is True and row["second_branch_value"] == mu2
