@@ -381,12 +381,9 @@ class Checks:
             if r is None:
                 return None, None, where
             transient = None
-        if not r.periodicity_residual <= o.verification.refine_tol:
-            return None, None, f"residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}"
-        over = [a for a, b in self.solvers.amplitude_bounds.items()
-                if r.amplitudes.get(a, 0.0) > b * (1 + AMPLITUDE_SLACK)]
-        if over:
-            return None, None, f"breaks the amplitude bound of {', '.join(over)}"
+        fault, _ = self.orbit_fault(r, lift=False, amplitude_slack=AMPLITUDE_SLACK)  # L: checked above
+        if fault:
+            return None, None, fault
         why = resolve_needed(objective=objective, lift_active=lift_active, L=r.L, PL=r.PL, min_lift=t.min_lift,
                              multiplier=multiplier, rtol=o.refine_gain_rtol)
         if why:
@@ -630,7 +627,7 @@ class Checks:
         ``kind`` "counts" when the orbit counts; else ``kind`` "short" (its L below min_lift),
         "unstable" (a multiplier past the margin) or "failed" (anything else), ``why`` saying it.
         """
-        t, o = self.template, self.options.verification
+        o = self.options.verification
         tr = self.run_transient(params)
         if not tr.success:
             return None, None, f"CVODES transient from rest {tr.status}", "failed"
@@ -640,18 +637,31 @@ class Checks:
             return None, None, why, "failed"
         if not r.success:
             return r, None, f"exact orbit {r.status}", "failed"
-        if not r.periodicity_residual <= o.refine_tol:
-            return r, None, f"residual {r.periodicity_residual:.2g} > {o.refine_tol:g}", "failed"
-        if r.L < t.min_lift - LIFT_SLACK:
-            return r, None, f"L = {r.L:.8g} < {t.min_lift:g} on the CVODES orbit", "short"
-        over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b]
-        if over:
-            return r, None, f"breaks the amplitude bound of {', '.join(over)}", "failed"
+        fault, kind = self.orbit_fault(r, lift=True)
+        if fault:
+            return r, None, fault, "short" if kind == "short" else "failed"
         v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet, tr)
         if v.accepted:
             return r, v, "", "counts"
         unstable = r.floquet is not None and r.floquet.max_modulus > 1.0 - o.stability_margin
         return r, v, v.verdict, "unstable" if unstable else "failed"
+
+    def orbit_fault(self, r: PeriodicResult, lift: bool, amplitude_slack: float = 0.0) -> tuple[str, str]:
+        """Why the exact orbit ``r`` (shooting or CVODES Newton, ``r.success``) cannot be reported, by the
+        checks every reported orbit must pass besides :meth:`judge`'s: ``("", "")`` when it passes;
+        else ``(why, kind)``, kind "residual" (periodicity residual above ``refine_tol``), "short"
+        (L below min_lift, when ``lift``) or "amplitude" (an amplitude above its bound x
+        (1 + ``amplitude_slack``)), checked in that order."""
+        tol = self.options.verification.refine_tol
+        if not r.periodicity_residual <= tol:
+            return f"residual {r.periodicity_residual:.2g} > {tol:g}", "residual"
+        if lift and r.L < self.template.min_lift - LIFT_SLACK:
+            return f"L = {r.L:.8g} < {self.template.min_lift:g} on the exact orbit", "short"
+        over = [a for a, b in self.solvers.amplitude_bounds.items()
+                if r.amplitudes.get(a, 0.0) > b * (1 + amplitude_slack)]
+        if over:
+            return f"breaks the amplitude bound of {', '.join(over)}", "amplitude"
+        return "", ""
 
     def bounded(self, result: PeriodicResult) -> bool:
         """Whether ``result`` came from a collocation NLP with the amplitude constraints enforced
@@ -681,7 +691,6 @@ class Checks:
 
         Returns ``(PeriodicResult or None, Verification or None, notes)``.
         """
-        o = self.options
         notes = []
         prefix = "reversal-node shooting, " if reversal else ""
         for delta in regions:
@@ -705,16 +714,10 @@ class Checks:
             if not r.success:
                 notes.append(f"{tag}: shooting {r.status}")
                 continue
-            if objective == "max_PL" and r.L < self.template.min_lift - LIFT_SLACK:
-                notes.append(f"{tag}: L = {r.L:.6g} < {self.template.min_lift:g}")
-                continue
-            slack = AMPLITUDE_SLACK if delta == 0 else 0.0
-            over = [a for a, b in self.solvers.amplitude_bounds.items() if r.amplitudes.get(a, 0.0) > b * (1 + slack)]
-            if over:
-                notes.append(f"{tag}: breaks the amplitude bound of {', '.join(over)}")
-                continue
-            if not r.periodicity_residual <= o.verification.refine_tol:
-                notes.append(f"{tag}: residual {r.periodicity_residual:.2g} > {o.verification.refine_tol:g}")
+            fault, _ = self.orbit_fault(r, lift=objective == "max_PL",
+                                        amplitude_slack=AMPLITUDE_SLACK if delta == 0 else 0.0)
+            if fault:
+                notes.append(f"{tag}: {fault}")
                 continue
             v = self.judge(r.L, r.PL, r.periodicity_residual, r.floquet,
                            transient if _ran_at(transient, r.params) else self.run_transient(r.params))
