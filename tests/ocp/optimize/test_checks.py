@@ -80,3 +80,27 @@ def test_re_solve_runs_whenever_the_estimate_does_not_apply(changes, why):
 def test_an_exact_orbit_just_below_the_bound_within_the_slack_counts_as_on_it():
     args = dict(objective="max_PL", lift_active=True, rtol=1e-5, PL=0.29, min_lift=1.0, multiplier=-0.03)
     assert resolve_needed(L=1.0 - 0.5 * LIFT_SLACK, **args) == ""  # its gain estimate is 0
+
+
+def test_orbit_fault_checks_residual_then_lift_then_amplitudes():
+    from types import SimpleNamespace
+
+    from ocp.optimize.checks import Checks
+
+    checks = SimpleNamespace(options=SimpleNamespace(verification=SimpleNamespace(refine_tol=1e-6)),
+                             template=SimpleNamespace(min_lift=1.0),
+                             solvers=SimpleNamespace(amplitude_bounds={"phi": 1.5, "psi": 1.0}))
+
+    def fault(residual=1e-8, L=1.0, phi=1.0, lift=True, slack=0.0):
+        r = SimpleNamespace(periodicity_residual=residual, L=L, amplitudes={"phi": phi, "psi": 0.5})
+        return Checks.orbit_fault(checks, r, lift=lift, amplitude_slack=slack)
+
+    assert fault() == ("", "")
+    assert fault(residual=2e-6, L=0.5, phi=2.0)[1] == "residual"  # the first failed check is named
+    assert fault(residual=math.nan)[1] == "residual"
+    assert fault(L=1.0 - 2 * LIFT_SLACK, phi=2.0)[1] == "short"
+    assert fault(L=1.0 - 0.5 * LIFT_SLACK) == ("", "")  # within the slack of the bound
+    assert fault(L=0.5, lift=False) == ("", "")
+    why, kind = fault(phi=1.6)
+    assert kind == "amplitude" and "phi" in why and "psi" not in why
+    assert fault(phi=1.6, slack=0.1) == ("", "")
