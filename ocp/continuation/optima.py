@@ -932,16 +932,11 @@ class CollocationStepper:
             out.update(Constraint(ConstraintKind.AMPLITUDE, a)
                        for a in amplitude_active(ext, opt.solvers.amplitude_bounds))
         elif pr is not None and getattr(pr, "w", None) is not None and np.size(pr.w):
-            solvers = opt.solvers
-            objective = res.extra.get("objective", "max_PL")
-            # the NLP that produced the orbit (its decision vector): with the amplitude
-            # constraints when they are in it, else the relaxed one
-            nlp = solvers.nlp(objective, solvers.checks.bounded(pr))
             try:
-                ext = nlp.point_extremes(pr)
+                angles = opt.solvers.active_amplitudes(res.extra.get("objective", "max_PL"), pr)
             except (RuntimeError, ValueError, KeyError, IndexError):
-                ext = {}
-            out.update(Constraint(ConstraintKind.AMPLITUDE, a) for a in amplitude_active(ext, solvers.amplitude_bounds))
+                angles = ()
+            out.update(Constraint(ConstraintKind.AMPLITUDE, a) for a in angles)
         t = opt.template
         for n in t.free:
             v = getattr(res, n)

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from dynamics import Model, ModelSpec
 from ocp.fourier import ANGLE_ROWS
-from ocp.optimize.checks import Checks
+from ocp.optimize.checks import Checks, amplitude_active
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import StiffnessProblem
 from ocp.periodic.problem import ObjectiveView, PeriodicProblem, PeriodicResult, PeriodicSolver, SolverOptions
@@ -133,6 +133,13 @@ class StartSolvers:
         ext = solver.point_extremes(res)
         return all(0.5 * (ext[a][1] - ext[a][0]) <= b for a, b in self.amplitude_bounds.items()) and \
             all(max(-ext[a][0], ext[a][1]) < (1.0 - 1e-6) * b for a, b in self.box.items())
+
+    def active_amplitudes(self, objective: str, result: PeriodicResult) -> frozenset:
+        """The angles whose amplitude bound is active on ``result``'s orbit (:func:`amplitude_active`),
+        over the collocation points of the NLP that produced it: the one with the amplitude
+        constraints when their variables are in its decision vector, else the relaxed one."""
+        nlp = self.nlp(objective, self.checks.bounded(result))
+        return frozenset(amplitude_active(nlp.point_extremes(result), self.amplitude_bounds))
 
     def attempt(self, start: "Start") -> Attempt:
         """One Ipopt start: the ``start.objective`` NLP from ``start.params`` and ``start.guess``

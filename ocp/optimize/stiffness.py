@@ -70,7 +70,7 @@ from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 from ocp.fourier import fourier_table
 from ocp.interrupt import interruptible
-from ocp.optimize.checks import LIFT_SLACK, amplitude_active
+from ocp.optimize.checks import LIFT_SLACK
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import CollocationDetails, OptimumResult, StiffnessProblem
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
@@ -608,10 +608,7 @@ class StiffnessOptimizer:
         """Whether the accepted optimum of ``res`` came from the NLP with the amplitude
         constraints and has one at its bound (over the collocation points)."""
         pr = res.extra["periodic"]
-        if not self.solvers.checks.bounded(pr):
-            return False
-        solver = self.solvers.nlp(res.extra["objective"], True)
-        return bool(amplitude_active(solver.point_extremes(pr), self.solvers.amplitude_bounds))
+        return self.solvers.checks.bounded(pr) and bool(self.solvers.active_amplitudes(res.extra["objective"], pr))
 
     def refine(self, results) -> list[OptimumResult]:
         """Re-solve verified optima (and max-L points of infeasible rows) by CVODES shooting.
