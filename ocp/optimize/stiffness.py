@@ -714,10 +714,11 @@ class StiffnessOptimizer:
 
         C_in grows by ``threshold_growth`` from ``C_start`` (each max-L solve warm-started
         from the previous one) until max L >= target (or shrinks until max L < target when
-        it is reached at ``C_start``), then the bracket is bisected down to
-        ``threshold_rtol``; every solve continues from the bracket's ends (and from the cold
-        first start when max L would fall below a smaller C_in's). Max L is a local optimum from
-        these starts: the threshold is an upper bound on the true one.
+        it is reached at ``C_start``), then the bracket is shrunk down to ``threshold_rtol`` by
+        regula falsi (Illinois variant, with a bisection where it stalls); every solve continues
+        from the bracket's ends (and from the cold first start when max L would fall below a
+        smaller C_in's). Max L is a local optimum from these starts: the threshold is an upper
+        bound on the true one.
 
         Raises
         ------
@@ -789,19 +790,65 @@ class StiffnessOptimizer:
                 hi, hi_r = C, r
             else:
                 lo, lo_r = C, r
-        while (hi - lo) > o.threshold_rtol * hi:
-            C = 0.5 * (lo + hi)
+
+        def evaluate(C, lo_r, hi_r):
             r = solve(C, lo_r, hi_r)
             path.append((C, r.L, r.status))
-            if not r.success:
-                break
-            if r.L >= target:
-                hi, hi_r = C, r
-            else:
-                lo, lo_r = C, r
+            return (r.L - target if r.success else None), r
+
+        lo, hi, lo_r, hi_r = shrink_bracket(evaluate, lo, hi, lo_r.L - target, hi_r.L - target, o.threshold_rtol,
+                                            lo_r, hi_r)
         say(f"threshold: max L = {target:g} between C_in = {lo:.5g} and {hi:.5g}")
         return ThresholdResult(hi, (lo, hi), target, tuple(path), "ok",
                                hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
+
+
+def shrink_bracket(f, lo: float, hi: float, f_lo: float, f_hi: float, rtol: float, lo_data=None, hi_data=None):
+    """The bracket ``lo < hi`` of a sign change of ``f`` (``f_lo < 0 <= f_hi``) shrunk until
+    ``hi - lo <= rtol * hi``.
+
+    By the Illinois variant of regula falsi: a smooth ``f`` (max L against C_in, nearly linear
+    over a bracket) needs a few evaluations where bisection needs ``log2(width / (rtol hi))``.
+    Each point is kept ``rtol hi / 2`` from both ends, so that a point next to the root closes
+    the bracket from its other side (Brent's rule); a bisection is taken whenever the bracket did
+    not halve over three evaluations (a jump of ``f`` is then found as bisection would find it).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x, lo_data, hi_data) -> (value, data)``: ``value`` None when the evaluation failed
+        (the bracket found so far is returned), ``data`` what the point carries (the solve that
+        warm-starts the next ones).
+
+    Returns
+    -------
+    lo, hi, lo_data, hi_data
+    """
+    if not (lo < hi and f_lo < 0 <= f_hi):
+        raise ValueError(f"shrink_bracket needs lo < hi with f(lo) < 0 <= f(hi), got [{lo!r}, {hi!r}] with "
+                         f"{f_lo!r}, {f_hi!r}")
+    side, widths = 0, [hi - lo]
+    while (hi - lo) > rtol * hi:
+        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        step = 0.5 * rtol * hi
+        x = min(max(x, lo + step), hi - step)
+        if not lo < x < hi or (len(widths) > 3 and widths[-1] > 0.5 * widths[-4]):
+            x = 0.5 * (lo + hi)
+        value, data = f(x, lo_data, hi_data)
+        if value is None:
+            break
+        if value >= 0:
+            hi, f_hi, hi_data = x, value, data
+            if side == 1:
+                f_lo /= 2  # the end that stays has its value halved, so that both ends move
+            side = 1
+        else:
+            lo, f_lo, lo_data = x, value, data
+            if side == -1:
+                f_hi /= 2
+            side = -1
+        widths.append(hi - lo)
+    return lo, hi, lo_data, hi_data
 
 
 def _driven_c_in(value, name: str) -> float:
