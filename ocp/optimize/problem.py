@@ -460,3 +460,20 @@ def as_details(values, kind: type[OptimumDetails] = OptimumDetails) -> OptimumDe
     d = kind()
     d.update(values or {})
     return d
+
+
+def driven_c_in(value, name: str) -> float:
+    """``value`` as a float, refused unless a finite number > 0 (``name``: the argument, for the message).
+
+    An optimization maximizes the power loading of a driven wing: at C_in = 0 the input power
+    is 0 and PL = L / P is not a number. (C_in = 0 stays
+    valid for a simulation, ``ocp.simulate.shooting``: an undriven or prescribed wing.)
+    """
+    try:
+        c = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: C_in must be a number > 0, got {value!r}") from None
+    if not (math.isfinite(c) and c > 0):
+        raise ValueError(f"{name}: C_in must be a finite number > 0 (the optimizer maximizes the power loading of "
+                         f"a driven wing), got {value!r}")
+    return c

@@ -62,7 +62,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -72,45 +72,16 @@ from ocp.fourier import fourier_table
 from ocp.interrupt import interruptible
 from ocp.optimize.checks import LIFT_SLACK
 from ocp.optimize.options import StiffnessOptions
-from ocp.optimize.problem import CollocationDetails, OptimumResult, StiffnessProblem
+from ocp.optimize.problem import CollocationDetails, OptimumResult, StiffnessProblem, driven_c_in
 from ocp.optimize.solvers import Attempt, StartSolvers, solvers_from_spec
 from ocp.optimize.starts import Start, Starts
+from ocp.optimize.threshold import ThresholdResult, lift_threshold
 from ocp.parallel.workers import SideBySide, resolve_workers
 from ocp.periodic.problem import PeriodicResult, describe_transcription
 from ocp.verification import relative_gap
 from ocp.status import Status
 
 METHOD = CollocationDetails.METHOD
-
-
-@dataclass(frozen=True)
-class ThresholdResult:
-    """Smallest C_in at which the best attainable L reaches ``target``.
-
-    Attributes
-    ----------
-    C_in : float
-        Upper end of the final bracket [-] (max L >= target there); nan if not found.
-    bracket : (float, float)
-        C_in below (max L < target) and above.
-    target : float
-        The lift-to-weight ratio sought.
-    path : tuple of (C_in, max L, status)
-        Every max-L solve of the continuation, in order.
-    status : str
-        "ok", or why no threshold was found.
-    k_s, k_r, k_d : float
-        Stiffnesses of the max-L point at ``C_in``.
-    """
-
-    C_in: float
-    bracket: tuple
-    target: float
-    path: tuple
-    status: str
-    k_s: float = math.nan
-    k_r: float = math.nan
-    k_d: float = math.nan
 
 
 class StiffnessOptimizer:
@@ -188,7 +159,7 @@ class StiffnessOptimizer:
             raise ValueError("the problem's category, min_lift, bounds or k_d_fixed differ from the optimizer's; "
                              "build a StiffnessOptimizer for it (they are fixed when the NLP is built)")
 
-    def _attempts(self, starts: list[Start]) -> list[Attempt]:
+    def run_starts(self, starts: list[Start]) -> list[Attempt]:
         """Run :class:`ocp.optimize.starts.Start` records side by side (``options.workers``), one
         Attempt each, in order."""
         return self._side.run([(StartSolvers.attempt, (s,)) for s in starts])
@@ -238,7 +209,7 @@ class StiffnessOptimizer:
 
         # phase 1: the best attainable L under the same bounds
         attempts = [a for a in prior if a.objective == "max_L"]
-        attempts += self._attempts(self.starts.max_L(new, previous, C))
+        attempts += self.run_starts(self.starts.max_L(new, previous, C))
         if not any(a.success for a in attempts):
             return self._failed(problem, case, "failed: no max-L start converged: "
                                 + "; ".join(f"{a.start}: {a.result.status}" for a in attempts), attempts, tic)
@@ -281,7 +252,7 @@ class StiffnessOptimizer:
         pl_attempts = [a for a in prior if a.objective == "max_PL"]
         lr = best_lift.result
         tried = any(a.result is best_lift.result for a in prior)  # its verified record may be a new Attempt
-        attempts += pl_attempts + self._attempts(self.starts.max_PL(new, None if tried else lr, previous, C))
+        attempts += pl_attempts + self.run_starts(self.starts.max_PL(new, None if tried else lr, previous, C))
         best, attempts = self._best("max_PL", attempts, C, check)
         polished, polish_note, attempts = self._polish(best, attempts) if check else (None, "", attempts)
         if polished is not None:
@@ -373,7 +344,7 @@ class StiffnessOptimizer:
         if best is None and self.options.recovery_starts:
             starts = self.starts.recovery(objective, self._ranked(objective, attempts), C, self._same)
             if starts:
-                best, attempts = self._pick_among(objective, attempts + self._attempts(starts), screen)
+                best, attempts = self._pick_among(objective, attempts + self.run_starts(starts), screen)
         return best, attempts
 
     def _pick_among(self, objective: str, attempts: list[Attempt], screen: bool):
@@ -710,163 +681,8 @@ class StiffnessOptimizer:
     # --- where L = min_lift becomes attainable ------------------------------------------
     def lift_threshold(self, C_start: float, target: float | None = None, start: OptimumResult | None = None,
                        progress=None) -> ThresholdResult:
-        """Smallest C_in with max L >= ``target`` (default min_lift), by max-L continuation.
-
-        C_in grows by ``threshold_growth`` from ``C_start`` (each max-L solve warm-started
-        from the previous one) until max L >= target (or shrinks until max L < target when
-        it is reached at ``C_start``), then the bracket is shrunk down to ``threshold_rtol`` by
-        regula falsi (Illinois variant, with a bisection where it stalls); every solve continues
-        from the bracket's ends (and from the cold first start when max L would fall below a
-        smaller C_in's). Max L is a local optimum from these starts: the threshold is an upper
-        bound on the true one.
-
-        Raises
-        ------
-        ValueError
-            ``C_start`` is not a finite number > 0 (C_in = 0 would never grow).
-        """
-        C_start = _driven_c_in(C_start, "C_start")  # from C_in <= 0 the growth would never leave it
-        o = self.options
-        target = self.min_lift if target is None else float(target)
-        say = progress or (lambda line: None)
-        path = []
-        prev = start.extra.get("max_L_result") if start is not None else None
-
-        def solve(C, *warms):
-            # continue from every neighbour; max L should not fall as C_in grows, so a drop
-            # below a smaller C_in's max L means a lost basin: then also try the cold first start
-            warms = [w for w in warms if isinstance(w, PeriodicResult) and w.success]
-            tries = [a.result for a in self._attempts([Start("max_L", {**w.params, "C_in": C}, w, "continuation")
-                                                        for w in warms])]
-            ok = [r for r in tries if r.success]
-            floor = max((w.L for w in warms if w.params["C_in"] < C), default=-math.inf)
-            if not ok or max(r.L for r in ok) < floor:
-                tries += [a.result for a in self._attempts([Start("max_L", self.starts.first_params(C), "shooting",
-                                                                  self.starts.first_name)])]
-                ok = [r for r in tries if r.success]
-            return max(ok, key=lambda r: r.L) if ok else tries[-1]
-
-        C = float(C_start)
-        if isinstance(prev, PeriodicResult) and prev.success and math.isclose(prev.params["C_in"], C):
-            r = prev  # the optimizer's own max-L point at this C_in (re-solving may change basin)
-        else:
-            r = solve(C, prev)
-        path.append((C, r.L, r.status))
-        say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
-        if not r.success:
-            return ThresholdResult(math.nan, (math.nan, math.nan), target, tuple(path), f"failed at C_in = {C:g}")
-        lo, lo_r, hi, hi_r = None, None, None, None
-        if r.L >= target:
-            hi, hi_r = C, r
-        else:
-            lo, lo_r = C, r
-            while hi is None:
-                C = C * o.threshold_growth
-                if C > o.threshold_c_max:
-                    return ThresholdResult(math.nan, (lo, math.nan), target, tuple(path),
-                                           f"max L < {target:g} up to C_in = {o.threshold_c_max:g}")
-                r = solve(C, lo_r)
-                path.append((C, r.L, r.status))
-                say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
-                if not r.success:
-                    return ThresholdResult(math.nan, (lo, math.nan), target, tuple(path), f"failed at C_in = {C:g}")
-                if r.L >= target:
-                    hi, hi_r = C, r
-                else:
-                    lo, lo_r = C, r
-        while lo is None:
-            # feasible at the start: walk down instead
-            C = C / o.threshold_growth
-            if C < o.threshold_c_min:
-                return ThresholdResult(hi, (math.nan, hi), target, tuple(path),
-                                       f"max L >= {target:g} down to C_in = {hi:g}",
-                                       hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
-            r = solve(C, hi_r)
-            path.append((C, r.L, r.status))
-            say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
-            if not r.success:
-                return ThresholdResult(math.nan, (math.nan, hi), target, tuple(path), f"failed at C_in = {C:g}")
-            if r.L >= target:
-                hi, hi_r = C, r
-            else:
-                lo, lo_r = C, r
-
-        def evaluate(C, lo_r, hi_r):
-            r = solve(C, lo_r, hi_r)
-            path.append((C, r.L, r.status))
-            return (r.L - target if r.success else None), r
-
-        lo, hi, lo_r, hi_r = shrink_bracket(evaluate, lo, hi, lo_r.L - target, hi_r.L - target, o.threshold_rtol,
-                                            lo_r, hi_r)
-        say(f"threshold: max L = {target:g} between C_in = {lo:.5g} and {hi:.5g}")
-        return ThresholdResult(hi, (lo, hi), target, tuple(path), "ok",
-                               hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
-
-
-def shrink_bracket(f, lo: float, hi: float, f_lo: float, f_hi: float, rtol: float, lo_data=None, hi_data=None):
-    """The bracket ``lo < hi`` of a sign change of ``f`` (``f_lo < 0 <= f_hi``) shrunk until
-    ``hi - lo <= rtol * hi``.
-
-    By the Illinois variant of regula falsi: a smooth ``f`` (max L against C_in, nearly linear
-    over a bracket) needs a few evaluations where bisection needs ``log2(width / (rtol hi))``.
-    Each point is kept ``rtol hi / 2`` from both ends, so that a point next to the root closes
-    the bracket from its other side (Brent's rule); a bisection is taken whenever the bracket did
-    not halve over three evaluations (a jump of ``f`` is then found as bisection would find it).
-
-    Parameters
-    ----------
-    f : callable
-        ``f(x, lo_data, hi_data) -> (value, data)``: ``value`` None when the evaluation failed
-        (the bracket found so far is returned), ``data`` what the point carries (the solve that
-        warm-starts the next ones).
-
-    Returns
-    -------
-    lo, hi, lo_data, hi_data
-    """
-    if not (lo < hi and f_lo < 0 <= f_hi):
-        raise ValueError(f"shrink_bracket needs lo < hi with f(lo) < 0 <= f(hi), got [{lo!r}, {hi!r}] with "
-                         f"{f_lo!r}, {f_hi!r}")
-    side, widths = 0, [hi - lo]
-    while (hi - lo) > rtol * hi:
-        x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        step = 0.5 * rtol * hi
-        x = min(max(x, lo + step), hi - step)
-        if not lo < x < hi or (len(widths) > 3 and widths[-1] > 0.5 * widths[-4]):
-            x = 0.5 * (lo + hi)
-        value, data = f(x, lo_data, hi_data)
-        if value is None:
-            break
-        if value >= 0:
-            hi, f_hi, hi_data = x, value, data
-            if side == 1:
-                f_lo /= 2  # the end that stays has its value halved, so that both ends move
-            side = 1
-        else:
-            lo, f_lo, lo_data = x, value, data
-            if side == -1:
-                f_hi /= 2
-            side = -1
-        widths.append(hi - lo)
-    return lo, hi, lo_data, hi_data
-
-
-def _driven_c_in(value, name: str) -> float:
-    """``value`` as a float, refused unless a finite number > 0 (``name``: the argument, for the message).
-
-    An optimization maximizes the power loading of a driven wing: at C_in = 0 the input power
-    is 0 and PL = L / P is not a number. (C_in = 0 stays
-    valid for a simulation, ``ocp.simulate.shooting``: an undriven or prescribed wing.)
-    """
-    try:
-        c = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: C_in must be a number > 0, got {value!r}") from None
-    if not (math.isfinite(c) and c > 0):
-        raise ValueError(f"{name}: C_in must be a finite number > 0 (the optimizer maximizes the power loading of "
-                         f"a driven wing), got {value!r}")
-    return c
-
+        """:func:`ocp.optimize.threshold.lift_threshold` of this optimizer."""
+        return lift_threshold(self, C_start, target, start, progress)
 
 def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check: bool = True,
                       cases=None) -> list[OptimumResult]:
@@ -884,7 +700,7 @@ def optimize_category(optimizer: StiffnessOptimizer, c_ins, progress=None, check
         does not name each C_in once.
     """
     # all checked before the first solve: a bad value late in the list would stop the run hours in
-    c_ins = [_driven_c_in(c, "c_ins") for c in c_ins]
+    c_ins = [driven_c_in(c, "c_ins") for c in c_ins]
     names = [None] * len(c_ins) if cases is None else [str(c) for c in cases]
     if len(names) != len(c_ins):
         raise ValueError(f"cases: {len(names)} name(s) for {len(c_ins)} C_in; give one per C_in")

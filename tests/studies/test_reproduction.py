@@ -308,7 +308,7 @@ def test_table_iv_means_wrap_phases_onto_the_papers_branch():
 
 def test_section_iv_rows_count_verified_optima_only():
     from studies.reproduction import section_iv_rows
-    from ocp.optimize.stiffness import ThresholdResult
+    from ocp.optimize.threshold import ThresholdResult
     f = {"A_phi1_deg": 70.0, "gamma_phi_deg": -140.0, "delta_psi_deg": -118.0, "delta_theta_deg": -15.0}
     results = {"A": [_opt("A2", 19.0, 0.30, 60.0, f), _opt("A3", 21.0, 0.32, 70.0, f)],
                "B": [_opt("B2", 19.0, 0.33, 70.0, f), _opt("B3", 21.0, 0.9, 99.0, f, stable=False)]}

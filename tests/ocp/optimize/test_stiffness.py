@@ -418,33 +418,3 @@ def test_an_optimum_of_the_constrained_nlp_with_inactive_bounds_is_refined_like_
     assert "fixed stiffnesses" not in capped.message
     for k in ("PL", "L", "k_s", "k_r", "k_d"):
         assert relative_gap(getattr(free, k), getattr(capped, k)) < 1e-6, k
-
-
-@pytest.mark.parametrize("f, root, most", [(lambda x: x - 12.745, 12.745, 2),  # the secant, then one step over
-                                            (lambda x: 0.5 - math.exp(-(x - 12.0)), 12.0 + math.log(2.0), 6),
-                                            (lambda x: -1.0 if x < 12.9 else 1.0, 12.9, 6)])  # a jump
-def test_shrink_bracket_closes_on_the_root_in_fewer_evaluations_than_bisection(f, root, most):
-    from ocp.optimize.stiffness import shrink_bracket
-
-    calls = []
-
-    def evaluate(x, lo_data, hi_data):
-        calls.append(x)
-        assert lo_data == "lo" or lo_data < x  # each point carries its data to the next evaluations
-        return f(x), x
-
-    lo, hi, rtol = 12.0068, 13.8078, 2e-3
-    lo2, hi2, lo_d, hi_d = shrink_bracket(evaluate, lo, hi, f(lo), f(hi), rtol, "lo", "hi")
-    assert lo2 < root <= hi2 and hi2 - lo2 <= rtol * hi2
-    assert f(lo2) < 0 <= f(hi2) and lo_d in ("lo", lo2) and hi_d in ("hi", hi2)
-    bisections = math.ceil(math.log2((hi - lo) / (rtol * root)))  # 7
-    assert len(calls) <= most < bisections
-
-
-def test_shrink_bracket_stops_at_a_failed_evaluation_and_refuses_a_bad_bracket():
-    from ocp.optimize.stiffness import shrink_bracket
-
-    lo, hi, lo_d, hi_d = shrink_bracket(lambda x, a, b: (None, None), 1.0, 2.0, -1.0, 1.0, 1e-3, "a", "b")
-    assert (lo, hi, lo_d, hi_d) == (1.0, 2.0, "a", "b")
-    with pytest.raises(ValueError, match="f\\(lo\\) < 0"):
-        shrink_bracket(lambda x, a, b: (x, x), 1.0, 2.0, 1.0, 2.0, 1e-3)
