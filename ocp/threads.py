@@ -1,13 +1,18 @@
-"""One BLAS/OpenMP thread around the solves whose floating-point result must not depend on the
-process that runs them.
+"""The package's limits on BLAS/OpenMP threads, in two scopes.
 
-A long Ipopt solve whose KKT systems MUMPS factorizes with a multithreaded BLAS sums in another
-order with another thread count, and can end at another local optimum (``docs/performance.md``
-has a case). The periodic NLPs, identification's NLP, every side-by-side call
-(``ocp.parallel.workers``) and every study run inside :func:`one_thread`.
+- :func:`one_thread`, a context of this process: around the solves whose floating-point result
+  must not depend on the process that runs them. A long Ipopt solve whose KKT systems MUMPS
+  factorizes with a multithreaded BLAS sums in another order with another thread count, and can
+  end at another local optimum (``docs/performance.md`` has a case). The periodic NLPs,
+  identification's NLP, every side-by-side call (``ocp.parallel.workers``) and every study run
+  inside it.
+- :func:`single_threaded_blas_env`, the environment worker processes are spawned with: their
+  BLAS starts with one thread, for all they do, inside a call or not (a multithreaded BLAS in
+  every worker spins on a loaded machine).
 """
 from __future__ import annotations
 
+import contextlib
 import glob
 import os
 
@@ -45,3 +50,28 @@ def one_thread():
             casadi.load_nlpsol("ipopt")
             controller = threadpoolctl.ThreadpoolController()
     return controller.limit(limits=1)
+
+
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_blas_env():
+    """Context: the BLAS thread variables (:data:`BLAS_THREAD_VARIABLES`) set to 1, unless set,
+    while worker processes are spawned; restored after.
+
+    Spawned workers read them when they import numpy, so each worker's BLAS has one thread for
+    its whole life: a multithreaded BLAS in every worker spins on a loaded machine, and a small
+    least-squares fit then runs many times slower.
+    """
+    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
+    for v in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(v, "1")
+    try:
+        yield
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old

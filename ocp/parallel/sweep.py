@@ -293,7 +293,7 @@ def _pool_run(todo, options, spec, workers, store, bar, chunk_size):
 
     Workers are spawned, not forked, so that they import numpy with a single-threaded BLAS
     whatever the parent imported (``spawn_holding_pool`` starts them under
-    :func:`ocp.parallel.workers.single_threaded_blas_env`).
+    :func:`ocp.threads.single_threaded_blas_env`).
     """
     chunks = _chunks(todo, workers, chunk_size)
     ctx = multiprocessing.get_context("spawn")

@@ -24,7 +24,6 @@ worker dies, the calls it had are run here again and the pool is not used any mo
 from __future__ import annotations
 
 import collections
-import contextlib
 import multiprocessing
 import os
 import threading
@@ -35,7 +34,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
-from ocp.threads import one_thread
+from ocp.threads import one_thread, single_threaded_blas_env
 
 
 def default_workers() -> int:
@@ -51,29 +50,6 @@ def resolve_workers(workers: int) -> int:
     if not (isinstance(workers, int) and workers >= 0):
         raise ValueError(f"workers must be an integer >= 0 (0: every core), got {workers!r}")
     return workers or default_workers()
-
-
-BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-@contextlib.contextmanager
-def single_threaded_blas_env():
-    """Set the BLAS thread variables to 1 (unless set) while worker processes start.
-
-    A multithreaded BLAS in every worker spins on a loaded machine: a sweep case's small
-    least-squares Fourier fit ran ~10x slower (measured 53 ms vs 8 ms). Spawned workers read these variables when they import numpy.
-    """
-    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
-    for v in BLAS_THREAD_VARIABLES:
-        os.environ.setdefault(v, "1")
-    try:
-        yield
-    finally:
-        for v, old in saved.items():
-            if old is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = old
 
 
 def exit_with_parent(parent: int, every: float = 1.0):

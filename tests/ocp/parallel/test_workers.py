@@ -114,7 +114,8 @@ def test_workers_that_cannot_start_leave_the_calls_here():
 def test_held_workers_start_with_a_single_threaded_blas(monkeypatch):
     """spawn_holding_pool sets the BLAS thread variables itself while its workers start (the
     sweep's pool relies on it) and leaves this process's as they were."""
-    from ocp.parallel.workers import BLAS_THREAD_VARIABLES, spawn_holding_pool
+    from ocp.parallel.workers import spawn_holding_pool
+    from ocp.threads import BLAS_THREAD_VARIABLES
     for v in BLAS_THREAD_VARIABLES:
         monkeypatch.delenv(v, raising=False)
     pool, starting = spawn_holding_pool(1, Doubler, (os.getpid(),))
