@@ -163,3 +163,23 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, argv, says):
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "python -m studies.continuation" in lines[0] and says in lines[0], run.stderr
     assert not out.exists()
+
+
+def test_a_pitchfork_of_the_wing_is_located_and_confirmed_by_its_second_branch(tmp_path):
+    # the default model: R3's wingbeat in k_d has a branch point at 284.997..285.001 (three runs of
+    # docs/continuation.md), inside the stretch where it is unstable (a torus pair outside the
+    # circle); no stability changes there, so only its second branch can confirm it
+    out = tmp_path / "pitchfork"
+    assert continuation.main(["--param", "k_d", "--from", "300", "--to", "272", "--quick", "--kinds", "branch_point",
+                              "--out", str(out)]) == 0
+    bifs = pd.read_csv(out / "bifurcations.csv")
+    assert list(bifs.kind) == ["branch_point"]
+    bp = bifs.iloc[0]
+    assert bp.located_status == "ok" and bp.value == pytest.approx(285.0, abs=0.01)
+    assert abs(bp.critical_abs - 1) < 1e-3 and not bp.stability_change
+    assert bool(bp.second_branch) and bool(bp.confirmed)
+    # a symmetry-breaking pitchfork: the second branch leaves at (nearly) the same k_d, about one
+    # switch step from the first branch's orbit there
+    assert bp.second_branch_value == pytest.approx(bp.value, abs=0.01)
+    assert 0.5 < bp.second_branch_separation < 2.0
+    check_folder(tmp_path, "continuation", out)
