@@ -15,11 +15,15 @@ Newton on the period map (if that fails, from a collocation solve, ``ocp.periodi
 ``--intervals N`` shoots every orbit over N intervals (``ocp.continuation.periodic``: for
 strongly unstable orbits).
 A range spanning a factor of 10 or more is continued in log. Every bifurcation (fold, branch
-point, period doubling, torus) is located and confirmed by CVODES transients on both sides.
+point, period doubling, torus) is located and confirmed by CVODES transients on both sides, a
+branch point by its second branch; at a period doubling the doubled orbit is switched to and
+followed to the end of the range.
 
 Writes ``branch.csv`` (one row per orbit, located bifurcations included, in branch order),
 ``bifurcations.csv``, ``branch.png`` (L and PL against the parameter: stable solid, unstable
-dashed, bifurcations marked), ``run.json`` and ``fingerprint.json``. ``--quick`` takes steps up to
+dashed, bifurcations marked), ``doubled_branch.csv`` where a doubled orbit was followed (its
+orbits as branch.csv's rows, without the wingbeat's measures, which are over one period),
+``run.json`` and ``fingerprint.json``. ``--quick`` takes steps up to
 three times longer and stops after 25 points (default 400). Progress lines (one per orbit and per bifurcation) go to stdout.
 
 Two parameters: ``--two-param NAME [--from2 A2 --to2 B2] [--kinds K,...] [--curve-points N]
@@ -81,6 +85,8 @@ BRANCH_COLUMNS = ("point", "parameter", "value", "k_s", "k_r", "k_d", "C_in", "a
                   "stroke_amp_deg", "deviation_amp_deg", "rotation_amp_deg", "max_modulus", "n_unstable", "stable",
                   "label")
 """The first columns of branch.csv (then the multipliers' moduli, the test functions and the checks)."""
+DOUBLED_FILE = "doubled_branch.csv"
+"""The doubled orbits followed from the branch's period doublings (written only when there are some)."""
 BIFURCATION_COLUMNS = ("kind", "parameter", "value", "k_s", "k_r", "k_d", "C_in", "L", "PL", "confirmed",
                        "stability_change", "critical_re", "critical_im", "critical_abs")
 """The first columns of bifurcations.csv."""
@@ -261,6 +267,14 @@ def bifurcation_frame(branch, params: dict) -> pd.DataFrame:
     return df[[c for c in BIFURCATION_COLUMNS if c in df] + [c for c in df if c not in BIFURCATION_COLUMNS]]
 
 
+def doubled_frame(branch, params: dict) -> pd.DataFrame | None:
+    """The doubled orbits' branches of the branch's period doublings (``Bifurcation.doubled``), as
+    branch.csv's rows with ``doubled_from`` (the doubling's value); None when there are none."""
+    frames = [branch_frame(b.doubled, params).assign(doubled_from=b.parameter)
+              for b in branch.bifurcations if b.doubled is not None and b.doubled.points]
+    return pd.concat(frames, ignore_index=True) if frames else None
+
+
 def summary_lines(branch, start_note: str) -> list[str]:
     lines = [f"branch in {branch.name}: {len(branch.points)} orbits ({branch.outcome}), {branch.evaluations} "
              f"period integrations, {branch.rejected} steps retried shorter, {branch.wall_s:.0f} s; start: {start_note}"]
@@ -274,6 +288,11 @@ def summary_lines(branch, start_note: str) -> list[str]:
                    "NOT confirmed") if c is not None else "not checked"
         lines.append(f"  {b.kind} at {branch.name} = {b.parameter:.8g}: critical multiplier {b.critical:.5f}, "
                      f"{verdict}{'' if c is None or not c.note else ' (' + c.note + ')'}")
+        if b.doubled is not None and b.doubled.points:
+            d = b.doubled
+            lines.append(f"    the doubled orbit ({DOUBLED_FILE}): {len(d.points)} orbits from {branch.name} = "
+                         f"{d.parameters[0]:.6g} to {d.parameters[-1]:.6g} ({d.outcome}), "
+                         f"{sum(p.stable for p in d.points)} stable")
     return lines
 
 
@@ -549,6 +568,9 @@ def main(argv=None) -> int:
     with deferred_interrupt():  # every file of this run, or none
         write_csv(frame, out / "branch.csv", index=False)
         write_csv(bifs, out / "bifurcations.csv", index=False)
+        doubled = doubled_frame(branch, params)
+        if doubled is not None:
+            write_csv(doubled, out / DOUBLED_FILE, index=False)
         plot_branch(frame, bifs, args.param, out / "branch.png", log=log,
                     title=f"{args.start} with " + ", ".join(f"{n} = {params[n]:g}" for n in names if n != args.param))
         if two_out is not None:

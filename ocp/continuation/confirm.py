@@ -141,9 +141,10 @@ def confirm(system: PeriodicOrbitSystem, kind: str, located: BranchPoint, before
         Orbits of the branch on either side (the caller picks them: near the point, but with a
         dominant multiplier far enough from 1 for the transient to tell, ``ConfirmOptions.decisive``).
     switch : ocp.continuation.bifurcations.Switch, optional
-        Branch point only: the search for its second branch. One found confirms the branch
-        point whatever the stability does across it (a pitchfork between two unstable orbits
-        changes no stability); none found leaves it unconfirmed.
+        The search for the second branch: of a branch point, where one found confirms it
+        whatever the stability does across it (a pitchfork between two unstable orbits changes
+        no stability) and none found leaves it unconfirmed; of a period doubling, the doubled
+        orbit's branch, recorded beside the transients' verdict.
 
     Returns
     -------
@@ -173,10 +174,11 @@ def confirm(system: PeriodicOrbitSystem, kind: str, located: BranchPoint, before
     if doubled is False:
         notes.append(f"the doubled period does not appear (|x(2T) - x(0)| / |x(T) - x(0)| = {ratio:.3g})")
     second = dict(second_branch=None)
-    if kind == "branch_point" and switch is not None:
+    if switch is not None and kind in ("branch_point", "period_doubling"):
         value = math.nan if switch.point is None else system.value(float(switch.point.lam))
         second = dict(second_branch=bool(switch.outcome.ok), second_branch_value=value,
                       second_branch_separation=switch.separation)
+    if kind == "branch_point" and switch is not None:
         if switch.outcome.ok:
             # a second branch is what a branch point is: no change of stability is needed
             notes = [n for n in notes if not n.startswith("no change of stability")]
@@ -190,4 +192,4 @@ def confirm(system: PeriodicOrbitSystem, kind: str, located: BranchPoint, before
     confirmed = not notes
     if not change and None not in checks and all(c.agrees for c in checks) and doubled is not False:
         confirmed = None  # nothing to confirm: the stability does not change there (the transients agree)
-    return Confirmation(checks[0], checks[1], bool(change), doubled, ratio, confirmed, "; ".join(notes))
+    return Confirmation(checks[0], checks[1], bool(change), doubled, ratio, confirmed, "; ".join(notes), **second)

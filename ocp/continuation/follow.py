@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from ocp.continuation.arclength import Arclength, ArclengthOptions, ArcPoint
 from ocp.continuation.confirm import ConfirmOptions, confirm
 from ocp.continuation.periodic import PeriodicOrbitSystem
 from ocp.continuation.records import KINDS, Bifurcation, Branch, BranchPoint
-from ocp.status import Outcome
+from ocp.status import Outcome, Status
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,13 @@ class FollowOptions:
     switch_step : float
         Step from a branch point along its second direction where its second branch is looked
         for, each way (:func:`ocp.continuation.bifurcations.switch_branch`; the weighted norm of
-        the arclength steps).
+        the arclength steps); the same from a period doubling on the map of two periods.
+    follow_doubled : bool
+        At each period doubling, switch to the doubled orbit (period 2T) and follow its branch
+        away from the doubling to the end of the range (``Bifurcation.doubled``; its own
+        bifurcations are located and confirmed, its own doublings not followed).
+    doubled_points : int
+        Points of a doubled orbit's branch at most.
     """
 
     arclength: ArclengthOptions = field(default_factory=ArclengthOptions)
@@ -54,6 +60,8 @@ class FollowOptions:
     confirm: bool = True
     confirm_options: ConfirmOptions = field(default_factory=ConfirmOptions)
     switch_step: float = 0.02
+    follow_doubled: bool = True
+    doubled_points: int = 100
 
     def __post_init__(self):
         bad = [k for k in self.kinds if k not in KINDS]
@@ -61,6 +69,8 @@ class FollowOptions:
             raise ValueError(f"FollowOptions.kinds must be among {KINDS}, got {bad}")
         if not (math.isfinite(self.switch_step) and self.switch_step > 0):
             raise ValueError(f"FollowOptions.switch_step must be a positive finite number, got {self.switch_step!r}")
+        if not (isinstance(self.doubled_points, int) and self.doubled_points >= 2):
+            raise ValueError(f"FollowOptions.doubled_points must be an integer >= 2, got {self.doubled_points!r}")
 
 
 def _point(system: PeriodicOrbitSystem, arc: Arclength, p: ArcPoint, label: str = "") -> BranchPoint:
@@ -72,7 +82,6 @@ def _point(system: PeriodicOrbitSystem, arc: Arclength, p: ArcPoint, label: str 
 
 
 def _with(point: BranchPoint, **changes) -> BranchPoint:
-    from dataclasses import replace
     return replace(point, **changes)
 
 
@@ -81,6 +90,67 @@ def _second_branch(arc: Arclength, point: ArcPoint, tangent, h: float) -> bif.Sw
     first switch that finds it, else the last one tried."""
     sw = bif.switch_branch(arc, point, tangent, h)
     return sw if sw.outcome.ok else bif.switch_branch(arc, point, tangent, -h)
+
+
+DOUBLED_GAP = 1e-6
+"""An orbit of the doubled system whose ``max |x(T) - x(0)|`` is below this (relative to its size,
+at least 1) is of period T, not a doubled one."""
+
+
+def _doubled_branch(system: PeriodicOrbitSystem, point: ArcPoint, tangent, lam_range: tuple,
+                    options: FollowOptions):
+    """The doubled orbit's branch from a period doubling at ``point``: the switch on the map of two
+    periods (where the doubling is a branch point of the undoubled orbit, seen as of period 2T),
+    then that branch followed from the switch's point away from the doubling to the end of the
+    range. Returns ``(Switch, Branch or None)``. The doubled orbits get no ``measures``: those of
+    the caller's ``measure`` are over one period."""
+    double = system.doubled()
+    arc2 = Arclength(double, options.arclength)
+    ev = arc2._evaluate(point.y)
+    at = ArcPoint(point.y, arc2.tangent(ev, tangent), ev, 0.0)
+    sw = _second_branch(arc2, at, tangent, options.switch_step)
+    if not sw.outcome.ok:
+        return sw, None
+    lam = float(sw.point.lam)
+    end = lam_range[1] if lam >= float(point.y[-1]) else lam_range[0]
+    if not min(lam_range) <= lam <= max(lam_range) or lam == end:
+        return sw, None
+    sub = replace(options, follow_doubled=False,
+                  arclength=replace(options.arclength, max_points=min(options.arclength.max_points,
+                                                                      options.doubled_points)))
+    branch = follow(double, double.full_state(sw.point.u), double.value(lam), double.value(end), sub)
+    return sw, _while_doubled(system, branch)
+
+
+def _while_doubled(system: PeriodicOrbitSystem, branch: Branch) -> Branch:
+    """``branch`` (of the doubled system) up to its first orbit that is of period T: there the
+    doubled orbit has shrunk back onto the undoubled one (a doubling's two halves meeting, or the
+    degenerate family of a linear system), and what the continuation follows after is the
+    undoubled orbit seen over two periods."""
+    for i, p in enumerate(branch.points):
+        try:
+            one = system.flow(p.x0, p.coordinate, 1)[1]
+        except RuntimeError:
+            continue
+        gap = float(np.max(np.abs((one - p.x0)[system.states])))
+        if gap <= DOUBLED_GAP * max(1.0, float(np.max(np.abs(p.x0[system.states])))):
+            keep = tuple(q for q in branch.points[:i])
+            bifs = tuple(b for b in branch.bifurcations if b.point.arclength < p.arclength)
+            why = (f"the doubled orbit is of period T from {system.name} = {p.parameter:.8g} on "
+                   f"(|x(T) - x(0)| = {gap:.2g}): back on the undoubled orbit")
+            return replace(branch, points=keep, bifurcations=bifs, outcome=Outcome(Status.NOT_REACHED, why))
+    return branch
+
+
+def _doubled_line(name: str, doubled, conf) -> str:
+    if doubled is None:
+        why = "" if conf is None or conf.second_branch is not False else " (no switch found it)"
+        return f"  doubled orbit: not followed{why}"
+    vals = doubled.parameters
+    if not vals.size:
+        return f"  doubled orbit: none followed ({doubled.outcome})"
+    return (f"  doubled orbit: {len(doubled.points)} orbits of period 2T from {name} = {vals[0]:.6g} to "
+            f"{vals[-1]:.6g} ({doubled.outcome}), {sum(p.stable for p in doubled.points)} stable")
 
 
 def _side(points: list, start: int, stop: int, step: int, options: ConfirmOptions):
@@ -100,7 +170,6 @@ def _side(points: list, start: int, stop: int, step: int, options: ConfirmOption
 def _reversed(points: list) -> list:
     """The points of a run towards smaller arclength, in the order of the branch: reversed, with
     negative arclength and their tangents turned round (so that they point along the branch)."""
-    from dataclasses import replace
     return [replace(p, arclength=-p.arclength, tangent=-p.tangent) for p in reversed(points)]
 
 
@@ -187,23 +256,30 @@ def follow(system: PeriodicOrbitSystem, x0, value0: float, value_end: float, opt
     by_id = {(p.arclength, p.label): p for p in points}
     index_of = [next(q.index for q in points if q.arclength == c.arclength and not q.label) for c in computed]
     records = []
+    ends = [lam0, lam_end] + ([system.coordinate(value_from)] if value_from is not None else [])
+    lam_lo, lam_hi = min(ends), max(ends)
     for k, kind, pt, loc, a in located:
         pt = by_id[(pt.arclength, pt.label)]
-        conf = None
+        conf, doubled = None, None
         if options.confirm:
             before = _side(points, index_of[k], -1, -1, options.confirm_options)
             after = _side(points, index_of[k + 1], len(points), 1, options.confirm_options)
             switch = _second_branch(arc, loc.point, a.tangent, options.switch_step) if kind == "branch_point" else None
+            if kind == "period_doubling" and options.follow_doubled:
+                switch, doubled = _doubled_branch(system, loc.point, a.tangent, (lam_lo, lam_hi), options)
             conf = confirm(system, kind, pt, before, after, options.confirm_options, switch)
         b = Bifurcation(kind, pt, (index_of[k], index_of[k + 1]), bif.critical_multiplier(kind, pt.multipliers),
-                        loc.outcome, loc.iterations, conf)
+                        loc.outcome, loc.iterations, conf, doubled)
         records.append(b)
         if progress:
-            verdict = ("" if conf is None else f"; confirmed ({conf.note})" if conf.confirmed and conf.second_branch
+            verdict = ("" if conf is None else f"; confirmed ({conf.note})"
+                       if conf.confirmed and conf.second_branch and kind == "branch_point"
                        else "; confirmed by transients" if conf.confirmed else
                        f"; {conf.note}" if conf.confirmed is None else f"; NOT confirmed: {conf.note}")
             progress(f"{kind} at {name} = {pt.parameter:.8g} (critical multiplier {b.critical:.6f}, "
                      f"{loc.outcome}){verdict}")
+            if kind == "period_doubling" and options.confirm and options.follow_doubled:
+                progress(_doubled_line(name, doubled, conf))
     records.sort(key=lambda r: r.point.arclength)
     return Branch(name, tuple(points), tuple(records), outcome, rejected,
                   system.evaluations - evaluations, time.perf_counter() - tic)

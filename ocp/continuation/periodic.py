@@ -158,6 +158,7 @@ class PeriodicOrbitSystem:
         self.x_fixed = np.zeros(self.n) if x_fixed is None else np.asarray(x_fixed, float).ravel().copy()
         self.log_parameter = bool(log_parameter)
         self.name = name
+        self._rhs, self.max_num_steps = rhs, int(max_num_steps)
         opts = dict(abstol=atol, reltol=rtol, max_num_steps=max_num_steps)
         self.rtol, self.atol = rtol, atol
         t = np.linspace(0.0, self.period, self.intervals + 1)
@@ -169,6 +170,15 @@ class PeriodicOrbitSystem:
         self._node_flows = [ca.integrator(f"node_map_{j}", "cvodes", state_ode(rhs), t[j], t[j + 1], opts)
                             for j in range(self.intervals)] if self.intervals > 1 else [self._flow]
         self.evaluations = 0
+
+    def doubled(self) -> "PeriodicOrbitSystem":
+        """The same system over two periods (``period`` x 2, every other setting the same): its
+        fixed points are the orbits of period 2T, among them those born at a period doubling of
+        this system (where this system's multiplier -1 is the doubled one's +1, a branch point)."""
+        return PeriodicOrbitSystem(self._rhs, self.p, self.index, 2.0 * self.period, states=self.states,
+                                   x_fixed=self.x_fixed, log_parameter=self.log_parameter, rtol=self.rtol,
+                                   atol=self.atol, max_num_steps=self.max_num_steps, name=self.name,
+                                   intervals=self.intervals)
 
     # --- coordinates --------------------------------------------------------------------
     def value(self, lam: float) -> float:

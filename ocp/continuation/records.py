@@ -187,9 +187,11 @@ class Confirmation:
     note : str
         Why not, when not confirmed; for a branch point, where its second branch was found.
     second_branch : bool or None
-        Branch point only (None for other kinds, or when not looked for): Newton from the located
-        orbit along the second direction of the Jacobian's null space converged on an orbit other
-        than this branch's at the same parameter (``ocp.continuation.bifurcations.switch_branch``).
+        Branch point and period doubling only (None for other kinds, or when not looked for):
+        Newton from the located orbit along the second direction of the Jacobian's null space
+        converged on an orbit other than this branch's at the same parameter
+        (``ocp.continuation.bifurcations.switch_branch``; for a period doubling on the map of two
+        periods, where that orbit is the doubled one).
     second_branch_value : float
         The parameter's value of that orbit (NaN when none).
     second_branch_separation : float
@@ -230,6 +232,11 @@ class Bifurcation:
         Corrector re-solves spent locating it.
     confirmation : Confirmation or None
         None when not confirmed by transients (not asked, or the kind has nothing to confirm).
+    doubled : Branch or None
+        Period doubling only: the branch of the doubled orbit (period 2T, on
+        ``PeriodicOrbitSystem.doubled``) switched to at this point and followed away from it to
+        the end of the range; None when not asked for or when no switch found it
+        (``confirmation.note`` says why).
     """
 
     kind: str
@@ -239,6 +246,7 @@ class Bifurcation:
     outcome: Outcome
     iterations: int = 0
     confirmation: Confirmation | None = None
+    doubled: "Branch | None" = None
 
     @property
     def parameter(self) -> float:

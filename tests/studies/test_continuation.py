@@ -183,3 +183,26 @@ def test_a_pitchfork_of_the_wing_is_located_and_confirmed_by_its_second_branch(t
     assert bp.second_branch_value == pytest.approx(bp.value, abs=0.01)
     assert 0.5 < bp.second_branch_separation < 2.0
     check_folder(tmp_path, "continuation", out)
+
+
+def test_the_doubled_orbits_frame_and_its_columns():
+    # a doubling known exactly (tests/ocp/continuation/test_mobius.py): the frame the study writes
+    # as doubled_branch.csv, every column described
+    from ocp.continuation.arclength import ArclengthOptions
+    from ocp.continuation.follow import FollowOptions, follow
+    from ocp.continuation.periodic import PeriodicOrbitSystem
+    from tests.ocp.continuation._systems import mobius
+    from tests.studies._columns import dictionary, entries, undescribed, unused
+
+    system = PeriodicOrbitSystem(mobius(), [-0.5], 0, name="k_d")  # named as a stiffness for the frame
+    branch = follow(system, np.zeros(2), -0.5, 0.5, FollowOptions(arclength=ArclengthOptions(step=0.05, max_step=0.2)))
+    params = {"k_s": 33.92, "k_r": 8.0, "k_d": 1410.0, "C_in": 21.0}
+    frame = continuation.doubled_frame(branch, params)
+    assert frame is not None and (frame.doubled_from == branch.bifurcations[0].parameter).all()
+    assert frame.value.iloc[-1] == pytest.approx(0.5) and frame.stable.all()
+    e = entries(dictionary(), "continuation/doubled_branch.csv")
+    assert undescribed(e, frame.columns) == [] and unused(e, frame.columns) == []
+    lines = continuation.summary_lines(branch, "test")
+    assert any("the doubled orbit (doubled_branch.csv)" in line for line in lines)
+    no_pd = follow(system, np.zeros(2), -0.5, -0.2)
+    assert continuation.doubled_frame(no_pd, params) is None

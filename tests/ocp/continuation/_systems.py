@@ -95,3 +95,22 @@ def stuart_landau_pitchfork():
                    w * x[0] + a * x[1] - (b * x[0] + x[1]) * r2 + F * ca.sin(W * t),
                    (mu - c * r2) * x[2] - x[2] ** 3)
     return ca.Function("stuart_landau_pitchfork", [x, t, p], [f], ["x", "t", "p"], ["xdot"])
+
+
+def mobius():
+    """A period doubling known exactly: ``z' = pi J z + R(pi t) g(R(-pi t) z)``, ``g(w) = ((mu - w_1^2) w_1,
+    -w_2)``, R(a) the rotation by a and J = R(pi/2); state z (2), p = (mu,).
+
+    In the frame turning by half a turn per period, ``w = R(-pi t) z`` obeys ``w' = g(w)``. g is
+    odd, so the field is 1-periodic. The period map of z = 0 is ``-diag(e^mu, e^-1)``: a
+    multiplier -e^mu, through -1 at mu = 0. For mu > 0 the equilibria ``w = (+-sqrt(mu), 0)`` are
+    the orbit of period 2 born there: ``z(t) = R(pi t) (sqrt(mu), 0)``, with multipliers
+    ``e^(-4 mu)`` and ``e^-2`` over its two periods.
+    """
+    z, t, p = ca.SX.sym("x", 2), ca.SX.sym("t"), ca.SX.sym("p", 1)
+    mu = p[0]
+    c, s = ca.cos(ca.pi * t), ca.sin(ca.pi * t)
+    w1, w2 = c * z[0] + s * z[1], -s * z[0] + c * z[1]  # R(-pi t) z
+    g1, g2 = (mu - w1 ** 2) * w1, -w2
+    f = ca.vertcat(-ca.pi * z[1] + c * g1 - s * g2, ca.pi * z[0] + s * g1 + c * g2)
+    return ca.Function("mobius", [z, t, p], [f], ["x", "t", "p"], ["xdot"])
