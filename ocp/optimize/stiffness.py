@@ -70,6 +70,7 @@ from dynamics import Model, ModelSpec, build_model
 from dynamics.equations import PARAM_NAMES
 from ocp.fourier import fourier_table
 from ocp.interrupt import interruptible
+from ocp.optimize import selection
 from ocp.optimize.checks import LIFT_SLACK
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.problem import CollocationDetails, OptimumResult, StiffnessProblem, driven_c_in
@@ -228,9 +229,9 @@ class StiffnessOptimizer:
             ranked = self._ranked("max_L", attempts)
             if not ranked or ranked[0].result.L < self.min_lift:
                 return self._failed(problem, case, "failed: no max-L orbit passed the checks: "
-                                    + self._verdicts(attempts, "max_L"), attempts, tic)
+                                    + selection.verdicts(attempts, "max_L"), attempts, tic)
             best_lift = ranked[0]
-            lift_note = (f"; no max-L orbit passed the checks ({self._verdicts(attempts, 'max_L')}), so max L "
+            lift_note = (f"; no max-L orbit passed the checks ({selection.verdicts(attempts, 'max_L')}), so max L "
                          f"= {best_lift.result.L:.4g} is unverified")
         max_L = best_lift.result.L
 
@@ -269,7 +270,7 @@ class StiffnessOptimizer:
             else:
                 why = "no max-PL orbit passed the checks"
             res.status = f"failed: {why} although max L = {max_L:.4g} >= {self.min_lift:g}: " + \
-                self._verdicts(attempts, "max_PL")
+                selection.verdicts(attempts, "max_PL")
             res.message += lift_note + (f"; polish: {polish_note}" if polish_note else "")
             res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
             return res
@@ -323,9 +324,6 @@ class StiffnessOptimizer:
         seed, pr, v = max(good, key=lambda g: g[1].PL)
         return (seed, pr, v, wall), "; ".join(note for a, note in zip(seeds, notes) if a is not seed), attempts
 
-    def _feasible(self, objective: str, a: Attempt) -> bool:
-        return a.success and (objective == "max_L" or a.result.L >= self.min_lift - LIFT_SLACK)
-
     def _best(self, objective: str, attempts: list[Attempt], C: float, check: bool, screen: bool = False):
         """The best converged ``objective`` attempt that passes the checks, and the attempts.
 
@@ -356,15 +354,10 @@ class StiffnessOptimizer:
         return best, [new.get(id(a), a) for a in attempts]
 
     def _ranked(self, objective: str, attempts: list[Attempt]) -> list[Attempt]:
-        """The converged, feasible ``objective`` attempts, best first (by PL for max_PL, by L for max_L)."""
-        key = "PL" if objective == "max_PL" else "L"
-        c = [a for a in attempts if a.objective == objective and self._feasible(objective, a)]
-        return sorted(c, key=lambda a: -getattr(a.result, key))
+        return selection.ranked(objective, attempts, self.min_lift)
 
     def _same(self, a: Attempt, b: Attempt, key: str) -> bool:
-        gaps = [relative_gap(getattr(a.result, key), getattr(b.result, key))]
-        gaps += [relative_gap(a.result.params[n], b.result.params[n]) for n in self.template.free]
-        return max(gaps) <= self.options.agree_tol
+        return selection.same(a, b, key, self.template.free, self.options.agree_tol)
 
     def _pick(self, objective: str, ranked: list[Attempt], screen: bool = False):
         """The first of ``ranked`` that passes the checks; each is verified once (twins share a
@@ -379,7 +372,7 @@ class StiffnessOptimizer:
         call verified (or confirmed, or gave its twin's verdict) replaced by a new record with
         its ``verification`` and ``screened``; ``ranked`` and its Attempts are not changed.
         """
-        key = "PL" if objective == "max_PL" else "L"
+        key = selection.objective_key(objective)
         batch_size = max(1, self.n_workers + 1)
         rk4 = self.options.candidate_transient == "rk4"
         checked = list(ranked)
@@ -415,24 +408,6 @@ class StiffnessOptimizer:
         (v,) = self._side.run([(StartSolvers.confirm, (a.result, a.verification))])
         self._verify_s += time.perf_counter() - t_verify
         return replace(a, verification=v, screened=False)
-
-    @staticmethod
-    def _verdicts(attempts: list[Attempt], objective: str) -> str:
-        return "; ".join(f"{a.start}: {a.verdict or a.result.status}" for a in attempts if a.objective == objective)
-
-    def _agreement(self, best: PeriodicResult, attempts: list[Attempt], objective: str) -> str:
-        key = "PL" if objective == "max_PL" else "L"
-        same = [a for a in attempts if a.objective == objective]
-        agree = 0
-        for a in same:
-            if not a.success:
-                continue
-            r = a.result
-            gaps = [relative_gap(getattr(r, key), getattr(best, key))]
-            gaps += [relative_gap(r.params[n], best.params[n]) for n in self.template.free]
-            agree += max(gaps) <= self.options.agree_tol
-        names = ",".join(a.start + ("" if a.success else "(failed)") for a in same)
-        return f"{agree}/{len(same)} agree to {self.options.agree_tol:g} ({objective}: {names})"
 
     def _failed(self, problem, case, status, attempts, tic) -> OptimumResult:
         wall = time.perf_counter() - tic
@@ -486,7 +461,8 @@ class StiffnessOptimizer:
                             stroke_amp_deg=math.degrees(best.amplitudes["phi"]),
                             rotation_amp_deg=math.degrees(best.amplitudes["psi"]),
                             deviation_amp_deg=math.degrees(best.amplitudes["theta"]),
-                            starts=self._agreement(best, attempts, objective), n_evaluations=len(attempts),
+                            starts=selection.agreement(best, attempts, objective, self.template.free,
+                                                       self.options.agree_tol), n_evaluations=len(attempts),
                             history=[(a.start, a.objective, a.result.status, a.result.L, a.result.PL, a.verdict)
                                      for a in attempts])
         lift_active = objective == "max_PL" and best.L - self.min_lift <= self.options.lift_active_tol
