@@ -60,9 +60,10 @@ transient), analysing the winner (Fourier) and refining it by shooting (``refine
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -83,6 +84,23 @@ from ocp.verification import relative_gap
 from ocp.status import Status
 
 METHOD = CollocationDetails.METHOD
+
+
+@dataclass
+class CheckClock:
+    """Seconds one :meth:`StiffnessOptimizer.optimize` call (or record) spent verifying candidates:
+    checking work done while selecting, counted as ``check_s``, not ``optimize_s``. One per call,
+    passed down the selection, so that the optimizer holds no state of a call."""
+
+    seconds: float = 0.0
+
+    @contextlib.contextmanager
+    def timing(self):
+        tic = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds += time.perf_counter() - tic
 
 
 class StiffnessOptimizer:
@@ -120,7 +138,6 @@ class StiffnessOptimizer:
             self.solvers = StartSolvers(self.model, self.options, self.template)
             self.transient = self.solvers.transient
             self.starts = Starts(self.model, self.options, self.template)
-            self._verify_s = 0.0
         except BaseException:
             self._side.close()
             raise
@@ -205,7 +222,7 @@ class StiffnessOptimizer:
         C = float(problem.C_in)
         case = case or problem.default_case
         prior = list(prior)
-        self._verify_s = 0.0  # this call's verification time, counted as checking, not optimizing
+        clock = CheckClock()  # this call's verification time, counted as checking, not optimizing
         new = self.starts.fresh(C) if fresh else None
 
         # phase 1: the best attainable L under the same bounds
@@ -216,11 +233,11 @@ class StiffnessOptimizer:
                                 + "; ".join(f"{a.start}: {a.result.status}" for a in attempts), attempts, tic)
         # a max-L point is reported only where the row is infeasible: until then a screening
         # transient from rest decides (StiffnessOptions.candidate_transient)
-        best_lift, attempts = self._best("max_L", attempts, C, check, screen=True)
+        best_lift, attempts = self._best("max_L", attempts, C, check, clock, screen=True)
         if best_lift is not None and best_lift.screened and best_lift.result.L < self.min_lift:
             # infeasible: the max-L point is the reported one, so it needs the CVODES transient
             # (candidates are confirmed best first; one it rejects gives way to the next)
-            best_lift, attempts = self._best("max_L", attempts, C, check)
+            best_lift, attempts = self._best("max_L", attempts, C, check, clock)
         lift_note = ""
         if best_lift is None:
             # the best attainable L may sit on an unstable orbit (with added mass it does) while
@@ -236,7 +253,7 @@ class StiffnessOptimizer:
         max_L = best_lift.result.L
 
         if max_L < self.min_lift:
-            res = self._result(problem, case, best_lift, attempts, "max_L", tic, check)
+            res = self._result(problem, case, best_lift, attempts, "max_L", tic, check, clock)
             verified = " verified" if check else ""
             if res.success:  # a failure confirm_ok found in its numbers stands
                 res.status = f"infeasible: max L = {max_L:.4g} < {self.min_lift:g}"
@@ -254,16 +271,16 @@ class StiffnessOptimizer:
         lr = best_lift.result
         tried = any(a.result is best_lift.result for a in prior)  # its verified record may be a new Attempt
         attempts += pl_attempts + self.run_starts(self.starts.max_PL(new, None if tried else lr, previous, C))
-        best, attempts = self._best("max_PL", attempts, C, check)
+        best, attempts = self._best("max_PL", attempts, C, check, clock)
         polished, polish_note, attempts = self._polish(best, attempts) if check else (None, "", attempts)
         if polished is not None:
             seed, pr, v, polish_s = polished
-            res = self._polished(problem, case, seed, attempts, pr, v, polish_s, tic)
+            res = self._polished(problem, case, seed, attempts, pr, v, polish_s, tic, clock)
             res.extra.update(max_L_result=lr, max_L=max_L)
             res.message += lift_note + (f"; other polishes: {polish_note}" if polish_note else "")
             return res
         if best is None:
-            res = self._result(problem, case, best_lift, attempts, "max_L", tic, check)
+            res = self._result(problem, case, best_lift, attempts, "max_L", tic, check, clock)
             pl = [a for a in attempts if a.objective == "max_PL"]
             if not any(a.success and a.result.L >= self.min_lift - LIFT_SLACK for a in pl):
                 why = "no max-PL start converged"
@@ -274,7 +291,7 @@ class StiffnessOptimizer:
             res.message += lift_note + (f"; polish: {polish_note}" if polish_note else "")
             res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
             return res
-        res = self._result(problem, case, best, attempts, "max_PL", tic, check)
+        res = self._result(problem, case, best, attempts, "max_PL", tic, check, clock)
         res.message += lift_note + (f"; polish not reported: {polish_note}" if polish_note else "")
         res.extra["max_L_result"], res.extra["max_L"] = lr, max_L
         if refine:
@@ -324,7 +341,8 @@ class StiffnessOptimizer:
         seed, pr, v = max(good, key=lambda g: g[1].PL)
         return (seed, pr, v, wall), "; ".join(note for a, note in zip(seeds, notes) if a is not seed), attempts
 
-    def _best(self, objective: str, attempts: list[Attempt], C: float, check: bool, screen: bool = False):
+    def _best(self, objective: str, attempts: list[Attempt], C: float, check: bool, clock: CheckClock,
+              screen: bool = False):
         """The best converged ``objective`` attempt that passes the checks, and the attempts.
 
         Candidates are verified best first (``_pick``, ``screen`` as there); when none passes, up to
@@ -338,18 +356,18 @@ class StiffnessOptimizer:
         if not check:
             r = self._ranked(objective, attempts)
             return (r[0] if r else None), attempts
-        best, attempts = self._pick_among(objective, attempts, screen)
+        best, attempts = self._pick_among(objective, attempts, screen, clock)
         if best is None and self.options.recovery_starts:
             starts = self.starts.recovery(objective, self._ranked(objective, attempts), C, self._same)
             if starts:
-                best, attempts = self._pick_among(objective, attempts + self.run_starts(starts), screen)
+                best, attempts = self._pick_among(objective, attempts + self.run_starts(starts), screen, clock)
         return best, attempts
 
-    def _pick_among(self, objective: str, attempts: list[Attempt], screen: bool):
+    def _pick_among(self, objective: str, attempts: list[Attempt], screen: bool, clock: CheckClock):
         """:meth:`_pick` over the ranked ``objective`` attempts of ``attempts``; returns ``(best or None,
         attempts)``, the latter a new list with each attempt :meth:`_pick` verified in its place."""
         ranked = self._ranked(objective, attempts)
-        best, checked = self._pick(objective, ranked, screen)
+        best, checked = self._pick(objective, ranked, screen, clock)
         new = {id(a): b for a, b in zip(ranked, checked) if b is not a}
         return best, [new.get(id(a), a) for a in attempts]
 
@@ -359,7 +377,7 @@ class StiffnessOptimizer:
     def _same(self, a: Attempt, b: Attempt, key: str) -> bool:
         return selection.same(a, b, key, self.template.free, self.options.agree_tol)
 
-    def _pick(self, objective: str, ranked: list[Attempt], screen: bool = False):
+    def _pick(self, objective: str, ranked: list[Attempt], screen: bool = False, clock: CheckClock | None = None):
         """The first of ``ranked`` that passes the checks; each is verified once (twins share a
         verdict), up to one per process side by side.
 
@@ -372,6 +390,7 @@ class StiffnessOptimizer:
         call verified (or confirmed, or gave its twin's verdict) replaced by a new record with
         its ``verification`` and ``screened``; ``ranked`` and its Attempts are not changed.
         """
+        clock = clock if clock is not None else CheckClock()
         key = selection.objective_key(objective)
         batch_size = max(1, self.n_workers + 1)
         rk4 = self.options.candidate_transient == "rk4"
@@ -384,29 +403,28 @@ class StiffnessOptimizer:
                     checked[i] = replace(a, verification=twin.verification, screened=twin.screened)
                 else:
                     batch = [j for j in range(i, len(checked)) if checked[j].verification is None][:batch_size]
-                    t_verify = time.perf_counter()
-                    if rk4:
-                        outs = self._side.run([(StartSolvers.screen, (objective, checked[j].result)) for j in batch])
-                    else:
-                        verdicts = self._side.run([(StartSolvers.verify, (objective, checked[j].result))
+                    with clock.timing():
+                        if rk4:
+                            outs = self._side.run([(StartSolvers.screen, (objective, checked[j].result))
                                                    for j in batch])
-                        outs = [(v, False) for v in verdicts]
+                        else:
+                            verdicts = self._side.run([(StartSolvers.verify, (objective, checked[j].result))
+                                                       for j in batch])
+                            outs = [(v, False) for v in verdicts]
                     for j, (v, screened) in zip(batch, outs):
                         checked[j] = replace(checked[j], verification=v, screened=screened)
-                    self._verify_s += time.perf_counter() - t_verify
             a = checked[i]
             if a.verification.accepted and a.screened and not screen:
-                checked[i] = a = self._confirm(a)
+                checked[i] = a = self._confirm(a, clock)
             if a.verification.accepted:
                 return a, checked
         return None, checked
 
-    def _confirm(self, a: Attempt) -> Attempt:
+    def _confirm(self, a: Attempt, clock: CheckClock) -> Attempt:
         """``a`` with its screened acceptance replaced by the verdict with the CVODES transient (a
         new record, timed as checking)."""
-        t_verify = time.perf_counter()
-        (v,) = self._side.run([(StartSolvers.confirm, (a.result, a.verification))])
-        self._verify_s += time.perf_counter() - t_verify
+        with clock.timing():
+            (v,) = self._side.run([(StartSolvers.confirm, (a.result, a.verification))])
         return replace(a, verification=v, screened=False)
 
     def _failed(self, problem, case, status, attempts, tic) -> OptimumResult:
@@ -430,9 +448,8 @@ class StiffnessOptimizer:
         checks (counted as ``check_s``, not ``optimize_s``).
         """
         self._check_problem(problem)
-        self._verify_s = float(verify_s)
         return self._result(problem, case, attempt, list(attempts), objective,
-                            time.perf_counter() if tic is None else tic, check)
+                            time.perf_counter() if tic is None else tic, check, CheckClock(float(verify_s)))
 
     def polished_record(self, problem: StiffnessProblem, case: str, seed: Attempt, attempts, orbit: PeriodicResult,
                         verification, polish_s: float, *, tic: float | None = None,
@@ -443,17 +460,18 @@ class StiffnessOptimizer:
         ``attempts``, verified already, else verified here: its collocation orbit stays
         ``extra["periodic"]``); ``extra["polished"]`` True. ``tic``, ``verify_s`` as :meth:`record`."""
         self._check_problem(problem)
-        self._verify_s = float(verify_s)
         return self._polished(problem, case, seed, list(attempts), orbit, verification, polish_s,
-                              time.perf_counter() if tic is None else tic)
+                              time.perf_counter() if tic is None else tic, CheckClock(float(verify_s)))
 
-    def _polished(self, problem, case, seed: Attempt, attempts, orbit, verification, polish_s, tic) -> OptimumResult:
-        res = self._result(problem, case, seed, attempts, "max_PL", tic, True)
+    def _polished(self, problem, case, seed: Attempt, attempts, orbit, verification, polish_s, tic,
+                  clock: CheckClock) -> OptimumResult:
+        res = self._result(problem, case, seed, attempts, "max_PL", tic, True, clock)
         res = self._refined(res, orbit, verification, "", polish_s, how="polished")
         res.extra.update(polished=True, polish_s=polish_s, refine_s=0.0)
         return res
 
-    def _result(self, problem, case, winner: Attempt, attempts, objective, tic, check) -> OptimumResult:
+    def _result(self, problem, case, winner: Attempt, attempts, objective, tic, check,
+                clock: CheckClock) -> OptimumResult:
         best = winner.result
         p = best.params
         res = OptimumResult(case=case, category=problem.category, C_in=float(problem.C_in), method=METHOD,
@@ -479,7 +497,7 @@ class StiffnessOptimizer:
             res.message += f"; {n_rej} better candidate(s) rejected by the checks"
         res.extra["scan_scheme"] = self.starts.scheme
         t_check = time.perf_counter()
-        verify_s = self._verify_s if check else 0.0
+        verify_s = clock.seconds if check else 0.0
         # verifying candidates happens while selecting, but it is checking work, not optimizing
         res.extra["optimize_s"] = t_check - tic - verify_s
         res.extra["check_s"] = verify_s

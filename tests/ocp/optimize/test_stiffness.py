@@ -418,3 +418,19 @@ def test_an_optimum_of_the_constrained_nlp_with_inactive_bounds_is_refined_like_
     assert "fixed stiffnesses" not in capped.message
     for k in ("PL", "L", "k_s", "k_r", "k_d"):
         assert relative_gap(getattr(free, k), getattr(capped, k)) < 1e-6, k
+
+
+def test_check_clock_adds_each_timed_block_even_one_that_raises():
+    import time
+
+    from ocp.optimize.stiffness import CheckClock
+
+    clock = CheckClock(0.5)
+    with clock.timing():
+        time.sleep(0.01)
+    with pytest.raises(RuntimeError):
+        with clock.timing():
+            time.sleep(0.01)
+            raise RuntimeError
+    assert 0.52 <= clock.seconds < 0.5 + 1.0
+    assert CheckClock().seconds == 0.0
