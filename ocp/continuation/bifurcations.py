@@ -276,7 +276,10 @@ def switch_branch(arc: Arclength, point: ArcPoint, tangent, h: float) -> Switch:
     except CorrectorFailed as err:
         return Switch(Outcome(Status.FAILED, f"Newton along the second direction failed: {err}"), None, math.nan,
                       ratio)
-    new = ArcPoint(y, arc.tangent(ev, phi), ev, math.nan)
+    try:
+        new = ArcPoint(y, arc.tangent(ev, phi), ev, math.nan)
+    except np.linalg.LinAlgError:  # on the second branch's own branch point: phi stands for its tangent
+        new = ArcPoint(y, phi, ev, math.nan)
     tau = np.asarray(tangent, float)
     lam = float(y[-1])
     guess = point.y + ((lam - point.y[-1]) / tau[-1]) * tau if abs(tau[-1]) > 1e-12 else point.y

@@ -106,8 +106,14 @@ def _doubled_branch(system: PeriodicOrbitSystem, point: ArcPoint, tangent, lam_r
     the caller's ``measure`` are over one period."""
     double = system.doubled()
     arc2 = Arclength(double, options.arclength)
-    ev = arc2._evaluate(point.y)
-    at = ArcPoint(point.y, arc2.tangent(ev, tangent), ev, 0.0)
+    try:
+        ev = arc2._evaluate(point.y)
+    except RuntimeError as err:
+        return bif.Switch(Outcome(Status.FAILED, f"the map of two periods failed at the doubling: {err}"), None,
+                          math.nan, math.nan), None
+    # the doubling is a branch point of this map: the tangent there is any vector of a 2-D null
+    # space, so the undoubled branch's own (from the bracket's earlier point) stands for it
+    at = ArcPoint(point.y, np.asarray(tangent, float), ev, 0.0)
     sw = _second_branch(arc2, at, tangent, options.switch_step)
     if not sw.outcome.ok:
         return sw, None

@@ -235,8 +235,8 @@ class Bifurcation:
     doubled : Branch or None
         Period doubling only: the branch of the doubled orbit (period 2T, on
         ``PeriodicOrbitSystem.doubled``) switched to at this point and followed away from it to
-        the end of the range; None when not asked for or when no switch found it
-        (``confirmation.note`` says why).
+        the end of the range; None when not asked for, when no switch found it
+        (``confirmation.second_branch`` False) or when the switch's orbit lies outside the range.
     """
 
     kind: str

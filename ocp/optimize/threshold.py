@@ -49,8 +49,8 @@ class ThresholdResult:
     k_d: float = math.nan
 
 
-def lift_threshold(optimizer: StiffnessOptimizer, C_start: float, target: float | None = None, start: OptimumResult | None = None,
-                   progress=None) -> ThresholdResult:
+def lift_threshold(optimizer: StiffnessOptimizer, C_start: float, target: float | None = None,
+                   start: OptimumResult | None = None, progress=None) -> ThresholdResult:
     """Smallest C_in with max L >= ``target`` (default ``optimizer.min_lift``), by max-L continuation.
 
     C_in grows by ``threshold_growth`` from ``C_start`` (each max-L solve warm-started
