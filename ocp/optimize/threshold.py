@@ -78,22 +78,28 @@ def lift_threshold(optimizer: StiffnessOptimizer, C_start: float, target: float 
         # below a smaller C_in's max L means a lost basin: then also try the cold first start
         warms = [w for w in warms if isinstance(w, PeriodicResult) and w.success]
         tries = [a.result for a in optimizer.run_starts([Start("max_L", {**w.params, "C_in": C}, w, "continuation")
-                                                    for w in warms])]
+                                                         for w in warms])]
         ok = [r for r in tries if r.success]
         floor = max((w.L for w in warms if w.params["C_in"] < C), default=-math.inf)
         if not ok or max(r.L for r in ok) < floor:
-            tries += [a.result for a in optimizer.run_starts([Start("max_L", optimizer.starts.first_params(C), "shooting",
-                                                              optimizer.starts.first_name)])]
+            first = Start("max_L", optimizer.starts.first_params(C), "shooting", optimizer.starts.first_name)
+            tries += [a.result for a in optimizer.run_starts([first])]
             ok = [r for r in tries if r.success]
         return max(ok, key=lambda r: r.L) if ok else tries[-1]
 
+    def probe(C, *warms, r=None, loud=True):
+        # one point of the search (``r``: one already solved), on its path and, ``loud``, said
+        r = solve(C, *warms) if r is None else r
+        path.append((C, r.L, r.status))
+        if loud:
+            say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
+        return r
+
     C = float(C_start)
     if isinstance(prev, PeriodicResult) and prev.success and math.isclose(prev.params["C_in"], C):
-        r = prev  # the optimizer's own max-L point at this C_in (re-solving may change basin)
+        r = probe(C, r=prev)  # the optimizer's own max-L point at this C_in (re-solving may change basin)
     else:
-        r = solve(C, prev)
-    path.append((C, r.L, r.status))
-    say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
+        r = probe(C, prev)
     if not r.success:
         return ThresholdResult(math.nan, (math.nan, math.nan), target, tuple(path), f"failed at C_in = {C:g}")
     lo, lo_r, hi, hi_r = None, None, None, None
@@ -106,9 +112,7 @@ def lift_threshold(optimizer: StiffnessOptimizer, C_start: float, target: float 
             if C > o.threshold_c_max:
                 return ThresholdResult(math.nan, (lo, math.nan), target, tuple(path),
                                        f"max L < {target:g} up to C_in = {o.threshold_c_max:g}")
-            r = solve(C, lo_r)
-            path.append((C, r.L, r.status))
-            say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
+            r = probe(C, lo_r)
             if not r.success:
                 return ThresholdResult(math.nan, (lo, math.nan), target, tuple(path), f"failed at C_in = {C:g}")
             if r.L >= target:
@@ -122,9 +126,7 @@ def lift_threshold(optimizer: StiffnessOptimizer, C_start: float, target: float 
             return ThresholdResult(hi, (math.nan, hi), target, tuple(path),
                                    f"max L >= {target:g} down to C_in = {hi:g}",
                                    hi_r.params["k_s"], hi_r.params["k_r"], hi_r.params["k_d"])
-        r = solve(C, hi_r)
-        path.append((C, r.L, r.status))
-        say(f"threshold: C_in = {C:.5g}: max L = {r.L:.4g} ({r.status})")
+        r = probe(C, hi_r)
         if not r.success:
             return ThresholdResult(math.nan, (math.nan, hi), target, tuple(path), f"failed at C_in = {C:g}")
         if r.L >= target:
@@ -133,8 +135,7 @@ def lift_threshold(optimizer: StiffnessOptimizer, C_start: float, target: float 
             lo, lo_r = C, r
 
     def evaluate(C, lo_r, hi_r):
-        r = solve(C, lo_r, hi_r)
-        path.append((C, r.L, r.status))
+        r = probe(C, lo_r, hi_r, loud=False)
         return (r.L - target if r.success else None), r
 
     lo, hi, lo_r, hi_r = shrink_bracket(evaluate, lo, hi, lo_r.L - target, hi_r.L - target, o.threshold_rtol,

@@ -3,6 +3,7 @@ import importlib.util
 import os
 from pathlib import Path
 from types import SimpleNamespace
+from unittest import mock
 
 import pytest
 
@@ -11,22 +12,14 @@ from ocp.optimize.solvers import Attempt
 from ocp.periodic.problem import PeriodicResult
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_category.py"
-BLAS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _bench():
     # the module sets the BLAS thread variables for its own process: not for this test session's children
-    saved = {v: os.environ.get(v) for v in BLAS}
-    try:
+    with mock.patch.dict(os.environ):
         spec = importlib.util.spec_from_file_location("bench_category", BENCH)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
-    finally:
-        for v, value in saved.items():
-            if value is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = value
     return module
 
 
