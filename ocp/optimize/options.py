@@ -190,8 +190,8 @@ class StiffnessOptions:
         warm-started collocation solve). Default 1e-5: a tenth of the 1e-4 within which the
         benchmarks count two PL as the same optimum (``benchmarks/bench_head_to_head.py``,
         ``REACH_RTOL``). Anywhere else (max-L rows, a lift constraint not active, an amplitude
-        bound active, a failed check, a larger estimate) the trust-region loop runs as before. 0: the re-solve always runs
-        (the behaviour before this option).
+        bound active, a failed check, a larger estimate) the trust-region loop runs as before.
+        0: the re-solve always runs (the behaviour before this option).
     refine_intervals, refine_max_iter : int
         Shooting intervals and Ipopt iterations of the refinement (limited-memory Hessian).
     nlp_cache : str, optional
