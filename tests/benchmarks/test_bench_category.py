@@ -3,23 +3,32 @@ import importlib.util
 import os
 from pathlib import Path
 from types import SimpleNamespace
-from unittest import mock
 
 import pytest
 
 from ocp.optimize.options import StiffnessOptions
 from ocp.optimize.solvers import Attempt
 from ocp.periodic.problem import PeriodicResult
+from ocp.threads import BLAS_THREAD_VARIABLES
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_category.py"
 
 
 def _bench():
     # the module sets the BLAS thread variables for its own process: not for this test session's children
-    with mock.patch.dict(os.environ):
+    # only those variables are put back: clearing and refilling the whole environment
+    # (mock.patch.dict) would unset every variable under the libraries this process has loaded
+    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
+    try:
         spec = importlib.util.spec_from_file_location("bench_category", BENCH)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
+    finally:
+        for v, value in saved.items():
+            if value is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = value
     return module
 
 
